@@ -1,0 +1,293 @@
+"""Particle filter over DS parameters (paper §II-C, §II-E; DESIGN.md "Belief").
+
+Each particle is a DS action ``(p*, q*, A_p, A_o)``. One update, given the
+current end-effector pose, the measured twist and the confidence ``c``:
+
+1. predict: zero dynamics plus Gaussian noise whose scale moves from the
+   table's low value (c = 1) to its high value (c = 0);
+2. weigh: ``log wᵢ = −‖v − vᵢ‖²/σ_v² − ‖ω − ωᵢ‖²/σ_ω²`` with ``ẋᵢ = Aᵢ d(x, x*ᵢ)``,
+   normalised in log space (no underflow, no NaN);
+3. estimate: weighted mean (Markley's quaternion average), posterior mass per
+   dictionary action, effective sample size;
+4. systematic resampling, then a fraction ``r = 1 − c`` of the particles
+   replaced by draws uniform over the valid DS actions (the candidates).
+
+Configured with ``observe_rotation=False`` the same filter estimates which
+object a person's hand approaches from hand velocities (3,).
+
+Everything is vectorised over particles; there is no Python loop over them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from nudgebot.actions import DSActionSet
+from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
+from nudgebot.errors import NudgebotError
+from nudgebot.geometry import average_quat, normalize_quat
+
+
+@dataclass(frozen=True)
+class BeliefConfig:
+    """Filter settings. Noise scales are per update (std), low at c = 1, high at c = 0.
+
+    Defaults are the paper's table where it gives one: dynamics noise 3e-4…4e-3 (A_p),
+    2e-4…8.5e-3 (A_o), goal-rotation noise 2e-4…8.5e-3 rad; the goal-position noise
+    (not in the table) is ours. sigma_* are the observation scales (m/s, rad/s).
+    """
+
+    particles: int = 1000
+    observe_rotation: bool = True
+    sigma_trans_m_s: float = 0.05
+    sigma_rot_rad_s: float = 0.15
+    noise_goal_pos_m: tuple[float, float] = (1e-3, 1e-2)
+    noise_goal_rot_rad: tuple[float, float] = (2e-4, 8.5e-3)
+    noise_a_pos: tuple[float, float] = (3e-4, 4e-3)
+    noise_a_rot: tuple[float, float] = (2e-4, 8.5e-3)
+    a_pos_range: tuple[float, float] = A_POS_RANGE
+    a_rot_range: tuple[float, float] = A_ROT_RANGE
+    rotation_weight_m_per_rad: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.particles, int) or self.particles < 2:
+            raise NudgebotError(f"BeliefConfig.particles: expected an integer >= 2, got {self.particles!r}")
+        for name in ("sigma_trans_m_s", "sigma_rot_rad_s", "rotation_weight_m_per_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise NudgebotError(f"BeliefConfig.{name}: expected a finite number > 0, got {value!r}")
+        for name in ("noise_goal_pos_m", "noise_goal_rot_rad", "noise_a_pos", "noise_a_rot"):
+            low, high = getattr(self, name)
+            if not (0 <= low <= high and math.isfinite(high)):
+                raise NudgebotError(f"BeliefConfig.{name}: expected 0 <= low <= high, got {(low, high)}")
+        for name in ("a_pos_range", "a_rot_range"):
+            low, high = getattr(self, name)
+            if not (low < high < 0):
+                raise NudgebotError(f"BeliefConfig.{name}: expected low < high < 0, got {(low, high)}")
+
+
+class BeliefEstimate(NamedTuple):
+    action: DSAction            # weighted-mean DS action (x̂*, Â)
+    mass: np.ndarray            # (K,) posterior mass per candidate (dictionary) action, sums to 1
+    ess: float                  # effective sample size of the weights, in [1, N]
+    resample_rate: float        # r = 1 − c used for replenishment
+    replenished: int            # particles replaced this update
+
+
+def _left_matrix_conj(q: np.ndarray) -> np.ndarray:
+    """M (4, 4) with ``q ⊗ conj(p) = conj(p) @ M`` for row quaternions p (wxyz)."""
+    w, x, y, z = q
+    # Hamilton product q ⊗ r = L(q) r; with rows: r @ L(q).T
+    left = np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+    return left.T
+
+
+# Columns of the particle state (N, 9): attractor position, attractor quaternion, A_p, A_o.
+POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+MAX_ABS_POSITION_M = 1e3
+MAX_ABS_VELOCITY = 1e3
+
+
+class BeliefFilter:
+    """The particle filter. State: ``particles`` (N, 9) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world."""
+
+    def __init__(self, config: BeliefConfig, rng: np.random.Generator) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise NudgebotError("BeliefFilter: expected an explicit numpy.random.Generator")
+        self.config = config
+        self.rng = rng
+        n = config.particles
+        self.particles = np.zeros((n, 9))
+        self.particles[:, QUAT] = (1.0, 0.0, 0.0, 0.0)
+        self.particles[:, A_P] = np.mean(config.a_pos_range)
+        self.particles[:, A_O] = np.mean(config.a_rot_range)
+        self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
+        self.candidates: DSActionSet | None = None
+        self._candidate_rows: np.ndarray | None = None  # (K, 9) candidates as particle rows
+        self._last: BeliefEstimate | None = None
+        self._lower = np.array([-np.inf] * 7 + [config.a_pos_range[0], config.a_rot_range[0]])
+        self._upper = np.array([np.inf] * 7 + [config.a_pos_range[1], config.a_rot_range[1]])
+
+    @property
+    def position(self) -> np.ndarray:
+        """(N, 3) m world attractor positions (a view)."""
+        return self.particles[:, POS]
+
+    @property
+    def orientation(self) -> np.ndarray:
+        """(N, 4) wxyz world attractor orientations (a view)."""
+        return self.particles[:, QUAT]
+
+    # -- configuration -------------------------------------------------------------------------------
+    def set_candidates(self, candidates: DSActionSet) -> None:
+        """The valid DS actions on perceived objects (K ≥ 1): replenishment draws and mass bins."""
+        position = np.asarray(candidates.position, dtype=float).reshape(-1, 3)
+        if position.shape[0] < 1 or not np.all(np.isfinite(position)):
+            raise NudgebotError("BeliefFilter.set_candidates: expected at least one finite candidate (K, 3)")
+        orientation = normalize_quat(np.asarray(candidates.orientation, dtype=float).reshape(-1, 4),
+                                     "candidate orientation")
+        rows = np.empty((position.shape[0], 9))
+        rows[:, POS], rows[:, QUAT] = position, orientation
+        rows[:, A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
+        rows[:, A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
+        self._candidate_rows = rows
+        self.candidates = DSActionSet(rows[:, POS], rows[:, QUAT], rows[:, A_P], rows[:, A_O])
+        self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
+
+    def reset_to(self, action: DSAction) -> None:
+        """A new planner action replaces every particle (paper §II-C)."""
+        self.particles[:, POS] = action.position
+        self.particles[:, QUAT] = action.orientation
+        self.particles[:, A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
+        self.particles[:, A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
+        self.weights[:] = 1.0 / self.config.particles
+        self._last = None
+
+    # -- the update ----------------------------------------------------------------------------------
+    def update(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
+               confidence: float) -> BeliefEstimate:
+        """One filter step.
+
+        position (3,) m world — end effector (or hand); orientation (4,) wxyz world (ignored
+        and may be None when ``observe_rotation`` is False); twist (6,) [m/s, rad/s] world, or
+        (3,) m/s for position-only; confidence c in [0, 1]. Invalid input raises before any
+        state changes.
+        """
+        position, orientation, twist, c = self._validated(position, orientation, twist, confidence)
+        if self.candidates is None:
+            raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
+        self._predict(c)
+        log_w = self._log_likelihood(position, orientation, twist)
+        top = log_w.max()
+        if np.isfinite(top):
+            log_w -= top  # log-space normalisation: the best particle has weight exp(0)
+        else:
+            # every particle overflowed (an absurd but finite observation): no information
+            log_w[:] = 0.0
+        weights = np.exp(log_w)
+        weights /= weights.sum()
+        self.weights = weights
+        estimate_action = self._weighted_mean(weights)
+        mass = self._mass(weights)
+        ess = float(1.0 / np.dot(weights, weights))
+        self._resample(weights)
+        replenished = self._replenish(1.0 - c)
+        self._last = BeliefEstimate(estimate_action, mass, ess, 1.0 - c, replenished)
+        return self._last
+
+    @property
+    def last(self) -> BeliefEstimate | None:
+        """The estimate of the last update (None right after a reset)."""
+        return self._last
+
+    def _validated(self, position, orientation, twist, confidence):
+        position = np.asarray(position, dtype=float)
+        twist = np.asarray(twist, dtype=float)
+        twist_size = 6 if self.config.observe_rotation else 3
+        # finite and physically plausible: larger values are sensor faults, and would overflow
+        if position.shape != (3,) or not np.all(np.abs(position) <= MAX_ABS_POSITION_M):
+            raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
+                                f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
+        if twist.shape != (twist_size,) or not np.all(np.abs(twist) <= MAX_ABS_VELOCITY):
+            raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
+                                f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
+        if self.config.observe_rotation:
+            orientation = normalize_quat(np.asarray(orientation, dtype=float).reshape(4),
+                                         "BeliefFilter.update orientation")
+        if not (isinstance(confidence, (int, float, np.floating)) and 0.0 <= confidence <= 1.0):
+            raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
+        return position, orientation, twist, float(confidence)
+
+    def _noise_scales(self, c: float) -> np.ndarray:
+        """(8,) noise std per state column except the quaternion's 4 → 3 rotation components."""
+        cfg = self.config
+        s = 1.0 - c
+        pairs = [cfg.noise_goal_pos_m] * 3 + [cfg.noise_goal_rot_rad] * 3 + [cfg.noise_a_pos, cfg.noise_a_rot]
+        return np.array([low + s * (high - low) for low, high in pairs])
+
+    def _predict(self, c: float) -> None:
+        n = self.config.particles
+        noise = self.rng.standard_normal((n, 8)) * self._noise_scales(c)  # (N, 8)
+        state = self.particles
+        state[:, POS] += noise[:, :3]
+        state[:, A_P:] += noise[:, 6:]
+        if self.config.observe_rotation:
+            # First-order exponential map: q ← normalise((1, δθ/2) ⊗ q), δθ (N, 3) world.
+            half = 0.5 * noise[:, 3:6]
+            q = state[:, QUAT].copy()
+            w, x, y, z = q.T
+            hx, hy, hz = half.T
+            state[:, 3] = w - hx * x - hy * y - hz * z
+            state[:, 4] = x + hx * w + hy * z - hz * y
+            state[:, 5] = y - hx * z + hy * w + hz * x
+            state[:, 6] = z + hx * y - hy * x + hz * w
+            quat = state[:, QUAT]
+            quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
+        np.clip(state, self._lower, self._upper, out=state)
+
+    def _log_likelihood(self, position, orientation, twist) -> np.ndarray:
+        cfg = self.config
+        state = self.particles
+        # predicted linear velocity vᵢ = A_p,i (p − p*ᵢ); residual v − vᵢ
+        residual_v = twist[:3] - state[:, A_P, None] * (position - state[:, POS])
+        log_w = np.einsum("ij,ij->i", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
+        if cfg.observe_rotation:
+            # q ⊗ q*ᵢ⁻¹ for every particle as one (N, 4) @ (4, 4) product, then its rotation vector.
+            rel = (state[:, QUAT] * _CONJ) @ _left_matrix_conj(orientation)
+            sign = np.where(rel[:, 0] < 0.0, -1.0, 1.0)   # short way round
+            v = rel[:, 1:] * sign[:, None]
+            n = np.sqrt(np.einsum("ij,ij->i", v, v))
+            small = n < 1e-7
+            # rotvec = v · 2 atan2(n, |w|) / n, → 2v as n → 0 (exact zero at q = q*)
+            scale = np.where(small, 2.0, 2.0 * np.arctan2(n, sign * rel[:, 0]) / np.where(small, 1.0, n))
+            residual_w = twist[3:] - (state[:, A_O] * scale)[:, None] * v
+            log_w -= np.einsum("ij,ij->i", residual_w, residual_w) * (1.0 / cfg.sigma_rot_rad_s**2)
+        return log_w
+
+    def _weighted_mean(self, weights: np.ndarray) -> DSAction:
+        mean = weights @ self.particles  # (9,); the quaternion part is replaced below
+        if self.config.observe_rotation:
+            orientation = average_quat(self.particles[:, QUAT], weights)
+        else:
+            orientation, mean[A_O] = self.particles[0, QUAT], np.mean(self.config.a_rot_range)
+        return DSAction.from_scalar_gains(mean[POS], orientation, mean[A_P], mean[A_O])
+
+    def _mass(self, weights: np.ndarray) -> np.ndarray:
+        cand = self.candidates
+        score = self._candidate_norm_sq[None, :] - 2.0 * (self.particles[:, POS] @ cand.position.T)
+        if self.config.observe_rotation:
+            # the argmin of pose_distance_sq: terms constant per particle drop out
+            score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(
+                self.particles[:, QUAT] @ cand.orientation.T)
+        return np.bincount(np.argmin(score, axis=1), weights=weights, minlength=len(cand.position))
+
+    def _resample(self, weights: np.ndarray) -> None:
+        n = self.config.particles
+        positions = (self.rng.random() + np.arange(n)) * (1.0 / n)
+        index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)
+        self.particles = self.particles[index]
+
+    def _replenish(self, rate: float) -> int:
+        """Replace round(rate·N) particles by draws uniform over the candidates.
+
+        The slots are a systematic sample of the (ancestor-sorted) resampled set, so
+        every ancestor loses particles in proportion to its count.
+        """
+        n = self.config.particles
+        count = int(round(rate * n))
+        if count == 0:
+            return 0
+        slots = ((self.rng.random() + np.arange(count)) * (n / count)).astype(np.intp)
+        draws = self.rng.integers(len(self._candidate_rows), size=count)
+        self.particles[slots] = self._candidate_rows[draws]
+        return count
+
+    # -- read-outs -----------------------------------------------------------------------------------
+    def effective_sample_size(self) -> float:
+        """1 / Σ wᵢ² of the last weighing, in [1, N]."""
+        return float(1.0 / np.dot(self.weights, self.weights))

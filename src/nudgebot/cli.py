@@ -1,0 +1,51 @@
+"""`nudgebot …`: the command line.
+
+Each command lives in its own module exposing ``register(subparsers)``, which
+adds its parser and sets ``func(args) -> int``. Any :class:`NudgebotError`
+becomes one line on stderr and exit code 2; Ctrl-C exits with 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from nudgebot import __version__
+from nudgebot.errors import NudgebotError
+
+# Modules whose ``register`` adds a command; imported lazily so `nudgebot --help` stays fast.
+COMMAND_MODULES = (
+    "nudgebot.experiments.bench_cli",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="nudgebot",
+        description="LLM-planned robot actions that people correct by pushing the robot.")
+    parser.add_argument("--version", action="version", version=f"nudgebot {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module_name in COMMAND_MODULES:
+        importlib.import_module(module_name).register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except NudgebotError as error:
+        print(f"nudgebot: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("nudgebot: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,184 @@
+"""Confidence monitor and the confidence-based variable-impedance law (paper §II-B).
+
+Confidence, as DESIGN.md fixes the paper's sign slip::
+
+    c_p = 1 − clip(mean over the last T s of ‖v − v_d‖ / e_ref_p, 0, 1)
+    c_o = 1 − clip(mean over the last T s of ‖ω − ω_d‖ / e_ref_o, 0, 1)
+
+each allowed to rise no faster than its ascent rate (paper table: 0.41 and
+0.49 per second) so the robot never snaps back stiff; it may fall at once.
+The scalar confidence ``c = min(c_p, c_o)`` drives the belief (resample rate
+``r = 1 − c``); each block of the wrench uses its own confidence.
+
+Control law (damping only)::
+
+    D(c) = D_low + c (D_high − D_low)          (paper table: 1…85, 1…13)
+    wrench = −c D(c) (ẋ − ẋ_d),   saturated to force / torque limits
+    τ = Jᵀ wrench
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+
+
+def _check_positive(owner: str, **values: float) -> None:
+    for name, value in values.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise NudgebotError(f"{owner}.{name}: expected a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ConfidenceConfig:
+    """window_s: T, seconds of tracking error averaged; error_ref_*: the mean error at which c
+    reaches 0 (m/s, rad/s); ascent_rate_*: fastest rise of c, 1/s (paper table)."""
+
+    window_s: float = 0.3
+    error_ref_trans_m_s: float = 0.08
+    error_ref_rot_rad_s: float = 0.4
+    ascent_rate_trans_per_s: float = 0.41
+    ascent_rate_rot_per_s: float = 0.49
+
+    def __post_init__(self) -> None:
+        _check_positive("ConfidenceConfig", window_s=self.window_s,
+                        error_ref_trans_m_s=self.error_ref_trans_m_s,
+                        error_ref_rot_rad_s=self.error_ref_rot_rad_s,
+                        ascent_rate_trans_per_s=self.ascent_rate_trans_per_s,
+                        ascent_rate_rot_per_s=self.ascent_rate_rot_per_s)
+
+
+class Confidence(NamedTuple):
+    value: float        # c = min(trans, rot), in [0, 1]
+    trans: float        # c_p
+    rot: float          # c_o
+
+
+def confidence_target(mean_error: float, error_ref: float) -> float:
+    """1 − clip(mean_error / error_ref, 0, 1): the window's unconstrained confidence."""
+    return 1.0 - min(max(mean_error / error_ref, 0.0), 1.0)
+
+
+def rate_limited(previous: float, target: float, ascent_rate_per_s: float, dt_s: float) -> float:
+    """Follow ``target`` downward at once, upward at most ``ascent_rate_per_s``·dt."""
+    return min(target, previous + ascent_rate_per_s * dt_s)
+
+
+class ConfidenceMonitor:
+    """Windowed tracking-error mean (O(1) per step, ring buffer) and rate-limited confidence.
+
+    One instance per controller; ``update`` is called at the control rate with
+    the twist tracking error ẋ − ẋ_d (6,) [m/s, rad/s].
+    """
+
+    def __init__(self, config: ConfidenceConfig, dt_s: float) -> None:
+        _check_positive("ConfidenceMonitor", dt_s=dt_s)
+        self.config = config
+        self.dt_s = float(dt_s)
+        self._size = max(1, int(round(config.window_s / dt_s)))
+        self._errors = np.zeros((self._size, 2))  # (W, 2) [‖Δv‖ m/s, ‖Δω‖ rad/s]
+        self.reset()
+
+    def reset(self, value: float = 1.0) -> None:
+        """Start confident (a new action) with an empty error window."""
+        self._errors[:] = 0.0
+        self._sum = np.zeros(2)
+        self._head = 0
+        self._count = 0
+        self._trans = self._rot = float(value)
+
+    @property
+    def confidence(self) -> Confidence:
+        return Confidence(min(self._trans, self._rot), self._trans, self._rot)
+
+    @property
+    def mean_error(self) -> tuple[float, float]:
+        """(m/s, rad/s) mean tracking error over the filled part of the window."""
+        n = max(self._count, 1)
+        return float(self._sum[0] / n), float(self._sum[1] / n)
+
+    def update(self, twist_error: np.ndarray) -> Confidence:
+        """Push one tracking error (6,) world and return the new confidence."""
+        trans_error = math.sqrt(twist_error[0] ** 2 + twist_error[1] ** 2 + twist_error[2] ** 2)
+        rot_error = math.sqrt(twist_error[3] ** 2 + twist_error[4] ** 2 + twist_error[5] ** 2)
+        if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
+            raise NudgebotError("ConfidenceMonitor.update: expected a finite twist error (6,)")
+        slot = self._errors[self._head]
+        self._sum[0] += trans_error - slot[0]
+        self._sum[1] += rot_error - slot[1]
+        slot[0], slot[1] = trans_error, rot_error
+        self._head = (self._head + 1) % self._size
+        self._count = min(self._count + 1, self._size)
+        mean_trans, mean_rot = self.mean_error
+        cfg = self.config
+        self._trans = rate_limited(self._trans, confidence_target(mean_trans, cfg.error_ref_trans_m_s),
+                                   cfg.ascent_rate_trans_per_s, self.dt_s)
+        self._rot = rate_limited(self._rot, confidence_target(mean_rot, cfg.error_ref_rot_rad_s),
+                                 cfg.ascent_rate_rot_per_s, self.dt_s)
+        return self.confidence
+
+
+@dataclass(frozen=True)
+class ImpedanceConfig:
+    """Damping gains (paper table) and saturation limits of the wrench.
+
+    damping_*: N·s/m (translation) and N·m·s/rad (rotation) at c = 0 (low) and c = 1 (high);
+    max_force_n, max_torque_nm: norms the commanded force / torque are scaled down to;
+    gain_scale: multiplies D (co-carry uses a low value: follow the human's lead).
+    """
+
+    damping_trans_low: float = 1.0
+    damping_trans_high: float = 85.0
+    damping_rot_low: float = 1.0
+    damping_rot_high: float = 13.0
+    max_force_n: float = 60.0
+    max_torque_nm: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check_positive("ImpedanceConfig", damping_trans_low=self.damping_trans_low,
+                        damping_trans_high=self.damping_trans_high, damping_rot_low=self.damping_rot_low,
+                        damping_rot_high=self.damping_rot_high, max_force_n=self.max_force_n,
+                        max_torque_nm=self.max_torque_nm)
+        if self.damping_trans_low > self.damping_trans_high or self.damping_rot_low > self.damping_rot_high:
+            raise NudgebotError("ImpedanceConfig: expected damping low <= high for translation and rotation")
+
+
+class WrenchCommand(NamedTuple):
+    wrench: np.ndarray     # (6,) [N, N·m] world, after saturation
+    gains: np.ndarray      # (6,) effective damping c·D(c), [N·s/m ×3, N·m·s/rad ×3]
+    saturated: bool        # True if force or torque was scaled down
+
+
+def damping_gains(c_trans: float, c_rot: float, config: ImpedanceConfig) -> np.ndarray:
+    """D(c) (6,): linear interpolation from the low to the high gains, per block."""
+    d_trans = config.damping_trans_low + c_trans * (config.damping_trans_high - config.damping_trans_low)
+    d_rot = config.damping_rot_low + c_rot * (config.damping_rot_high - config.damping_rot_low)
+    return np.array([d_trans, d_trans, d_trans, d_rot, d_rot, d_rot])
+
+
+def _saturate(vector: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
+    norm = math.sqrt(vector[0] ** 2 + vector[1] ** 2 + vector[2] ** 2)
+    if norm <= limit:
+        return vector, False
+    return vector * (limit / norm), True
+
+
+def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: Confidence,
+                     config: ImpedanceConfig, gain_scale: float = 1.0) -> WrenchCommand:
+    """wrench = −c D(c) (ẋ − ẋ_d), saturated. twist, twist_desired: (6,) [m/s, rad/s] world."""
+    c = np.array([confidence.trans] * 3 + [confidence.rot] * 3)
+    gains = gain_scale * c * damping_gains(confidence.trans, confidence.rot, config)
+    raw = -gains * (np.asarray(twist, dtype=float) - np.asarray(twist_desired, dtype=float))
+    force, force_clipped = _saturate(raw[:3], config.max_force_n)
+    torque, torque_clipped = _saturate(raw[3:], config.max_torque_nm)
+    return WrenchCommand(np.concatenate((force, torque)), gains, force_clipped or torque_clipped)
+
+
+def wrench_to_joint_torques(jacobian: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """τ = Jᵀ wrench. jacobian: (6, n) world [linear; angular] at the EE; wrench (6,) -> (n,) N·m."""
+    return jacobian.T @ wrench

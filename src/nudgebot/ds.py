@@ -1,0 +1,104 @@
+"""Dynamical-system (DS) actions: ``ẋ_d = A d(x, x*)``.
+
+A DS action is a pose attractor ``x* = (p*, q*)`` and a diagonal, negative
+definite ``A = diag(A_p, A_p, A_p, A_o, A_o, A_o)`` (paper eq. 1). Its
+velocity field drives the end effector exponentially to the attractor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+from nudgebot.geometry import normalize_quat, pose_error
+
+# The paper's hyperparameter table: dynamics range, low/high, 1/s.
+A_POS_RANGE = (-0.6, -0.4)
+A_ROT_RANGE = (-0.9, -0.6)
+A_POS_DEFAULT = -0.5
+A_ROT_DEFAULT = -0.75
+
+
+def _finite_vector(value, size: int, what: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise NudgebotError(f"{what}: expected shape ({size},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise NudgebotError(f"{what}: expected finite values, got {array.tolist()}")
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class DSAction:
+    """A linear DS action.
+
+    position: (3,) m, world — the attractor position p*.
+    orientation: (4,) wxyz, world — the attractor orientation q* (normalised on construction).
+    gains: (6,) 1/s — the diagonal of A, all strictly negative.
+    """
+
+    position: np.ndarray
+    orientation: np.ndarray
+    gains: np.ndarray = field(
+        default_factory=lambda: np.array([A_POS_DEFAULT] * 3 + [A_ROT_DEFAULT] * 3)
+    )
+
+    def __post_init__(self) -> None:
+        position = _finite_vector(self.position, 3, "DSAction.position")
+        orientation = normalize_quat(_finite_vector(self.orientation, 4, "DSAction.orientation"),
+                                     "DSAction.orientation")
+        gains = _finite_vector(self.gains, 6, "DSAction.gains")
+        if np.any(gains >= 0.0):
+            raise NudgebotError(f"DSAction.gains: expected all < 0 (negative definite A), got {gains.tolist()}")
+        for name, array in (("position", position), ("orientation", orientation), ("gains", gains)):
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+
+    @classmethod
+    def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
+                          a_rot: float = A_ROT_DEFAULT) -> "DSAction":
+        """DS action with A = diag(a_pos ×3, a_rot ×3)."""
+        return cls(position, orientation, np.array([a_pos] * 3 + [a_rot] * 3, dtype=float))
+
+    @property
+    def a_pos(self) -> float:
+        """Translational rate A_p, 1/s (mean of the first three diagonal entries)."""
+        return float(np.mean(self.gains[:3]))
+
+    @property
+    def a_rot(self) -> float:
+        """Rotational rate A_o, 1/s (mean of the last three diagonal entries)."""
+        return float(np.mean(self.gains[3:]))
+
+    def velocity(self, position, orientation) -> np.ndarray:
+        """Desired twist (6,) [m/s, rad/s] world at pose (position (3,), orientation (4,) wxyz)."""
+        position = _finite_vector(position, 3, "pose position")
+        orientation = normalize_quat(_finite_vector(orientation, 4, "pose orientation"), "pose orientation")
+        return self.gains * pose_error(position, orientation, self.position, self.orientation)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, DSAction):
+            return NotImplemented
+        return (np.array_equal(self.position, other.position)
+                and np.array_equal(self.orientation, other.orientation)
+                and np.array_equal(self.gains, other.gains))
+
+    def __hash__(self) -> int:
+        return hash((self.position.tobytes(), self.orientation.tobytes(), self.gains.tobytes()))
+
+
+def ds_velocity(position: np.ndarray, quat: np.ndarray, attractor_position: np.ndarray,
+                attractor_quat: np.ndarray, a_pos: np.ndarray, a_rot: np.ndarray) -> np.ndarray:
+    """Batched DS field: one pose against N attractors (or N poses against N).
+
+    position (3,) or (N, 3) m world; quat (4,) or (N, 4) wxyz world;
+    attractor_position (N, 3); attractor_quat (N, 4); a_pos, a_rot (N,) 1/s.
+    Returns (N, 6) twists [m/s, rad/s] world. No validation: the hot path.
+    """
+    error = pose_error(position, quat, attractor_position, attractor_quat)  # (N, 6)
+    out = np.empty_like(error)
+    np.multiply(error[:, :3], a_pos[:, None], out=out[:, :3])
+    np.multiply(error[:, 3:], a_rot[:, None], out=out[:, 3:])
+    return out

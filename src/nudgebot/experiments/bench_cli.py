@@ -1,0 +1,42 @@
+"""`nudgebot bench belief | sim | planner`: benchmarks, each printing one JSON object with --json."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+# Further benchmarks register under `bench` through a module-level `register_bench(bench_subparsers)`.
+BENCH_MODULES = ()
+
+
+def _print(result: dict, as_json: bool) -> int:
+    if as_json:
+        print(json.dumps(result))
+    else:
+        width = max(map(len, result))
+        for key, value in result.items():
+            print(f"{key:<{width}}  {value}")
+    return 0
+
+
+def _belief(args: argparse.Namespace) -> int:
+    from nudgebot.experiments.bench_belief import bench_belief
+
+    if not args.json:
+        print(f"timing belief updates at {args.particles} particles (nudgebot, pfilter) …", file=sys.stderr)
+    return _print(bench_belief(args.particles, seconds=args.seconds, seed=args.seed), args.json)
+
+
+def register(subparsers) -> None:
+    bench = subparsers.add_parser("bench", help="benchmarks (belief update, closed loop, planner)")
+    bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
+    belief = bench_sub.add_parser("belief", help="belief update rate, nudgebot vs pfilter")
+    belief.add_argument("--particles", type=int, default=1000)
+    belief.add_argument("--seconds", type=float, default=1.0, help="minimum timing per filter (s)")
+    belief.add_argument("--seed", type=int, default=0)
+    belief.add_argument("--json", action="store_true", help="print one JSON object")
+    belief.set_defaults(func=_belief)
+    for module_name in BENCH_MODULES:
+        importlib.import_module(module_name).register_bench(bench_sub)

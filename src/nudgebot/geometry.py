@@ -1,0 +1,209 @@
+"""Batched quaternion and pose mathematics.
+
+Quaternions are ``wxyz`` and unit length; every function works on one value
+(shape ``(4,)``) or a batch (shape ``(..., 4)``), broadcasting like numpy.
+Rotation vectors are ``angle * axis`` in radians.
+
+The pose error is the one DESIGN.md fixes: position ``p - p*``; orientation the
+rotation vector of ``q ⊗ q*⁻¹`` (world frame), after flipping ``q*`` to the
+hemisphere of ``q``. It is exactly zero at ``q = q*`` and finite everywhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+
+# Below this vector-part norm the rotation-vector map uses its Taylor series:
+# 2·atan2(n, w)/n = (2/w)(1 − n²/(3w²) + …), exact to double precision here.
+_SMALL_ANGLE = 1e-7
+# A quaternion whose norm is further than this from 1 is not a rotation the
+# caller meant; smaller deviations (rounding, float32 sensors) are normalised.
+_UNIT_TOLERANCE = 1e-3
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a ⊗ b``. ``a, b``: (..., 4) wxyz -> (..., 4) wxyz."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+    return np.stack(
+        (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ),
+        axis=-1,
+    )
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugate (= inverse for unit quaternions). (..., 4) wxyz -> (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_multiply_conjugate(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``q ⊗ p⁻¹`` for unit quaternions, (..., 4) wxyz -> (..., 4).
+
+    The vector part is written as ``w_p v_q − w_q v_p − v_q × v_p`` so that it is
+    exactly zero, not rounding noise, when ``q = p``.
+    """
+    q = np.asarray(q, dtype=float)
+    p = np.asarray(p, dtype=float)
+    w, v = q[..., :1], q[..., 1:]
+    wp, vp = p[..., :1], p[..., 1:]
+    scalar = np.sum(q * p, axis=-1, keepdims=True)
+    vector = (wp * v - w * vp) - np.cross(v, vp)
+    return np.concatenate((scalar, vector), axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vector of a unit quaternion, short way round.
+
+    (..., 4) wxyz -> (..., 3) rad. ``q`` and ``-q`` give the same result;
+    the identity gives exactly zero.
+    """
+    q = np.asarray(q, dtype=float)
+    sign = np.where(q[..., :1] < 0.0, -1.0, 1.0)  # hemisphere w >= 0
+    w = sign[..., 0] * q[..., 0]
+    v = sign * q[..., 1:]
+    n = np.linalg.norm(v, axis=-1)
+    small = n < _SMALL_ANGLE
+    safe_n = np.where(small, 1.0, n)
+    safe_w = np.where(w > 0.5, w, 1.0)  # w ≈ 1 wherever the series is used
+    scale = np.where(
+        small,
+        (2.0 / safe_w) * (1.0 - n**2 / (3.0 * safe_w**2)),
+        2.0 * np.arctan2(n, w) / safe_n,
+    )
+    return v * scale[..., None]
+
+
+def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
+    """Unit quaternion of a rotation vector. (..., 3) rad -> (..., 4) wxyz."""
+    rotvec = np.asarray(rotvec, dtype=float)
+    angle = np.linalg.norm(rotvec, axis=-1)
+    half = 0.5 * angle
+    small = angle < _SMALL_ANGLE
+    safe_angle = np.where(small, 1.0, angle)
+    # sin(θ/2)/θ → 1/2 − θ²/48 as θ → 0
+    sinc = np.where(small, 0.5 - angle**2 / 48.0, np.sin(half) / safe_angle)
+    return np.concatenate((np.cos(half)[..., None], rotvec * sinc[..., None]), axis=-1)
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle_rad: float | np.ndarray) -> np.ndarray:
+    """Unit quaternion rotating by ``angle_rad`` about ``axis`` (3,) -> (4,) wxyz."""
+    axis = np.asarray(axis, dtype=float)
+    norm = np.linalg.norm(axis, axis=-1, keepdims=True)
+    if np.any(norm == 0.0):
+        raise NudgebotError("quat_from_axis_angle: expected a non-zero rotation axis")
+    return rotvec_to_quat(axis / norm * np.asarray(angle_rad, dtype=float)[..., None])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion. (..., 4) wxyz -> (..., 3, 3)."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack(
+        (
+            np.stack((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)), -1),
+            np.stack((2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)), -1),
+            np.stack((2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)), -1),
+        ),
+        axis=-2,
+    )
+
+
+def quat_from_matrix(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternion (4,) wxyz, w >= 0, of one rotation matrix (3, 3)."""
+    m = np.asarray(rotation, dtype=float)
+    # Shepperd's method: pivot on the largest of trace and diagonal for accuracy.
+    trace = np.trace(m)
+    candidates = np.array([trace, m[0, 0], m[1, 1], m[2, 2]])
+    i = int(np.argmax(candidates))
+    if i == 0:
+        s = 2.0 * np.sqrt(1.0 + trace)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    elif i == 1:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = np.array([(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s])
+    elif i == 2:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = np.array([(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s])
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = np.array([(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s])
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0.0 else -q
+
+
+def normalize_quat(q: np.ndarray, what: str = "quaternion") -> np.ndarray:
+    """Validate and normalise quaternions (..., 4) wxyz.
+
+    Non-finite values, zero norm, or a norm further than 1e-3 from 1 are
+    rejected with :class:`NudgebotError`; smaller deviations are normalised.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (4,):
+        raise NudgebotError(f"{what}: expected shape (..., 4) wxyz, got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise NudgebotError(f"{what}: expected finite values, got {q.tolist()}")
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(np.abs(norm - 1.0) > _UNIT_TOLERANCE):
+        raise NudgebotError(f"{what}: expected a unit quaternion (norm 1 ± 1e-3), got norm {norm.ravel().tolist()}")
+    return q / norm
+
+
+def orientation_error(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
+    """Rotation vector of ``q ⊗ q*⁻¹``, world frame. (..., 4), (..., 4) -> (..., 3) rad.
+
+    ``q*`` is flipped to the hemisphere of ``q`` first, so the error is the
+    short way round and invariant to the sign of either quaternion.
+    """
+    q = np.asarray(q, dtype=float)
+    q_star = np.asarray(q_star, dtype=float)
+    dot = np.sum(q * q_star, axis=-1, keepdims=True)
+    q_star = np.where(dot < 0.0, -q_star, q_star)
+    return quat_to_rotvec(quat_multiply_conjugate(q, q_star))
+
+
+def pose_error(
+    position: np.ndarray, quat: np.ndarray, position_star: np.ndarray, quat_star: np.ndarray
+) -> np.ndarray:
+    """DESIGN.md's pose error ``d(x, x*)`` = [p − p*, rotvec(q ⊗ q*⁻¹)].
+
+    ``position``, ``position_star``: (..., 3) m world; ``quat``, ``quat_star``:
+    (..., 4) wxyz world. Returns (..., 6): metres, then radians.
+    """
+    position = np.asarray(position, dtype=float)
+    position_star = np.asarray(position_star, dtype=float)
+    dp = position - position_star
+    dr = orientation_error(quat, quat_star)
+    dp, dr = np.broadcast_arrays(dp, dr)
+    return np.concatenate((dp, dr), axis=-1)
+
+
+def integrate_quat(q: np.ndarray, omega_world: np.ndarray, dt_s: float) -> np.ndarray:
+    """Advance orientation (..., 4) wxyz by world angular velocity (..., 3) rad/s for dt_s."""
+    return quat_multiply(rotvec_to_quat(np.asarray(omega_world, dtype=float) * dt_s), q)
+
+
+def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Weighted average of unit quaternions (N, 4) wxyz with weights (N,) -> (4,).
+
+    Markley's method: the eigenvector of the largest eigenvalue of
+    ``Σ wᵢ qᵢ qᵢᵀ``, which is sign-invariant and exact for identical inputs.
+    """
+    quats = np.asarray(quats, dtype=float)
+    weights = np.asarray(weights, dtype=float)
+    scatter = (quats * weights[:, None]).T @ quats  # (4, 4)
+    _, vectors = np.linalg.eigh(scatter)
+    mean = vectors[:, -1]
+    return mean if mean[0] >= 0.0 else -mean
+
+
+def quat_angle(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
+    """Angle (rad) of the shortest rotation between orientations. (..., 4) -> (...)."""
+    dot = np.abs(np.sum(np.asarray(q) * np.asarray(q_star), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))

@@ -1,0 +1,1 @@
+"""The LLM planner: prompts, reply parsing, backends, history and correction memory."""

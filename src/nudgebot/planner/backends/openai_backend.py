@@ -1,0 +1,232 @@
+"""A planner backend for any OpenAI-compatible chat server.
+
+OpenAI itself, vLLM, Ollama and llama.cpp's servers all speak the chat
+completions API; they differ in how (and whether) they constrain the reply.
+``structured`` picks the way:
+
+- ``"json_schema"``: OpenAI's structured outputs, a strict JSON schema whose
+  ``action`` is an enum of the valid replies (OpenAI, vLLM, Ollama, llama.cpp's
+  C++ server);
+- ``"json_object"``: ``{"type": "json_object", "schema": ...}``, the form
+  llama-cpp-python's server turns into a grammar;
+- ``"none"``: plain text, parsed by the planner;
+- ``"auto"``: try those in that order, falling back when the server rejects
+  the request format (HTTP 400 / 422), and keep the first that worked.
+
+A JSON reply is turned back into the reply form ``reasoning\\n# Verb ; item &``.
+The API key is read from an environment variable and never appears in a
+message, in ``meta`` or in a log line written here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from typing import Any
+from urllib.parse import urlsplit, urlunsplit
+
+from nudgebot.errors import NudgebotError
+from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+
+STRUCTURED_MODES = ("auto", "json_schema", "json_object", "none")
+_AUTO_ORDER = ("json_schema", "json_object", "none")
+# Statuses by which servers say "I do not understand this response_format".
+_UNSUPPORTED_STATUSES = (400, 404, 415, 422, 501)
+_PLACEHOLDER_KEY = "not-needed"   # local servers ignore the key but the client wants one
+_DEFAULT_URL = "https://api.openai.com/v1"
+_JSON_HINT = ('\n\nAnswer with a JSON object {"reasoning": "<one or two sentences>", '
+              '"action": "<exactly one of the available actions, in the form # Verb ; item &>"}.')
+
+
+class OpenAIBackend(Backend):
+    """Chat completions through the official ``openai`` client.
+
+    Args:
+        model: model name the server knows (``gpt-4o``; for llama.cpp any string).
+        base_url: server root such as ``http://127.0.0.1:8080/v1``; None = OpenAI.
+        api_key_env: environment variable holding the key. When it is unset and
+            ``base_url`` is given, a placeholder key is sent (local servers need none).
+        timeout_s: per-request timeout in seconds.
+        max_retries: the client's own retries on connection errors and 429/5xx.
+        structured: one of ``STRUCTURED_MODES`` (see the module docstring).
+        temperature: sampling temperature; 0 for repeatable decisions.
+        max_tokens: reply length bound (small local models can ramble).
+    """
+
+    name = "openai"
+
+    def __init__(self, model: str = "gpt-4o", base_url: str | None = None,
+                 api_key_env: str = "OPENAI_API_KEY", timeout_s: float = 30.0,
+                 max_retries: int = 2, structured: str = "auto",
+                 temperature: float = 0.0, max_tokens: int = 400) -> None:
+        if structured not in STRUCTURED_MODES:
+            raise NudgebotError(f"structured must be one of {', '.join(STRUCTURED_MODES)}; "
+                                f"got {structured!r}")
+        if not model:
+            raise NudgebotError("model must be a non-empty model name, e.g. 'gpt-4o'")
+        if not timeout_s > 0:
+            raise NudgebotError(f"timeout_s must be > 0 seconds; got {timeout_s!r}")
+        if int(max_retries) != max_retries or max_retries < 0:
+            raise NudgebotError(f"max_retries must be an integer >= 0; got {max_retries!r}")
+        if int(max_tokens) != max_tokens or max_tokens < 1:
+            raise NudgebotError(f"max_tokens must be an integer >= 1; got {max_tokens!r}")
+        try:
+            import openai
+        except ImportError as error:
+            raise NudgebotError("the OpenAI backend needs the 'openai' package: "
+                                "pip install openai") from error
+        self._openai = openai
+        key = os.environ.get(api_key_env, "")
+        if not key:
+            if base_url is None:
+                raise NudgebotError(f"no API key: set {api_key_env} or pass --base-url "
+                                    "for a local OpenAI-compatible server")
+            key = _PLACEHOLDER_KEY
+        self._secret = key
+        self.model = model
+        self.base_url = base_url
+        self.url = _without_credentials(base_url or _DEFAULT_URL)   # safe to print
+        self.structured = structured
+        self.temperature = float(temperature)
+        self.max_tokens = int(max_tokens)
+        self._working_mode: str | None = None if structured == "auto" else structured
+        self._client = openai.OpenAI(base_url=base_url, api_key=key,
+                                     timeout=float(timeout_s), max_retries=int(max_retries))
+
+    # -- Backend -----------------------------------------------------------
+
+    def complete(self, request: PlannerRequest) -> BackendReply:
+        if self._client is None:
+            raise NudgebotError("this OpenAI backend is closed; create a new one")
+        start = time.perf_counter()
+        modes = (self._working_mode,) if self._working_mode else _AUTO_ORDER
+        if not request.choices:          # nothing to restrict the reply to
+            modes = ("none",)
+        tried: list[str] = []
+        for mode in modes:
+            try:
+                response = self._create(request, mode)
+            except self._openai.APIStatusError as error:
+                if (self.structured == "auto" and self._working_mode is None
+                        and error.status_code in _UNSUPPORTED_STATUSES and mode != "none"):
+                    tried.append(f"{mode}: HTTP {error.status_code}")
+                    continue
+                raise self._status_error(error) from None
+            except self._openai.APIConnectionError as error:   # includes timeouts
+                raise NudgebotError(f"cannot reach the planner server at {self.url}: "
+                                    f"{self._redact(_describe(error))}") from None
+            except self._openai.OpenAIError as error:
+                raise NudgebotError(f"the planner server at {self.url} failed: "
+                                    f"{self._redact(_describe(error))}") from None
+            if request.choices and self.structured == "auto":
+                self._working_mode = mode           # remember what the server accepts
+            return self._reply(response, mode, tried, time.perf_counter() - start)
+        raise NudgebotError(f"the planner server at {self.url} accepted no request format "
+                            f"({'; '.join(tried)})")
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    # -- helpers -----------------------------------------------------------
+
+    def _create(self, request: PlannerRequest, mode: str) -> Any:
+        system = request.system + (_JSON_HINT if mode != "none" else "")
+        kwargs: dict[str, Any] = {
+            "model": self.model,
+            "messages": [{"role": "system", "content": system}, *map(dict, request.messages)],
+            "temperature": self.temperature,
+        }
+        # OpenAI's newer models reject max_tokens; local servers only know max_tokens.
+        kwargs["max_tokens" if self.base_url else "max_completion_tokens"] = self.max_tokens
+        if mode == "json_schema":
+            kwargs["response_format"] = {"type": "json_schema", "json_schema": {
+                "name": "semantic_action", "strict": True,
+                "schema": _action_schema(request.choices, max_reasoning=None)}}
+        elif mode == "json_object":
+            kwargs["response_format"] = {"type": "json_object",
+                                         "schema": _action_schema(request.choices, 400)}
+        return self._client.chat.completions.create(**kwargs)
+
+    def _reply(self, response: Any, mode: str, tried: list[str], latency_s: float) -> BackendReply:
+        choice = response.choices[0] if response.choices else None
+        content = (choice.message.content if choice is not None else None) or ""
+        text, parsed = (_json_to_reply(content) if mode != "none" else (content, False))
+        usage = getattr(response, "usage", None)
+        meta: dict[str, Any] = {
+            "model": getattr(response, "model", None) or self.model,
+            "server": self.url,
+            "structured": mode,
+            "json_parsed": parsed,
+            "finish_reason": getattr(choice, "finish_reason", None),
+            "prompt_tokens": getattr(usage, "prompt_tokens", None),
+            "completion_tokens": getattr(usage, "completion_tokens", None),
+        }
+        if tried:
+            meta["fallbacks"] = tried
+        return BackendReply(text=text, latency_s=latency_s, meta=meta)
+
+    def _status_error(self, error: Any) -> NudgebotError:
+        status = error.status_code
+        if status in (401, 403):
+            return NudgebotError(f"the planner server at {self.url} rejected the API key "
+                                 f"(HTTP {status}); check the key's environment variable")
+        return NudgebotError(f"the planner server at {self.url} answered HTTP {status}: "
+                             f"{self._redact(_describe(error))}")
+
+    def _redact(self, text: str) -> str:
+        if self._secret and self._secret != _PLACEHOLDER_KEY:
+            text = text.replace(self._secret, "***")
+        return text
+
+    def __repr__(self) -> str:   # no key here either
+        return (f"OpenAIBackend(model={self.model!r}, url={self.url!r}, "
+                f"structured={self.structured!r})")
+
+
+def _action_schema(choices: tuple[str, ...], max_reasoning: int | None) -> dict[str, Any]:
+    """JSON schema of ``{"reasoning": str, "action": one of choices}``, reasoning first."""
+    reasoning: dict[str, Any] = {"type": "string"}
+    if max_reasoning is not None:     # honoured by grammar-based servers; bounds rambling
+        reasoning["maxLength"] = max_reasoning
+    return {"type": "object",
+            "properties": {"reasoning": reasoning,
+                           "action": {"type": "string", "enum": list(dict.fromkeys(choices))}},
+            "required": ["reasoning", "action"],
+            "additionalProperties": False}
+
+
+def _json_to_reply(content: str) -> tuple[str, bool]:
+    """``{"reasoning": r, "action": a}`` → ``"r\\na"``; anything else is returned as is."""
+    try:
+        data = json.loads(content)
+    except ValueError:
+        return content, False
+    if not isinstance(data, dict) or not isinstance(data.get("action"), str):
+        return content, False
+    reasoning = data.get("reasoning")
+    reasoning = " ".join(reasoning.split()) if isinstance(reasoning, str) else ""
+    action = data["action"].strip()
+    return (f"{reasoning}\n{action}" if reasoning else action), True
+
+
+def _describe(error: BaseException) -> str:
+    """The error and its cause in one line (the client wraps httpx errors)."""
+    parts = [str(error) or type(error).__name__]
+    cause = error.__cause__
+    if cause is not None and str(cause) and str(cause) not in parts[0]:
+        parts.append(str(cause))
+    return " ".join(" — ".join(parts).split())
+
+
+def _without_credentials(url: str) -> str:
+    """Drop ``user:password@`` from a URL so it can be shown."""
+    parts = urlsplit(url)
+    if parts.username is None and parts.password is None:
+        return url
+    host = parts.hostname or ""
+    if parts.port is not None:
+        host = f"{host}:{parts.port}"
+    return urlunsplit((parts.scheme, host, parts.path, parts.query, parts.fragment))

@@ -1,0 +1,219 @@
+"""Scene: objects, their categories and positions, and who holds what.
+
+Categories follow the paper's system prompt:
+
+- ``A`` items with a mount: the robot can pick them up (containers);
+- ``B`` environment places where a held item can be set down;
+- ``C`` food without a mount, manipulated only atop a category-A item.
+
+Positions are metres in the robot base frame (z up, the table top at z = 0).
+A :class:`Scene` is an immutable snapshot; the simulator owns the changing one.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+
+CATEGORIES = ("A", "B", "C")
+# A reachable band for the iiwa 14 (0.82 m reach from the shoulder at z = 0.36 m),
+# with room for the hover height above each object.
+WORKSPACE_MIN_RADIUS_M = 0.2
+WORKSPACE_MAX_RADIUS_M = 0.75
+WORKSPACE_Z_RANGE_M = (-0.2, 0.5)
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One perceived object. position: (3,) m, robot base frame."""
+
+    name: str
+    category: str
+    position: tuple[float, float, float]
+    heavy: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise NudgebotError(f"object name: expected a non-empty string, got {self.name!r}")
+        if any(ch in self.name for ch in "#;&'\""):
+            raise NudgebotError(f"object {self.name!r}: name must not contain any of # ; & ' \"")
+        if self.category not in CATEGORIES:
+            raise NudgebotError(f"object {self.name!r}: category expected one of A, B, C, got {self.category!r}")
+        position = tuple(self.position) if isinstance(self.position, (list, tuple, np.ndarray)) else None
+        if position is None or len(position) != 3 or not all(
+            isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in position
+        ):
+            raise NudgebotError(
+                f"object {self.name!r}: position expected [x, y, z] of 3 finite numbers (m), got {self.position!r}")
+        object.__setattr__(self, "position", tuple(float(v) for v in position))
+        if not isinstance(self.heavy, bool):
+            raise NudgebotError(f"object {self.name!r}: heavy expected true or false, got {self.heavy!r}")
+        check_reachable(self.position, f"object {self.name!r}: position")
+
+    @property
+    def position_array(self) -> np.ndarray:
+        """(3,) m, base frame."""
+        return np.array(self.position)
+
+
+def check_reachable(position, what: str) -> None:
+    """Raise if a point (3,) m lies outside the arm's reachable band."""
+    x, y, z = position
+    radius = math.hypot(x, y)
+    if not (WORKSPACE_MIN_RADIUS_M <= radius <= WORKSPACE_MAX_RADIUS_M) or not (
+        WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]
+    ):
+        raise NudgebotError(
+            f"{what} {list(position)} is outside the reachable workspace: expected horizontal distance "
+            f"{WORKSPACE_MIN_RADIUS_M}–{WORKSPACE_MAX_RADIUS_M} m from the base and z in "
+            f"{WORKSPACE_Z_RANGE_M[0]}–{WORKSPACE_Z_RANGE_M[1]} m")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Objects plus holdings. ``robot_holding`` / ``human_holding`` name objects or are None."""
+
+    objects: tuple[SceneObject, ...]
+    robot_holding: str | None = None
+    human_holding: str | None = None
+    _index: dict = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        objects = tuple(self.objects)
+        object.__setattr__(self, "objects", objects)
+        index: dict[str, SceneObject] = {}
+        for obj in objects:
+            if not isinstance(obj, SceneObject):
+                raise NudgebotError(f"scene objects: expected SceneObject, got {type(obj).__name__}")
+            if obj.name in index:
+                raise NudgebotError(f"scene objects: duplicate name {obj.name!r}")
+            index[obj.name] = obj
+        object.__setattr__(self, "_index", index)
+        for who in ("robot_holding", "human_holding"):
+            held = getattr(self, who)
+            if held is None:
+                continue
+            if held not in index:
+                raise NudgebotError(f"{who}: unknown object {held!r}; expected one of {sorted(index)}")
+            if index[held].category != "A":
+                raise NudgebotError(f"{who}: {held!r} is category {index[held].category}; only category-A items can be held")
+        if self.robot_holding is not None and self.robot_holding == self.human_holding:
+            raise NudgebotError(f"robot and human cannot both hold {self.robot_holding!r} (except in co-carry)")
+
+    def __getitem__(self, name: str) -> SceneObject:
+        try:
+            return self._index[name]
+        except KeyError:
+            raise NudgebotError(f"unknown object {name!r}; expected one of {sorted(self._index)}") from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._index
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(obj.name for obj in self.objects)
+
+    def of_category(self, category: str) -> tuple[SceneObject, ...]:
+        return tuple(obj for obj in self.objects if obj.category == category)
+
+    def with_holdings(self, robot: str | None | type(...) = ..., human: str | None | type(...) = ...) -> "Scene":
+        """Copy with new holdings (``...`` keeps the current value)."""
+        return replace(self,
+                       robot_holding=self.robot_holding if robot is ... else robot,
+                       human_holding=self.human_holding if human is ... else human)
+
+    def with_position(self, name: str, position) -> "Scene":
+        """Copy with one object moved to ``position`` (3,) m."""
+        moved = replace(self[name], position=tuple(float(v) for v in position))
+        return replace(self, objects=tuple(moved if o.name == name else o for o in self.objects))
+
+
+def kitchen() -> Scene:
+    """The paper's kitchen, laid out on a table in front of the iiwa (base at the origin)."""
+    return Scene(objects=(
+        SceneObject("gallon of water", "A", (0.42, -0.38, 0.0)),
+        SceneObject("cooking pot", "A", (0.62, 0.02, 0.0)),
+        SceneObject("cutting board", "A", (0.38, -0.12, 0.0)),
+        SceneObject("on the stove", "B", (0.36, 0.42, 0.0)),
+        SceneObject("in the sink", "B", (0.22, -0.58, 0.0)),
+        SceneObject("on the counter", "B", (0.66, -0.26, 0.0)),
+        SceneObject("lettuce", "C", (0.28, -0.30, 0.0)),
+        SceneObject("chicken breast", "C", (0.30, 0.10, 0.0)),
+        SceneObject("beans", "C", (0.26, 0.24, 0.0)),
+    ))
+
+
+BUILT_IN_SCENES = {"kitchen": kitchen}
+
+
+def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
+    """Build a scene from parsed TOML: ``scene = "kitchen"`` and/or ``[[objects]]``, ``[robot] holding``,
+    ``[human] holding``. Objects given explicitly replace built-in ones of the same name."""
+    if not isinstance(data, Mapping):
+        raise NudgebotError(f"{where}: expected a table, got {type(data).__name__}")
+    objects: dict[str, SceneObject] = {}
+    base = data.get("scene")
+    if base is not None:
+        if base not in BUILT_IN_SCENES:
+            raise NudgebotError(f"{where}: scene expected one of {sorted(BUILT_IN_SCENES)}, got {base!r}")
+        objects = {o.name: o for o in BUILT_IN_SCENES[base]().objects}
+    raw_objects = data.get("objects", [])
+    if not isinstance(raw_objects, list):
+        raise NudgebotError(f"{where}: objects expected an array of tables [[objects]], got {type(raw_objects).__name__}")
+    for i, raw in enumerate(raw_objects):
+        field_where = f"{where}: objects[{i}]"
+        if not isinstance(raw, Mapping):
+            raise NudgebotError(f"{field_where}: expected a table with name, category, position")
+        unknown = set(raw) - {"name", "category", "position", "heavy"}
+        if unknown:
+            raise NudgebotError(f"{field_where}: unknown field(s) {sorted(unknown)}; expected name, category, position, heavy")
+        for key in ("name", "category", "position"):
+            if key not in raw:
+                raise NudgebotError(f"{field_where}: missing field {key!r}")
+        try:
+            obj = SceneObject(raw["name"], raw["category"], raw["position"], raw.get("heavy", False))
+        except NudgebotError as error:
+            raise NudgebotError(f"{field_where}: {error}") from None
+        objects[obj.name] = obj
+    if not objects:
+        raise NudgebotError(f"{where}: expected scene = \"kitchen\" or at least one [[objects]] entry")
+    holdings = {}
+    for who in ("robot", "human"):
+        table = data.get(who, {})
+        if not isinstance(table, Mapping):
+            raise NudgebotError(f"{where}: [{who}] expected a table")
+        held = table.get("holding")
+        if held is not None and not isinstance(held, str):
+            raise NudgebotError(f"{where}: {who}.holding expected an object name, got {held!r}")
+        holdings[who] = held
+    try:
+        return Scene(tuple(objects.values()), holdings["robot"], holdings["human"])
+    except NudgebotError as error:
+        raise NudgebotError(f"{where}: {error}") from None
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file, turning every failure into a one-line NudgebotError."""
+    path = Path(path)
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except FileNotFoundError:
+        raise NudgebotError(f"{path}: file not found; expected a TOML scene or scenario file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise NudgebotError(f"{path}: invalid TOML: {error}") from None
+    except OSError as error:
+        raise NudgebotError(f"{path}: cannot read: {error.strerror}") from None
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load a scene from a TOML file (see docs/scenarios.md)."""
+    return scene_from_mapping(load_toml(path), where=str(path))

@@ -1,0 +1,1 @@
+"""MuJoCo simulation of the iiwa14 and its kitchen."""

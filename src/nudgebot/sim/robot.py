@@ -1,0 +1,452 @@
+"""The KUKA LBR iiwa 14 R820 in MuJoCo, behind :class:`nudgebot.robot.Robot`.
+
+Torque control at 1 kHz (``timestep`` 1 ms, ``<motor>`` actuators, gear 1).
+
+``send_wrench(w)`` commands, in N·m per joint (7,)::
+
+    τ = Jᵀ w  +  qfrc_bias  +  τ_null  +  τ_limit,   then clipped to the limits
+
+- ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes; J is
+  ``mj_jacSite`` at the current state.
+- ``qfrc_bias``: gravity + Coriolis/centrifugal compensation (exact, from the
+  model), so a zero wrench holds the arm where it is.
+- ``τ_null = n nᵀ (−K_p (q − q_home) − K_d q̇)``: a weak posture spring and
+  damper acting only in the arm's one-dimensional self-motion (elbow)
+  null space, so pushes and DS motions never leave the elbow drifting. ``n``
+  is the unit null vector of J (signed 6×6 minors; ``n nᵀ = I − J⁺J``), so
+  ``J⁺ᵀ τ_null = 0``: it exerts no wrench at the EE. It is refreshed every
+  ``null_space_period_steps`` (default 10 ms) and held in between — the
+  minors cost more than the rest of the loop, and the elbow is slow. It is
+  zero near kinematic singularities (manipulability below 1e-4).
+- ``τ_limit = K_lim (clip(q, lo + m, hi − m) − q)``: a spring pushing out of
+  the last ``limit_margin_rad`` before each joint limit (K_lim = half the
+  joint's torque limit per margin); MuJoCo's hard joint limits back it up.
+  Only computed while some joint is near its margin (checked with the
+  null-space refresh, with a band the arm cannot cross between two checks).
+
+``send_torques(τ)`` applies τ + τ_limit (no gravity compensation), clipped.
+
+Kinematics stay consistent with the state: stepping uses ``mj_step2`` then
+``mj_step1``, so after ``step()`` positions, Jacobians and ``qfrc_bias`` are
+those of the new ``qpos``. The commanded torque is held (zero-order hold)
+across the ``n`` steps of ``step(n)``.
+
+The human's force: ``apply_external_force(f, m)`` acts at the EE site point
+(through ``xfrc_applied`` on the last link with the moment shifted to its
+CoM, recomputed every physics step); it persists until changed or cleared.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+from nudgebot.robot import Applied, Robot, RobotState
+
+__all__ = [
+    "EE_SITE",
+    "HOME_Q",
+    "JOINT_NAMES",
+    "MujocoRobot",
+    "TORQUE_LIMITS_NM",
+    "iiwa14_spec",
+    "iiwa14_xml",
+    "load_model",
+]
+
+JOINT_NAMES = tuple(f"iiwa_joint{i}" for i in range(1, 8))
+ACTUATOR_NAMES = tuple(f"iiwa_motor{i}" for i in range(1, 8))
+EE_SITE = "ee"
+EE_BODY = "iiwa_link7"
+TORQUE_LIMITS_NM = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # (7,)
+
+# Home: EE at (0.5, 0.0, 0.35) m, flange z axis pointing straight down, elbow
+# up, all joints ≥ 17° inside their limits. Solved once by damped least
+# squares; tests/sim/test_robot.py checks the pose.
+HOME_Q = np.array([0.0, 0.4784134, 0.0, -1.7896341, 0.0, 0.8735452, 0.0])  # (7,) rad
+
+_ASSET = "assets/iiwa14.xml"
+_MIN_MANIPULABILITY = 1e-4  # below this J is treated as singular: no null-space term
+
+
+def iiwa14_xml() -> str:
+    """The shipped MJCF of the iiwa14 (with table plane) as a string."""
+    return importlib.resources.files("nudgebot.sim").joinpath(_ASSET).read_text(encoding="utf-8")
+
+
+def iiwa14_spec() -> mujoco.MjSpec:
+    """An editable ``MjSpec`` of the shipped model: add markers, then ``compile()``."""
+    return mujoco.MjSpec.from_string(iiwa14_xml())
+
+
+def load_model(path: str | os.PathLike[str] | None = None, *, xml: str | None = None) -> mujoco.MjModel:
+    """Compile a model: the shipped iiwa14 by default, else an MJCF file or string.
+
+    Raises NudgebotError for a missing file or an MJCF that does not compile.
+    """
+    if path is not None and xml is not None:
+        raise NudgebotError("load_model: give either a path or an xml string, not both")
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise NudgebotError(f"MJCF file not found: {str(p)!r} (expected an existing .xml file)")
+        source = p.read_text(encoding="utf-8")
+    else:
+        source = iiwa14_xml() if xml is None else xml
+    try:
+        return mujoco.MjModel.from_xml_string(source)
+    except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError
+        raise NudgebotError(f"MJCF does not compile: {exc}") from exc
+
+
+def _vector(x: object, n: int, name: str) -> np.ndarray:
+    """``x`` as a finite float64 (n,) array, else NudgebotError."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise NudgebotError(f"{name} must be a numeric array of shape ({n},)") from exc
+    if a.shape != (n,):
+        raise NudgebotError(f"{name} must have shape ({n},), got {a.shape}")
+    if not math.isfinite(float(np.dot(a, a))):  # one reduction catches NaN and ±inf
+        raise NudgebotError(f"{name} must be finite (no NaN/inf), got {a}")
+    return a
+
+
+class MujocoRobot(Robot):
+    """The simulated iiwa14. Call ``connect()`` (resets to ``home_q``) first.
+
+    ``model`` may be any compiled model that contains the iiwa14 joints,
+    motors and the ``ee`` site (e.g. a kitchen built on :func:`iiwa14_spec`);
+    the arm's 7 dofs and 7 motors must be contiguous.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel | None = None,
+        *,
+        home_q: np.ndarray = HOME_Q,
+        posture_stiffness: float = 10.0,  # N·m/rad, null space only
+        posture_damping: float = 2.0,  # N·m·s/rad, null space only
+        null_space_period_steps: int = 10,
+        limit_margin_rad: float = 0.15,
+    ) -> None:
+        m = load_model() if model is None else model
+        self._m = m
+        self._d = mujoco.MjData(m)
+        self._connected = False
+        self._qsl, self._dsl, self._asl = self._arm_slices(m)
+        self._site = self._id(mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
+        self._body = self._id(mujoco.mjtObj.mjOBJ_BODY, EE_BODY)
+
+        self._lo = m.jnt_range[self._joint_ids, 0].copy()  # (7,) rad
+        self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
+        self._home = _vector(home_q, 7, "home_q").copy()
+        self._check_in_range(self._home, "home_q")
+        if null_space_period_steps < 1:
+            raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
+        if not 0.0 < limit_margin_rad < 0.5:
+            raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {limit_margin_rad}")
+        self._kp = float(posture_stiffness)
+        self._kd = float(posture_damping)
+        self._ns_period = int(null_space_period_steps)
+        self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
+        self._tau_min = -self._tau_max
+        self._lo_soft = self._lo + limit_margin_rad  # (7,) rad
+        self._hi_soft = self._hi - limit_margin_rad
+        self._k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
+        # Near-limit band: ≥ 10 rad/s × the refresh period, so no joint can
+        # enter the margin unseen between two checks.
+        band = limit_margin_rad + 10.0 * self._ns_period * m.opt.timestep
+        self._lo_band, self._hi_band = self._lo + band, self._hi - band
+
+        d = self._d
+        # Views into MjData (stable for the data's lifetime).
+        self._qpos = d.qpos[self._qsl]  # (7,) rad
+        self._qvel = d.qvel[self._dsl]  # (7,) rad/s
+        self._bias = d.qfrc_bias[self._dsl]  # (7,) N·m
+        self._ctrl = d.ctrl[self._asl]  # (7,) N·m
+        self._ee_pos = d.site_xpos[self._site]  # (3,) world
+        self._ee_mat = d.site_xmat[self._site]  # (9,) world
+        self._com = d.xipos[self._body]  # (3,) world, last link CoM
+        self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
+        # Preallocated work arrays.
+        self._jac_full = np.zeros((6, m.nv))  # (6, nv) world [lin; ang]
+        self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:]
+        self._jac = self._jac_full[:, self._dsl]  # (6, 7) world, a view
+        self._jac_fresh = False
+        self._quat = np.zeros(4)  # (4,) wxyz world
+        self._twist = np.zeros(6)  # (6,) world
+        self._tau = np.zeros(7)  # (7,) N·m, before clipping
+        self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
+        self._zeros7 = np.zeros(7)
+        self._tau_null = np.zeros(7)  # (7,) N·m, held between refreshes
+        self._tau_lim = np.zeros(7)  # (7,) N·m
+        self._near_limit = False
+        self._aux_due = 0  # step count at which τ_null is refreshed next
+        self._steps = 0
+        idx = np.array([[j for j in range(7) if j != i] for i in range(7)])
+        self._minor_cols = idx  # (7, 6): columns kept for each minor
+        self._minor_sign = np.array([(-1.0) ** i for i in range(7)])  # (7,)
+        self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
+        self._ext_active = False
+
+    # -- properties ---------------------------------------------------------
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self._m
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self._d
+
+    @property
+    def home_q(self) -> np.ndarray:
+        """(7,) rad, a copy."""
+        return self._home.copy()
+
+    @property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower (7,), upper (7,)) rad, copies."""
+        return self._lo.copy(), self._hi.copy()
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """(7,) N·m, symmetric, a copy."""
+        return self._tau_max.copy()
+
+    @property
+    def timestep_s(self) -> float:
+        return float(self._m.opt.timestep)
+
+    # -- Robot interface ----------------------------------------------------
+
+    def connect(self) -> None:
+        """Reset the simulation to the home pose, at rest, time 0."""
+        self.reset()
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._ctrl[:] = 0.0
+        self.clear_external_force()
+        self._connected = False
+
+    def read(self) -> RobotState:
+        if not self._connected:
+            self._require_connected()
+        if not self._jac_fresh:
+            self._refresh_jacobian()
+        np.dot(self._jac, self._qvel, out=self._twist)
+        mujoco.mju_mat2Quat(self._quat, self._ee_mat)
+        return RobotState(
+            self._ee_pos.copy(),
+            self._quat.copy(),
+            self._twist.copy(),
+            self._jac.copy(),
+            self._qpos.copy(),
+            self._qvel.copy(),
+            float(self._d.time),
+        )
+
+    def send_wrench(self, wrench_world: np.ndarray) -> Applied:
+        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit, clipped (see module doc)."""
+        if not self._connected:
+            self._require_connected()
+        w = _vector(wrench_world, 6, "wrench_world (f N, m N·m)")
+        if not self._jac_fresh:
+            self._refresh_jacobian()
+        if self._steps >= self._aux_due:
+            self._refresh_aux(with_null_space=True)
+        tau = self._tau
+        np.dot(w, self._jac, out=tau)
+        tau += self._bias
+        tau += self._tau_null
+        extra = self._tau_null
+        if self._near_limit:
+            lim = self._limit_torque()
+            tau += lim
+            extra = extra + lim
+        return self._apply(tau, w, extra)
+
+    def send_torques(self, tau: np.ndarray) -> Applied:
+        """τ + τ_limit, clipped; no gravity compensation is added.
+
+        ``Applied.wrench`` is the EE wrench these torques exert beyond
+        gravity/Coriolis compensation, ``J⁺ᵀ (τ_applied − qfrc_bias − τ_limit)``.
+        """
+        self._require_connected()
+        t = _vector(tau, 7, "tau (N·m)")
+        self._refresh_jacobian()
+        if self._steps >= self._aux_due:
+            self._refresh_aux(with_null_space=False)
+        self._tau[:] = t
+        extra = self._limit_torque() if self._near_limit else self._zeros7
+        self._tau += extra
+        return self._apply(self._tau, None, extra)
+
+    # -- simulation ---------------------------------------------------------
+
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Time 0, at rest at ``q`` (default home), no command, no external force."""
+        mujoco.mj_resetData(self._m, self._d)
+        self._steps = 0
+        self._aux_due = 0
+        self._tau_null[:] = 0.0
+        self.clear_external_force()
+        self.set_joint_positions(self._home if q is None else q)
+
+    def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Teleport the arm to ``q`` (7,) rad with velocity ``qd`` (7,) rad/s (default 0)."""
+        q = _vector(q, 7, "q (rad)")
+        self._check_in_range(q, "q")
+        v = np.zeros(7) if qd is None else _vector(qd, 7, "qd (rad/s)")
+        self._qpos[:] = q
+        self._qvel[:] = v
+        mujoco.mj_forward(self._m, self._d)
+        self._jac_fresh = False
+        self._aux_due = self._steps  # posture/limit terms recomputed at the new q
+
+    def apply_external_force(self, force_world: np.ndarray, torque_world: np.ndarray | None = None) -> None:
+        """Set the human's force (3,) N and moment (3,) N·m, world, acting at the EE point.
+
+        Persists over later steps until changed or :meth:`clear_external_force`.
+        """
+        f = _vector(force_world, 3, "force_world (N)")
+        t = np.zeros(3) if torque_world is None else _vector(torque_world, 3, "torque_world (N·m)")
+        self._ext[:3] = f
+        self._ext[3:] = t
+        self._ext_active = bool(np.any(self._ext))
+        if not self._ext_active:
+            self._xfrc[:] = 0.0
+
+    def clear_external_force(self) -> None:
+        self._ext[:] = 0.0
+        self._ext_active = False
+        self._xfrc[:] = 0.0
+
+    @property
+    def external_wrench(self) -> np.ndarray:
+        """(6,) [f N, m N·m] world at the EE point currently applied by the human, a copy."""
+        return self._ext.copy()
+
+    def step(self, n: int = 1) -> None:
+        """Advance physics by n × timestep (1 ms), holding the last command."""
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise NudgebotError(f"step(n) needs an integer n ≥ 1, got {n!r}")
+        m, d = self._m, self._d
+        t_expected = d.time + n * m.opt.timestep
+        for _ in range(n):
+            if self._ext_active:
+                self._push_external()
+            mujoco.mj_step2(m, d)
+            mujoco.mj_step1(m, d)
+        self._steps += n
+        self._jac_fresh = False
+        if abs(d.time - t_expected) > 0.5 * m.opt.timestep:  # MuJoCo resets to time 0 on divergence
+            raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
+
+    # -- internals ----------------------------------------------------------
+
+    def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
+        """Clip ``tau`` (7,) into ctrl and report what was applied.
+
+        ``extra`` (7,) N·m is the part of ``tau`` that is neither Jᵀw nor
+        qfrc_bias (null-space and limit terms), removed when the applied
+        wrench has to be recovered from clipped torques.
+        """
+        ctrl = self._ctrl
+        np.minimum(tau, self._tau_max, out=ctrl)
+        np.maximum(ctrl, self._tau_min, out=ctrl)
+        diff = self._diff
+        np.subtract(tau, ctrl, out=diff)
+        clipped = float(np.dot(diff, diff)) != 0.0
+        if wrench is None or clipped:
+            # Least squares: the EE wrench the applied torques exert beyond
+            # compensation (τ_null lies in J's null space, so it drops out).
+            rhs = ctrl - self._bias
+            rhs -= extra
+            wrench = np.linalg.lstsq(self._jac.T, rhs, rcond=None)[0]
+        else:
+            wrench = wrench.copy()
+        return Applied(wrench, ctrl.copy(), clipped)
+
+    def _refresh_aux(self, *, with_null_space: bool) -> None:
+        """The 100 Hz part: near-limit check and (optionally) τ_null."""
+        self._aux_due = self._steps + self._ns_period
+        q = self._qpos
+        self._near_limit = bool(np.any(q < self._lo_band) or np.any(q > self._hi_band))
+        if with_null_space:
+            self._refresh_null_space()
+
+    def _limit_torque(self) -> np.ndarray:
+        """τ_limit (7,) N·m = K_lim (clip(q, lo_soft, hi_soft) − q)."""
+        lim = self._tau_lim
+        np.minimum(self._qpos, self._hi_soft, out=lim)
+        np.maximum(lim, self._lo_soft, out=lim)
+        lim -= self._qpos
+        lim *= self._k_lim
+        return lim
+
+    def _refresh_null_space(self) -> None:
+        self._refresh_jacobian()
+        # Signed 6×6 minors of J: a null vector of J whose norm is the
+        # manipulability sqrt(det(J Jᵀ)) (Cauchy–Binet).
+        minors = np.linalg.det(self._jac[:, self._minor_cols].transpose(1, 0, 2))  # (7,)
+        nvec = minors * self._minor_sign
+        w = math.sqrt(float(np.dot(nvec, nvec)))
+        if w < _MIN_MANIPULABILITY:
+            self._tau_null[:] = 0.0
+            return
+        nvec /= w
+        tau0 = -self._kp * (self._qpos - self._home) - self._kd * self._qvel  # (7,)
+        np.multiply(nvec, float(np.dot(nvec, tau0)), out=self._tau_null)
+
+    def _refresh_jacobian(self) -> None:
+        if not self._jac_fresh:
+            mujoco.mj_jacSite(self._m, self._d, self._jacp, self._jacr, self._site)
+            self._jac_fresh = True
+
+    def _push_external(self) -> None:
+        """xfrc_applied on the last link: the EE-point force, moment shifted to the CoM."""
+        fx, fy, fz, tx, ty, tz = self._ext.tolist()
+        px, py, pz = self._ee_pos.tolist()
+        cx, cy, cz = self._com.tolist()
+        rx, ry, rz = px - cx, py - cy, pz - cz
+        self._xfrc[:] = (fx, fy, fz, tx + ry * fz - rz * fy, ty + rz * fx - rx * fz, tz + rx * fy - ry * fx)
+
+    def _require_connected(self) -> None:
+        if not self._connected:
+            raise NudgebotError("MujocoRobot is not connected: call connect() first")
+
+    def _check_in_range(self, q: np.ndarray, name: str) -> None:
+        bad = (q < self._lo) | (q > self._hi)
+        if np.any(bad):
+            raise NudgebotError(
+                f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
+                f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
+            )
+
+    def _id(self, obj: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(self._m, obj, name)
+        if i < 0:
+            raise NudgebotError(f"model has no {obj.name[6:].lower()} named {name!r} (expected the iiwa14 MJCF)")
+        return i
+
+    def _arm_slices(self, m: mujoco.MjModel) -> tuple[slice, slice, slice]:
+        """Contiguous qpos, dof and actuator slices of the 7 arm joints."""
+        self._m = m
+        jids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
+        aids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES])
+        self._joint_ids = jids
+        qadr, dadr = m.jnt_qposadr[jids], m.jnt_dofadr[jids]
+        for what, adr in (("qpos", qadr), ("dof", dadr), ("actuator", aids)):
+            if not np.array_equal(adr, np.arange(adr[0], adr[0] + 7)):
+                raise NudgebotError(f"the iiwa14 {what} indices must be contiguous, got {adr.tolist()}")
+        return (slice(int(qadr[0]), int(qadr[0]) + 7), slice(int(dadr[0]), int(dadr[0]) + 7),
+                slice(int(aids[0]), int(aids[0]) + 7))

@@ -1,0 +1,195 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
+from nudgebot.belief import BeliefConfig, BeliefFilter
+from nudgebot.ds import DSAction
+from nudgebot.errors import NudgebotError
+from nudgebot.geometry import integrate_quat
+from nudgebot.scene import kitchen
+
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+
+
+def make_filter(particles=500, seed=0, holding="cooking pot", **config):
+    dictionary = ActionDictionary(kitchen().with_holdings(robot=holding))
+    belief = BeliefFilter(BeliefConfig(particles=particles, **config), np.random.default_rng(seed))
+    belief.set_candidates(dictionary.arrays)
+    return belief, dictionary
+
+
+def test_weights_sum_to_one_and_estimate_is_finite():
+    belief, dictionary = make_filter()
+    belief.reset_to(dictionary.to_ds(SemanticAction(Verb.PLACE, "on the counter")))
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        est = belief.update(rng.uniform(0.2, 0.6, 3), DOWN, rng.normal(0, 0.2, 6), float(rng.uniform()))
+        assert belief.weights.sum() == pytest.approx(1.0)
+        assert est.mass.sum() == pytest.approx(1.0)
+        assert 1.0 <= est.ess <= belief.config.particles + 1e-9
+        assert np.all(np.isfinite(belief.particles))
+
+
+finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
+huge = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(huge, min_size=6, max_size=6), st.lists(huge, min_size=3, max_size=3), st.floats(0, 1))
+def test_no_nan_under_adversarial_observations(twist, position, confidence):
+    belief, dictionary = make_filter(particles=200)
+    belief.reset_to(dictionary.ds[0])
+    before = belief.particles.copy()
+    if max(map(abs, position)) > 1e3 or max(map(abs, twist)) > 1e3:
+        with pytest.raises(NudgebotError, match="within"):
+            belief.update(np.array(position), DOWN, np.array(twist), confidence)
+        np.testing.assert_array_equal(belief.particles, before)
+        return
+    est = belief.update(np.array(position), DOWN, np.array(twist), confidence)
+    assert np.all(np.isfinite(belief.weights)) and belief.weights.sum() == pytest.approx(1.0)
+    assert np.all(np.isfinite(est.mass)) and np.all(np.isfinite(est.action.position))
+    assert np.all(np.isfinite(belief.particles))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6), st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3))
+def test_extreme_but_plausible_observations_give_finite_weights(twist, position):
+    belief, dictionary = make_filter(particles=200)
+    belief.reset_to(dictionary.ds[0])
+    est = belief.update(np.array(position), DOWN, np.array(twist), 0.0)
+    assert np.all(np.isfinite(belief.weights)) and belief.weights.sum() == pytest.approx(1.0)
+    assert np.all(np.isfinite(est.action.position)) and np.all(np.isfinite(belief.particles))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(finite_or_not, min_size=6, max_size=6))
+def test_non_finite_observation_rejected_and_state_untouched(twist):
+    if np.all(np.isfinite(twist)):
+        return
+    belief, dictionary = make_filter(particles=100)
+    belief.reset_to(dictionary.ds[0])
+    before = belief.particles.copy()
+    with pytest.raises(NudgebotError, match="finite"):
+        belief.update(np.array([0.4, 0.0, 0.3]), DOWN, np.array(twist), 0.5)
+    np.testing.assert_array_equal(belief.particles, before)
+
+
+def test_bad_pose_rejected_and_state_untouched():
+    belief, dictionary = make_filter(particles=100)
+    belief.reset_to(dictionary.ds[0])
+    before = belief.particles.copy()
+    for position, quat in (([np.nan, 0, 0], DOWN), ([0.4, 0, 0.3], [0, 3.0, 0, 0]), ([0.4, 0, 0.3], [0, 0, 0, 0])):
+        with pytest.raises(NudgebotError):
+            belief.update(np.array(position), np.array(quat), np.zeros(6), 0.5)
+    with pytest.raises(NudgebotError, match="confidence"):
+        belief.update(np.array([0.4, 0, 0.3]), DOWN, np.zeros(6), 1.5)
+    np.testing.assert_array_equal(belief.particles, before)
+
+
+def simulate_toward(belief, target: DSAction, start, steps=150, confidence=0.3, dt=0.01):
+    """Feed the filter the twists the target DS generates along its own trajectory."""
+    p, q = np.array(start, dtype=float), DOWN.copy()
+    est = None
+    for _ in range(steps):
+        twist = target.velocity(p, q)
+        est = belief.update(p, q, twist, confidence)
+        p = p + dt * twist[:3]
+        q = integrate_quat(q, twist[3:], dt)
+    return est
+
+
+def test_converges_to_the_attractor_that_generated_the_observations():
+    belief, dictionary = make_filter(particles=1000)
+    planned = SemanticAction(Verb.PLACE, "on the counter")
+    intended = SemanticAction(Verb.PLACE, "on the stove")
+    belief.reset_to(dictionary.to_ds(planned))
+    est = simulate_toward(belief, dictionary.to_ds(intended), start=[0.55, -0.1, 0.25])
+    mass = dictionary.mass_per_object(est.mass)
+    assert max(mass, key=mass.get) == "on the stove"
+    assert mass["on the stove"] > 0.5
+    assert dictionary.correction_target(est.action.position, est.action.orientation, planned) == intended
+    assert np.linalg.norm(est.action.position - dictionary.to_ds(intended).position) < 0.05
+
+
+def test_replenishment_fraction_equals_one_minus_confidence():
+    belief, dictionary = make_filter(particles=1000)
+    for c in (0.0, 0.1, 0.25, 0.5, 0.9, 1.0):
+        belief.reset_to(dictionary.ds[0])
+        est = belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), c)
+        assert est.replenished == round((1 - c) * 1000)
+        assert est.resample_rate == pytest.approx(1 - c)
+    # at c = 0 every particle is a fresh uniform draw over the candidates
+    belief.reset_to(dictionary.ds[0])
+    belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), 0.0)
+    drawn = {tuple(np.round(p, 9)) for p in belief.position}
+    assert drawn <= {tuple(np.round(p, 9)) for p in dictionary.arrays.position}
+    assert len(drawn) > 0.8 * len(set(map(tuple, dictionary.arrays.position)))
+
+
+def test_all_particles_far_from_observation_recovers_through_replenishment():
+    belief, dictionary = make_filter(particles=500)
+    far = DSAction.from_scalar_gains([5.0, 5.0, 5.0], DOWN)  # nowhere near any candidate
+    belief.reset_to(far)
+    intended = dictionary.to_ds(SemanticAction(Verb.PLACE, "on the stove"))
+    est = simulate_toward(belief, intended, start=[0.55, -0.1, 0.25], steps=100, confidence=0.2)
+    assert np.all(np.isfinite(belief.particles))
+    assert dictionary.mass_per_object(est.mass)["on the stove"] > 0.5
+
+
+def test_reset_to_replaces_every_particle():
+    belief, dictionary = make_filter(particles=300)
+    belief.update(np.array([0.5, 0, 0.3]), DOWN, np.ones(6), 0.0)
+    action = dictionary.ds[3]
+    belief.reset_to(action)
+    np.testing.assert_array_equal(belief.position, np.tile(action.position, (300, 1)))
+    np.testing.assert_array_equal(belief.orientation, np.tile(action.orientation, (300, 1)))
+    assert belief.effective_sample_size() == pytest.approx(300)
+
+
+def test_full_confidence_keeps_the_planned_action():
+    belief, dictionary = make_filter(particles=500)
+    planned = dictionary.to_ds(SemanticAction(Verb.PLACE, "on the counter"))
+    belief.reset_to(planned)
+    est = simulate_toward(belief, planned, start=[0.5, 0.1, 0.3], steps=100, confidence=1.0)
+    assert est.replenished == 0
+    assert np.linalg.norm(est.action.position - planned.position) < 0.02
+    assert dictionary.mass_per_object(est.mass)["on the counter"] > 0.95
+
+
+def test_hand_intent_filter_with_position_only_observations():
+    scene = kitchen()
+    names = [o.name for o in scene.objects]
+    targets = np.array([o.position for o in scene.objects])
+    candidates = DSActionSet(targets, np.tile([1.0, 0, 0, 0], (len(names), 1)), np.full(len(names), -0.5),
+                             np.full(len(names), -0.75))
+    belief = BeliefFilter(BeliefConfig(particles=500, observe_rotation=False), np.random.default_rng(3))
+    belief.set_candidates(candidates)
+    hand = np.array([0.0, 0.3, 0.3])
+    beans = targets[names.index("beans")]
+    for _ in range(60):
+        velocity = 0.8 * (beans - hand)  # a hand reaching for the beans, not a DS of the filter's gains
+        est = belief.update(hand, None, velocity, 0.7)
+        hand = hand + 0.01 * velocity
+    assert names[int(np.argmax(est.mass))] == "beans"
+    assert est.mass[names.index("beans")] > 0.5
+
+
+def test_requires_candidates_and_an_explicit_generator():
+    belief = BeliefFilter(BeliefConfig(particles=10), np.random.default_rng(0))
+    with pytest.raises(NudgebotError, match="set_candidates"):
+        belief.update(np.zeros(3), DOWN, np.zeros(6), 1.0)
+    with pytest.raises(NudgebotError, match="Generator"):
+        BeliefFilter(BeliefConfig(), np.random.RandomState(0))
+    with pytest.raises(NudgebotError, match="particles"):
+        BeliefConfig(particles=1)
+
+
+def test_same_seed_same_result():
+    results = []
+    for _ in range(2):
+        belief, dictionary = make_filter(particles=200, seed=7)
+        belief.reset_to(dictionary.ds[0])
+        results.append(simulate_toward(belief, dictionary.ds[2], start=[0.5, 0, 0.3], steps=20).action.position)
+    np.testing.assert_array_equal(results[0], results[1])

@@ -1,0 +1,111 @@
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nudgebot.control import (Confidence, ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, damping_gains,
+                              impedance_wrench, wrench_to_joint_torques)
+from nudgebot.errors import NudgebotError
+
+DT = 0.001
+FULL = Confidence(1.0, 1.0, 1.0)
+
+
+def test_zero_wrench_at_zero_tracking_error():
+    twist = np.array([0.1, -0.2, 0.05, 0.3, 0.0, -0.1])
+    cmd = impedance_wrench(twist, twist, FULL, ImpedanceConfig())
+    np.testing.assert_array_equal(cmd.wrench, np.zeros(6))
+    assert not cmd.saturated
+
+
+def test_wrench_opposes_tracking_error_with_high_gains_at_full_confidence():
+    cmd = impedance_wrench(np.array([0.1, 0, 0, 0, 0, 0.2]), np.zeros(6), FULL, ImpedanceConfig())
+    np.testing.assert_allclose(cmd.wrench, [-8.5, 0, 0, 0, 0, -2.6])
+    np.testing.assert_allclose(cmd.gains, [85, 85, 85, 13, 13, 13])
+
+
+def test_zero_confidence_means_fully_compliant():
+    cmd = impedance_wrench(np.ones(6), np.zeros(6), Confidence(0.0, 0.0, 0.0), ImpedanceConfig())
+    np.testing.assert_array_equal(cmd.wrench, np.zeros(6))
+
+
+@given(st.lists(st.floats(-100, 100), min_size=6, max_size=6), st.floats(0, 1), st.floats(0, 1))
+def test_saturation_respected(error, c_trans, c_rot):
+    config = ImpedanceConfig(max_force_n=20.0, max_torque_nm=3.0)
+    cmd = impedance_wrench(np.array(error), np.zeros(6), Confidence(min(c_trans, c_rot), c_trans, c_rot), config)
+    assert np.linalg.norm(cmd.wrench[:3]) <= 20.0 + 1e-9
+    assert np.linalg.norm(cmd.wrench[3:]) <= 3.0 + 1e-9
+    raw = -cmd.gains * np.array(error)
+    if np.linalg.norm(raw[:3]) > 20.0 + 1e-9 or np.linalg.norm(raw[3:]) > 3.0 + 1e-9:
+        assert cmd.saturated
+    # saturation scales, it never turns the wrench
+    for block in (slice(0, 3), slice(3, 6)):
+        if np.linalg.norm(raw[block]) > 0:
+            assert np.dot(raw[block], cmd.wrench[block]) >= 0
+
+
+def test_gains_monotone_in_confidence():
+    config = ImpedanceConfig()
+    cs = np.linspace(0, 1, 21)
+    d = np.array([damping_gains(c, c, config) for c in cs])
+    effective = np.array([impedance_wrench(-np.ones(6), np.zeros(6), Confidence(c, c, c), config).gains for c in cs])
+    assert np.all(np.diff(d, axis=0) > 0)
+    assert np.all(np.diff(effective, axis=0) > 0)
+    np.testing.assert_allclose(d[0], [1, 1, 1, 1, 1, 1])
+    np.testing.assert_allclose(d[-1], [85, 85, 85, 13, 13, 13])
+
+
+def test_jacobian_transpose_mapping():
+    rng = np.random.default_rng(0)
+    jac = rng.standard_normal((6, 7))
+    wrench = rng.standard_normal(6)
+    tau = wrench_to_joint_torques(jac, wrench)
+    # virtual work: τ·q̇ = wrench·(J q̇) for any q̇
+    qd = rng.standard_normal(7)
+    assert np.dot(tau, qd) == pytest.approx(np.dot(wrench, jac @ qd))
+
+
+def test_confidence_drops_under_sustained_error():
+    config = ConfidenceConfig()
+    monitor = ConfidenceMonitor(config, DT)
+    error = np.array([2 * config.error_ref_trans_m_s, 0, 0, 0, 0, 0])
+    history = [monitor.update(error).value for _ in range(int(config.window_s / DT))]
+    assert history[0] == 1.0 or history[0] < 1.0
+    assert history[-1] == 0.0
+    assert all(b <= a for a, b in zip(history, history[1:]))  # monotone fall
+
+
+def test_confidence_recovers_no_faster_than_the_ascent_rate():
+    config = ConfidenceConfig()
+    monitor = ConfidenceMonitor(config, DT)
+    for _ in range(1000):
+        monitor.update(np.array([1.0, 0, 0, 1.0, 0, 0]))
+    assert monitor.confidence.value == 0.0
+    trans, rot = [], []
+    for _ in range(3000):
+        c = monitor.update(np.zeros(6))
+        trans.append(c.trans)
+        rot.append(c.rot)
+    assert np.max(np.diff(trans)) <= config.ascent_rate_trans_per_s * DT + 1e-12
+    assert np.max(np.diff(rot)) <= config.ascent_rate_rot_per_s * DT + 1e-12
+    # one second after the window clears, c_p has risen by at most 0.41
+    one_s = int(1.0 / DT) + int(config.window_s / DT)
+    assert trans[one_s] <= config.ascent_rate_trans_per_s * (one_s + 1) * DT + 1e-9
+    assert trans[-1] == pytest.approx(1.0)  # it does recover
+    assert min(trans[-1], rot[-1]) == monitor.confidence.value
+
+
+def test_rotation_error_lowers_only_rotational_confidence():
+    monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
+    for _ in range(500):
+        c = monitor.update(np.array([0, 0, 0, 5.0, 0, 0]))
+    assert c.trans == 1.0 and c.rot == 0.0 and c.value == 0.0
+
+
+def test_config_validation():
+    with pytest.raises(NudgebotError, match="window_s"):
+        ConfidenceConfig(window_s=0)
+    with pytest.raises(NudgebotError, match="low <= high"):
+        ImpedanceConfig(damping_trans_low=100.0)
+    with pytest.raises(NudgebotError):
+        ConfidenceMonitor(ConfidenceConfig(), DT).update(np.array([np.nan, 0, 0, 0, 0, 0]))

@@ -1,0 +1,126 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nudgebot.errors import NudgebotError
+from nudgebot.geometry import (average_quat, integrate_quat, normalize_quat, orientation_error, pose_error,
+                               quat_conjugate, quat_from_matrix, quat_multiply, quat_to_matrix,
+                               quat_to_rotvec, rotvec_to_quat)
+
+finite = st.floats(-1.0, 1.0, allow_nan=False)
+quat_strategy = st.tuples(finite, finite, finite, finite).filter(lambda v: np.linalg.norm(v) > 0.1).map(
+    lambda v: np.array(v) / np.linalg.norm(v))
+rotvec_strategy = st.tuples(*(st.floats(-1.8, 1.8) for _ in range(3))).map(np.array)  # norm < π
+
+
+def random_quats(rng, n):
+    q = rng.standard_normal((n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def test_pose_error_is_exactly_zero_at_equal_poses():
+    rng = np.random.default_rng(0)
+    q = random_quats(rng, 100)
+    p = rng.standard_normal((100, 3))
+    err = pose_error(p, q, p, q)
+    assert err.shape == (100, 6)
+    assert np.all(err == 0.0)
+    assert np.all(pose_error(p, q, p, -q) == 0.0)
+
+
+@given(quat_strategy, quat_strategy)
+def test_orientation_error_zero_iff_same_rotation(q, q_star):
+    err = orientation_error(q, q_star)
+    same = abs(abs(np.dot(q, q_star)) - 1.0) < 1e-12
+    assert np.all(np.isfinite(err))
+    if same:
+        assert np.linalg.norm(err) < 1e-5
+    else:
+        assert np.linalg.norm(err) > 0.0
+
+
+@given(quat_strategy, quat_strategy)
+def test_orientation_error_sign_and_hemisphere_invariant(q, q_star):
+    base = orientation_error(q, q_star)
+    for a, b in ((-q, q_star), (q, -q_star), (-q, -q_star)):
+        np.testing.assert_allclose(orientation_error(a, b), base, atol=1e-9)
+    assert np.linalg.norm(base) <= np.pi + 1e-9  # always the short way round
+
+
+@given(rotvec_strategy)
+def test_rotvec_round_trip(rv):
+    np.testing.assert_allclose(quat_to_rotvec(rotvec_to_quat(rv)), rv, atol=1e-9)
+
+
+def test_small_angles_have_no_nan_and_are_accurate():
+    for angle in (0.0, 1e-12, 1e-9, 1e-7, 1e-5):
+        rv = np.array([angle, -angle / 2, angle / 3])
+        q = rotvec_to_quat(rv)
+        assert np.all(np.isfinite(q))
+        np.testing.assert_allclose(quat_to_rotvec(q), rv, atol=1e-15, rtol=1e-9)
+
+
+def test_orientation_error_matches_finite_differences_of_the_rotation():
+    """d/dt rotvec(q(t) ⊗ q*⁻¹) at q = q* equals the world angular velocity ω."""
+    rng = np.random.default_rng(1)
+    for q_star in random_quats(rng, 20):
+        omega = rng.standard_normal(3)
+        h = 1e-6
+        forward = orientation_error(integrate_quat(q_star, omega, h), q_star)
+        backward = orientation_error(integrate_quat(q_star, omega, -h), q_star)
+        np.testing.assert_allclose((forward - backward) / (2 * h), omega, rtol=1e-6, atol=1e-8)
+
+
+def test_orientation_error_is_the_world_frame_rotation_from_target():
+    rng = np.random.default_rng(2)
+    q_star = random_quats(rng, 10)
+    rv = rng.uniform(-1, 1, size=(10, 3))
+    q = quat_multiply(rotvec_to_quat(rv), q_star)  # rotate q* by rv in the world frame
+    np.testing.assert_allclose(orientation_error(q, q_star), rv, atol=1e-12)
+
+
+def test_batched_matches_single():
+    rng = np.random.default_rng(3)
+    q, qs = random_quats(rng, 7), random_quats(rng, 7)
+    p, ps = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
+    batch = pose_error(p, q, ps, qs)
+    for i in range(7):
+        np.testing.assert_allclose(batch[i], pose_error(p[i], q[i], ps[i], qs[i]))
+
+
+def test_matrix_round_trip_and_conjugate():
+    rng = np.random.default_rng(4)
+    for q in random_quats(rng, 50):
+        q = q if q[0] >= 0 else -q
+        np.testing.assert_allclose(quat_from_matrix(quat_to_matrix(q)), q, atol=1e-12)
+        np.testing.assert_allclose(quat_multiply(q, quat_conjugate(q)), [1, 0, 0, 0], atol=1e-12)
+
+
+def test_average_quat_is_sign_invariant_and_exact_for_identical_inputs():
+    rng = np.random.default_rng(5)
+    q = random_quats(rng, 1)[0]
+    stack = np.array([q, -q, q, -q])
+    mean = average_quat(stack, np.full(4, 0.25))
+    assert abs(abs(np.dot(mean, q)) - 1.0) < 1e-12
+    # two rotations about the same axis: the mean is halfway
+    a, b = rotvec_to_quat(np.array([0, 0, 0.2])), rotvec_to_quat(np.array([0, 0, 0.6]))
+    np.testing.assert_allclose(quat_to_rotvec(average_quat(np.array([a, -b]), np.array([0.5, 0.5]))),
+                               [0, 0, 0.4], atol=1e-3)
+
+
+def test_normalize_quat_normalises_small_deviation_and_rejects_bad_input():
+    np.testing.assert_allclose(np.linalg.norm(normalize_quat(np.array([1.0005, 0, 0, 0]))), 1.0)
+    for bad in ([0, 0, 0, 0], [2, 0, 0, 0], [np.nan, 0, 0, 1], [np.inf, 0, 0, 0], [1, 0, 0]):
+        with pytest.raises(NudgebotError):
+            normalize_quat(np.array(bad, dtype=float))
+
+
+@settings(max_examples=200)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=4, max_size=4))
+def test_pose_error_never_nan_for_unit_inputs(values):
+    q = np.array(values, dtype=float)
+    if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-3 or np.linalg.norm(q) > 1e150:
+        return
+    q = q / np.linalg.norm(q)
+    assert np.all(np.isfinite(pose_error(np.zeros(3), q, np.ones(3), np.array([1.0, 0, 0, 0]))))
