@@ -4,7 +4,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nudgebot.control import (Confidence, ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, damping_gains,
-                              impedance_wrench, wrench_to_joint_torques)
+                              impedance_wrench, segment_error, wrench_to_joint_torques)
 from nudgebot.errors import NudgebotError
 
 DT = 0.001
@@ -68,9 +68,10 @@ def test_jacobian_transpose_mapping():
 def test_confidence_drops_under_sustained_error():
     config = ConfidenceConfig()
     monitor = ConfidenceMonitor(config, DT)
-    error = np.array([2 * config.error_ref_trans_m_s, 0, 0, 0, 0, 0])
-    history = [monitor.update(error).value for _ in range(int(config.window_s / DT))]
-    assert history[0] == 1.0 or history[0] < 1.0
+    sideways = np.array([0, 2 * config.error_ref_trans_m_s, 0, 0, 0, 0])
+    desired = np.array([0.1, 0, 0, 0, 0, 0])
+    history = [monitor.update(sideways, desired).value for _ in range(int(config.window_s / DT))]
+    assert history[0] > 0.9  # the window starts empty: one sample does not drop c at once
     assert history[-1] == 0.0
     assert all(b <= a for a, b in zip(history, history[1:]))  # monotone fall
 
@@ -79,11 +80,11 @@ def test_confidence_recovers_no_faster_than_the_ascent_rate():
     config = ConfidenceConfig()
     monitor = ConfidenceMonitor(config, DT)
     for _ in range(1000):
-        monitor.update(np.array([1.0, 0, 0, 1.0, 0, 0]))
+        monitor.update(np.array([1.0, 0, 0, 1.0, 0, 0]), np.zeros(6))
     assert monitor.confidence.value == 0.0
     trans, rot = [], []
     for _ in range(3000):
-        c = monitor.update(np.zeros(6))
+        c = monitor.update(np.zeros(6), np.zeros(6))
         trans.append(c.trans)
         rot.append(c.rot)
     assert np.max(np.diff(trans)) <= config.ascent_rate_trans_per_s * DT + 1e-12
@@ -98,8 +99,30 @@ def test_confidence_recovers_no_faster_than_the_ascent_rate():
 def test_rotation_error_lowers_only_rotational_confidence():
     monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
     for _ in range(500):
-        c = monitor.update(np.array([0, 0, 0, 5.0, 0, 0]))
+        c = monitor.update(np.array([0, 0, 0, 5.0, 0, 0]), np.zeros(6))
     assert c.trans == 1.0 and c.rot == 0.0 and c.value == 0.0
+
+
+@pytest.mark.parametrize("velocity, error", [
+    ([0.0, 0, 0], 0.0),        # still, while asked to move: lagging, not corrected
+    ([0.05, 0, 0], 0.0),       # slower than asked, same way
+    ([0.1, 0, 0], 0.0),        # exactly as asked
+    ([0.3, 0, 0], 0.2),        # faster than asked
+    ([-0.1, 0, 0], 0.1),       # backwards
+    ([0.05, 0.2, 0], 0.2),     # sideways
+])
+def test_tracking_error_is_the_distance_to_the_segment_from_rest_to_desired(velocity, error):
+    assert segment_error(np.array(velocity), np.array([0.1, 0, 0])) == pytest.approx(error)
+
+
+def test_a_robot_left_still_after_a_push_regains_confidence():
+    monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
+    for _ in range(500):
+        monitor.update(np.array([0, 0.5, 0, 0, 0, 0]), np.array([0.2, 0, 0, 0, 0, 0]))
+    assert monitor.confidence.value == 0.0
+    for _ in range(3000):  # standing still while the DS asks for 0.2 m/s
+        c = monitor.update(np.zeros(6), np.array([0.2, 0, 0, 0, 0, 0]))
+    assert c.value > 0.9
 
 
 def test_config_validation():
@@ -108,4 +131,4 @@ def test_config_validation():
     with pytest.raises(NudgebotError, match="low <= high"):
         ImpedanceConfig(damping_trans_low=100.0)
     with pytest.raises(NudgebotError):
-        ConfidenceMonitor(ConfidenceConfig(), DT).update(np.array([np.nan, 0, 0, 0, 0, 0]))
+        ConfidenceMonitor(ConfidenceConfig(), DT).update(np.array([np.nan, 0, 0, 0, 0, 0]), np.zeros(6))

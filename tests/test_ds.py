@@ -61,3 +61,13 @@ def test_validation():
         action.position[0] = 1.0  # frozen arrays
     with pytest.raises(NudgebotError):
         action.velocity([0, 0, np.inf], [1, 0, 0, 0])
+
+
+def test_unchecked_velocity_matches_the_validated_one():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        action = DSAction(rng.standard_normal(3), random_quat(rng), rng.uniform(-1, -0.1, 6))
+        p, q = rng.standard_normal(3), random_quat(rng)
+        np.testing.assert_allclose(action.velocity_unchecked(p, q), action.velocity(p, q), atol=1e-12)
+        np.testing.assert_array_equal(action.velocity_unchecked(action.position, action.orientation), np.zeros(6))
+        np.testing.assert_array_equal(action.velocity_unchecked(action.position, -action.orientation), np.zeros(6))

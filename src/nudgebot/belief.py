@@ -45,7 +45,7 @@ class BeliefConfig:
     observe_rotation: bool = True
     sigma_trans_m_s: float = 0.05
     sigma_rot_rad_s: float = 0.15
-    noise_goal_pos_m: tuple[float, float] = (1e-3, 1e-2)
+    noise_goal_pos_m: tuple[float, float] = (1e-4, 2e-3)
     noise_goal_rot_rad: tuple[float, float] = (2e-4, 8.5e-3)
     noise_a_pos: tuple[float, float] = (3e-4, 4e-3)
     noise_a_rot: tuple[float, float] = (2e-4, 8.5e-3)
@@ -70,12 +70,27 @@ class BeliefConfig:
                 raise NudgebotError(f"BeliefConfig.{name}: expected low < high < 0, got {(low, high)}")
 
 
-class BeliefEstimate(NamedTuple):
-    action: DSAction            # weighted-mean DS action (x̂*, Â)
-    mass: np.ndarray            # (K,) posterior mass per candidate (dictionary) action, sums to 1
-    ess: float                  # effective sample size of the weights, in [1, N]
-    resample_rate: float        # r = 1 − c used for replenishment
-    replenished: int            # particles replaced this update
+class BeliefEstimate:
+    """One update's read-out. ``mass`` is computed on first access (it is not needed to filter)."""
+
+    __slots__ = ("action", "ess", "resample_rate", "replenished", "_weighed", "_mass", "_filter")
+
+    def __init__(self, action: DSAction, ess: float, resample_rate: float, replenished: int,
+                 weighed: np.ndarray, weights: np.ndarray, belief: "BeliefFilter") -> None:
+        self.action = action                # weighted-mean DS action (x̂*, Â)
+        self.ess = ess                      # effective sample size of the weights, in [1, N]
+        self.resample_rate = resample_rate  # r = 1 − c used for replenishment
+        self.replenished = replenished      # particles replaced this update
+        self._weighed = (weighed, weights)  # (N, 9) particles as weighed, (N,) their weights
+        self._mass: np.ndarray | None = None
+        self._filter = belief
+
+    @property
+    def mass(self) -> np.ndarray:
+        """(K,) posterior mass per candidate (dictionary) action, sums to 1 (paper Fig. 3 g)."""
+        if self._mass is None:
+            self._mass = self._filter._mass(*self._weighed)
+        return self._mass
 
 
 def _left_matrix_conj(q: np.ndarray) -> np.ndarray:
@@ -110,6 +125,15 @@ class BeliefFilter:
         self.candidates: DSActionSet | None = None
         self._candidate_rows: np.ndarray | None = None  # (K, 9) candidates as particle rows
         self._last: BeliefEstimate | None = None
+        pairs = np.array([config.noise_goal_pos_m] * 3 + [config.noise_goal_rot_rad] * 4
+                         + [config.noise_a_pos, config.noise_a_rot])  # (9, 2) low, high
+        # Isotropic 4-D noise of std σ/2 on q, renormalised, is to first order a rotation by
+        # δθ ~ N(0, σ² I₃) (its tangent part): one addition instead of a quaternion product.
+        pairs[QUAT] *= 0.5
+        if not config.observe_rotation:
+            pairs[QUAT] = pairs[A_O] = 0.0
+        self._noise_low = pairs[:, 0].astype(np.float32)
+        self._noise_span = (pairs[:, 1] - pairs[:, 0]).astype(np.float32)
         self._lower = np.array([-np.inf] * 7 + [config.a_pos_range[0], config.a_rot_range[0]])
         self._upper = np.array([np.inf] * 7 + [config.a_pos_range[1], config.a_rot_range[1]])
 
@@ -172,12 +196,12 @@ class BeliefFilter:
         weights = np.exp(log_w)
         weights /= weights.sum()
         self.weights = weights
+        weighed = self.particles
         estimate_action = self._weighted_mean(weights)
-        mass = self._mass(weights)
         ess = float(1.0 / np.dot(weights, weights))
-        self._resample(weights)
+        self._resample(weights)  # makes a new particle array; ``weighed`` stays as it was
         replenished = self._replenish(1.0 - c)
-        self._last = BeliefEstimate(estimate_action, mass, ess, 1.0 - c, replenished)
+        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
         return self._last
 
     @property
@@ -186,49 +210,53 @@ class BeliefFilter:
         return self._last
 
     def _validated(self, position, orientation, twist, confidence):
+        # finite and physically plausible: larger values are sensor faults, and would overflow.
+        # Plain-Python checks: on (3,)-sized inputs they cost less than numpy reductions.
         position = np.asarray(position, dtype=float)
         twist = np.asarray(twist, dtype=float)
         twist_size = 6 if self.config.observe_rotation else 3
-        # finite and physically plausible: larger values are sensor faults, and would overflow
-        if position.shape != (3,) or not np.all(np.abs(position) <= MAX_ABS_POSITION_M):
+        if position.shape != (3,) or not max(map(abs, position.tolist())) <= MAX_ABS_POSITION_M:
             raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
                                 f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
-        if twist.shape != (twist_size,) or not np.all(np.abs(twist) <= MAX_ABS_VELOCITY):
+        if twist.shape != (twist_size,) or not max(map(abs, twist.tolist())) <= MAX_ABS_VELOCITY:
             raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
                                 f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
         if self.config.observe_rotation:
-            orientation = normalize_quat(np.asarray(orientation, dtype=float).reshape(4),
-                                         "BeliefFilter.update orientation")
+            orientation = np.asarray(orientation, dtype=float)
+            values = orientation.tolist() if orientation.shape == (4,) else None
+            norm = math.sqrt(sum(v * v for v in values)) if values and all(map(math.isfinite, values)) else 0.0
+            if abs(norm - 1.0) > 1e-3:
+                orientation = normalize_quat(orientation, "BeliefFilter.update orientation")  # raises
+            orientation = orientation / norm
         if not (isinstance(confidence, (int, float, np.floating)) and 0.0 <= confidence <= 1.0):
             raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
         return position, orientation, twist, float(confidence)
 
     def _noise_scales(self, c: float) -> np.ndarray:
-        """(8,) noise std per state column except the quaternion's 4 → 3 rotation components."""
-        cfg = self.config
-        s = 1.0 - c
-        pairs = [cfg.noise_goal_pos_m] * 3 + [cfg.noise_goal_rot_rad] * 3 + [cfg.noise_a_pos, cfg.noise_a_rot]
-        return np.array([low + s * (high - low) for low, high in pairs])
+        """(9,) float32 noise std per state column: goal position (m), quaternion components, A_p, A_o."""
+        return self._noise_low + np.float32(1.0 - c) * self._noise_span
+
+    def _standard_normal(self, shape: tuple[int, int]) -> np.ndarray:
+        """Standard normal draws (float32) by the Box–Muller transform of the Generator's
+        uniforms: exact, and on this hot path several times cheaper than float64 ziggurat."""
+        rows, cols = shape
+        half = (rows * cols + 1) // 2
+        u = self.rng.random((2, half), dtype=np.float32)
+        radius = np.sqrt(np.float32(-2.0) * np.log1p(-u[0]))
+        angle = np.float32(2.0 * np.pi) * u[1]
+        out = np.empty(2 * half, dtype=np.float32)
+        np.multiply(radius, np.cos(angle), out=out[:half])
+        np.multiply(radius, np.sin(angle), out=out[half:])
+        return out[: rows * cols].reshape(shape)
 
     def _predict(self, c: float) -> None:
-        n = self.config.particles
-        noise = self.rng.standard_normal((n, 8)) * self._noise_scales(c)  # (N, 8)
         state = self.particles
-        state[:, POS] += noise[:, :3]
-        state[:, A_P:] += noise[:, 6:]
-        if self.config.observe_rotation:
-            # First-order exponential map: q ← normalise((1, δθ/2) ⊗ q), δθ (N, 3) world.
-            half = 0.5 * noise[:, 3:6]
-            q = state[:, QUAT].copy()
-            w, x, y, z = q.T
-            hx, hy, hz = half.T
-            state[:, 3] = w - hx * x - hy * y - hz * z
-            state[:, 4] = x + hx * w + hy * z - hz * y
-            state[:, 5] = y - hx * z + hy * w + hz * x
-            state[:, 6] = z + hx * y - hy * x + hz * w
-            quat = state[:, QUAT]
-            quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
-        np.clip(state, self._lower, self._upper, out=state)
+        noise = self._standard_normal(state.shape)
+        noise *= self._noise_scales(c)
+        state += noise
+        quat = state[:, QUAT]
+        quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
+        np.clip(state[:, A_P:], self._lower[A_P:], self._upper[A_P:], out=state[:, A_P:])
 
     def _log_likelihood(self, position, orientation, twist) -> np.ndarray:
         cfg = self.config
@@ -254,23 +282,25 @@ class BeliefFilter:
         if self.config.observe_rotation:
             orientation = average_quat(self.particles[:, QUAT], weights)
         else:
-            orientation, mean[A_O] = self.particles[0, QUAT], np.mean(self.config.a_rot_range)
-        return DSAction.from_scalar_gains(mean[POS], orientation, mean[A_P], mean[A_O])
+            orientation, mean[A_O] = self.particles[0, QUAT].copy(), np.mean(self.config.a_rot_range)
+        gains = np.array([mean[A_P]] * 3 + [mean[A_O]] * 3)
+        return DSAction._trusted(mean[POS].copy(), orientation, gains)
 
-    def _mass(self, weights: np.ndarray) -> np.ndarray:
+    def _mass(self, particles: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Weight of the particles (N, 9) nearest to each candidate: (K,)."""
         cand = self.candidates
-        score = self._candidate_norm_sq[None, :] - 2.0 * (self.particles[:, POS] @ cand.position.T)
+        score = self._candidate_norm_sq[None, :] - 2.0 * (particles[:, POS] @ cand.position.T)
         if self.config.observe_rotation:
             # the argmin of pose_distance_sq: terms constant per particle drop out
             score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(
-                self.particles[:, QUAT] @ cand.orientation.T)
+                particles[:, QUAT] @ cand.orientation.T)
         return np.bincount(np.argmin(score, axis=1), weights=weights, minlength=len(cand.position))
 
     def _resample(self, weights: np.ndarray) -> None:
         n = self.config.particles
         positions = (self.rng.random() + np.arange(n)) * (1.0 / n)
         index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)
-        self.particles = self.particles[index]
+        self.particles = np.take(self.particles, index, axis=0)
 
     def _replenish(self, rate: float) -> int:
         """Replace round(rate·N) particles by draws uniform over the candidates.

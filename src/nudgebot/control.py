@@ -2,11 +2,19 @@
 
 Confidence, as DESIGN.md fixes the paper's sign slip::
 
-    c_p = 1 − clip(mean over the last T s of ‖v − v_d‖ / e_ref_p, 0, 1)
-    c_o = 1 − clip(mean over the last T s of ‖ω − ω_d‖ / e_ref_o, 0, 1)
+    c_p = 1 − clip(mean over the last T s of e(v, v_d) / e_ref_p, 0, 1)
+    c_o = 1 − clip(mean over the last T s of e(ω, ω_d) / e_ref_o, 0, 1)
 
 each allowed to rise no faster than its ascent rate (paper table: 0.41 and
 0.49 per second) so the robot never snaps back stiff; it may fall at once.
+
+The tracking error ``e(ẋ, ẋ_d)`` is the distance from ``ẋ`` to the segment
+between rest and ``ẋ_d`` in velocity space, not ``‖ẋ − ẋ_d‖``: a robot that is
+merely slower than asked (accelerating from rest, or held back by its own
+lowered gains) is not being corrected. With plain ``‖ẋ − ẋ_d‖`` a robot left
+still at c = 0 after a push would see an error of ``‖ẋ_d‖`` forever, keep
+c = 0 and so zero gains, and never move again. Moving sideways, backwards or
+faster than asked all count in full.
 The scalar confidence ``c = min(c_p, c_o)`` drives the belief (resample rate
 ``r = 1 − c``); each block of the wrench uses its own confidence.
 
@@ -59,6 +67,16 @@ class Confidence(NamedTuple):
     rot: float          # c_o
 
 
+def segment_error(velocity: np.ndarray, desired: np.ndarray) -> float:
+    """Distance (same unit) from ``velocity`` (3,) to the segment [0, ``desired``] (3,)."""
+    dx, dy, dz = float(desired[0]), float(desired[1]), float(desired[2])
+    vx, vy, vz = float(velocity[0]), float(velocity[1]), float(velocity[2])
+    speed_sq = dx * dx + dy * dy + dz * dz
+    along = 0.0 if speed_sq == 0.0 else min(max((vx * dx + vy * dy + vz * dz) / speed_sq, 0.0), 1.0)
+    ex, ey, ez = vx - along * dx, vy - along * dy, vz - along * dz
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
 def confidence_target(mean_error: float, error_ref: float) -> float:
     """1 − clip(mean_error / error_ref, 0, 1): the window's unconstrained confidence."""
     return 1.0 - min(max(mean_error / error_ref, 0.0), 1.0)
@@ -73,7 +91,7 @@ class ConfidenceMonitor:
     """Windowed tracking-error mean (O(1) per step, ring buffer) and rate-limited confidence.
 
     One instance per controller; ``update`` is called at the control rate with
-    the twist tracking error ẋ − ẋ_d (6,) [m/s, rad/s].
+    the measured and desired twists.
     """
 
     def __init__(self, config: ConfidenceConfig, dt_s: float) -> None:
@@ -91,6 +109,7 @@ class ConfidenceMonitor:
         self._head = 0
         self._count = 0
         self._trans = self._rot = float(value)
+        self.last_error = (0.0, 0.0)  # (m/s, rad/s) of the latest sample
 
     @property
     def confidence(self) -> Confidence:
@@ -98,28 +117,30 @@ class ConfidenceMonitor:
 
     @property
     def mean_error(self) -> tuple[float, float]:
-        """(m/s, rad/s) mean tracking error over the filled part of the window."""
-        n = max(self._count, 1)
-        return float(self._sum[0] / n), float(self._sum[1] / n)
+        """(m/s, rad/s) mean tracking error over the window."""
+        return float(self._sum[0] / self._size), float(self._sum[1] / self._size)
 
-    def update(self, twist_error: np.ndarray) -> Confidence:
-        """Push one tracking error (6,) world and return the new confidence."""
-        trans_error = math.sqrt(twist_error[0] ** 2 + twist_error[1] ** 2 + twist_error[2] ** 2)
-        rot_error = math.sqrt(twist_error[3] ** 2 + twist_error[4] ** 2 + twist_error[5] ** 2)
+    def update(self, twist: np.ndarray, twist_desired: np.ndarray) -> Confidence:
+        """Push one sample — measured and desired twist (6,) [m/s, rad/s] world — and return
+        the new confidence."""
+        trans_error = segment_error(twist[:3], twist_desired[:3])
+        rot_error = segment_error(twist[3:], twist_desired[3:])
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
-            raise NudgebotError("ConfidenceMonitor.update: expected a finite twist error (6,)")
+            raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
         slot = self._errors[self._head]
         self._sum[0] += trans_error - slot[0]
         self._sum[1] += rot_error - slot[1]
         slot[0], slot[1] = trans_error, rot_error
         self._head = (self._head + 1) % self._size
         self._count = min(self._count + 1, self._size)
-        mean_trans, mean_rot = self.mean_error
+        # the window starts empty (zeros): one bad sample after a reset does not drop c at once
+        mean_trans, mean_rot = self._sum / self._size
         cfg = self.config
         self._trans = rate_limited(self._trans, confidence_target(mean_trans, cfg.error_ref_trans_m_s),
                                    cfg.ascent_rate_trans_per_s, self.dt_s)
         self._rot = rate_limited(self._rot, confidence_target(mean_rot, cfg.error_ref_rot_rad_s),
                                  cfg.ascent_rate_rot_per_s, self.dt_s)
+        self.last_error = (trans_error, rot_error)
         return self.confidence
 
 
@@ -171,12 +192,16 @@ def _saturate(vector: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
 def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: Confidence,
                      config: ImpedanceConfig, gain_scale: float = 1.0) -> WrenchCommand:
     """wrench = −c D(c) (ẋ − ẋ_d), saturated. twist, twist_desired: (6,) [m/s, rad/s] world."""
-    c = np.array([confidence.trans] * 3 + [confidence.rot] * 3)
-    gains = gain_scale * c * damping_gains(confidence.trans, confidence.rot, config)
-    raw = -gains * (np.asarray(twist, dtype=float) - np.asarray(twist_desired, dtype=float))
+    c_trans, c_rot = confidence.trans, confidence.rot
+    g_trans = gain_scale * c_trans * (config.damping_trans_low
+                                      + c_trans * (config.damping_trans_high - config.damping_trans_low))
+    g_rot = gain_scale * c_rot * (config.damping_rot_low + c_rot * (config.damping_rot_high - config.damping_rot_low))
+    gains = np.array((g_trans, g_trans, g_trans, g_rot, g_rot, g_rot))
+    raw = gains * (twist_desired - twist)
     force, force_clipped = _saturate(raw[:3], config.max_force_n)
     torque, torque_clipped = _saturate(raw[3:], config.max_torque_nm)
-    return WrenchCommand(np.concatenate((force, torque)), gains, force_clipped or torque_clipped)
+    wrench = raw if not (force_clipped or torque_clipped) else np.concatenate((force, torque))
+    return WrenchCommand(wrench, gains, force_clipped or torque_clipped)
 
 
 def wrench_to_joint_torques(jacobian: np.ndarray, wrench: np.ndarray) -> np.ndarray:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
 
 from nudgebot.errors import NudgebotError
@@ -57,6 +59,15 @@ class DSAction:
             object.__setattr__(self, name, array)
 
     @classmethod
+    def _trusted(cls, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> "DSAction":
+        """Construct without validation, for arrays the filter has already made valid."""
+        action = object.__new__(cls)
+        for name, array in (("position", position), ("orientation", orientation), ("gains", gains)):
+            array.setflags(write=False)
+            object.__setattr__(action, name, array)
+        return action
+
+    @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
                           a_rot: float = A_ROT_DEFAULT) -> "DSAction":
         """DS action with A = diag(a_pos ×3, a_rot ×3)."""
@@ -77,6 +88,28 @@ class DSAction:
         position = _finite_vector(position, 3, "pose position")
         orientation = normalize_quat(_finite_vector(orientation, 4, "pose orientation"), "pose orientation")
         return self.gains * pose_error(position, orientation, self.position, self.orientation)
+
+    def velocity_unchecked(self, position: np.ndarray, orientation: np.ndarray) -> np.ndarray:
+        """:meth:`velocity` without validation, in scalar arithmetic: the 1 kHz control path.
+
+        position (3,) m, orientation (4,) unit wxyz, world -> (6,) [m/s, rad/s] world.
+        """
+        px, py, pz = position.tolist()
+        w, x, y, z = orientation.tolist()
+        sw, sx, sy, sz = self.orientation.tolist()
+        if w * sw + x * sx + y * sy + z * sz < 0.0:  # hemisphere of q
+            sw, sx, sy, sz = -sw, -sx, -sy, -sz
+        # vector part of q ⊗ q*⁻¹ = w* v − w v* − v × v*, exactly zero at q = q*
+        rw = w * sw + x * sx + y * sy + z * sz
+        rx = (sw * x - w * sx) - (y * sz - z * sy)
+        ry = (sw * y - w * sy) - (z * sx - x * sz)
+        rz = (sw * z - w * sz) - (x * sy - y * sx)
+        n = math.sqrt(rx * rx + ry * ry + rz * rz)
+        scale = 2.0 * math.atan2(n, rw) / n if n > 1e-7 else 2.0 / rw
+        g = self.gains.tolist()
+        tx, ty, tz = self.position.tolist()
+        return np.array((g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz),
+                         g[3] * scale * rx, g[4] * scale * ry, g[5] * scale * rz))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, DSAction):

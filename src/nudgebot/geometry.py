@@ -192,14 +192,24 @@ def integrate_quat(q: np.ndarray, omega_world: np.ndarray, dt_s: float) -> np.nd
 def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted average of unit quaternions (N, 4) wxyz with weights (N,) -> (4,).
 
-    Markley's method: the eigenvector of the largest eigenvalue of
-    ``Σ wᵢ qᵢ qᵢᵀ``, which is sign-invariant and exact for identical inputs.
+    Markley's method: the dominant eigenvector of ``M = Σ wᵢ qᵢ qᵢᵀ``, sign-invariant
+    and exact for identical inputs. Found by repeated squaring of the 4 × 4 matrix
+    (M^1024 applied to the heaviest quaternion), which on a filter's hot path is an
+    order of magnitude cheaper than a general eigensolver and agrees with it to
+    rounding unless the top two eigenvalues tie (then either is an average).
     """
     quats = np.asarray(quats, dtype=float)
     weights = np.asarray(weights, dtype=float)
     scatter = (quats * weights[:, None]).T @ quats  # (4, 4)
-    _, vectors = np.linalg.eigh(scatter)
-    mean = vectors[:, -1]
+    for _ in range(10):
+        scatter = scatter @ scatter
+        scatter /= np.abs(scatter).max()
+    mean = scatter @ quats[int(np.argmax(weights))]
+    norm = np.linalg.norm(mean)
+    if not norm > 1e-12:  # the start vector was orthogonal to the dominant direction
+        mean = np.linalg.eigh((quats * weights[:, None]).T @ quats)[1][:, -1]
+    else:
+        mean /= norm
     return mean if mean[0] >= 0.0 else -mean
 
 

@@ -92,6 +92,15 @@ class Robot(abc.ABC):
     def disconnect(self) -> None:
         """Stop commanding torques and release the arm; idempotent."""
 
+    def external_wrench_estimate(self) -> np.ndarray | None:
+        """The wrench (6,) [f N, m N·m] world others apply at the EE, if the arm can tell.
+
+        A real iiwa estimates it from its joint torque sensors (FRI's external torques
+        mapped through J⁺ᵀ). None means unknown; the session then falls back on the
+        tracking error to tell a push from a bump.
+        """
+        return None
+
     def __enter__(self) -> "Robot":
         self.connect()
         return self

@@ -82,9 +82,18 @@ def test_model_loads_offline_from_package_data():
     spec = iiwa14_spec()
     marker = spec.worldbody.add_body(name="marker", pos=[0.4, 0.2, 0.1])
     marker.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], contype=0, conaffinity=0)
+    cup = spec.worldbody.add_body(name="cup", pos=[0.3, -0.3, 0.5])  # a free object: nv > 7
+    cup.add_freejoint()
+    cup.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.03, 0.05], contype=0, conaffinity=0)
     r = MujocoRobot(spec.compile())
     r.connect()
-    assert np.allclose(r.read().ee_position, [0.5, 0.0, 0.35], atol=1e-3)
+    s0 = r.read()
+    assert r.model.nv == 13 and s0.jacobian.shape == (6, 7)
+    assert np.allclose(s0.ee_position, [0.5, 0.0, 0.35], atol=1e-3)
+    for _ in range(200):
+        r.send_wrench(np.zeros(6))
+        r.step()
+    assert np.linalg.norm(r.read().ee_position - s0.ee_position) < 1e-4
 
 
 def test_torque_motors_and_limits_match_kuka_data():
@@ -112,7 +121,8 @@ def test_straight_arm_matches_published_kinematics():
     assert z[5] == pytest.approx(1.18)
     assert np.allclose(d.site_xpos[0], [0.0, 0.0, 1.306])
     assert np.allclose(d.site_xmat[0].reshape(3, 3)[:, 2], [0, 0, 1])  # EE z out of the flange
-    assert np.allclose(d.xaxis, [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, -1, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1]])
+    axes = [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, -1, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1]]
+    assert np.allclose(d.xaxis, axes)  # joint axes, world
 
 
 def test_home_pose_points_down_at_the_table(robot: MujocoRobot):
@@ -314,6 +324,21 @@ def test_joint_limits_hold_under_a_sustained_push(robot: MujocoRobot, damping, t
     assert worst[0] < tolerance_rad
 
 
+def test_soft_limit_torque_pushes_out_of_the_margin(robot: MujocoRobot):
+    lo, hi = robot.joint_limits
+    q = HOME_Q.copy()
+    q[6] = hi[6] - 0.05  # 0.05 rad from the limit, inside the 0.15 rad margin
+    q[3] = lo[3] + 0.05
+    robot.set_joint_positions(q)
+    applied = robot.send_torques(np.zeros(7))
+    k = 0.5 * TORQUE_LIMITS_NM / 0.15  # N·m/rad
+    assert applied.joint_torques[6] == pytest.approx(-k[6] * 0.10)
+    assert applied.joint_torques[3] == pytest.approx(k[3] * 0.10)
+    assert np.allclose(np.delete(applied.joint_torques, [3, 6]), 0.0)
+    robot.set_joint_positions(HOME_Q)
+    assert np.allclose(robot.send_torques(np.zeros(7)).joint_torques, 0.0)
+
+
 # -- bad input ------------------------------------------------------------------
 
 
@@ -332,19 +357,29 @@ def test_bad_torques_raise_nudgebot_error(robot: MujocoRobot, bad):
         robot.send_torques(bad)
 
 
-def test_other_bad_input_raises_nudgebot_error(robot: MujocoRobot, tmp_path):
+def test_other_bad_input_raises_nudgebot_error(robot: MujocoRobot, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its divergence warning to ./MUJOCO_LOG.TXT
     with pytest.raises(NudgebotError, match="not found"):
         load_model(tmp_path / "no_such_robot.xml")
     with pytest.raises(NudgebotError, match="compile"):
         load_model(xml="<mujoco><worldbody><body/></worldbody>")
     with pytest.raises(NudgebotError, match="no joint named"):
         MujocoRobot(load_model(xml="<mujoco/>"))
+    with pytest.raises(NudgebotError, match="MjModel"):
+        MujocoRobot("iiwa14.xml")
     with pytest.raises(NudgebotError, match="joint limits"):
         robot.set_joint_positions(np.full(7, 3.1))
     with pytest.raises(NudgebotError, match="force_world"):
         robot.apply_external_force([1.0, np.nan, 0.0])
     with pytest.raises(NudgebotError, match="n ≥ 1"):
         robot.step(0)
+    for settle in (0, 5):  # diverging in the first step from t = 0, and later
+        robot.reset()
+        if settle:
+            robot.step(settle)
+        robot.set_joint_positions(HOME_Q, np.full(7, 1e11))  # beyond MuJoCo's sanity bound
+        with pytest.raises(NudgebotError, match="diverged"):
+            robot.step(3)
     robot.disconnect()
     with pytest.raises(NudgebotError, match="connect"):
         robot.read()

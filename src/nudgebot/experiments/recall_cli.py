@@ -58,6 +58,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/recall"), metavar="DIR",
                         help="output directory for recall.json and recall.png (default: runs/recall)")
     parser.add_argument("--model", help="local: path to a GGUF model; openai: the model name")
+    parser.add_argument("--n-ctx", type=int, default=None, metavar="TOKENS",
+                        help="local: context length (long histories need more than the default 4096)")
     parser.add_argument("--base-url", help="openai: server root, e.g. http://127.0.0.1:8080/v1")
     parser.add_argument("--reply", action="append", default=None, metavar="TEXT",
                         help="scripted: a reply to give (repeatable; the last one repeats)")
@@ -75,7 +77,11 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
         raise NudgebotError(f"--reply is only for --backend scripted, not {args.backend}")
     options: dict[str, Any] = {}
     if args.model:
-        options["model"] = args.model
+        options["model_path" if args.backend == "local" else "model"] = args.model
+    if args.n_ctx is not None:
+        if args.backend != "local":
+            raise NudgebotError(f"--n-ctx is only for --backend local, not {args.backend}")
+        options["n_ctx"] = args.n_ctx
     if args.base_url:
         if args.backend != "openai":
             raise NudgebotError(f"--base-url is only for --backend openai, not {args.backend}")
@@ -112,7 +118,7 @@ def plot_recall(result: RecallResult, path: Path) -> None:
     if result.control_rate is not None:
         series.append(("control (no correction)", result.control_rate))
     width = 0.8 / len(series)
-    figure, axes = plt.subplots(figsize=(5.5, 3.5), dpi=120)
+    figure, axes = plt.subplots(figsize=(5.5, 3.8), dpi=120)
     for k, (label, rates) in enumerate(series):
         bars = axes.bar(x + (k - (len(series) - 1) / 2) * width, np.asarray(rates) * 100, width, label=label)
         axes.bar_label(bars, fmt="%.0f%%", fontsize=8)
@@ -122,7 +128,8 @@ def plot_recall(result: RecallResult, path: Path) -> None:
     axes.set_ylim(0, 110)
     axes.set_title(f"Recall of corrections ({result.backend}, memory {result.memory}, {result.trials} trials)",
                    fontsize=9)
-    axes.legend(fontsize=8, loc="lower left")
+    # Below the axes: bars may reach 100 % anywhere, so no corner inside is free.
+    axes.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=len(series), frameon=False)
     figure.tight_layout()
     figure.savefig(path)
     plt.close(figure)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import threading
 import warnings
 from pathlib import Path
 from typing import Any, Mapping
@@ -75,6 +76,7 @@ class History:
         self.memory = CorrectionMemory()
         self.records: list[dict] = []
         self.skipped: list[tuple[int, str]] = []
+        self._lock = threading.Lock()  # one whole line per append, whichever thread writes
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             torn = self._ends_without_newline()
@@ -110,17 +112,19 @@ class History:
             line = json.dumps(scrub(record), ensure_ascii=False, allow_nan=False)
         except (TypeError, ValueError) as error:
             raise NudgebotError(f"history record: not JSON-serialisable: {error}") from None
-        if self._file.closed:
-            raise NudgebotError(f"history {self.path}: already closed")
-        try:
-            self._file.write(line + "\n")
-            self._sync()
-        except OSError as error:
-            raise NudgebotError(f"history {self.path}: write failed: {error.strerror}") from None
+        with self._lock:
+            if self._file.closed:
+                raise NudgebotError(f"history {self.path}: already closed")
+            try:
+                self._file.write(line + "\n")
+                self._sync()
+            except OSError as error:
+                raise NudgebotError(f"history {self.path}: write failed: {error.strerror}") from None
 
     def close(self) -> None:
-        if not self._file.closed:
-            self._file.close()
+        with self._lock:
+            if not self._file.closed:
+                self._file.close()
 
     def __enter__(self) -> "History":
         return self

@@ -14,6 +14,7 @@ The memory persists as records in the session history (``"correction"`` and
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any, Iterator, Mapping, NamedTuple
 
@@ -83,9 +84,13 @@ def _action_from(raw: Any, what: str) -> SemanticAction | None:
 
 
 class CorrectionMemory:
-    """Situation (+ corrected planner action) → the action the person corrected it to."""
+    """Situation (+ corrected planner action) → the action the person corrected it to.
+
+    Thread-safe: the session records corrections while the planner may be deciding.
+    """
 
     def __init__(self, corrections: tuple[Correction, ...] | list[Correction] = ()) -> None:
+        self._lock = threading.RLock()
         # Insertion order is recency order: remembering again moves a key to the end.
         self._entries: dict[tuple[Situation, SemanticAction | None], Correction] = {}
         for correction in corrections:
@@ -95,8 +100,9 @@ class CorrectionMemory:
         if not isinstance(correction, Correction):
             raise NudgebotError(f"correction memory: expected a Correction, got {type(correction).__name__}")
         key = (correction.situation, correction.corrected_from)
-        self._entries.pop(key, None)
-        self._entries[key] = correction
+        with self._lock:
+            self._entries.pop(key, None)
+            self._entries[key] = correction
 
     def remember(self, state: PlannerState, corrected_from: SemanticAction | None,
                  corrected_to: SemanticAction) -> Correction:
@@ -116,10 +122,13 @@ class CorrectionMemory:
 
     def forget(self, state: PlannerState, action: SemanticAction) -> int:
         """Drop the corrections to ``action`` in ``state``'s situation; returns how many."""
-        situation = Situation.of(state)
-        keys = [k for k, c in self._entries.items() if c.situation == situation and c.corrected_to == action]
-        for key in keys:
-            del self._entries[key]
+        return self._drop(Situation.of(state), action)
+
+    def _drop(self, situation: Situation, action: SemanticAction) -> int:
+        with self._lock:
+            keys = [k for k, c in self._entries.items() if c.situation == situation and c.corrected_to == action]
+            for key in keys:
+                del self._entries[key]
         return len(keys)
 
     def entry(self, state: PlannerState, proposed: SemanticAction | None = None) -> Correction | None:
@@ -129,12 +138,13 @@ class CorrectionMemory:
         """
         situation = Situation.of(state)
         valid = set(state.valid_actions)
-        if proposed is not None:
-            found = self._entries.get((situation, proposed))
-            return found if found is not None and found.corrected_to in valid else None
-        for correction in reversed(self._entries.values()):
-            if correction.situation == situation and correction.corrected_to in valid:
-                return correction
+        with self._lock:
+            if proposed is not None:
+                found = self._entries.get((situation, proposed))
+                return found if found is not None and found.corrected_to in valid else None
+            for correction in reversed(self._entries.values()):
+                if correction.situation == situation and correction.corrected_to in valid:
+                    return correction
         return None
 
     def lookup(self, state: PlannerState, proposed: SemanticAction | None = None) -> SemanticAction | None:
@@ -154,17 +164,15 @@ class CorrectionMemory:
             action = _action_from(record.get("action"), "action")
             if action is None:
                 return
-            situation = _situation_from(record.get("situation"))
-            keys = [k for k, c in self._entries.items() if c.situation == situation and c.corrected_to == action]
-            for key in keys:
-                del self._entries[key]
+            self._drop(_situation_from(record.get("situation")), action)
 
     def __len__(self) -> int:
         return len(self._entries)
 
     def __iter__(self) -> Iterator[Correction]:
         """Corrections, oldest first."""
-        return iter(list(self._entries.values()))
+        with self._lock:
+            return iter(list(self._entries.values()))
 
     def __repr__(self) -> str:
         return f"CorrectionMemory({len(self)} corrections)"

@@ -113,16 +113,18 @@ def _parse(text: str, valid: tuple[SemanticAction, ...]) -> ParseResult:
     rest = match.group("rest")
     notes: list[str] = []
     amp = rest.find("&")
+    command_end = line_end
     if amp >= 0:
         raw_item = rest[:amp]
-        command = command[: len(command) - len(rest) + amp + 1]
+        command_end = match.start("rest") + amp + 1
+        command = scanned[match.start():command_end]
     else:
         raw_item = rest
         if text[line_end:].strip():
             return ParseResult(None, f"the command {_clip(command)!r} does not end with '&'; {expected}",
                                _clip(command))
         notes.append("missing final '&'")
-    others = len(_COMMAND.findall(scanned[line_end:]))
+    others = len(_COMMAND.findall(scanned[command_end:]))
     if others:
         notes.append(f"ignored {others} further command(s): one command at a time")
 

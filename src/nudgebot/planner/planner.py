@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, PlannerRequest
-from nudgebot.planner.history import History
+from nudgebot.planner.history import History, scrub
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
 from nudgebot.planner.parsing import parse_reply
 from nudgebot.planner.prompts import OUTCOMES, PlannerState, hint_sentence, retry_message, system_prompt, user_prompt
@@ -180,7 +180,8 @@ class Planner:
             raise NudgebotError(f"Planner.decide: expected a PlannerState, got {type(state).__name__}")
         start = time.perf_counter()
         remembered = self.memory.entry(state) if self.memory_mode != "off" else None
-        hint = hint_sentence(state, remembered.corrected_to) if remembered and self.memory_mode == "hint" else None
+        hint = (hint_sentence(state, remembered.corrected_to)
+                if remembered is not None and self.memory_mode == "hint" else None)
         prompt = user_prompt(state, hint)
         if remembered is not None and self.memory_mode == "override":
             return self._from_memory(state, prompt, remembered, start)
@@ -198,7 +199,9 @@ class Planner:
             try:
                 answer = self.backend.complete(self._request(messages, state))
             except Exception as exc:  # any backend failure (network, model, bug) means hold, not crash
-                error = f"backend {getattr(self.backend, 'name', 'backend')!r} failed: {type(exc).__name__}: {exc}"
+                # scrub: a client's message may quote a key, and the error is shown and logged
+                error = scrub(f"backend {getattr(self.backend, 'name', 'backend')!r} failed: "
+                              f"{type(exc).__name__}: {exc}")
                 messages.pop()  # the unanswered user message: keep the chat alternating
                 break
             reply = getattr(answer, "text", None)

@@ -1,40 +1,34 @@
 """The KUKA LBR iiwa 14 R820 in MuJoCo, behind :class:`nudgebot.robot.Robot`.
 
-Torque control at 1 kHz (``timestep`` 1 ms, ``<motor>`` actuators, gear 1).
+Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
+``send_wrench(w)`` applies, per joint (7,) N·m, clipped to the torque limits::
 
-``send_wrench(w)`` commands, in N·m per joint (7,)::
+    τ = Jᵀ w + qfrc_bias + τ_null + τ_limit
 
-    τ = Jᵀ w  +  qfrc_bias  +  τ_null  +  τ_limit,   then clipped to the limits
+- ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes (``mj_jacSite``).
+- ``qfrc_bias``: exact gravity + Coriolis compensation: zero wrench holds still.
+- ``τ_null = n nᵀ (−K_p (q − q_home) − K_d q̇)``: a weak posture spring/damper
+  in the arm's one-dimensional self-motion (elbow) null space, so the elbow
+  does not drift after pushes. ``n`` is J's unit null vector (signed 6×6
+  minors; ``n nᵀ = I − J⁺J``), so ``J⁺ᵀ τ_null = 0``: no wrench at the EE.
+  Refreshed every ``null_space_period_steps`` (10 ms) and held in between —
+  the minors cost more than the rest of the loop and the elbow is slow; zero
+  near singularities (manipulability < 1e-4).
+- ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
+  the last ``limit_margin_rad`` before each limit (K_lim: half the joint's
+  torque limit per margin), computed only while a joint is near its margin
+  (checked at the null-space rate with a band no joint under 10 rad/s crosses
+  between checks). MuJoCo's joint limits (stiffened in the MJCF) back it up.
 
-- ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes; J is
-  ``mj_jacSite`` at the current state.
-- ``qfrc_bias``: gravity + Coriolis/centrifugal compensation (exact, from the
-  model), so a zero wrench holds the arm where it is.
-- ``τ_null = n nᵀ (−K_p (q − q_home) − K_d q̇)``: a weak posture spring and
-  damper acting only in the arm's one-dimensional self-motion (elbow)
-  null space, so pushes and DS motions never leave the elbow drifting. ``n``
-  is the unit null vector of J (signed 6×6 minors; ``n nᵀ = I − J⁺J``), so
-  ``J⁺ᵀ τ_null = 0``: it exerts no wrench at the EE. It is refreshed every
-  ``null_space_period_steps`` (default 10 ms) and held in between — the
-  minors cost more than the rest of the loop, and the elbow is slow. It is
-  zero near kinematic singularities (manipulability below 1e-4).
-- ``τ_limit = K_lim (clip(q, lo + m, hi − m) − q)``: a spring pushing out of
-  the last ``limit_margin_rad`` before each joint limit (K_lim = half the
-  joint's torque limit per margin); MuJoCo's hard joint limits back it up.
-  Only computed while some joint is near its margin (checked with the
-  null-space refresh, with a band the arm cannot cross between two checks).
+``send_torques(τ)`` applies τ + τ_limit, clipped, with no compensation added.
 
-``send_torques(τ)`` applies τ + τ_limit (no gravity compensation), clipped.
-
-Kinematics stay consistent with the state: stepping uses ``mj_step2`` then
-``mj_step1``, so after ``step()`` positions, Jacobians and ``qfrc_bias`` are
-those of the new ``qpos``. The commanded torque is held (zero-order hold)
-across the ``n`` steps of ``step(n)``.
-
-The human's force: ``apply_external_force(f, m)`` acts at the EE site point
-(through ``xfrc_applied`` on the last link with the moment shifted to its
-CoM, recomputed every physics step); it persists until changed or cleared.
+Stepping runs ``mj_step2`` then ``mj_step1``, so after ``step()`` kinematics,
+Jacobian and ``qfrc_bias`` belong to the new ``qpos``; the last command is held
+over the n steps of ``step(n)``. ``apply_external_force(f, m)`` (the human)
+acts at the EE site point — ``xfrc_applied`` on the last link with the moment
+shifted to its CoM, redone every physics step — until changed or cleared.
 """
+
 
 from __future__ import annotations
 
@@ -49,16 +43,8 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import Applied, Robot, RobotState
 
-__all__ = [
-    "EE_SITE",
-    "HOME_Q",
-    "JOINT_NAMES",
-    "MujocoRobot",
-    "TORQUE_LIMITS_NM",
-    "iiwa14_spec",
-    "iiwa14_xml",
-    "load_model",
-]
+__all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot",
+           "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 JOINT_NAMES = tuple(f"iiwa_joint{i}" for i in range(1, 8))
 ACTUATOR_NAMES = tuple(f"iiwa_motor{i}" for i in range(1, 8))
@@ -136,11 +122,14 @@ class MujocoRobot(Robot):
         null_space_period_steps: int = 10,
         limit_margin_rad: float = 0.15,
     ) -> None:
-        m = load_model() if model is None else model
-        self._m = m
+        if model is not None and not isinstance(model, mujoco.MjModel):
+            raise NudgebotError(f"model must be a mujoco.MjModel (or None for the iiwa14), got {type(model)}")
+        m = self._m = load_model() if model is None else model
         self._d = mujoco.MjData(m)
+        self._dt = float(m.opt.timestep)  # s; cached, m.opt is slow to reach from Python
         self._connected = False
-        self._qsl, self._dsl, self._asl = self._arm_slices(m)
+        self._joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
+        self._qsl, self._dsl, self._asl = self._arm_slices()
         self._site = self._id(mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
         self._body = self._id(mujoco.mjtObj.mjOBJ_BODY, EE_BODY)
 
@@ -148,6 +137,8 @@ class MujocoRobot(Robot):
         self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
         self._home = _vector(home_q, 7, "home_q").copy()
         self._check_in_range(self._home, "home_q")
+        if not (posture_stiffness >= 0.0 and posture_damping >= 0.0):
+            raise NudgebotError("posture_stiffness and posture_damping must be ≥ 0 (N·m/rad, N·m·s/rad)")
         if null_space_period_steps < 1:
             raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
         if not 0.0 < limit_margin_rad < 0.5:
@@ -162,7 +153,7 @@ class MujocoRobot(Robot):
         self._k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
         # Near-limit band: ≥ 10 rad/s × the refresh period, so no joint can
         # enter the margin unseen between two checks.
-        band = limit_margin_rad + 10.0 * self._ns_period * m.opt.timestep
+        band = limit_margin_rad + 10.0 * self._ns_period * self._dt
         self._lo_band, self._hi_band = self._lo + band, self._hi - band
 
         d = self._d
@@ -190,40 +181,20 @@ class MujocoRobot(Robot):
         self._near_limit = False
         self._aux_due = 0  # step count at which τ_null is refreshed next
         self._steps = 0
-        idx = np.array([[j for j in range(7) if j != i] for i in range(7)])
-        self._minor_cols = idx  # (7, 6): columns kept for each minor
+        self._minor_cols = np.array([[j for j in range(7) if j != i] for i in range(7)])  # (7, 6)
         self._minor_sign = np.array([(-1.0) ** i for i in range(7)])  # (7,)
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
+        self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
 
     # -- properties ---------------------------------------------------------
 
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self._m
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self._d
-
-    @property
-    def home_q(self) -> np.ndarray:
-        """(7,) rad, a copy."""
-        return self._home.copy()
-
-    @property
-    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower (7,), upper (7,)) rad, copies."""
-        return self._lo.copy(), self._hi.copy()
-
-    @property
-    def torque_limits(self) -> np.ndarray:
-        """(7,) N·m, symmetric, a copy."""
-        return self._tau_max.copy()
-
-    @property
-    def timestep_s(self) -> float:
-        return float(self._m.opt.timestep)
+    model = property(lambda self: self._m, doc="The ``mujoco.MjModel`` (for viewers).")
+    data = property(lambda self: self._d, doc="The ``mujoco.MjData`` (for viewers; do not step it).")
+    home_q = property(lambda self: self._home.copy(), doc="(7,) rad, a copy.")
+    joint_limits = property(lambda self: (self._lo.copy(), self._hi.copy()), doc="(lower, upper) (7,) rad.")
+    torque_limits = property(lambda self: self._tau_max.copy(), doc="(7,) N·m, symmetric, a copy.")
+    timestep_s = property(lambda self: self._dt, doc="Physics step, s (0.001).")
 
     # -- Robot interface ----------------------------------------------------
 
@@ -244,15 +215,8 @@ class MujocoRobot(Robot):
             self._refresh_jacobian()
         np.dot(self._jac, self._qvel, out=self._twist)
         mujoco.mju_mat2Quat(self._quat, self._ee_mat)
-        return RobotState(
-            self._ee_pos.copy(),
-            self._quat.copy(),
-            self._twist.copy(),
-            self._jac.copy(),
-            self._qpos.copy(),
-            self._qvel.copy(),
-            float(self._d.time),
-        )
+        return RobotState(self._ee_pos.copy(), self._quat.copy(), self._twist.copy(), self._jac.copy(),
+                          self._qpos.copy(), self._qvel.copy(), float(self._d.time))
 
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit, clipped (see module doc)."""
@@ -330,9 +294,10 @@ class MujocoRobot(Robot):
         self._ext_active = False
         self._xfrc[:] = 0.0
 
-    @property
-    def external_wrench(self) -> np.ndarray:
-        """(6,) [f N, m N·m] world at the EE point currently applied by the human, a copy."""
+    external_wrench = property(lambda self: self._ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
+
+    def external_wrench_estimate(self) -> np.ndarray:
+        """In simulation the estimate is exact: the applied external wrench (6,) world."""
         return self._ext.copy()
 
     def step(self, n: int = 1) -> None:
@@ -340,7 +305,11 @@ class MujocoRobot(Robot):
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise NudgebotError(f"step(n) needs an integer n ≥ 1, got {n!r}")
         m, d = self._m, self._d
-        t_expected = d.time + n * m.opt.timestep
+        t0 = d.time
+        # MuJoCo resets the data (time 0) when it diverges: the clock then
+        # disagrees, except for a reset in the very first step from t = 0,
+        # which only the qacc warning counter reveals.
+        qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
         for _ in range(n):
             if self._ext_active:
                 self._push_external()
@@ -348,7 +317,9 @@ class MujocoRobot(Robot):
             mujoco.mj_step1(m, d)
         self._steps += n
         self._jac_fresh = False
-        if abs(d.time - t_expected) > 0.5 * m.opt.timestep:  # MuJoCo resets to time 0 on divergence
+        if abs(d.time - t0 - n * self._dt) > 0.5 * self._dt or (
+            t0 == 0.0 and self._warn_qacc.number != qacc_warnings
+        ):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------
@@ -435,18 +406,17 @@ class MujocoRobot(Robot):
     def _id(self, obj: mujoco.mjtObj, name: str) -> int:
         i = mujoco.mj_name2id(self._m, obj, name)
         if i < 0:
-            raise NudgebotError(f"model has no {obj.name[6:].lower()} named {name!r} (expected the iiwa14 MJCF)")
+            kind = obj.name[6:].lower()
+            raise NudgebotError(f"model has no {kind} named {name!r} (expected the iiwa14 MJCF)")
         return i
 
-    def _arm_slices(self, m: mujoco.MjModel) -> tuple[slice, slice, slice]:
-        """Contiguous qpos, dof and actuator slices of the 7 arm joints."""
-        self._m = m
-        jids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
+    def _arm_slices(self) -> tuple[slice, slice, slice]:
+        """Contiguous qpos, dof and actuator slices (7 each) of the arm."""
         aids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES])
-        self._joint_ids = jids
-        qadr, dadr = m.jnt_qposadr[jids], m.jnt_dofadr[jids]
-        for what, adr in (("qpos", qadr), ("dof", dadr), ("actuator", aids)):
+        slices = []
+        for what, adr in (("qpos", self._m.jnt_qposadr[self._joint_ids]),
+                          ("dof", self._m.jnt_dofadr[self._joint_ids]), ("actuator", aids)):
             if not np.array_equal(adr, np.arange(adr[0], adr[0] + 7)):
                 raise NudgebotError(f"the iiwa14 {what} indices must be contiguous, got {adr.tolist()}")
-        return (slice(int(qadr[0]), int(qadr[0]) + 7), slice(int(dadr[0]), int(dadr[0]) + 7),
-                slice(int(aids[0]), int(aids[0]) + 7))
+            slices.append(slice(int(adr[0]), int(adr[0]) + 7))
+        return slices[0], slices[1], slices[2]

@@ -1,0 +1,420 @@
+"""The closed loop: planner action → DS → compliant control → a push → belief → correction.
+
+:class:`Session` owns the state of one run: the kitchen world (robot and
+objects), the belief filters, the confidence monitor, the simulated person,
+the planner and the event log. Control runs at 1 kHz, the belief at
+``belief_hz`` (≥ 100 Hz), the hand-intent filter at ``hand_hz``; the planner
+runs in a worker thread, and while it thinks the robot holds its pose,
+compliant (the sim advances no faster than the wall clock then, so a slow
+model costs the robot real waiting time, as it would on hardware).
+
+Action lifecycle: start (particles reset to the action) → tracked → completed
+at its attractor (pick attaches, place releases) → next planner query.
+Correction (DESIGN.md): confidence below ``correction_low`` starts an
+interaction; one whose active push lasted less than ``min_push_s`` is a bump
+and is dismissed (the belief returns to the planned action); otherwise, once
+confidence has recovered above ``correction_high`` and stayed there for
+``correction_hold_s``, the estimate maps to the nearest dictionary action, and
+if that differs from the executing action it is a correction: recorded, executed,
+and told to the planner.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
+from nudgebot.belief import BeliefConfig, BeliefFilter
+from nudgebot.control import ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, impedance_wrench
+from nudgebot.ds import DSAction
+from nudgebot.errors import NudgebotError
+from nudgebot.events import EventLog
+from nudgebot.geometry import quat_angle
+from nudgebot.planner.planner import Decision, Planner
+from nudgebot.planner.prompts import PlannerState
+from nudgebot.scenario import Scenario
+from nudgebot.sim.human import HumanConfig, SimulatedHuman
+from nudgebot.sim.kitchen import KitchenWorld
+from nudgebot.trace import Trace
+
+# Co-carry: the robot follows the person's lead with a fraction of its damping.
+CO_CARRY_GAIN_SCALE = 0.15
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    belief_hz: float = 100.0
+    hand_hz: float = 20.0
+    record_hz: float = 50.0
+    particles: int = 500
+    hand_particles: int = 300
+    hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
+    correction_low: float = 0.7           # c below this: the person may be correcting
+    correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
+    correction_hold_s: float = 0.3
+    min_push_s: float = 0.3               # shorter contacts are bumps
+    release_s: float = 0.2                # no contact for this long: the person has let go
+    contact_force_n: float = 2.0          # external force above which someone is touching the robot
+    push_error_m_s: float = 0.08          # without a force estimate: tracking error that counts as a push
+    complete_position_m: float = 0.02
+    complete_angle_rad: float = 0.06
+    complete_speed_m_s: float = 0.03
+    action_timeout_s: float = 40.0
+    replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
+    pace_planner: bool = True
+    confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
+    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
+    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=500))
+    human: HumanConfig = field(default_factory=HumanConfig)
+
+    def __post_init__(self) -> None:
+        if not 100.0 <= self.belief_hz <= 1000.0:
+            raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
+        if not 0.0 < self.correction_low < self.correction_high <= 1.0:
+            raise NudgebotError("SessionConfig: expected 0 < correction_low < correction_high <= 1")
+
+
+@dataclass
+class _Running:
+    """The action being executed."""
+
+    planned: SemanticAction               # what the planner chose
+    executing: SemanticAction             # what the robot does (the correction, once detected)
+    ds: DSAction
+    t_start: float
+    state: PlannerState                   # the planner state it was chosen in
+    corrected_from: SemanticAction | None = None
+    correction: dict | None = None
+
+
+@dataclass
+class _Interaction:
+    """A stretch of low confidence: the person may be correcting."""
+
+    t_start: float
+    pushed_s: float = 0.0
+    quiet_s: float = 0.0
+    recovered_s: float = 0.0
+
+
+class Session:
+    """One run of the loop in the simulated kitchen."""
+
+    def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
+                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None) -> None:
+        self.scenario = scenario
+        self.planner = planner
+        self.events = events
+        self.config = config
+        self.rng = rng if rng is not None else np.random.default_rng(scenario.run.seed)
+        self.world = KitchenWorld(scenario.scene)
+        self.robot = self.world.robot
+        self.dt = self.robot.timestep_s
+        self.monitor = ConfidenceMonitor(config.confidence, self.dt)
+        self.belief = BeliefFilter(config.belief, self.rng)
+        self.hand_belief = BeliefFilter(BeliefConfig(particles=config.hand_particles, observe_rotation=False),
+                                        self.rng)
+        self.human = SimulatedHuman(scenario.pushes, scenario.hand, config.human)
+        self.trace = Trace(scenario.scene.names)
+        self.actions: list[dict] = []
+        self.corrections: list[dict] = []
+        self.rejected_replies = 0
+        self.human_approaching: str | None = None
+        self._dictionary = ActionDictionary(self.world.scene)
+        self._running: _Running | None = None
+        self._interaction: _Interaction | None = None
+        self._pending: Future | None = None
+        self._pending_state: PlannerState | None = None
+        self._pending_since_wall = 0.0
+        self._pending_since_sim = 0.0
+        self._replan_at: float | None = 0.0
+        self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
+        start = self.robot.read()
+        self._estimate = DSAction(start.ee_position, start.ee_quat)
+        self._estimate_last = None
+        self._hold(self._estimate)
+        self._pushes_logged: list[int] = []  # per human push record: 0 none, 1 started, 2 ended
+        self._steps = 0
+        self._belief_every = max(1, round(1.0 / (config.belief_hz * self.dt)))
+        self._hand_every = max(1, round(1.0 / (config.hand_hz * self.dt)))
+        self._record_every = max(1, round(1.0 / (config.record_hz * self.dt)))
+        self.stop_requested = False
+        self.wall_time_s = 0.0
+        self._force_applied = False
+        self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
+
+    # -- public ------------------------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return self._steps * self.dt
+
+    def run(self, duration_s: float | None = None, until_idle: bool = False,
+            progress: Callable[["Session"], None] | None = None, progress_every_s: float = 0.5) -> None:
+        """Advance the loop for ``duration_s`` sim seconds (default: the scenario's), or until the planner
+        has nothing left to do when ``until_idle`` (a scripted backend out of replies)."""
+        duration_s = self.scenario.run.duration_s if duration_s is None else duration_s
+        start_wall = time.perf_counter()
+        end_step = self._steps + int(round(duration_s / self.dt))
+        report_every = max(1, int(progress_every_s / self.dt))
+        if self._steps == 0:
+            self.events.emit("session_started", 0.0, scenario=self.scenario.name,
+                             backend=getattr(self.planner.backend, "name", "?"))
+        try:
+            while self._steps < end_step and not self.stop_requested:
+                self._tick()
+                if progress is not None and self._steps % report_every == 0:
+                    progress(self)
+                if until_idle and self.idle:
+                    break
+        finally:
+            self.wall_time_s += time.perf_counter() - start_wall
+
+    @property
+    def idle(self) -> bool:
+        """No action running and the planner has given up (nothing left to do)."""
+        return self._running is None and self._pending is None and self._replan_at is None
+
+    def close(self) -> None:
+        self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
+        self._executor.shutdown(wait=False, cancel_futures=True)
+        self.robot.disconnect()
+
+    # -- the 1 kHz tick ------------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        t = self.time_s
+        if self._running is None:
+            self._plan(t)
+        state = self.robot.read()
+        step = self._steps
+        if step % self._belief_every == 0:
+            c = self.monitor.confidence.value
+            self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c)
+            self._estimate = self._estimate_last.action
+        if step % self._hand_every == 0:
+            self._update_hand(t)
+        desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
+        confidence = self.monitor.update(state.ee_twist, desired)
+        scale = CO_CARRY_GAIN_SCALE if (self._running and self._running.executing.verb is Verb.CO_CARRY) else 1.0
+        command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, scale)
+        force = self.human.force(t, self.dt, state.ee_position, state.ee_twist[:3], desired[:3])
+        if self.user_force is not None:
+            force = force + self.user_force
+        if force.any() or self._force_applied:
+            self.robot.apply_external_force(force)
+            self._force_applied = bool(force.any())
+        self.robot.send_wrench(command.wrench)
+        self.robot.step()
+        self._steps += 1
+        if self._running is not None:
+            self._watch_correction(t, confidence.value, self.monitor.last_error[0])
+            if step % self._belief_every == 0:  # slow events need no 1 kHz checks
+                self.world.follow_hand(state.ee_position)
+                self._check_completion(t, state)
+        if step % self._record_every == 0:
+            self._record(t, state, desired, confidence, command.gains, force)
+        self._log_pushes()
+
+    # -- planning ------------------------------------------------------------------------------------------
+    def _planner_state(self) -> PlannerState:
+        scene = self.world.scene
+        last = self._last
+        executed = last["executed"]
+        return PlannerState(
+            robot_holding=scene.robot_holding, human_holding=scene.human_holding,
+            robot_approaching=executed.item if executed is not None else None,
+            human_approaching=self.human_approaching,
+            last_action=last["action"], last_outcome=last["outcome"],
+            correction=last["correction"], executed=executed if last["correction"] else None,
+            valid_actions=self._dictionary.semantic)
+
+    def _plan(self, t: float) -> None:
+        if self._pending is None:
+            if self._replan_at is None or t < self._replan_at:
+                return
+            self._pending_state = self._planner_state()
+            self.events.emit("planner_query", t, valid=len(self._pending_state.valid_actions))
+            self.planner.set_scene(self.world.scene)
+            self._pending = self._executor.submit(self.planner.decide, self._pending_state)
+            self._pending_since_wall, self._pending_since_sim = time.perf_counter(), t
+            self._replan_at = None
+        if not self._pending.done():
+            if self.config.pace_planner:  # hold no faster than the wall clock while the model thinks
+                ahead = (t - self._pending_since_sim) - (time.perf_counter() - self._pending_since_wall)
+                if ahead > 0.0:
+                    time.sleep(min(ahead, 0.01))
+            return
+        decision: Decision = self._pending.result()
+        state, self._pending = self._pending_state, None
+        for reply, reason in decision.attempts:
+            if reason != "ok":
+                self.rejected_replies += 1
+                self.events.emit("reply_rejected", t, reply=reply[:500], reason=reason)
+        if decision.action is None:
+            self.events.emit("planner_error", t, error=decision.error)
+            self.events.emit("hold", t, reason=decision.error)
+            self._replan_at = None if self._planner_exhausted(decision) else t + self.config.replan_after_hold_s
+            return
+        self.events.emit("planner_reply", t, reply=decision.reply[:2000], action=decision.action,
+                         source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt)
+        self._start(decision.action, state, t)
+
+    @staticmethod
+    def _planner_exhausted(decision: Decision) -> bool:
+        return "no replies left" in (decision.error or "")
+
+    # -- action lifecycle ----------------------------------------------------------------------------------
+    def _hold(self, ds: DSAction) -> None:
+        """Track a DS at the current pose: compliant, still."""
+        self.belief.set_candidates(DSActionSet(ds.position[None], ds.orientation[None], np.array([ds.a_pos]),
+                                               np.array([ds.a_rot])))
+        self.belief.reset_to(ds)
+        self._estimate = ds
+
+    def _start(self, action: SemanticAction, state: PlannerState, t: float) -> None:
+        ds = self._dictionary.to_ds(action)
+        self.belief.set_candidates(self._dictionary.arrays)
+        self.belief.reset_to(ds)
+        self._estimate = ds
+        self.monitor.reset()
+        self._interaction = None
+        self._running = _Running(action, action, ds, t, state)
+        self.human.on_action_started(action, t, self._aim_point)
+        self.events.emit("action_started", t, action=action, attractor=ds.position)
+
+    def _aim_point(self, name: str) -> np.ndarray:
+        """Where a person pushing toward ``name`` aims the robot's hand: over the object."""
+        return self.world.positions[name] + np.array([0.0, 0.0, self.world.geometry.move_height_m])
+
+    def _check_completion(self, t: float, state) -> None:
+        run, cfg = self._running, self.config
+        if self._interaction is not None:
+            return
+        if t - run.t_start > cfg.action_timeout_s:
+            return self._finish(t, "failed", state)
+        if (np.linalg.norm(state.ee_position - run.ds.position) < cfg.complete_position_m
+                and quat_angle(state.ee_quat, run.ds.orientation) < cfg.complete_angle_rad
+                and np.linalg.norm(state.ee_twist[:3]) < cfg.complete_speed_m_s):
+            self._finish(t, "succeeded", state)
+
+    def _finish(self, t: float, outcome: str, state) -> None:
+        run = self._running
+        held = self.world.robot_holding
+        effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
+        if effect == "attached":
+            self.events.emit("object_attached", t, object=self.world.robot_holding)
+        elif effect == "released":
+            self.events.emit("object_released", t, object=held, at=run.executing.item)
+        self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
+                         action=run.executing, planned=run.planned, outcome=outcome)
+        self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
+                             "outcome": outcome,
+                             "corrected_from": run.corrected_from.text if run.corrected_from else None})
+        self.planner.record_outcome(run.state, run.executing, outcome)
+        self._last = {"action": run.executing, "outcome": outcome, "executed": run.executing,
+                      "correction": run.executing if run.corrected_from is not None else None}
+        self._running = None
+        self._dictionary = ActionDictionary(self.world.scene)
+        self._hold(DSAction(state.ee_position, state.ee_quat))
+        self._replan_at = t
+
+    # -- corrections ---------------------------------------------------------------------------------------
+    def _in_contact(self, tracking_error: float) -> bool:
+        """Is someone pushing the robot? From the external-force estimate when the arm has one."""
+        wrench = self.robot.external_wrench_estimate()
+        if wrench is None:
+            return tracking_error > self.config.push_error_m_s
+        return float(np.dot(wrench[:3], wrench[:3])) > self.config.contact_force_n ** 2
+
+    def _watch_correction(self, t: float, c: float, tracking_error: float) -> None:
+        cfg, run = self.config, self._running
+        contact = self._in_contact(tracking_error)
+        inter = self._interaction
+        if inter is None:
+            if c < cfg.correction_low and contact:
+                self._interaction = _Interaction(t)
+                self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3))
+            return
+        if contact:
+            inter.pushed_s += self.dt
+            inter.quiet_s = 0.0
+        else:
+            inter.quiet_s += self.dt
+        if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
+            # a bump: too short to mean anything; go back to what the planner asked for
+            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
+            self.belief.reset_to(run.ds)
+            self._estimate = run.ds
+            self._interaction = None
+            return
+        inter.recovered_s = inter.recovered_s + self.dt if (c >= cfg.correction_high and not contact) else 0.0
+        if inter.recovered_s < cfg.correction_hold_s:
+            return
+        self._interaction = None
+        estimate = self._estimate
+        target = self._dictionary.correction_target(estimate.position, estimate.orientation, run.executing)
+        if target == run.executing:
+            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
+            return
+        push = self.human.records[-1] if self.human.records else None
+        correction = {"t_push_start": round(push.t_start, 3) if push else round(inter.t_start, 3),
+                      "t_detected": round(t, 3), "from": run.executing.text, "to": target.text,
+                      "peak_force_n": round(push.peak_force_n, 2) if push else 0.0,
+                      "impulse_ns": round(push.impulse_ns, 3) if push else 0.0}
+        self.corrections.append(correction)
+        self.events.emit("correction_detected", t, **correction)
+        self.planner.record_correction(run.state, run.executing, target)
+        run.corrected_from, run.executing = run.planned, target
+        run.ds = self._dictionary.to_ds(target)
+        self.belief.reset_to(run.ds)
+        self._estimate = run.ds
+        self.monitor.reset(c)
+
+    # -- the person's hand, records --------------------------------------------------------------------------
+    def _update_hand(self, t: float) -> None:
+        dt = self._hand_every * self.dt
+        position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
+        names = self.world.scene.names
+        if self.hand_belief.candidates is None:
+            positions = np.array([self.world.positions[n] for n in names])
+            self.hand_belief.set_candidates(DSActionSet(positions, np.tile([1.0, 0, 0, 0], (len(names), 1)),
+                                                        np.full(len(names), -0.5), np.full(len(names), -0.75)))
+            self.hand_belief.reset_to(DSAction(position, [1.0, 0, 0, 0]))
+        estimate = self.hand_belief.update(position, None, velocity, self.config.hand_confidence)
+        best = int(np.argmax(estimate.mass))
+        approaching = names[best] if estimate.mass[best] > 0.5 and np.linalg.norm(velocity) > 0.01 else None
+        if approaching is None and self.human_approaching is not None and np.linalg.norm(velocity) <= 0.01:
+            approaching = self.human_approaching  # still at the object it reached
+        if approaching != self.human_approaching:
+            self.human_approaching = approaching
+            self.events.emit("human_intent", t, approaching=approaching)
+
+    def _record(self, t, state, desired, confidence, gains, force) -> None:
+        error = state.ee_twist - desired
+        est = self._estimate_last
+        mass = self._dictionary.mass_per_object(est.mass) if (est is not None and self._running is not None
+                                                             and len(est.mass) == len(self._dictionary)) else {}
+        self.trace.add((t, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])), confidence.value,
+                        confidence.trans, confidence.rot, float(gains[0]), float(gains[3]), 1.0 - confidence.value,
+                        float(np.linalg.norm(force)), *map(float, state.ee_position)), mass)
+
+    def _log_pushes(self) -> None:
+        records = self.human.records
+        self._pushes_logged += [0] * (len(records) - len(self._pushes_logged))
+        for index, record in enumerate(records):
+            logged = self._pushes_logged[index]
+            if logged == 0:
+                self.events.emit("push_started", record.t_start, to=record.target, during=record.during,
+                                 bump=record.bump)
+                logged = 1
+            if logged == 1 and record.t_end is not None:
+                self.events.emit("push_ended", record.t_end, to=record.target,
+                                 peak_force_n=round(record.peak_force_n, 2), impulse_ns=round(record.impulse_ns, 3))
+                logged = 2
+            self._pushes_logged[index] = logged

@@ -1,0 +1,188 @@
+"""The simulated person: pushes the robot toward what they want, and reaches with a hand.
+
+A push behaves like a person guiding an arm: they want the hand of the robot to
+move toward the target at a comfortable speed, push with a force proportional
+to how far the robot's motion falls short of that, ramp the force up over a few
+hundred milliseconds, never exceed their peak force, and let go once they feel
+the robot heading there by itself (its own commanded velocity points at the
+target) or it has arrived. A bump is a fixed push of a given short duration.
+
+The hand moves at a steady speed from a rest pose toward the object named by
+the current waypoint, for the hand-intent filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from nudgebot.actions import SemanticAction
+from nudgebot.errors import NudgebotError
+from nudgebot.scenario import HandWaypoint, PushRule
+
+
+@dataclass(frozen=True)
+class HumanConfig:
+    """guide_speed_m_s: the speed the person tries to move the robot at; guide_gain_n_s_m: force per
+    m/s of shortfall; satisfied_*: how aligned (deg) and for how long (s) the robot's own motion must
+    point at the target before they let go; release_s: force ramp-down time; hand_*: the reaching hand."""
+
+    guide_speed_m_s: float = 0.25
+    guide_gain_n_s_m: float = 120.0
+    satisfied_angle_deg: float = 25.0
+    satisfied_speed_m_s: float = 0.03
+    satisfied_hold_s: float = 0.25
+    arrived_m: float = 0.05
+    release_s: float = 0.2
+    hand_rest_m: tuple[float, float, float] = (1.0, 0.0, 0.35)
+    hand_speed_m_s: float = 0.3
+    hand_height_m: float = 0.12
+
+    def __post_init__(self) -> None:
+        for name in ("guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
+                     "hand_speed_m_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise NudgebotError(f"HumanConfig.{name}: expected a finite number > 0, got {value!r}")
+
+
+@dataclass
+class PushRecord:
+    """What one push did: times in s (sim), force in N, impulse in N·s."""
+
+    target: str
+    during: str                      # the robot action that triggered it
+    bump: bool
+    t_start: float
+    t_end: float | None = None
+    peak_force_n: float = 0.0
+    impulse_ns: float = 0.0
+
+
+@dataclass
+class _ActivePush:
+    rule: PushRule
+    target_m: np.ndarray            # (3,) world: the point over the object the person aims for
+    t_armed: float                  # when the triggering action started
+    record: PushRecord | None = None
+    satisfied_since: float | None = None
+    released_at: float | None = None
+    limit_n: float = 0.0
+    direction: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bumps keep one direction
+
+
+class SimulatedHuman:
+    """Stateful: which push is active, what it has done; where the hand is."""
+
+    def __init__(self, pushes: tuple[PushRule, ...], hand: tuple[HandWaypoint, ...],
+                 config: HumanConfig = HumanConfig()) -> None:
+        self.rules = pushes
+        self.waypoints = hand
+        self.config = config
+        self.records: list[PushRecord] = []
+        self._active: _ActivePush | None = None
+        self._hand = np.array(config.hand_rest_m, dtype=float)       # (3,) m world
+        self._hand_velocity = np.zeros(3)                            # (3,) m/s world
+
+    # -- pushes ---------------------------------------------------------------------------------------
+    def on_action_started(self, action: SemanticAction, t: float, target_of) -> None:
+        """The robot started ``action`` at sim time t; ``target_of(name) -> (3,)`` gives the aim point."""
+        self._finish(t)
+        for rule in self.rules:
+            if rule.when == action:
+                self._active = _ActivePush(rule, np.asarray(target_of(rule.to), dtype=float), t)
+                return
+
+    @property
+    def pushing(self) -> bool:
+        return self._active is not None and self._active.record is not None and self._active.record.t_end is None
+
+    def force(self, t: float, dt: float, ee_position: np.ndarray, ee_velocity: np.ndarray,
+              robot_heading: np.ndarray) -> np.ndarray:
+        """Force (3,) N world the person applies at the end effector during [t, t + dt).
+
+        ee_position (3,) m, ee_velocity (3,) m/s; robot_heading (3,) m/s: the robot's own
+        commanded velocity, which the person feels as where it is going.
+        """
+        push = self._active
+        if push is None or t < push.t_armed + push.rule.after_s:
+            return np.zeros(3)
+        rule, cfg = push.rule, self.config
+        if push.record is None:
+            push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
+            self.records.append(push.record)
+            offset = push.target_m - ee_position
+            push.direction = offset / max(np.linalg.norm(offset), 1e-9)
+        if push.record.t_end is not None:
+            return np.zeros(3)
+        elapsed = t - push.record.t_start
+        to_target = push.target_m - ee_position
+        distance = float(np.linalg.norm(to_target))
+        if rule.duration_s is not None:  # a bump: fixed direction, fixed length
+            if elapsed >= rule.duration_s:
+                return self._end(t)
+            ramp = min(rule.ramp_s, rule.duration_s / 3.0)
+            force = push.direction * rule.force_n * min(1.0, elapsed / ramp)
+        else:
+            push.limit_n = min(rule.force_n, rule.force_n * elapsed / rule.ramp_s)
+            if push.released_at is None and self._satisfied(t, push, to_target, distance, robot_heading):
+                push.released_at = t
+            if push.released_at is not None:
+                fade = 1.0 - (t - push.released_at) / cfg.release_s
+                if fade <= 0.0:
+                    return self._end(t)
+                push.limit_n *= fade
+            direction = to_target / max(distance, 1e-9)
+            wanted = direction * min(cfg.guide_speed_m_s, 2.0 * distance)
+            force = cfg.guide_gain_n_s_m * (wanted - ee_velocity)
+            magnitude = float(np.linalg.norm(force))
+            if magnitude > push.limit_n:
+                force *= push.limit_n / magnitude
+        magnitude = float(np.linalg.norm(force))
+        push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
+        push.record.impulse_ns += magnitude * dt
+        return force
+
+    def _satisfied(self, t, push: _ActivePush, to_target, distance, heading) -> bool:
+        cfg = self.config
+        speed = float(np.linalg.norm(heading))
+        aligned = speed > cfg.satisfied_speed_m_s and float(np.dot(heading, to_target)) >= (
+            math.cos(math.radians(cfg.satisfied_angle_deg)) * speed * distance)
+        if distance < cfg.arrived_m or aligned:
+            if push.satisfied_since is None:
+                push.satisfied_since = t
+            return t - push.satisfied_since >= cfg.satisfied_hold_s
+        push.satisfied_since = None
+        return False
+
+    def _end(self, t: float) -> np.ndarray:
+        if self._active is not None and self._active.record is not None and self._active.record.t_end is None:
+            self._active.record.t_end = t
+        return np.zeros(3)
+
+    def _finish(self, t: float) -> None:
+        self._end(t)
+        self._active = None
+
+    # -- the hand ---------------------------------------------------------------------------------------
+    def hand_goal(self, t: float) -> str | None:
+        """The object the hand is reaching for at time t (None: resting)."""
+        goal = None
+        for waypoint in self.waypoints:
+            if waypoint.at_s <= t:
+                goal = waypoint.toward
+        return goal
+
+    def step_hand(self, t: float, dt: float, position_of) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the hand; returns position (3,) m and velocity (3,) m/s, world."""
+        goal = self.hand_goal(t)
+        target = np.array(self.config.hand_rest_m) if goal is None else (
+            np.asarray(position_of(goal), dtype=float) + np.array([0.0, 0.0, self.config.hand_height_m]))
+        offset = target - self._hand
+        distance = float(np.linalg.norm(offset))
+        step = min(distance, self.config.hand_speed_m_s * dt)
+        self._hand_velocity = offset / distance * (step / dt) if distance > 1e-9 else np.zeros(3)
+        self._hand = self._hand + self._hand_velocity * dt
+        return self._hand.copy(), self._hand_velocity.copy()
