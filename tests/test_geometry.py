@@ -124,3 +124,15 @@ def test_pose_error_never_nan_for_unit_inputs(values):
         return
     q = q / np.linalg.norm(q)
     assert np.all(np.isfinite(pose_error(np.zeros(3), q, np.ones(3), np.array([1.0, 0, 0, 0]))))
+
+
+def test_average_quat_matches_the_eigenvector_of_the_scatter_matrix():
+    rng = np.random.default_rng(6)
+    for spread in (0.01, 0.1, 0.5):
+        center = random_quats(rng, 1)[0]
+        quats = quat_multiply(rotvec_to_quat(rng.normal(0, spread, (200, 3))), center)
+        quats *= np.where(rng.random(200) < 0.5, -1.0, 1.0)[:, None]  # random signs
+        weights = rng.random(200)
+        weights /= weights.sum()
+        reference = np.linalg.eigh((quats * weights[:, None]).T @ quats)[1][:, -1]
+        assert abs(abs(np.dot(average_quat(quats, weights), reference)) - 1.0) < 1e-9

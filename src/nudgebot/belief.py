@@ -81,7 +81,7 @@ class BeliefEstimate:
         self.ess = ess                      # effective sample size of the weights, in [1, N]
         self.resample_rate = resample_rate  # r = 1 − c used for replenishment
         self.replenished = replenished      # particles replaced this update
-        self._weighed = (weighed, weights)  # (N, 9) particles as weighed, (N,) their weights
+        self._weighed = (weighed, weights)  # (9, N) particles as weighed, (N,) their weights
         self._mass: np.ndarray | None = None
         self._filter = belief
 
@@ -93,23 +93,22 @@ class BeliefEstimate:
         return self._mass
 
 
-def _left_matrix_conj(q: np.ndarray) -> np.ndarray:
-    """M (4, 4) with ``q ⊗ conj(p) = conj(p) @ M`` for row quaternions p (wxyz)."""
-    w, x, y, z = q
-    # Hamilton product q ⊗ r = L(q) r; with rows: r @ L(q).T
-    left = np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
-    return left.T
-
-
-# Columns of the particle state (N, 9): attractor position, attractor quaternion, A_p, A_o.
+# Rows of the particle state (9, N): attractor position, attractor quaternion, A_p, A_o.
+# Row-major by quantity keeps every per-quantity operation on contiguous memory.
 POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
-_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+_CONJ = np.array([[1.0], [-1.0], [-1.0], [-1.0]])
 MAX_ABS_POSITION_M = 1e3
 MAX_ABS_VELOCITY = 1e3
 
 
+def _left_matrix(q: np.ndarray) -> np.ndarray:
+    """L (4, 4) with ``q ⊗ r = L r`` for column quaternions r (wxyz)."""
+    w, x, y, z = q
+    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+
+
 class BeliefFilter:
-    """The particle filter. State: ``particles`` (N, 9) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world."""
+    """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world."""
 
     def __init__(self, config: BeliefConfig, rng: np.random.Generator) -> None:
         if not isinstance(rng, np.random.Generator):
@@ -117,13 +116,13 @@ class BeliefFilter:
         self.config = config
         self.rng = rng
         n = config.particles
-        self.particles = np.zeros((n, 9))
-        self.particles[:, QUAT] = (1.0, 0.0, 0.0, 0.0)
-        self.particles[:, A_P] = np.mean(config.a_pos_range)
-        self.particles[:, A_O] = np.mean(config.a_rot_range)
+        self.state = np.zeros((9, n))
+        self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
+        self.state[A_P] = np.mean(config.a_pos_range)
+        self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
         self.candidates: DSActionSet | None = None
-        self._candidate_rows: np.ndarray | None = None  # (K, 9) candidates as particle rows
+        self._candidate_columns: np.ndarray | None = None  # (9, K) candidates as particle columns
         self._last: BeliefEstimate | None = None
         pairs = np.array([config.noise_goal_pos_m] * 3 + [config.noise_goal_rot_rad] * 4
                          + [config.noise_a_pos, config.noise_a_rot])  # (9, 2) low, high
@@ -132,20 +131,25 @@ class BeliefFilter:
         pairs[QUAT] *= 0.5
         if not config.observe_rotation:
             pairs[QUAT] = pairs[A_O] = 0.0
-        self._noise_low = pairs[:, 0].astype(np.float32)
-        self._noise_span = (pairs[:, 1] - pairs[:, 0]).astype(np.float32)
-        self._lower = np.array([-np.inf] * 7 + [config.a_pos_range[0], config.a_rot_range[0]])
-        self._upper = np.array([np.inf] * 7 + [config.a_pos_range[1], config.a_rot_range[1]])
+        self._noise_low = pairs[:, :1].astype(np.float32)                     # (9, 1)
+        self._noise_span = (pairs[:, 1:] - pairs[:, :1]).astype(np.float32)    # (9, 1)
+        self._gain_low = np.array([[config.a_pos_range[0]], [config.a_rot_range[0]]])   # (2, 1)
+        self._gain_high = np.array([[config.a_pos_range[1]], [config.a_rot_range[1]]])  # (2, 1)
+
+    @property
+    def particles(self) -> np.ndarray:
+        """(N, 9) view of the particles, one row per particle."""
+        return self.state.T
 
     @property
     def position(self) -> np.ndarray:
         """(N, 3) m world attractor positions (a view)."""
-        return self.particles[:, POS]
+        return self.state[POS].T
 
     @property
     def orientation(self) -> np.ndarray:
         """(N, 4) wxyz world attractor orientations (a view)."""
-        return self.particles[:, QUAT]
+        return self.state[QUAT].T
 
     # -- configuration -------------------------------------------------------------------------------
     def set_candidates(self, candidates: DSActionSet) -> None:
@@ -155,21 +159,21 @@ class BeliefFilter:
             raise NudgebotError("BeliefFilter.set_candidates: expected at least one finite candidate (K, 3)")
         orientation = normalize_quat(np.asarray(candidates.orientation, dtype=float).reshape(-1, 4),
                                      "candidate orientation")
-        rows = np.empty((position.shape[0], 9))
-        rows[:, POS], rows[:, QUAT] = position, orientation
-        rows[:, A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
-        rows[:, A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
-        self._candidate_rows = rows
-        self.candidates = DSActionSet(rows[:, POS], rows[:, QUAT], rows[:, A_P], rows[:, A_O])
+        columns = np.empty((9, position.shape[0]))
+        columns[POS], columns[QUAT] = position.T, orientation.T
+        columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
+        columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
+        self._candidate_columns = columns
+        self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
         """A new planner action replaces every particle (paper §II-C)."""
-        self.particles[:, POS] = action.position
-        self.particles[:, QUAT] = action.orientation
-        self.particles[:, A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
-        self.particles[:, A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
-        self.weights[:] = 1.0 / self.config.particles
+        self.state[POS] = action.position[:, None]
+        self.state[QUAT] = action.orientation[:, None]
+        self.state[A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
+        self.state[A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
+        self.weights = np.full(self.config.particles, 1.0 / self.config.particles)
         self._last = None
 
     # -- the update ----------------------------------------------------------------------------------
@@ -196,10 +200,10 @@ class BeliefFilter:
         weights = np.exp(log_w)
         weights /= weights.sum()
         self.weights = weights
-        weighed = self.particles
+        weighed = self.state
         estimate_action = self._weighted_mean(weights)
         ess = float(1.0 / np.dot(weights, weights))
-        self._resample(weights)  # makes a new particle array; ``weighed`` stays as it was
+        self._resample(weights)  # makes a new state array; ``weighed`` stays as it was
         replenished = self._replenish(1.0 - c)
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
         return self._last
@@ -232,10 +236,6 @@ class BeliefFilter:
             raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
         return position, orientation, twist, float(confidence)
 
-    def _noise_scales(self, c: float) -> np.ndarray:
-        """(9,) float32 noise std per state column: goal position (m), quaternion components, A_p, A_o."""
-        return self._noise_low + np.float32(1.0 - c) * self._noise_span
-
     def _standard_normal(self, shape: tuple[int, int]) -> np.ndarray:
         """Standard normal draws (float32) by the Box–Muller transform of the Generator's
         uniforms: exact, and on this hot path several times cheaper than float64 ziggurat."""
@@ -250,57 +250,62 @@ class BeliefFilter:
         return out[: rows * cols].reshape(shape)
 
     def _predict(self, c: float) -> None:
-        state = self.particles
+        """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
+        state = self.state
         noise = self._standard_normal(state.shape)
-        noise *= self._noise_scales(c)
+        noise *= self._noise_low + np.float32(1.0 - c) * self._noise_span
         state += noise
-        quat = state[:, QUAT]
-        quat /= np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]
-        np.clip(state[:, A_P:], self._lower[A_P:], self._upper[A_P:], out=state[:, A_P:])
+        quat = state[QUAT]
+        quat /= np.sqrt(np.einsum("ij,ij->j", quat, quat))
+        gains = state[A_P:]
+        np.maximum(gains, self._gain_low, out=gains)
+        np.minimum(gains, self._gain_high, out=gains)
 
     def _log_likelihood(self, position, orientation, twist) -> np.ndarray:
         cfg = self.config
-        state = self.particles
-        # predicted linear velocity vᵢ = A_p,i (p − p*ᵢ); residual v − vᵢ
-        residual_v = twist[:3] - state[:, A_P, None] * (position - state[:, POS])
-        log_w = np.einsum("ij,ij->i", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
+        state = self.state
+        # predicted linear velocity vᵢ = A_p,i (p − p*ᵢ); residual v − vᵢ, (3, N)
+        residual_v = twist[:3, None] - state[A_P] * (position[:, None] - state[POS])
+        log_w = np.einsum("ij,ij->j", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
         if cfg.observe_rotation:
-            # q ⊗ q*ᵢ⁻¹ for every particle as one (N, 4) @ (4, 4) product, then its rotation vector.
-            rel = (state[:, QUAT] * _CONJ) @ _left_matrix_conj(orientation)
-            sign = np.where(rel[:, 0] < 0.0, -1.0, 1.0)   # short way round
-            v = rel[:, 1:] * sign[:, None]
-            n = np.sqrt(np.einsum("ij,ij->i", v, v))
-            small = n < 1e-7
-            # rotvec = v · 2 atan2(n, |w|) / n, → 2v as n → 0 (exact zero at q = q*)
-            scale = np.where(small, 2.0, 2.0 * np.arctan2(n, sign * rel[:, 0]) / np.where(small, 1.0, n))
-            residual_w = twist[3:] - (state[:, A_O] * scale)[:, None] * v
-            log_w -= np.einsum("ij,ij->i", residual_w, residual_w) * (1.0 / cfg.sigma_rot_rad_s**2)
+            # q ⊗ q*ᵢ⁻¹ for every particle as one (4, 4) @ (4, N) product, then its rotation vector
+            rel = _left_matrix(orientation) @ (state[QUAT] * _CONJ)
+            v = rel[1:]
+            n = np.sqrt(np.einsum("ij,ij->j", v, v))
+            # rotvec = v · 2 atan2(n, |w|) / n · sign(w): short way round; atan2(n, |w|)/n → 1/|w|
+            # as n → 0 with no special case, and n = 0 gives exactly 0.
+            factor = np.arctan2(n, np.abs(rel[0]))
+            factor /= np.maximum(n, 1e-300)
+            factor = np.copysign(factor, rel[0])
+            factor *= 2.0 * state[A_O]
+            residual_w = twist[3:, None] - factor * v
+            log_w -= np.einsum("ij,ij->j", residual_w, residual_w) * (1.0 / cfg.sigma_rot_rad_s**2)
         return log_w
 
     def _weighted_mean(self, weights: np.ndarray) -> DSAction:
-        mean = weights @ self.particles  # (9,); the quaternion part is replaced below
+        mean = self.state @ weights  # (9,); the quaternion part is replaced below
         if self.config.observe_rotation:
-            orientation = average_quat(self.particles[:, QUAT], weights)
+            orientation = average_quat(self.state[QUAT].T, weights)
         else:
-            orientation, mean[A_O] = self.particles[0, QUAT].copy(), np.mean(self.config.a_rot_range)
+            orientation, mean[A_O] = self.state[QUAT, 0].copy(), np.mean(self.config.a_rot_range)
         gains = np.array([mean[A_P]] * 3 + [mean[A_O]] * 3)
         return DSAction._trusted(mean[POS].copy(), orientation, gains)
 
-    def _mass(self, particles: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Weight of the particles (N, 9) nearest to each candidate: (K,)."""
+    def _mass(self, state: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """Weight of the particles (state (9, N)) nearest to each candidate: (K,)."""
         cand = self.candidates
-        score = self._candidate_norm_sq[None, :] - 2.0 * (particles[:, POS] @ cand.position.T)
+        score = self._candidate_norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
         if self.config.observe_rotation:
             # the argmin of pose_distance_sq: terms constant per particle drop out
-            score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(
-                particles[:, QUAT] @ cand.orientation.T)
-        return np.bincount(np.argmin(score, axis=1), weights=weights, minlength=len(cand.position))
+            score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(cand.orientation @ state[QUAT])
+        return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position))
 
     def _resample(self, weights: np.ndarray) -> None:
+        """Systematic resampling: one uniform offset, N evenly spaced pointers."""
         n = self.config.particles
         positions = (self.rng.random() + np.arange(n)) * (1.0 / n)
         index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)
-        self.particles = np.take(self.particles, index, axis=0)
+        self.state = np.take(self.state, index, axis=1)
 
     def _replenish(self, rate: float) -> int:
         """Replace round(rate·N) particles by draws uniform over the candidates.
@@ -313,8 +318,8 @@ class BeliefFilter:
         if count == 0:
             return 0
         slots = ((self.rng.random() + np.arange(count)) * (n / count)).astype(np.intp)
-        draws = self.rng.integers(len(self._candidate_rows), size=count)
-        self.particles[slots] = self._candidate_rows[draws]
+        draws = self.rng.integers(self._candidate_columns.shape[1], size=count)
+        self.state[:, slots] = self._candidate_columns[:, draws]
         return count
 
     # -- read-outs -----------------------------------------------------------------------------------

@@ -11,6 +11,8 @@ hemisphere of ``q``. It is exactly zero at ``q = q*`` and finite everywhere.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from nudgebot.errors import NudgebotError
@@ -21,6 +23,8 @@ _SMALL_ANGLE = 1e-7
 # A quaternion whose norm is further than this from 1 is not a rotation the
 # caller meant; smaller deviations (rounding, float32 sensors) are normalised.
 _UNIT_TOLERANCE = 1e-3
+# Power-iteration steps of average_quat after its aligned-mean start.
+POWER_STEPS = 4
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -192,24 +196,21 @@ def integrate_quat(q: np.ndarray, omega_world: np.ndarray, dt_s: float) -> np.nd
 def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted average of unit quaternions (N, 4) wxyz with weights (N,) -> (4,).
 
-    Markley's method: the dominant eigenvector of ``M = Σ wᵢ qᵢ qᵢᵀ``, sign-invariant
-    and exact for identical inputs. Found by repeated squaring of the 4 × 4 matrix
-    (M^1024 applied to the heaviest quaternion), which on a filter's hot path is an
-    order of magnitude cheaper than a general eigensolver and agrees with it to
-    rounding unless the top two eigenvalues tie (then either is an average).
+    Markley's average: the dominant eigenvector of ``M = Σ wᵢ qᵢ qᵢᵀ``, sign-invariant
+    and exact for identical inputs. It is found by power iteration on the 4 × 4 ``M``
+    from the sign-aligned weighted mean, which is already within second order of it
+    for the concentrated clouds a filter produces; a few steps then cost far less than
+    a general eigensolver on the hot path. Tests check it against ``numpy.linalg.eigh``.
     """
     quats = np.asarray(quats, dtype=float)
     weights = np.asarray(weights, dtype=float)
+    reference = quats[int(np.argmax(weights))]
+    signed = weights * np.where(quats @ reference < 0.0, -1.0, 1.0)  # (N,) align to the heaviest
+    mean = signed @ quats
     scatter = (quats * weights[:, None]).T @ quats  # (4, 4)
-    for _ in range(10):
-        scatter = scatter @ scatter
-        scatter /= np.abs(scatter).max()
-    mean = scatter @ quats[int(np.argmax(weights))]
-    norm = np.linalg.norm(mean)
-    if not norm > 1e-12:  # the start vector was orthogonal to the dominant direction
-        mean = np.linalg.eigh((quats * weights[:, None]).T @ quats)[1][:, -1]
-    else:
-        mean /= norm
+    for _ in range(POWER_STEPS):
+        mean = scatter @ mean
+        mean /= math.sqrt(mean @ mean)
     return mean if mean[0] >= 0.0 else -mean
 
 

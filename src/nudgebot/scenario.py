@@ -215,6 +215,28 @@ def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Sc
         name=name)
 
 
+def builtin_scenarios() -> dict[str, Path]:
+    """The scenario files shipped in the package, by name."""
+    import importlib.resources
+
+    folder = importlib.resources.files("nudgebot") / "scenarios"
+    return {Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")}
+
+
+def load_builtin_scenario(name: str) -> Scenario:
+    scenarios = builtin_scenarios()
+    if name not in scenarios:
+        raise NudgebotError(f"unknown built-in scenario {name!r}; expected one of {sorted(scenarios)}")
+    return load_scenario(scenarios[name])
+
+
+def resolve_scenario(text: str) -> Scenario:
+    """A path to a scenario file, or the name of a built-in one."""
+    if Path(text).suffix == ".toml" or Path(text).exists():
+        return load_scenario(text)
+    return load_builtin_scenario(text)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; every problem is a one-line NudgebotError."""
     path = Path(path)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -380,7 +380,7 @@ class Session:
     def _update_hand(self, t: float) -> None:
         dt = self._hand_every * self.dt
         position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
-        names = self.world.scene.names
+        names = self.trace.objects
         if self.hand_belief.candidates is None:
             positions = np.array([self.world.positions[n] for n in names])
             self.hand_belief.set_candidates(DSActionSet(positions, np.tile([1.0, 0, 0, 0], (len(names), 1)),
@@ -418,3 +418,27 @@ class Session:
                                  peak_force_n=round(record.peak_force_n, 2), impulse_ns=round(record.impulse_ns, 3))
                 logged = 2
             self._pushes_logged[index] = logged
+
+
+def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | None = None, seed: int | None = None,
+                  backend_name: str | None = None, memory_mode: str | None = None, history=None,
+                  repeat_last: bool = False, backend=None) -> Session:
+    """A session wired from a scenario: its planner backend (or ``backend_name``), memory mode and seed."""
+    from nudgebot.planner.backends import create
+
+    run = scenario.run
+    if config is None:
+        config = SessionConfig(belief_hz=run.belief_hz, particles=run.particles,
+                               belief=BeliefConfig(particles=run.particles))
+    elif config.belief.particles != config.particles:
+        config = replace(config, belief=replace(config.belief, particles=config.particles))
+    name = backend_name or scenario.planner.backend
+    if backend is None:
+        options = dict(scenario.planner.options)
+        if name == "scripted":
+            options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
+        backend = create(name, **options)
+    planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
+                      scene=scenario.scene)
+    rng = np.random.default_rng(run.seed if seed is None else seed)
+    return Session(scenario, planner, events, config, rng)

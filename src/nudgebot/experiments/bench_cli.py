@@ -29,6 +29,15 @@ def _belief(args: argparse.Namespace) -> int:
     return _print(bench_belief(args.particles, seconds=args.seconds, seed=args.seed), args.json)
 
 
+def _sim(args: argparse.Namespace) -> int:
+    from nudgebot.experiments.bench_sim import bench_sim
+
+    if not args.json:
+        print(f"running the closed loop for {args.seconds} s of sim time …", file=sys.stderr)
+    return _print(bench_sim(args.seconds, particles=args.particles, belief_hz=args.belief_hz, seed=args.seed),
+                  args.json)
+
+
 def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="benchmarks (belief update, closed loop, planner)")
     bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
@@ -38,5 +47,12 @@ def register(subparsers) -> None:
     belief.add_argument("--seed", type=int, default=0)
     belief.add_argument("--json", action="store_true", help="print one JSON object")
     belief.set_defaults(func=_belief)
+    sim = bench_sub.add_parser("sim", help="closed-loop real-time factor (1 kHz control)")
+    sim.add_argument("--seconds", type=float, default=10.0, help="sim time to run (s)")
+    sim.add_argument("--particles", type=int, default=500)
+    sim.add_argument("--belief-hz", type=float, default=100.0)
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(func=_sim)
     for module_name in BENCH_MODULES:
         importlib.import_module(module_name).register_bench(bench_sub)

@@ -60,10 +60,12 @@ class KitchenWorld:
     @property
     def scene(self) -> Scene:
         """An immutable snapshot of the current positions and holdings."""
-        scene = self._scene
+        scene = self._scene.with_holdings(robot=None, human=None)
         for name, position in self.positions.items():
-            if tuple(position) != scene[name].position:
+            # a held object is wherever the hand is; the snapshot keeps where it last stood
+            if name != self.robot_holding and tuple(position) != scene[name].position:
                 scene = scene.with_position(name, position)
+        self._scene = scene
         return scene.with_holdings(robot=self.robot_holding, human=self.human_holding)
 
     def held_offset(self) -> np.ndarray:
