@@ -10,7 +10,7 @@ from nudgebot.errors import NudgebotError
 from nudgebot.geometry import integrate_quat
 from nudgebot.scene import kitchen
 
-DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+from nudgebot.actions import DOWN_QUAT as DOWN  # noqa: E402
 
 
 def make_filter(particles=500, seed=0, holding="cooking pot", **config):

@@ -109,8 +109,8 @@ class ActionGeometry:
             raise NudgebotError(f"ActionGeometry.tilt_deg: expected 0 < value <= 90, got {self.tilt_deg}")
 
 
-# Tool pointing down: a rotation of π about world x.
-DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # (4,) wxyz, world
+# Tool pointing down (world −z): a rotation of π about world y, the iiwa's home orientation.
+DOWN_QUAT = np.array([0.0, 0.0, 1.0, 0.0])  # (4,) wxyz, world
 
 
 def valid_actions(scene: Scene) -> list[SemanticAction]:

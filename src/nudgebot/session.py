@@ -148,6 +148,8 @@ class Session:
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._force_applied = False
+        model = self.world.model
+        self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
 
     # -- public ------------------------------------------------------------------------------------------
@@ -180,6 +182,37 @@ class Session:
     def idle(self) -> bool:
         """No action running and the planner has given up (nothing left to do)."""
         return self._running is None and self._pending is None and self._replan_at is None
+
+    def snapshot(self, max_particles: int = 200) -> dict:
+        """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
+        state = self.robot.read()
+        c = self.monitor.confidence
+        est = self._estimate_last
+        mass = (self._dictionary.mass_per_object(est.mass) if est is not None and self._running is not None
+                and len(est.mass) == len(self._dictionary) else {})
+        gains = c.trans * self.config.impedance.damping_trans_low + c.trans * c.trans * (
+            self.config.impedance.damping_trans_high - self.config.impedance.damping_trans_low)
+        step = max(1, self.belief.config.particles // max_particles)
+        return {
+            "t": round(self.time_s, 3),
+            "ee_position": state.ee_position.round(4).tolist(), "ee_quat": state.ee_quat.round(4).tolist(),
+            "link_positions": self.robot.data.xpos[self._arm_bodies].round(4).tolist(),
+            "confidence": round(c.value, 3), "confidence_trans": round(c.trans, 3), "confidence_rot": round(c.rot, 3),
+            "gain_trans": round(gains, 2), "resample_rate": round(1.0 - c.value, 3),
+            "action": self._running.executing.text if self._running else None,
+            "planned": self._running.planned.text if self._running else None,
+            "thinking": self._pending is not None,
+            "correcting": self._interaction is not None,
+            "estimate": self._estimate.position.round(4).tolist(),
+            "mass": {k: round(v, 3) for k, v in mass.items()},
+            "particles": self.belief.position[::step].round(3).tolist(),
+            "objects": {name: {"position": pos.round(4).tolist(), "category": self.scenario.scene[name].category}
+                        for name, pos in self.world.positions.items()},
+            "robot_holding": self.world.robot_holding, "human_holding": self.world.human_holding,
+            "human_approaching": self.human_approaching,
+            "human_force": self.robot.external_wrench[:3].round(2).tolist(),
+            "corrections": len(self.corrections),
+        }
 
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
