@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from nudgebot.actions import (ActionDictionary, ActionGeometry, SemanticAction, Verb, attractor_for,
+from nudgebot.actions import (DOWN_QUAT, ActionDictionary, ActionGeometry, SemanticAction, Verb, attractor_for,
                               pose_distance_sq, valid_actions)
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import quat_angle
@@ -93,7 +93,7 @@ def test_invalid_action_lookup_names_the_valid_ones():
 
 
 def test_pose_distance_is_zero_on_itself_and_weights_rotation():
-    q = np.array([0.0, 1.0, 0.0, 0.0])
+    q = DOWN_QUAT
     assert pose_distance_sq(np.zeros(3), q, np.zeros(3), -q, 0.1) == 0.0
     tilted = attractor_for(SemanticAction(Verb.TILT, "cooking pot"), kitchen().with_holdings(robot="gallon of water"))
     d = np.sqrt(pose_distance_sq(np.zeros(3), q, np.zeros(3), tilted.orientation, 0.1))
