@@ -178,19 +178,22 @@ class BeliefFilter:
 
     # -- the update ----------------------------------------------------------------------------------
     def update(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
-               confidence: float) -> BeliefEstimate:
+               confidence: float, velocity_scale: float = 1.0) -> BeliefEstimate:
         """One filter step.
 
         position (3,) m world — end effector (or hand); orientation (4,) wxyz world (ignored
         and may be None when ``observe_rotation`` is False); twist (6,) [m/s, rad/s] world, or
-        (3,) m/s for position-only; confidence c in [0, 1]. Invalid input raises before any
-        state changes.
+        (3,) m/s for position-only; confidence c in [0, 1]; velocity_scale in [0, 1]: the
+        controller's soft-start factor on ẋ_d, so the observation model predicts what the
+        robot is actually asked to do. Invalid input raises before any state changes.
         """
         position, orientation, twist, c = self._validated(position, orientation, twist, confidence)
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
+        if not 0.0 <= velocity_scale <= 1.0:
+            raise NudgebotError(f"BeliefFilter.update: expected velocity_scale in [0, 1], got {velocity_scale!r}")
         self._predict(c)
-        log_w = self._log_likelihood(position, orientation, twist)
+        log_w = self._log_likelihood(position, orientation, twist, float(velocity_scale))
         top = log_w.max()
         if np.isfinite(top):
             log_w -= top  # log-space normalisation: the best particle has weight exp(0)
@@ -261,11 +264,11 @@ class BeliefFilter:
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)
 
-    def _log_likelihood(self, position, orientation, twist) -> np.ndarray:
+    def _log_likelihood(self, position, orientation, twist, scale: float = 1.0) -> np.ndarray:
         cfg = self.config
         state = self.state
-        # predicted linear velocity vᵢ = A_p,i (p − p*ᵢ); residual v − vᵢ, (3, N)
-        residual_v = twist[:3, None] - state[A_P] * (position[:, None] - state[POS])
+        # predicted linear velocity vᵢ = s A_p,i (p − p*ᵢ); residual v − vᵢ, (3, N)
+        residual_v = twist[:3, None] - (scale * state[A_P]) * (position[:, None] - state[POS])
         log_w = np.einsum("ij,ij->j", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
         if cfg.observe_rotation:
             # q ⊗ q*ᵢ⁻¹ for every particle as one (4, 4) @ (4, N) product, then its rotation vector
@@ -277,7 +280,7 @@ class BeliefFilter:
             factor = np.arctan2(n, np.abs(rel[0]))
             factor /= np.maximum(n, 1e-300)
             factor = np.copysign(factor, rel[0])
-            factor *= 2.0 * state[A_O]
+            factor *= (2.0 * scale) * state[A_O]
             residual_w = twist[3:, None] - factor * v
             log_w -= np.einsum("ij,ij->j", residual_w, residual_w) * (1.0 / cfg.sigma_rot_rad_s**2)
         return log_w

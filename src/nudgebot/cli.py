@@ -16,6 +16,8 @@ from nudgebot.errors import NudgebotError
 
 # Modules whose ``register`` adds a command; imported lazily so `nudgebot --help` stays fast.
 COMMAND_MODULES = (
+    "nudgebot.run",
+    "nudgebot.experiments.recall_cli",
     "nudgebot.experiments.bench_cli",
 )
 

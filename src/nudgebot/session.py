@@ -67,6 +67,7 @@ class SessionConfig:
     complete_speed_m_s: float = 0.03
     action_timeout_s: float = 40.0
     replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
+    start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
     pace_planner: bool = True
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
@@ -148,6 +149,7 @@ class Session:
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._force_applied = False
+        self._ramp_until = 0.0
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
@@ -221,38 +223,48 @@ class Session:
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
+        """One 1 kHz control step; the belief, hand filter, event checks and trace run at lower rates."""
         t = self.time_s
+        step = self._steps
+        slow = step % self._belief_every == 0
         if self._running is None:
             self._plan(t)
         state = self.robot.read()
-        step = self._steps
-        if step % self._belief_every == 0:
+        ramp = 1.0 if t >= self._ramp_until else 1.0 - (self._ramp_until - t) / self.config.start_ramp_s
+        if slow:
             c = self.monitor.confidence.value
-            self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c)
+            self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             self._estimate = self._estimate_last.action
-        if step % self._hand_every == 0:
-            self._update_hand(t)
         desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
+        if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
+            desired *= ramp
         confidence = self.monitor.update(state.ee_twist, desired)
-        scale = CO_CARRY_GAIN_SCALE if (self._running and self._running.executing.verb is Verb.CO_CARRY) else 1.0
-        command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, scale)
+        command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
         force = self.human.force(t, self.dt, state.ee_position, state.ee_twist[:3], desired[:3])
         if self.user_force is not None:
             force = force + self.user_force
-        if force.any() or self._force_applied:
+        if self._force_applied or force.any():
             self.robot.apply_external_force(force)
             self._force_applied = bool(force.any())
         self.robot.send_wrench(command.wrench)
         self.robot.step()
         self._steps += 1
-        if self._running is not None:
-            self._watch_correction(t, confidence.value, self.monitor.last_error[0])
-            if step % self._belief_every == 0:  # slow events need no 1 kHz checks
+        if step % self._hand_every == 0:
+            self._update_hand(t)
+        if slow:
+            if self._running is not None:
+                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
                 self.world.follow_hand(state.ee_position)
-                self._check_completion(t, state)
+                if self._running is not None:
+                    self._check_completion(t, state)
+            self._log_pushes()
         if step % self._record_every == 0:
             self._record(t, state, desired, confidence, command.gains, force)
-        self._log_pushes()
+
+    @property
+    def _gain_scale(self) -> float:
+        running = self._running
+        return CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
 
     # -- planning ------------------------------------------------------------------------------------------
     def _planner_state(self) -> PlannerState:
@@ -316,6 +328,7 @@ class Session:
         self.belief.reset_to(ds)
         self._estimate = ds
         self.monitor.reset()
+        self._ramp_until = t + self.config.start_ramp_s
         self._interaction = None
         self._running = _Running(action, action, ds, t, state)
         self.human.on_action_started(action, t, self._aim_point)
@@ -365,7 +378,8 @@ class Session:
             return tracking_error > self.config.push_error_m_s
         return float(np.dot(wrench[:3], wrench[:3])) > self.config.contact_force_n ** 2
 
-    def _watch_correction(self, t: float, c: float, tracking_error: float) -> None:
+    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
+        """Called every ``dt`` s while an action runs: the correction state machine (module doc)."""
         cfg, run = self.config, self._running
         contact = self._in_contact(tracking_error)
         inter = self._interaction
@@ -375,10 +389,10 @@ class Session:
                 self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3))
             return
         if contact:
-            inter.pushed_s += self.dt
+            inter.pushed_s += dt
             inter.quiet_s = 0.0
         else:
-            inter.quiet_s += self.dt
+            inter.quiet_s += dt
         if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
             # a bump: too short to mean anything; go back to what the planner asked for
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
@@ -386,7 +400,7 @@ class Session:
             self._estimate = run.ds
             self._interaction = None
             return
-        inter.recovered_s = inter.recovered_s + self.dt if (c >= cfg.correction_high and not contact) else 0.0
+        inter.recovered_s = inter.recovered_s + dt if (c >= cfg.correction_high and not contact) else 0.0
         if inter.recovered_s < cfg.correction_hold_s:
             return
         self._interaction = None
@@ -407,7 +421,9 @@ class Session:
         run.ds = self._dictionary.to_ds(target)
         self.belief.reset_to(run.ds)
         self._estimate = run.ds
-        self.monitor.reset(c)
+        # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
+        # so gains barely change), with no soft start since the robot is already moving
+        self.monitor.reset(1.0)
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:
