@@ -2,8 +2,8 @@
 
 Confidence, as DESIGN.md fixes the paper's sign slip::
 
-    c_p = 1 − clip(mean over the last T s of e(v, v_d) / e_ref_p, 0, 1)
-    c_o = 1 − clip(mean over the last T s of e(ω, ω_d) / e_ref_o, 0, 1)
+    c_p = 1 − clip((mean over the last T s of e(v, v_d) − e_tol_p) / e_ref_p, 0, 1)
+    c_o = 1 − clip((mean over the last T s of e(ω, ω_d) − e_tol_o) / e_ref_o, 0, 1)
 
 each allowed to rise no faster than its ascent rate (paper table: 0.41 and
 0.49 per second) so the robot never snaps back stiff; it may fall at once.
@@ -14,7 +14,11 @@ merely slower than asked (accelerating from rest, or held back by its own
 lowered gains) is not being corrected. With plain ``‖ẋ − ẋ_d‖`` a robot left
 still at c = 0 after a push would see an error of ``‖ẋ_d‖`` forever, keep
 c = 0 and so zero gains, and never move again. Moving sideways, backwards or
-faster than asked all count in full.
+faster than asked all count in full. The tolerance ``e_tol`` is the error a
+damping-only controller shows in ordinary tracking (the arm's anisotropic
+inertia turns a commanded force slightly sideways): without it c hovers just
+under 1, r = 1 − c never reaches 0, and the few particles replenished every
+update pull the belief off the planned action.
 The scalar confidence ``c = min(c_p, c_o)`` drives the belief (resample rate
 ``r = 1 − c``); each block of the wrench uses its own confidence.
 
@@ -44,16 +48,21 @@ def _check_positive(owner: str, **values: float) -> None:
 
 @dataclass(frozen=True)
 class ConfidenceConfig:
-    """window_s: T, seconds of tracking error averaged; error_ref_*: the mean error at which c
-    reaches 0 (m/s, rad/s); ascent_rate_*: fastest rise of c, 1/s (paper table)."""
+    """window_s: T, seconds of tracking error averaged; tolerance_*: mean error that normal
+    tracking shows and that does not lower c (m/s, rad/s); error_ref_*: the mean error beyond
+    the tolerance at which c reaches 0; ascent_rate_*: fastest rise of c, 1/s (paper table)."""
 
     window_s: float = 0.3
-    error_ref_trans_m_s: float = 0.08
-    error_ref_rot_rad_s: float = 0.4
+    tolerance_trans_m_s: float = 0.02
+    tolerance_rot_rad_s: float = 0.08
+    error_ref_trans_m_s: float = 0.05
+    error_ref_rot_rad_s: float = 0.3
     ascent_rate_trans_per_s: float = 0.41
     ascent_rate_rot_per_s: float = 0.49
 
     def __post_init__(self) -> None:
+        if not (self.tolerance_trans_m_s >= 0 and self.tolerance_rot_rad_s >= 0):
+            raise NudgebotError("ConfidenceConfig: expected tolerances >= 0 (m/s, rad/s)")
         _check_positive("ConfidenceConfig", window_s=self.window_s,
                         error_ref_trans_m_s=self.error_ref_trans_m_s,
                         error_ref_rot_rad_s=self.error_ref_rot_rad_s,
@@ -77,9 +86,9 @@ def segment_error(velocity: np.ndarray, desired: np.ndarray) -> float:
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-def confidence_target(mean_error: float, error_ref: float) -> float:
-    """1 − clip(mean_error / error_ref, 0, 1): the window's unconstrained confidence."""
-    return 1.0 - min(max(mean_error / error_ref, 0.0), 1.0)
+def confidence_target(mean_error: float, error_ref: float, tolerance: float = 0.0) -> float:
+    """1 − clip((mean_error − tolerance) / error_ref, 0, 1): the window's unconstrained confidence."""
+    return 1.0 - min(max((mean_error - tolerance) / error_ref, 0.0), 1.0)
 
 
 def rate_limited(previous: float, target: float, ascent_rate_per_s: float, dt_s: float) -> float:
@@ -136,10 +145,12 @@ class ConfidenceMonitor:
         # the window starts empty (zeros): one bad sample after a reset does not drop c at once
         mean_trans, mean_rot = self._sum / self._size
         cfg = self.config
-        self._trans = rate_limited(self._trans, confidence_target(mean_trans, cfg.error_ref_trans_m_s),
-                                   cfg.ascent_rate_trans_per_s, self.dt_s)
-        self._rot = rate_limited(self._rot, confidence_target(mean_rot, cfg.error_ref_rot_rad_s),
-                                 cfg.ascent_rate_rot_per_s, self.dt_s)
+        self._trans = rate_limited(
+            self._trans, confidence_target(mean_trans, cfg.error_ref_trans_m_s, cfg.tolerance_trans_m_s),
+            cfg.ascent_rate_trans_per_s, self.dt_s)
+        self._rot = rate_limited(
+            self._rot, confidence_target(mean_rot, cfg.error_ref_rot_rad_s, cfg.tolerance_rot_rad_s),
+            cfg.ascent_rate_rot_per_s, self.dt_s)
         self.last_error = (trans_error, rot_error)
         return self.confidence
 

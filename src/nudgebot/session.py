@@ -150,6 +150,7 @@ class Session:
         self.wall_time_s = 0.0
         self._force_applied = False
         self._ramp_until = 0.0
+        self._belief_held = False  # after a dismissed bump: no replenishment until c has recovered
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
@@ -232,7 +233,7 @@ class Session:
         state = self.robot.read()
         ramp = 1.0 if t >= self._ramp_until else 1.0 - (self._ramp_until - t) / self.config.start_ramp_s
         if slow:
-            c = self.monitor.confidence.value
+            c = 1.0 if self._belief_held else self.monitor.confidence.value
             self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             self._estimate = self._estimate_last.action
         desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
@@ -330,6 +331,7 @@ class Session:
         self.monitor.reset()
         self._ramp_until = t + self.config.start_ramp_s
         self._interaction = None
+        self._belief_held = False
         self._running = _Running(action, action, ds, t, state)
         self.human.on_action_started(action, t, self._aim_point)
         self.events.emit("action_started", t, action=action, attractor=ds.position)
@@ -384,9 +386,12 @@ class Session:
         contact = self._in_contact(tracking_error)
         inter = self._interaction
         if inter is None:
-            if c < cfg.correction_low and contact:
+            if contact or c < cfg.correction_low:
                 self._interaction = _Interaction(t)
-                self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3))
+                self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
+                                 contact=contact)
+            if self._belief_held and c >= cfg.correction_high:
+                self._belief_held = False
             return
         if contact:
             inter.pushed_s += dt
@@ -399,6 +404,8 @@ class Session:
             self.belief.reset_to(run.ds)
             self._estimate = run.ds
             self._interaction = None
+            # while the gains recover at the ascent rate, keep the belief on the planned action
+            self._belief_held = True
             return
         inter.recovered_s = inter.recovered_s + dt if (c >= cfg.correction_high and not contact) else 0.0
         if inter.recovered_s < cfg.correction_hold_s:

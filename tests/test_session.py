@@ -1,0 +1,71 @@
+"""Headless scenario runs with short simulated times: the loop's behaviour end to end."""
+
+import numpy as np
+import pytest
+
+from nudgebot.events import EventLog
+from nudgebot.scenario import scenario_from_mapping
+from nudgebot.session import build_session
+
+
+def run(mapping, seconds, **kwargs):
+    scenario = scenario_from_mapping({"scene": "kitchen", **mapping}, name="test")
+    session = build_session(scenario, EventLog(None), **kwargs)
+    session.run(seconds, until_idle=True)
+    return session
+
+
+def types(session):
+    return [e["type"] for e in session.events.events]
+
+
+def test_no_push_no_correction_and_planned_actions_complete():
+    session = run({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}},
+                  40.0)
+    assert session.corrections == []
+    assert [a["action"] for a in session.actions] == ["pick 'cooking pot'", "place 'on the stove'"]
+    assert all(a["outcome"] == "succeeded" for a in session.actions)
+    # pick then place moved the object: the pot now stands on the stove
+    np.testing.assert_allclose(session.world.positions["cooking pot"], session.world.positions["on the stove"])
+    assert session.world.robot_holding is None
+    assert "object_attached" in types(session) and "object_released" in types(session)
+
+
+def test_push_corrects_to_the_intended_object():
+    session = run({"robot": {"holding": "cooking pot"},
+                   "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
+                   "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
+                                       "after_s": 0.5}]}}, 20.0)
+    assert len(session.corrections) == 1
+    correction = session.corrections[0]
+    assert (correction["from"], correction["to"]) == ("place 'on the counter'", "place 'on the stove'")
+    assert correction["peak_force_n"] <= 15.0 + 1e-9
+    assert session.actions[-1]["action"] == "place 'on the stove'"
+    assert session.actions[-1]["corrected_from"] == "place 'on the counter'"
+    stove = session._dictionary.scene["on the stove"].position_array
+    np.testing.assert_allclose(session.world.positions["cooking pot"], stove)
+    # the posterior mass on the stove passed 0.5 within 1 s of the push
+    trace = session.trace
+    t, stove_mass = trace.column("t"), trace.mass[:, trace.objects.index("on the stove")]
+    push = session.human.records[0].t_start
+    assert stove_mass[(t > push) & (t < push + 1.0)].max() > 0.5
+
+
+def test_bump_gives_no_correction_and_the_action_completes():
+    session = run({"robot": {"holding": "cooking pot"},
+                   "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
+                   "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
+                                       "after_s": 1.0, "duration_s": 0.15}]}}, 25.0)
+    assert session.human.records and session.human.records[0].bump
+    assert session.corrections == []
+    assert [a["action"] for a in session.actions] == ["place 'on the counter'"]
+    assert session.actions[0]["outcome"] == "succeeded"
+    np.testing.assert_allclose(session.world.positions["cooking pot"],
+                               session._dictionary.scene["on the counter"].position_array)
+
+
+def test_planner_that_fails_leaves_the_robot_holding_still():
+    session = run({"planner": {"backend": "scripted", "replies": ["# Juggle ; cooking pot &"] * 3}}, 3.0)
+    assert session.actions == []
+    assert "reply_rejected" in types(session) and "hold" in types(session)
+    assert np.linalg.norm(session.robot.read().ee_twist[:3]) < 1e-3
