@@ -1,0 +1,53 @@
+import json
+import subprocess
+import sys
+
+
+def nudgebot(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "nudgebot", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_bad_scenario_file_is_one_line_on_stderr_and_exit_2(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('scene = "kitchen"\n[[human.push]]\nwhen = "move \'beans\'"\nto = "on the moon"\n')
+    result = nudgebot("run", str(path), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "on the moon" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_malformed_toml_is_one_line_and_exit_2(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("scene = [\n")
+    result = nudgebot("run", str(path), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and "invalid TOML" in result.stderr and result.stderr.count("\n") == 1
+
+
+def test_run_writes_events_summary_and_figures(tmp_path):
+    out = tmp_path / "out"
+    result = nudgebot("run", "push_to_stove", "--out", str(out), "--plots")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("actions", "corrections", "rejected_replies", "holdings", "ee_position", "object_positions",
+                "sim_time_s", "wall_time_s", "real_time_factor"):
+        assert key in summary
+    assert summary["corrections"][0]["to"] == "place 'on the stove'"
+    assert summary["real_time_factor"] > 0 and summary["sim_time_s"] > 1.0
+    assert (out / "events.jsonl").stat().st_size > 0
+    for name in ("session.png", "correction_1.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_belief_prints_one_json_object():
+    result = nudgebot("bench", "belief", "--particles", "200", "--seconds", "0.2", "--json")
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout)
+    assert figures["particles"] == 200
+    assert figures["nudgebot_hz"] > 0 and figures["pfilter_hz"] > 0
+    assert figures["ratio"] == round(figures["nudgebot_hz"] / figures["pfilter_hz"], 1) or abs(
+        figures["ratio"] - figures["nudgebot_hz"] / figures["pfilter_hz"]) < 0.1
+
+
+def test_usage_errors_exit_2():
+    assert nudgebot("bench", "belief", "--particles", "1", "--json").returncode == 2
+    assert nudgebot("frobnicate").returncode == 2
