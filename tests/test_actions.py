@@ -71,10 +71,13 @@ def test_nearest_attractor_of_a_perturbed_estimate():
     stove = dictionary.to_ds(SemanticAction(Verb.PLACE, "on the stove"))
     estimate = stove.position + np.array([0.03, -0.02, 0.01])
     assert dictionary.semantic[dictionary.nearest(estimate, stove.orientation)] == SemanticAction(Verb.PLACE, "on the stove")
-    # the verb of the planner's action is kept on the object the person pushed to
+    # the verb of the planner's action is kept on the object the person pushed to ...
     planned = SemanticAction(Verb.PLACE, "on the counter")
+    near_place = stove.position + np.array([0.0, 0.0, 0.04])
+    assert dictionary.correction_target(near_place, stove.orientation, planned) == SemanticAction(Verb.PLACE, "on the stove")
+    # ... unless the estimate sits clearly on another verb's attractor (the paper's "Move 'on the stove'")
     moved_over = dictionary.to_ds(SemanticAction(Verb.MOVE, "on the stove")).position
-    assert dictionary.correction_target(moved_over, stove.orientation, planned) == SemanticAction(Verb.PLACE, "on the stove")
+    assert dictionary.correction_target(moved_over, stove.orientation, planned) == SemanticAction(Verb.MOVE, "on the stove")
     assert dictionary.correction_target(moved_over, stove.orientation, None) == SemanticAction(Verb.MOVE, "on the stove")
 
 

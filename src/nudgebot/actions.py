@@ -239,17 +239,21 @@ class ActionDictionary:
         return self.semantic[int(np.argmin(dp))].item
 
     def correction_target(self, position: np.ndarray, orientation: np.ndarray,
-                          planned: SemanticAction | None) -> SemanticAction:
+                          planned: SemanticAction | None, verb_margin_m: float = 0.05) -> SemanticAction:
         """The action the person means, given an estimated attractor.
 
-        The nearest object decides *where*; the verb stays the planner's when it is
-        valid on that object (pushed from place 'on the counter' to the stove means
-        place 'on the stove'), else the nearest entry on that object.
+        The nearest entry decides. A push mostly says *where*, so the planner's verb is kept
+        on that object when its attractor is within ``verb_margin_m`` of the nearest one
+        (pushed from place 'on the counter' to over the stove means place 'on the stove');
+        a person who pushes the hand clearly down to pick height, or twists it, gets that verb.
         """
-        nearest = self.semantic[self.nearest(position, orientation)]
+        distances = self.distances(position, orientation)
+        best = int(np.argmin(distances))
+        nearest = self.semantic[best]
         if planned is not None:
             same_verb = SemanticAction(planned.verb, nearest.item)
-            if same_verb in self._index:
+            index = self._index.get(same_verb)
+            if index is not None and distances[index] <= distances[best] + verb_margin_m:
                 return same_verb
         return nearest
 

@@ -241,12 +241,13 @@ class Session:
             desired *= ramp
         confidence = self.monitor.update(state.ee_twist, desired)
         command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
-        force = self.human.force(t, self.dt, state.ee_position, state.ee_twist[:3], desired[:3])
+        wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
-            force = force + self.user_force
-        if self._force_applied or force.any():
-            self.robot.apply_external_force(force)
-            self._force_applied = bool(force.any())
+            wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
+        if self._force_applied or wrench.any():
+            self.robot.apply_external_force(wrench[:3], wrench[3:])
+            self._force_applied = bool(wrench.any())
+        force = wrench[:3]
         self.robot.send_wrench(command.wrench)
         self.robot.step()
         self._steps += 1
@@ -333,12 +334,18 @@ class Session:
         self._interaction = None
         self._belief_held = False
         self._running = _Running(action, action, ds, t, state)
-        self.human.on_action_started(action, t, self._aim_point)
+        self.human.on_action_started(action, t, self._aim)
         self.events.emit("action_started", t, action=action, attractor=ds.position)
 
-    def _aim_point(self, name: str) -> np.ndarray:
-        """Where a person pushing toward ``name`` aims the robot's hand: over the object."""
-        return self.world.positions[name] + np.array([0.0, 0.0, self.world.geometry.move_height_m])
+    def _aim(self, rule) -> tuple[np.ndarray, np.ndarray | None]:
+        """Where a person following ``rule`` wants the hand: the planner's verb on their object if that
+        is a valid action ("put it there instead"), else over the object; its orientation too."""
+        for verb in (rule.when.verb, Verb.MOVE):
+            action = SemanticAction(verb, rule.to)
+            if action in self._dictionary:
+                ds = self._dictionary.to_ds(action)
+                return ds.position.copy(), ds.orientation.copy()
+        return self.world.positions[rule.to] + np.array([0.0, 0.0, self.world.geometry.move_height_m]), None
 
     def _check_completion(self, t: float, state) -> None:
         run, cfg = self._running, self.config
@@ -361,6 +368,8 @@ class Session:
             self.events.emit("object_released", t, object=held, at=run.executing.item)
         self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
                          action=run.executing, planned=run.planned, outcome=outcome)
+        if outcome == "succeeded":
+            self.human.on_action_completed(run.executing, t)
         self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
                              "outcome": outcome,
                              "corrected_from": run.corrected_from.text if run.corrected_from else None})

@@ -1,11 +1,12 @@
 """The simulated person: pushes the robot toward what they want, and reaches with a hand.
 
 A push behaves like a person guiding an arm: they want the hand of the robot to
-move toward the target at a comfortable speed, push with a force proportional
-to how far the robot's motion falls short of that, ramp the force up over a few
-hundred milliseconds, never exceed their peak force, and let go once they feel
-the robot heading there by itself (its own commanded velocity points at the
-target) or it has arrived. A bump is a fixed push of a given short duration.
+move toward the target pose at a comfortable speed, push (and twist, if the
+wanted orientation differs) in proportion to how far the robot's motion falls
+short of that, ramp up over a few hundred milliseconds, never exceed their peak
+force, and let go once they feel the robot heading there by itself (its own
+commanded motion points at the target) or it has arrived. A bump is a fixed push
+of a given short duration.
 
 The hand moves at a steady speed from a rest pose toward the object named by
 the current waypoint, for the hand-intent filter.
@@ -20,7 +21,17 @@ import numpy as np
 
 from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
+from nudgebot.geometry import orientation_error
 from nudgebot.scenario import HandWaypoint, PushRule
+
+_ZERO_WRENCH = np.zeros(6)
+_ZERO_WRENCH.setflags(write=False)
+
+
+def _bounded(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` if longer."""
+    norm = float(np.linalg.norm(vector))
+    return vector * (limit / norm) if norm > limit else vector
 
 
 @dataclass(frozen=True)
@@ -31,6 +42,9 @@ class HumanConfig:
 
     guide_speed_m_s: float = 0.25
     guide_gain_n_s_m: float = 120.0
+    guide_speed_rad_s: float = 0.4
+    guide_gain_nm_s_rad: float = 8.0
+    max_torque_nm: float = 3.0
     satisfied_angle_deg: float = 25.0
     satisfied_speed_m_s: float = 0.03
     satisfied_hold_s: float = 0.25
@@ -64,7 +78,8 @@ class PushRecord:
 @dataclass
 class _ActivePush:
     rule: PushRule
-    target_m: np.ndarray            # (3,) world: the point over the object the person aims for
+    target_m: np.ndarray            # (3,) world: where the person wants the robot's hand
+    target_q: np.ndarray | None     # (4,) wxyz world: how they want it turned (None: do not twist)
     t_armed: float                  # when the triggering action started
     record: PushRecord | None = None
     satisfied_since: float | None = None
@@ -87,28 +102,41 @@ class SimulatedHuman:
         self._hand_velocity = np.zeros(3)                            # (3,) m/s world
 
     # -- pushes ---------------------------------------------------------------------------------------
-    def on_action_started(self, action: SemanticAction, t: float, target_of) -> None:
-        """The robot started ``action`` at sim time t; ``target_of(name) -> (3,)`` gives the aim point."""
+    def on_action_started(self, action: SemanticAction, t: float, aim_of) -> None:
+        """The robot started ``action`` at sim time t.
+
+        ``aim_of(rule) -> (position (3,), quat (4,) | None)`` says where a person following
+        ``rule`` wants the robot's hand (the session knows the actions' attractors).
+        """
         self._finish(t)
         for rule in self.rules:
             if rule.when == action:
-                self._active = _ActivePush(rule, np.asarray(target_of(rule.to), dtype=float), t)
+                self.arm(rule, t, *aim_of(rule))
                 return
+
+    def on_action_completed(self, action: SemanticAction, t: float) -> None:
+        """The robot completed ``action`` (a task-following person advances here)."""
+
+    def arm(self, rule: PushRule, t: float, aim_position: np.ndarray, aim_quat: np.ndarray | None) -> None:
+        """Push per ``rule`` from ``t + rule.after_s`` toward the aim pose."""
+        self._finish(t)
+        self._active = _ActivePush(rule, np.asarray(aim_position, dtype=float),
+                                   None if aim_quat is None else np.asarray(aim_quat, dtype=float), t)
 
     @property
     def pushing(self) -> bool:
         return self._active is not None and self._active.record is not None and self._active.record.t_end is None
 
-    def force(self, t: float, dt: float, ee_position: np.ndarray, ee_velocity: np.ndarray,
+    def force(self, t: float, dt: float, ee_position: np.ndarray, ee_quat: np.ndarray, ee_twist: np.ndarray,
               robot_heading: np.ndarray) -> np.ndarray:
-        """Force (3,) N world the person applies at the end effector during [t, t + dt).
+        """Wrench (6,) [N, N·m] world the person applies at the end effector during [t, t + dt).
 
-        ee_position (3,) m, ee_velocity (3,) m/s; robot_heading (3,) m/s: the robot's own
-        commanded velocity, which the person feels as where it is going.
+        ee_position (3,) m, ee_quat (4,) wxyz, ee_twist (6,) [m/s, rad/s]; robot_heading (6,):
+        the robot's own commanded twist, which the person feels as where it is going.
         """
         push = self._active
         if push is None or t < push.t_armed + push.rule.after_s:
-            return np.zeros(3)
+            return _ZERO_WRENCH
         rule, cfg = push.rule, self.config
         if push.record is None:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
@@ -116,41 +144,52 @@ class SimulatedHuman:
             offset = push.target_m - ee_position
             push.direction = offset / max(np.linalg.norm(offset), 1e-9)
         if push.record.t_end is not None:
-            return np.zeros(3)
+            return _ZERO_WRENCH
         elapsed = t - push.record.t_start
         to_target = push.target_m - ee_position
         distance = float(np.linalg.norm(to_target))
+        wrench = np.zeros(6)
         if rule.duration_s is not None:  # a bump: fixed direction, fixed length
             if elapsed >= rule.duration_s:
                 return self._end(t)
             ramp = min(rule.ramp_s, rule.duration_s / 3.0)
-            force = push.direction * rule.force_n * min(1.0, elapsed / ramp)
+            wrench[:3] = push.direction * rule.force_n * min(1.0, elapsed / ramp)
         else:
-            push.limit_n = min(rule.force_n, rule.force_n * elapsed / rule.ramp_s)
-            if push.released_at is None and self._satisfied(t, push, to_target, distance, robot_heading):
+            fade = min(1.0, elapsed / rule.ramp_s)
+            turn = None if push.target_q is None else orientation_error(push.target_q, ee_quat)  # (3,) rad
+            if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading):
                 push.released_at = t
             if push.released_at is not None:
-                fade = 1.0 - (t - push.released_at) / cfg.release_s
+                fade *= 1.0 - (t - push.released_at) / cfg.release_s
                 if fade <= 0.0:
                     return self._end(t)
-                push.limit_n *= fade
             direction = to_target / max(distance, 1e-9)
             wanted = direction * min(cfg.guide_speed_m_s, 2.0 * distance)
-            force = cfg.guide_gain_n_s_m * (wanted - ee_velocity)
-            magnitude = float(np.linalg.norm(force))
-            if magnitude > push.limit_n:
-                force *= push.limit_n / magnitude
-        magnitude = float(np.linalg.norm(force))
+            wrench[:3] = _bounded(cfg.guide_gain_n_s_m * (wanted - ee_twist[:3]), rule.force_n * fade)
+            if turn is not None:
+                angle = float(np.linalg.norm(turn))
+                wanted_w = turn / max(angle, 1e-9) * min(cfg.guide_speed_rad_s, 2.0 * angle)
+                wrench[3:] = _bounded(cfg.guide_gain_nm_s_rad * (wanted_w - ee_twist[3:]), cfg.max_torque_nm * fade)
+        magnitude = float(np.linalg.norm(wrench[:3]))
         push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
         push.record.impulse_ns += magnitude * dt
-        return force
+        return wrench
 
-    def _satisfied(self, t, push: _ActivePush, to_target, distance, heading) -> bool:
+    def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading) -> bool:
+        """The robot heads where the person wants by itself (its commanded motion points at the
+        aim, and any wanted turn too), or it has arrived, for ``satisfied_hold_s``."""
         cfg = self.config
-        speed = float(np.linalg.norm(heading))
-        aligned = speed > cfg.satisfied_speed_m_s and float(np.dot(heading, to_target)) >= (
-            math.cos(math.radians(cfg.satisfied_angle_deg)) * speed * distance)
-        if distance < cfg.arrived_m or aligned:
+        cos_limit = math.cos(math.radians(cfg.satisfied_angle_deg))
+
+        def aligned(commanded: np.ndarray, wanted: np.ndarray, wanted_size: float, done: float) -> bool:
+            speed = float(np.linalg.norm(commanded))
+            return wanted_size < done or (speed > cfg.satisfied_speed_m_s
+                                          and float(np.dot(commanded, wanted)) >= cos_limit * speed * wanted_size)
+
+        ok = aligned(heading[:3], to_target, distance, cfg.arrived_m)
+        if turn is not None:
+            ok = ok and aligned(heading[3:], turn, float(np.linalg.norm(turn)), math.radians(5.0))
+        if ok:
             if push.satisfied_since is None:
                 push.satisfied_since = t
             return t - push.satisfied_since >= cfg.satisfied_hold_s
@@ -160,7 +199,7 @@ class SimulatedHuman:
     def _end(self, t: float) -> np.ndarray:
         if self._active is not None and self._active.record is not None and self._active.record.t_end is None:
             self._active.record.t_end = t
-        return np.zeros(3)
+        return _ZERO_WRENCH
 
     def _finish(self, t: float) -> None:
         self._end(t)

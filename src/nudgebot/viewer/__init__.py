@@ -1,0 +1,7 @@
+"""Browser view: the arm from above and from the side, the belief, the planner; push the robot with the mouse.
+
+- :mod:`nudgebot.viewer.drag`: the mouse as a bounded, damped spring on the end effector;
+- :mod:`nudgebot.viewer.runner`: the sim thread, real time, rebuilt on a backend switch;
+- :mod:`nudgebot.viewer.server`: the stdlib HTTP server (page, Server-Sent Events, drag endpoints);
+- :mod:`nudgebot.viewer.view_cli`: ``nudgebot view``.
+"""

@@ -1,0 +1,187 @@
+"""The viewer's HTTP server (stdlib only), on 127.0.0.1.
+
+Endpoints:
+
+- ``GET /``: the page (``static/index.html``, ``app.js``, ``style.css``; no CDN, works offline);
+- ``GET /state``: Server-Sent Events, ~20 Hz: ``{"state": {"snapshot", "viewer"}, "events": [...]}``
+  with the events new since the last message; the SSE ``id`` is the last event's
+  ``seq``, so a reconnecting browser (``Last-Event-ID``) gets no duplicates;
+- ``GET /events?since=SEQ``: the buffered events as JSON (scripts, tests);
+- ``POST /drag`` ``{"target": [x, y, z]}`` (m, world): the mouse pulls the end effector
+  toward it (see :mod:`nudgebot.viewer.drag`); ``POST /release``: no more force;
+- ``POST /backend`` ``{"backend": "local" | "openai" | "scripted"}``: rebuild the session with it.
+
+Errors are JSON ``{"error": message}`` with status 400 (bad request) or 404.
+"""
+
+from __future__ import annotations
+
+import errno
+import importlib.resources
+import json
+import threading
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+from nudgebot.errors import NudgebotError
+from nudgebot.viewer.drag import parse_target
+from nudgebot.viewer.runner import SimRunner
+
+HOST = "127.0.0.1"
+_STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
+           "/index.html": ("index.html", "text/html; charset=utf-8"),
+           "/app.js": ("app.js", "text/javascript; charset=utf-8"),
+           "/style.css": ("style.css", "text/css; charset=utf-8")}
+_MAX_BODY = 16 * 1024          # bytes; a drag is ~40
+_REPLAY_EVENTS = 500           # events a newly connected page gets from the past
+_KEEPALIVE_S = 1.0             # an SSE message at least this often, so a closed tab is noticed
+
+
+def _static(name: str) -> bytes:
+    return (importlib.resources.files("nudgebot.viewer") / "static" / name).read_bytes()
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True      # open SSE streams must not keep the process alive
+    block_on_close = False
+    runner: SimRunner
+    stopping: threading.Event
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: _Server
+    server_version = "nudgebot-view"
+
+    def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
+        pass  # a drag is tens of requests a second: keep the terminal for errors
+
+    # -- helpers ------------------------------------------------------------------------------------------
+    def _send(self, status: int, body: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        self.wfile.write(body)
+
+    def _json(self, value: Any, status: int = HTTPStatus.OK) -> None:
+        self._send(status, json.dumps(value).encode(), "application/json")
+
+    def _error(self, status: int, message: str) -> None:
+        self._json({"error": message}, status)
+
+    def _body(self) -> dict:
+        length = int(self.headers.get("Content-Length") or 0)
+        if length > _MAX_BODY:
+            raise NudgebotError(f"request body too large ({length} bytes; at most {_MAX_BODY})")
+        raw = self.rfile.read(length) if length else b"{}"
+        try:
+            body = json.loads(raw or b"{}")
+        except ValueError:
+            raise NudgebotError("request body: expected JSON") from None
+        if not isinstance(body, dict):
+            raise NudgebotError("request body: expected a JSON object")
+        return body
+
+    # -- GET ------------------------------------------------------------------------------------------------
+    def do_GET(self) -> None:  # noqa: N802 - http.server's naming
+        url = urlsplit(self.path)
+        if url.path in _STATIC:
+            name, content_type = _STATIC[url.path]
+            return self._send(HTTPStatus.OK, _static(name), content_type)
+        if url.path == "/state":
+            return self._stream(url.query)
+        if url.path == "/events":
+            try:
+                since = int(parse_qs(url.query).get("since", ["0"])[0])
+            except ValueError:
+                return self._error(HTTPStatus.BAD_REQUEST, "since: expected an integer event number")
+            return self._json(self.server.runner.events_since(since))
+        self._error(HTTPStatus.NOT_FOUND, f"no such page {url.path!r}; try /")
+
+    def _stream(self, query: str) -> None:
+        runner = self.server.runner
+        try:
+            last = int(self.headers.get("Last-Event-ID") or parse_qs(query).get("since", ["-1"])[0])
+        except ValueError:
+            last = -1
+        self.send_response(HTTPStatus.OK)
+        self.send_header("Content-Type", "text/event-stream")
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        version, first = 0, last < 0
+        try:
+            self.wfile.write(b"retry: 1000\n\n")
+            while not self.server.stopping.is_set() and not runner.stopped:
+                version, state = runner.wait_state(version, _KEEPALIVE_S)
+                events = runner.events_since(last, limit=_REPLAY_EVENTS if first else None)
+                first = False
+                if events:
+                    last = events[-1]["seq"]
+                message = json.dumps({"state": state, "events": events}, separators=(",", ":"))
+                self.wfile.write(f"id: {max(last, 0)}\ndata: {message}\n\n".encode())
+                self.wfile.flush()
+        except (BrokenPipeError, ConnectionResetError, TimeoutError):
+            pass  # the page was closed
+
+    # -- POST -----------------------------------------------------------------------------------------------
+    def do_POST(self) -> None:  # noqa: N802
+        runner = self.server.runner
+        path = urlsplit(self.path).path
+        try:
+            body = self._body()
+            if path == "/drag":
+                runner.drag.set(parse_target(body.get("target")))
+            elif path == "/release":
+                runner.drag.set(None)
+            elif path == "/backend":
+                runner.switch_backend(body.get("backend"))
+            else:
+                return self._error(HTTPStatus.NOT_FOUND, f"no such endpoint {path!r}; "
+                                   "expected /drag, /release or /backend")
+        except NudgebotError as error:
+            return self._error(HTTPStatus.BAD_REQUEST, str(error))
+        self._json({"ok": True})
+
+
+class ViewerServer:
+    """Binds 127.0.0.1:``port`` at construction (0 = any free port); ``serve_forever`` / ``start`` serve."""
+
+    def __init__(self, runner: SimRunner, port: int = 8765, host: str = HOST) -> None:
+        if not 0 <= port <= 65535:
+            raise NudgebotError(f"port: expected 0…65535, got {port}")
+        try:
+            self._httpd = _Server((host, port), _Handler)
+        except OSError as error:
+            if error.errno == errno.EADDRINUSE:
+                raise NudgebotError(f"port {port} is already in use on {host}; pass --port N") from None
+            raise NudgebotError(f"cannot listen on {host}:{port}: {error.strerror or error}") from None
+        self._httpd.runner = runner
+        self._httpd.stopping = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def port(self) -> int:
+        return int(self._httpd.server_address[1])
+
+    @property
+    def url(self) -> str:
+        return f"http://{self._httpd.server_address[0]}:{self.port}/"
+
+    def serve_forever(self) -> None:
+        """Serve until :meth:`close` (from another thread) or Ctrl-C."""
+        self._httpd.serve_forever(poll_interval=0.2)
+
+    def start(self) -> None:
+        """Serve from a background thread (tests, embedding)."""
+        self._thread = threading.Thread(target=self.serve_forever, name="viewer-http", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._httpd.stopping.set()
+        if self._thread is not None:
+            self._httpd.shutdown()
+            self._thread.join(timeout=5.0)
+        self._httpd.server_close()

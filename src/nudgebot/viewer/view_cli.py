@@ -1,0 +1,64 @@
+"""`nudgebot view [SCENARIO]`: the browser view — push the robot with the mouse.
+
+Serves the page on 127.0.0.1 only (the sim has no authentication: it is not
+meant to be reachable from the network), prints the URL, opens a browser
+unless ``--no-browser``, and runs until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from nudgebot.planner.backends import BACKEND_NAMES
+from nudgebot.planner.planner import MEMORY_MODES
+
+DEFAULT_SCENARIO = "push_to_stove"
+DEFAULT_PORT = 8765
+
+
+def _view(args: argparse.Namespace) -> int:
+    # heavy imports (MuJoCo, numpy) only when the command runs, so `nudgebot --help` stays fast
+    from nudgebot.scenario import resolve_scenario
+    from nudgebot.viewer.runner import SimRunner
+    from nudgebot.viewer.server import ViewerServer
+
+    scenario = resolve_scenario(args.scenario)
+    runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed)
+    server = ViewerServer(runner, port=args.port)   # bind first: a taken port fails before the sim is built
+    try:
+        runner.start()
+        print(f"nudgebot view: {scenario.name} with the {args.backend or scenario.planner.backend} planner "
+              f"at {server.url}  (Ctrl-C to stop)", flush=True)
+        if not args.no_browser:
+            import webbrowser
+
+            if not webbrowser.open(server.url):
+                print("nudgebot view: no browser found; open the URL above", file=sys.stderr)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            print("\nnudgebot view: stopped", file=sys.stderr)
+    finally:
+        server.close()
+        runner.stop()
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "view", help="browser view: push the robot with the mouse, see the belief and the LLM",
+        description="Run a scenario in real time and serve a page (127.0.0.1 only) showing the arm from "
+                    "above and from the side, the belief particles, confidence, gains and the planner's "
+                    "prompts and replies. Drag the end effector with the mouse to correct the robot.")
+    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
+                        help=f"a scenario .toml file or a built-in name (default: {DEFAULT_SCENARIO})")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help=f"TCP port on 127.0.0.1 (default: {DEFAULT_PORT}; 0 = any free port)")
+    parser.add_argument("--backend", choices=BACKEND_NAMES, default=None,
+                        help="planner backend (default: the scenario's); switchable on the page")
+    parser.add_argument("--memory", choices=MEMORY_MODES, default=None,
+                        help="correction memory mode (default: the scenario's)")
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    parser.add_argument("--no-browser", action="store_true", help="only print the URL")
+    parser.set_defaults(func=_view)
