@@ -24,9 +24,14 @@ def test_wrench_opposes_tracking_error_with_high_gains_at_full_confidence():
     np.testing.assert_allclose(cmd.gains, [85, 85, 85, 13, 13, 13])
 
 
-def test_zero_confidence_means_fully_compliant():
-    cmd = impedance_wrench(np.ones(6), np.zeros(6), Confidence(0.0, 0.0, 0.0), ImpedanceConfig())
-    np.testing.assert_array_equal(cmd.wrench, np.zeros(6))
+def test_zero_confidence_means_compliant_with_only_the_rest_viscosity():
+    config = ImpedanceConfig()
+    twist = np.array([0.2, 0, 0, 0, 0.5, 0])
+    cmd = impedance_wrench(twist, -twist, Confidence(0.0, 0.0, 0.0), config)
+    # nothing pulls toward ẋ_d; a faint viscosity resists motion itself
+    np.testing.assert_allclose(cmd.wrench, [-0.2 * config.rest_damping_trans, 0, 0, 0, -0.5 * config.rest_damping_rot, 0])
+    still = impedance_wrench(np.zeros(6), np.ones(6), Confidence(0.0, 0.0, 0.0), config)
+    np.testing.assert_array_equal(still.wrench, np.zeros(6))
 
 
 @given(st.lists(st.floats(-100, 100), min_size=6, max_size=6), st.floats(0, 1), st.floats(0, 1))
@@ -35,7 +40,8 @@ def test_saturation_respected(error, c_trans, c_rot):
     cmd = impedance_wrench(np.array(error), np.zeros(6), Confidence(min(c_trans, c_rot), c_trans, c_rot), config)
     assert np.linalg.norm(cmd.wrench[:3]) <= 20.0 + 1e-9
     assert np.linalg.norm(cmd.wrench[3:]) <= 3.0 + 1e-9
-    raw = -cmd.gains * np.array(error)
+    raw = -cmd.gains * np.array(error) - np.repeat([(1 - c_trans) * config.rest_damping_trans,
+                                                     (1 - c_rot) * config.rest_damping_rot], 3) * np.array(error)
     if np.linalg.norm(raw[:3]) > 20.0 + 1e-9 or np.linalg.norm(raw[3:]) > 3.0 + 1e-9:
         assert cmd.saturated
     # saturation scales, it never turns the wrench

@@ -239,7 +239,7 @@ class ActionDictionary:
         return self.semantic[int(np.argmin(dp))].item
 
     def correction_target(self, position: np.ndarray, orientation: np.ndarray,
-                          planned: SemanticAction | None, verb_margin_m: float = 0.05) -> SemanticAction:
+                          planned: SemanticAction | None, verb_margin_m: float = 0.03) -> SemanticAction:
         """The action the person means, given an estimated attractor.
 
         The nearest entry decides. A push mostly says *where*, so the planner's verb is kept

@@ -16,6 +16,7 @@ from nudgebot.errors import NudgebotError
 
 # Modules whose ``register`` adds a command; imported lazily so `nudgebot --help` stays fast.
 COMMAND_MODULES = (
+    "nudgebot.experiments.demo_cli",
     "nudgebot.run",
     "nudgebot.experiments.recall_cli",
     "nudgebot.experiments.bench_cli",

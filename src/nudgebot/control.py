@@ -160,6 +160,8 @@ class ImpedanceConfig:
     """Damping gains (paper table) and saturation limits of the wrench.
 
     damping_*: N·s/m (translation) and N·m·s/rad (rotation) at c = 0 (low) and c = 1 (high);
+    rest_damping_*: viscous damping of the absolute velocity, faded in as c falls, so a robot let
+    go at c ≈ 0 comes to rest instead of coasting (the paper's law alone is exactly zero there);
     max_force_n, max_torque_nm: norms the commanded force / torque are scaled down to;
     gain_scale: multiplies D (co-carry uses a low value: follow the human's lead).
     """
@@ -168,10 +170,14 @@ class ImpedanceConfig:
     damping_trans_high: float = 85.0
     damping_rot_low: float = 1.0
     damping_rot_high: float = 13.0
+    rest_damping_trans: float = 10.0
+    rest_damping_rot: float = 1.0
     max_force_n: float = 60.0
     max_torque_nm: float = 10.0
 
     def __post_init__(self) -> None:
+        if not (self.rest_damping_trans >= 0 and self.rest_damping_rot >= 0):
+            raise NudgebotError("ImpedanceConfig: expected rest damping >= 0 (N·s/m, N·m·s/rad)")
         _check_positive("ImpedanceConfig", damping_trans_low=self.damping_trans_low,
                         damping_trans_high=self.damping_trans_high, damping_rot_low=self.damping_rot_low,
                         damping_rot_high=self.damping_rot_high, max_force_n=self.max_force_n,
@@ -202,13 +208,18 @@ def _saturate(vector: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
 
 def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: Confidence,
                      config: ImpedanceConfig, gain_scale: float = 1.0) -> WrenchCommand:
-    """wrench = −c D(c) (ẋ − ẋ_d), saturated. twist, twist_desired: (6,) [m/s, rad/s] world."""
+    """wrench = −c D(c) (ẋ − ẋ_d) − (1 − c) D_rest ẋ, saturated.
+
+    twist, twist_desired: (6,) [m/s, rad/s] world. The first term is the paper's law; the
+    second is a faint viscosity that only matters when c is low (see ImpedanceConfig).
+    """
     c_trans, c_rot = confidence.trans, confidence.rot
     g_trans = gain_scale * c_trans * (config.damping_trans_low
                                       + c_trans * (config.damping_trans_high - config.damping_trans_low))
     g_rot = gain_scale * c_rot * (config.damping_rot_low + c_rot * (config.damping_rot_high - config.damping_rot_low))
     gains = np.array((g_trans, g_trans, g_trans, g_rot, g_rot, g_rot))
-    raw = gains * (twist_desired - twist)
+    r_trans, r_rot = (1.0 - c_trans) * config.rest_damping_trans, (1.0 - c_rot) * config.rest_damping_rot
+    raw = gains * (twist_desired - twist) - np.array((r_trans, r_trans, r_trans, r_rot, r_rot, r_rot)) * twist
     force, force_clipped = _saturate(raw[:3], config.max_force_n)
     torque, torque_clipped = _saturate(raw[3:], config.max_torque_nm)
     wrench = raw if not (force_clipped or torque_clipped) else np.concatenate((force, torque))

@@ -68,6 +68,7 @@ class SessionConfig:
     action_timeout_s: float = 40.0
     replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
     start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
+    first_query_s: float = 0.0            # sim time of the first planner query
     pace_planner: bool = True
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
@@ -108,7 +109,8 @@ class Session:
     """One run of the loop in the simulated kitchen."""
 
     def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
-                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None) -> None:
+                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None,
+                 human: SimulatedHuman | None = None) -> None:
         self.scenario = scenario
         self.planner = planner
         self.events = events
@@ -121,7 +123,7 @@ class Session:
         self.belief = BeliefFilter(config.belief, self.rng)
         self.hand_belief = BeliefFilter(BeliefConfig(particles=config.hand_particles, observe_rotation=False),
                                         self.rng)
-        self.human = SimulatedHuman(scenario.pushes, scenario.hand, config.human)
+        self.human = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, config.human)
         self.trace = Trace(scenario.scene.names)
         self.actions: list[dict] = []
         self.corrections: list[dict] = []
@@ -134,7 +136,7 @@ class Session:
         self._pending_state: PlannerState | None = None
         self._pending_since_wall = 0.0
         self._pending_since_sim = 0.0
-        self._replan_at: float | None = 0.0
+        self._replan_at: float | None = config.first_query_s
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         start = self.robot.read()
@@ -185,6 +187,10 @@ class Session:
     def idle(self) -> bool:
         """No action running and the planner has given up (nothing left to do)."""
         return self._running is None and self._pending is None and self._replan_at is None
+
+    def attractor(self, action: SemanticAction) -> DSAction | None:
+        """The DS of ``action`` in the current scene state, or None if it is not valid now."""
+        return self._dictionary.to_ds(action) if action in self._dictionary else None
 
     def snapshot(self, max_particles: int = 200) -> dict:
         """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
@@ -487,7 +493,8 @@ class Session:
 
 def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | None = None, seed: int | None = None,
                   backend_name: str | None = None, memory_mode: str | None = None, history=None,
-                  repeat_last: bool = False, backend=None) -> Session:
+                  repeat_last: bool = False, backend=None, planner: Planner | None = None,
+                  human: SimulatedHuman | None = None) -> Session:
     """A session wired from a scenario: its planner backend (or ``backend_name``), memory mode and seed."""
     from nudgebot.planner.backends import create
 
@@ -498,6 +505,9 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
     elif config.belief.particles != config.particles:
         config = replace(config, belief=replace(config.belief, particles=config.particles))
     name = backend_name or scenario.planner.backend
+    if planner is not None:
+        rng = np.random.default_rng(run.seed if seed is None else seed)
+        return Session(scenario, planner, events, config, rng, human)
     if backend is None:
         options = dict(scenario.planner.options)
         if name == "scripted":
@@ -506,4 +516,4 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
     planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
                       scene=scenario.scene)
     rng = np.random.default_rng(run.seed if seed is None else seed)
-    return Session(scenario, planner, events, config, rng)
+    return Session(scenario, planner, events, config, rng, human)

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
 
-import regenerate_golden
 from nudgebot.actions import SemanticAction, valid_actions
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.prompts import PlannerState, hint_sentence, outcome_sentence, system_prompt, user_prompt
 from nudgebot.scene import kitchen
 
 GOLDEN = Path(__file__).parent / "golden"
+
+# Loaded by path: works whatever pytest's import mode, and the script stays runnable on its own.
+_spec = importlib.util.spec_from_file_location("regenerate_golden", Path(__file__).with_name("regenerate_golden.py"))
+regenerate_golden = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(regenerate_golden)
 
 # Appendix B, Interaction 3 and 4 prompts, copied from the paper with "circular 'cooking pot'" removed.
 PAPER_LIST = ("place 'on the stove', place 'on the counter', tilt 'cooking pot', untilt 'cooking pot', "

@@ -37,8 +37,9 @@ def _bounded(vector: np.ndarray, limit: float) -> np.ndarray:
 @dataclass(frozen=True)
 class HumanConfig:
     """guide_speed_m_s: the speed the person tries to move the robot at; guide_gain_n_s_m: force per
-    m/s of shortfall; satisfied_*: how aligned (deg) and for how long (s) the robot's own motion must
-    point at the target before they let go; release_s: force ramp-down time; hand_*: the reaching hand."""
+    m/s of shortfall; satisfied_*: they let go once the robot's own commanded motion points at the
+    target (within the angle) and they barely need to push any more (below the force), for the hold
+    time — the robot has taken over; release_s: force ramp-down time; hand_*: the reaching hand."""
 
     guide_speed_m_s: float = 0.25
     guide_gain_n_s_m: float = 120.0
@@ -47,6 +48,7 @@ class HumanConfig:
     max_torque_nm: float = 3.0
     satisfied_angle_deg: float = 25.0
     satisfied_speed_m_s: float = 0.03
+    satisfied_force_n: float = 3.0
     satisfied_hold_s: float = 0.25
     arrived_m: float = 0.05
     release_s: float = 0.2
@@ -157,7 +159,11 @@ class SimulatedHuman:
         else:
             fade = min(1.0, elapsed / rule.ramp_s)
             turn = None if push.target_q is None else orientation_error(push.target_q, ee_quat)  # (3,) rad
-            if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading):
+            needed = cfg.guide_gain_n_s_m * (
+                to_target / max(distance, 1e-9) * min(cfg.guide_speed_m_s, 2.0 * distance) - ee_twist[:3])
+            effortless = float(np.linalg.norm(needed)) < cfg.satisfied_force_n
+            if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading,
+                                                            effortless):
                 push.released_at = t
             if push.released_at is not None:
                 fade *= 1.0 - (t - push.released_at) / cfg.release_s
@@ -175,7 +181,7 @@ class SimulatedHuman:
         push.record.impulse_ns += magnitude * dt
         return wrench
 
-    def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading) -> bool:
+    def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading, effortless: bool) -> bool:
         """The robot heads where the person wants by itself (its commanded motion points at the
         aim, and any wanted turn too), or it has arrived, for ``satisfied_hold_s``."""
         cfg = self.config
@@ -186,7 +192,7 @@ class SimulatedHuman:
             return wanted_size < done or (speed > cfg.satisfied_speed_m_s
                                           and float(np.dot(commanded, wanted)) >= cos_limit * speed * wanted_size)
 
-        ok = aligned(heading[:3], to_target, distance, cfg.arrived_m)
+        ok = distance < cfg.arrived_m or (effortless and aligned(heading[:3], to_target, distance, cfg.arrived_m))
         if turn is not None:
             ok = ok and aligned(heading[3:], turn, float(np.linalg.norm(turn)), math.radians(5.0))
         if ok:

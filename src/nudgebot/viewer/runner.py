@@ -19,6 +19,7 @@ import sys
 import threading
 import time
 import traceback
+import uuid
 from typing import Any, Callable
 
 from nudgebot.errors import NudgebotError
@@ -77,6 +78,7 @@ class SimRunner:
         self._error: str | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.instance = uuid.uuid4().hex[:12]       # a page seeing another value talks to a restarted server
 
     # -- lifecycle ---------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -116,6 +118,12 @@ class SimRunner:
         with self._published:
             self._published.wait_for(lambda: self._version > after_version or self._stop.is_set(), timeout_s)
             return self._version, self._state
+
+    @property
+    def last_seq(self) -> int:
+        """The sequence number of the newest event (0 before any)."""
+        with self._published:
+            return self._seq
 
     def events_since(self, seq: int, limit: int | None = None) -> list[dict]:
         """Buffered events with a sequence number above ``seq``, oldest first (the last ``limit``)."""
@@ -228,7 +236,7 @@ class SimRunner:
     def _viewer_info(self) -> dict[str, Any]:
         """Session metadata for the page (call with ``_published`` held)."""
         cfg = self.drag.config
-        return {"session": self._session_id, "scenario": self.scenario.name, "backend": self._backend,
+        return {"instance": self.instance, "session": self._session_id, "scenario": self.scenario.name, "backend": self._backend,
                 "backends": list(BACKEND_NAMES), "memory": self.memory or self.scenario.planner.memory,
                 "switching": self._switching, "error": self._error, "last_seq": self._seq,
                 "drag": {"stiffness_n_m": cfg.stiffness_n_m, "damping_ns_m": cfg.damping_ns_m,

@@ -2,7 +2,7 @@
 
 Endpoints:
 
-- ``GET /``: the page (``static/index.html``, ``app.js``, ``style.css``; no CDN, works offline);
+- ``GET /``: the page (``static/index.html``, ``app.js``, ``views.js``, ``drag.js``, ``style.css``; no CDN, works offline);
 - ``GET /state``: Server-Sent Events, ~20 Hz: ``{"state": {"snapshot", "viewer"}, "events": [...]}``
   with the events new since the last message; the SSE ``id`` is the last event's
   ``seq``, so a reconnecting browser (``Last-Event-ID``) gets no duplicates;
@@ -33,6 +33,8 @@ HOST = "127.0.0.1"
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/index.html": ("index.html", "text/html; charset=utf-8"),
            "/app.js": ("app.js", "text/javascript; charset=utf-8"),
+           "/views.js": ("views.js", "text/javascript; charset=utf-8"),
+           "/drag.js": ("drag.js", "text/javascript; charset=utf-8"),
            "/style.css": ("style.css", "text/css; charset=utf-8")}
 _MAX_BODY = 16 * 1024          # bytes; a drag is ~40
 _REPLAY_EVENTS = 500           # events a newly connected page gets from the past
@@ -106,6 +108,8 @@ class _Handler(BaseHTTPRequestHandler):
         try:
             last = int(self.headers.get("Last-Event-ID") or parse_qs(query).get("since", ["-1"])[0])
         except ValueError:
+            last = -1
+        if last > runner.last_seq:  # the page remembers a previous server process: start from scratch
             last = -1
         self.send_response(HTTPStatus.OK)
         self.send_header("Content-Type", "text/event-stream")

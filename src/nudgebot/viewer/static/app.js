@@ -1,8 +1,10 @@
 // The page: the state stream (/state, Server-Sent Events), the panels, the history, the backend selector.
-// Drawing of the two views and the drag are in views.js.
+// Drawing of the two views is in views.js, the mouse drag in drag.js. Exports window.nudgebot (for scripts and tests).
+(() => {
 "use strict";
 
-const { OrthoView, DragController, drawView, CATEGORY_LOOK } = window.NudgebotViews;
+const { OrthoView, drawView, CATEGORY_LOOK } = window.NudgebotViews;
+const { DragController } = window.NudgebotDrag;
 const $ = (id) => document.getElementById(id);
 const PLOT_SECONDS = 20;
 const MAX_HISTORY_ITEMS = 300;
@@ -15,11 +17,12 @@ const app = {
   lastReply: null,
   series: [],           // [t, confidence, gain, resample, correcting] for the rolling plot
   connected: false,
+  instance: null,       // the server process the page talks to
 };
 
 const views = {
   top: new OrthoView($("view-top"), "Top (x–y)", [0, 1], [[-0.15, 0.85], [-0.72, 0.62]]),
-  side: new OrthoView($("view-side"), "Side (x–z)", [0, 2], [[-0.15, 0.85], [-0.08, 1.05]]),
+  side: new OrthoView($("view-side"), "Side (x–z)", [0, 2], [[-0.15, 0.85], [-0.08, 0.95]]),
 };
 const snapshot = () => (app.state ? app.state.snapshot : null);
 const drags = Object.values(views).map((v) => new DragController(v, snapshot, post));
@@ -62,6 +65,7 @@ function onEvent(event) {
   if (event.type === "action_started") app.goal = { attractor: event.attractor, action: event.action, corrected: false };
   if (event.type === "correction_detected" && app.goal) app.goal.corrected = true;
   if (event.type === "action_completed" || event.type === "action_failed") app.goal = null;
+  if (event.type === "viewer_error") showError(event.message);
   if (event.type === "planner_reply") app.lastReply = event;
   if (event.type === "planner_error") app.lastReply = { ...event, reply: "", prompt: app.lastReply ? app.lastReply.prompt : "" };
   addHistory(event);
@@ -81,8 +85,11 @@ function onState(state) {
   app.state = state;
   const snap = state.snapshot;
   const info = state.viewer;
+  if (app.instance && info.instance !== app.instance) return location.reload();   // a new server process
+  app.instance = info.instance;
   if (info.session !== app.session) newSession(info.session);
-  app.series.push([snap.t, snap.confidence, snap.gain_trans, snap.resample_rate, snap.correcting]);
+  const last = app.series[app.series.length - 1];
+  if (!last || snap.t > last[0]) app.series.push([snap.t, snap.confidence, snap.gain_trans, snap.resample_rate, snap.correcting]);
   while (app.series.length && app.series[0][0] < snap.t - PLOT_SECONDS) app.series.shift();
   renderHeader(snap, info);
   renderAction(snap);
@@ -205,6 +212,7 @@ function renderPlanner() {
     return;
   }
   $("reply").textContent = r.type === "planner_error" ? `(no valid reply) ${r.error || ""}` : r.reply;
+  $("reply").classList.toggle("failed", r.type === "planner_error");
   $("reply-meta").textContent = r.type === "planner_error" ? "error" :
     `→ ${r.action} · ${r.source} · ${r.latency_s.toFixed(2)} s`;
 }
@@ -218,14 +226,14 @@ function describe(e) {
     case "planner_reply": return `planner: ${e.action} (${e.latency_s.toFixed(2)} s)`;
     case "reply_rejected": return `reply rejected: ${e.reason}`;
     case "planner_error": return `planner error: ${e.error}`;
-    case "hold": return "holding";
+    case "hold": return "robot holds still (no action from the planner)";
     case "action_started": return `started ${e.action}`;
     case "action_completed": return `completed ${e.action}`;
     case "action_failed": return `failed ${e.action}`;
-    case "correction_started": return `being pushed (confidence ${e.confidence})`;
+    case "correction_started": return `correction may be starting (c = ${Number(e.confidence).toFixed(2)})`;
     case "correction_detected": return `CORRECTED ${e.from} → ${e.to}`;
     case "correction_dismissed": return `push dismissed (${e.pushed_s} s)`;
-    case "push_started": return `scripted person pushes toward ${e.to}${e.bump ? " (bump)" : ""}`;
+    case "push_started": return `scripted push toward '${e.to}'${e.bump ? " (a bump)" : ""}`;
     case "push_ended": return `push ended (${e.peak_force_n} N peak)`;
     case "object_attached": return `picked up ${e.object}`;
     case "object_released": return `put down ${e.object} ${e.at}`;
@@ -255,6 +263,7 @@ function escapeHtml(text) {
 }
 
 // -- controls, resizing, start ----------------------------------------------------------------------------------
+$("error").addEventListener("click", () => showError(""));
 $("backend").addEventListener("change", (e) => { showError(""); post("/backend", { backend: e.target.value }); });
 $("restart").addEventListener("click", () => { showError(""); post("/backend", { backend: $("backend").value }); });
 new ResizeObserver(() => {
@@ -272,3 +281,4 @@ window.nudgebot = {
 };
 
 connect();
+})();

@@ -1,5 +1,7 @@
-// The two orthographic views — top (x–y) and side (x–z) — of the arm, the kitchen and the belief,
-// and the mouse drag of the end effector. Plain canvas, no libraries: the page must work offline.
+// The two orthographic views — top (x–y) and side (x–z) — of the arm, the kitchen and the belief
+// (the mouse drag is in drag.js). Plain canvas, no libraries: the page must work offline.
+// Exports window.NudgebotViews.
+(() => {
 "use strict";
 
 const CATEGORY_LOOK = {
@@ -14,9 +16,7 @@ const COLORS = {
 };
 // Half-sizes (m) of the object markers, as in the MuJoCo kitchen.
 const SIZE = { A: 0.06, B: 0.10, C: 0.03 };
-const HANDLE_PX = 11;
-const DRAG_RESEND_MS = 100;   // the server drops a drag not renewed within its lease (1 s)
-const DRAG_MIN_GAP_MS = 30;   // at most ~30 drag requests a second
+const HANDLE_PX = 11;          // radius of the end-effector handle
 
 class OrthoView {
   // axes: indices of the world axes drawn right and up; depth: the third one (fixed while dragging).
@@ -119,6 +119,11 @@ function line(view, ua, va, ub, vb, color) {
   ctx.stroke();
 }
 
+// queue a label on the view's label layer (drawn after all shapes, so no marker hides a name)
+function tag(view, text, x, y, color, align = "left", weight = "") {
+  view.labels.push([text, x, y, color, align, weight]);
+}
+
 function label(ctx, text, x, y, color, align = "left", weight = "") {
   ctx.font = `${weight} 11px system-ui, sans-serif`;
   ctx.textAlign = align;
@@ -127,6 +132,14 @@ function label(ctx, text, x, y, color, align = "left", weight = "") {
   ctx.strokeText(text, x, y);
   ctx.fillStyle = color;
   ctx.fillText(text, x, y);
+}
+
+// a label beside a marker of radius `r` px: to its right, or to its left where the right would be clipped
+function sideLabel(view, text, x, y, r, color, weight = "") {
+  const { ctx } = view;
+  ctx.font = `${weight} 11px system-ui, sans-serif`;   // to measure the text
+  const fits = x + r + 4 + ctx.measureText(text).width < view.width - 4;
+  tag(view, text, fits ? x + r + 4 : x - r - 4, y, color, fits ? "left" : "right", weight);
 }
 
 function drawTable(view) {
@@ -171,11 +184,13 @@ function drawObject(view, name, obj, held, approached) {
     ctx.setLineDash([]);
   }
   // names only in the top view (in the side view everything on the table overlaps) and for the held item
-  if (view.depth === 2 || held) {
+  if (view.depth === 2 && obj.category === "B" && !held) {
+    tag(view, name, x - r * s + 4, y - r * s + 13, look.stroke, "left", "600");   // a place: its name inside
+  } else if (view.depth === 2 || held) {
     const text = held ? `${name} (held)` : name;
-    label(ctx, text, x + r * s + 4, y + 4, held ? COLORS.text : COLORS.muted, "left", held ? "600" : "");
+    sideLabel(view, text, x, y + 4, r * s, held ? COLORS.text : COLORS.muted, held ? "600" : "");
   }
-  if (approached && view.depth === 2) label(ctx, "person →", x - r * s - 4, y + 4, COLORS.person, "right", "600");
+  if (approached && view.depth === 2) tag(view, "person →", x - r * s - 4, y + 4, COLORS.person, "right", "600");
 }
 
 function drawCross(ctx, x, y, size, color, width) {
@@ -203,7 +218,7 @@ function drawBelief(view, snap, goal) {
     ctx.arc(x, y, 8, 0, 2 * Math.PI);
     ctx.stroke();
     drawCross(ctx, x, y, 12, color, 1);
-    if (view.depth === 2) label(ctx, goal.corrected ? "planned (corrected)" : "planned", x, y + 22, color, "center", "600");
+    if (view.depth === 2) tag(view, goal.corrected ? "planned (corrected)" : "planned", x, y + 22, color, "center", "600");
   }
   if (snap.estimate) {
     const [x, y] = view.toCanvas(snap.estimate);
@@ -212,7 +227,7 @@ function drawBelief(view, snap, goal) {
     ctx.moveTo(x, y - 7); ctx.lineTo(x + 7, y); ctx.lineTo(x, y + 7); ctx.lineTo(x - 7, y);
     ctx.closePath();
     ctx.fill();
-    if (view.depth === 2) label(ctx, "estimate", x + 10, y - 8, COLORS.estimate, "left", "600");
+    if (view.depth === 2) tag(view, "estimate", x - 9, y - 9, COLORS.estimate, "right", "600");
   }
 }
 
@@ -263,7 +278,7 @@ function drawForce(view, snap, drag) {
     ctx.arc(tx, ty, 4, 0, 2 * Math.PI);
     ctx.fill();
     const f = Math.hypot(...drag.force);
-    label(ctx, `${f.toFixed(1)} N`, tx + 8, ty - 6, COLORS.force, "left", "600");
+    tag(view, `${f.toFixed(1)} N`, tx + 8, ty - 6, COLORS.force, "left", "600");
   }
   const f = snap.human_force || [0, 0, 0];
   if (Math.hypot(f[view.axes[0]], f[view.axes[1]]) > 0.5) {   // 1 cm per N
@@ -305,6 +320,7 @@ function drawHandle(view, snap, active) {
 function drawView(view, snap, goal, hover) {
   const { ctx } = view;
   ctx.clearRect(0, 0, view.width, view.height);
+  view.labels = [];
   drawGrid(view);
   if (!snap) return;
   drawTable(view);
@@ -318,79 +334,8 @@ function drawView(view, snap, goal, hover) {
   if (held && snap.objects[held]) drawObject(view, held, snap.objects[held], true, false);
   drawForce(view, snap, snap.drag);
   drawHandle(view, snap, hover || !!snap.drag);
+  for (const args of view.labels) label(ctx, ...args);
 }
 
-// Drag: press on the handle, move, release. The target keeps the depth coordinate the end effector
-// had when it was grabbed (top view: its height; side view: its y), and the grab offset, so it
-// does not jump to the cursor.
-class DragController {
-  constructor(view, getSnapshot, post) {
-    this.view = view;
-    this.getSnapshot = getSnapshot;
-    this.post = post;
-    this.active = null;
-    this.hover = false;
-    const c = view.canvas;
-    c.addEventListener("pointerdown", (e) => this.down(e));
-    c.addEventListener("pointermove", (e) => this.move(e));
-    c.addEventListener("pointerup", (e) => this.up(e));
-    c.addEventListener("pointercancel", (e) => this.up(e));
-    c.addEventListener("lostpointercapture", (e) => this.up(e));
-  }
-
-  local(e) {
-    const rect = this.view.canvas.getBoundingClientRect();
-    return [e.clientX - rect.left, e.clientY - rect.top];
-  }
-
-  nearHandle(x, y) {
-    const snap = this.getSnapshot();
-    if (!snap) return false;
-    const [hx, hy] = this.view.toCanvas(snap.ee_position);
-    return Math.hypot(x - hx, y - hy) <= HANDLE_PX + 8;
-  }
-
-  down(e) {
-    const [x, y] = this.local(e);
-    if (!this.nearHandle(x, y)) return;
-    const ee = this.getSnapshot().ee_position;
-    const depth = ee[this.view.depth];
-    const cursor = this.view.toWorld(x, y, depth);
-    this.active = { id: e.pointerId, depth, offset: ee.map((v, i) => v - cursor[i]), target: ee.slice(), sent: 0 };
-    this.view.canvas.setPointerCapture(e.pointerId);
-    this.view.canvas.classList.add("dragging");
-    this.timer = setInterval(() => this.send(true), DRAG_RESEND_MS);
-    e.preventDefault();
-  }
-
-  move(e) {
-    const [x, y] = this.local(e);
-    if (!this.active) {
-      this.hover = this.nearHandle(x, y);
-      this.view.canvas.classList.toggle("grab", this.hover);
-      return;
-    }
-    const cursor = this.view.toWorld(x, y, this.active.depth);
-    this.active.target = cursor.map((v, i) => (i === this.view.depth ? this.active.depth : v + this.active.offset[i]));
-    this.send(false);
-  }
-
-  send(renew) {
-    const a = this.active;
-    if (!a) return;
-    const now = performance.now();
-    if (!renew && now - a.sent < DRAG_MIN_GAP_MS) return;   // the resend timer delivers the latest target
-    a.sent = now;
-    this.post("/drag", { target: a.target.map((v) => Math.round(v * 1e4) / 1e4) });
-  }
-
-  up(e) {
-    if (!this.active || (e.pointerId !== undefined && e.pointerId !== this.active.id)) return;
-    clearInterval(this.timer);
-    this.active = null;
-    this.view.canvas.classList.remove("dragging");
-    this.post("/release", {});
-  }
-}
-
-window.NudgebotViews = { OrthoView, DragController, drawView, CATEGORY_LOOK, COLORS };
+window.NudgebotViews = { OrthoView, drawView, CATEGORY_LOOK, COLORS, HANDLE_PX };
+})();

@@ -1,0 +1,201 @@
+"""`nudgebot demo`: the cooking task end to end, episode after episode, learning from corrections.
+
+Each episode is a fresh kitchen and a fresh session; the planner — its chat
+history and correction memory, and the loaded model — carries over, so episode
+2 is the same task with what episode 1 taught. Every interaction goes to
+``DIR/history.jsonl`` before the robot acts on it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from nudgebot.errors import NudgebotError
+from nudgebot.events import EventLog
+from nudgebot.experiments.cooking import COOKING_BEANS, TaskPerson, TaskStep, cooking_scenario
+from nudgebot.planner.history import History
+from nudgebot.planner.planner import Planner
+from nudgebot.run import ProgressLine, summarize
+
+# An episode whose planner fails this many times in a row ends (the robot holds meanwhile).
+MAX_PLANNER_FAILURES = 3
+
+
+@dataclass
+class Episode:
+    number: int
+    summary: dict = field(default_factory=dict)
+    completed: bool = False
+    steps_done: int = 0
+    ended_because: str = ""
+    wall_time_s: float = 0.0
+    trace_path: str = ""
+
+
+class LiveView:
+    """A readable line per event on the terminal (or any stream), plus a progress line."""
+
+    def __init__(self, episode: int, stream=sys.stdout) -> None:
+        self.episode = episode
+        self.stream = stream
+        self.progress = ProgressLine()
+
+    def __call__(self, event: dict) -> None:
+        kind, t = event["type"], event["t"]
+        text = {
+            "planner_reply": lambda e: f"LLM → {e.get('action')}   ({e.get('source')}, {e.get('latency_s', 0):.2f} s)",
+            "reply_rejected": lambda e: f"reply rejected: {e.get('reason')}",
+            "planner_error": lambda e: f"planner failed: {e.get('error')}; the robot holds",
+            "action_completed": lambda e: f"done: {e.get('action')}",
+            "push_started": lambda e: f"the person pushes toward '{e.get('to')}'",
+            "correction_detected": lambda e: f"CORRECTION: {e.get('from')} → {e.get('to')}",
+            "object_attached": lambda e: f"holding '{e.get('object')}'",
+            "object_released": lambda e: f"put '{e.get('object')}' {e.get('at')}",
+            "human_intent": lambda e: f"the person reaches for '{e.get('approaching')}'" if e.get("approaching") else None,
+        }.get(kind)
+        line = text(event) if text else None
+        if line:
+            if self.progress.enabled:
+                self.stream.write("\r\033[K")
+            self.stream.write(f"  [episode {self.episode} {t:6.1f} s] {line}\n")
+            self.stream.flush()
+
+
+def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
+             steps: int | None = None, seed: int = 0, episode_time_s: float = 240.0, backend_options=None,
+             stream=sys.stdout, plots: bool = True) -> dict:
+    """Run the episodes; writes history, events, summary.json and report.md into ``out_dir``."""
+    from nudgebot.planner.backends import create
+    from nudgebot.session import SessionConfig, build_session
+
+    if episodes < 1:
+        raise NudgebotError(f"--episodes expected >= 1, got {episodes}")
+    task: tuple[TaskStep, ...] = COOKING_BEANS if steps is None else COOKING_BEANS[:steps]
+    if not task:
+        raise NudgebotError(f"--steps expected 1–{len(COOKING_BEANS)}, got {steps}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("history.jsonl", "report.md", "summary.json"):
+        (out / stale).unlink(missing_ok=True)
+    scenario = cooking_scenario(episode_time_s, seed)
+    stream.write(f"nudgebot demo: {len(task)} steps × {episodes} episode(s), backend {backend_name}, memory {memory}\n")
+    if backend_name == "local":
+        stream.write("  loading the embedded model (the first prompt takes a few seconds) …\n")
+    stream.flush()
+    backend = create(backend_name, **(backend_options or {}))
+    history = History(out / "history.jsonl")
+    planner = Planner(backend, history=history, memory_mode=memory, scene=scenario.scene)
+    config = SessionConfig(first_query_s=1.5)
+    results: list[Episode] = []
+    interrupted = False
+    try:
+        for number in range(1, episodes + 1):
+            episode = Episode(number)
+            results.append(episode)
+            interrupted = _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session)
+            if interrupted:
+                break
+    finally:
+        backend.close()
+        history.close()
+        summary = _summary(results, task, backend_name, memory, interrupted)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        from nudgebot.experiments.report import write_report
+
+        write_report(out, summary, results, task, plots=plots)
+    if interrupted:
+        raise KeyboardInterrupt
+    return summary
+
+
+def _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session) -> bool:
+    """Run one episode; True if it was interrupted (Ctrl-C)."""
+    events_path = out / f"episode_{episode.number}_events.jsonl"
+    events_path.unlink(missing_ok=True)
+    events = EventLog(events_path)
+    person = TaskPerson(task)
+    session = build_session(replace(scenario, name=f"cooking_beans episode {episode.number}"), events,
+                            config=config, seed=seed, planner=planner, human=person)
+    person.attractor_of = session.attractor
+    view = LiveView(episode.number, stream)
+    events.listeners.append(view)
+    failures = {"n": 0}
+
+    def watch(event: dict) -> None:
+        if event["type"] == "planner_error":
+            failures["n"] += 1
+            if failures["n"] >= MAX_PLANNER_FAILURES:
+                episode.ended_because = f"the planner failed {failures['n']} times in a row: {event.get('error')}"
+                session.stop_requested = True
+        elif event["type"] == "planner_reply":
+            failures["n"] = 0
+        elif event["type"] == "action_completed" and person.done:
+            session.stop_requested = True
+
+    events.listeners.append(watch)
+    stream.write(f"episode {episode.number}\n")
+    start = time.perf_counter()
+    interrupted = False
+    try:
+        session.run(scenario.run.duration_s, progress=view.progress)
+    except KeyboardInterrupt:
+        interrupted = True
+        episode.ended_because = "interrupted (Ctrl-C)"
+    finally:
+        view.progress.done()
+        episode.wall_time_s = time.perf_counter() - start
+        episode.summary = summarize(session)
+        episode.summary["wall_time_s"] = round(episode.wall_time_s, 3)
+        episode.steps_done = person.progress
+        episode.completed = person.done
+        if not episode.ended_because:
+            episode.ended_because = "task completed" if person.done else f"time limit ({scenario.run.duration_s:.0f} s)"
+        trace_path = out / f"episode_{episode.number}_trace.json"
+        session.trace.save(trace_path)
+        episode.trace_path = str(trace_path)
+        session.close()
+        events.close()
+    stream.write(f"episode {episode.number}: {episode.ended_because}; {person.progress}/{len(task)} steps, "
+                 f"{len(episode.summary['corrections'])} correction(s), {episode.wall_time_s:.1f} s wall\n")
+    return interrupted
+
+
+def _summary(results: list[Episode], task, backend_name: str, memory: str, interrupted: bool) -> dict:
+    episodes = []
+    for ep in results:
+        s = ep.summary
+        pushes = s.get("pushes", [])
+        episodes.append({
+            "episode": ep.number,
+            "completed": ep.completed,
+            "steps_done": ep.steps_done,
+            "ended_because": ep.ended_because,
+            "corrections": s.get("corrections", []),
+            "actions": s.get("actions", []),
+            "rejected_replies": s.get("rejected_replies", 0),
+            "human_effort": {"pushes": len(pushes),
+                             "peak_force_n": max((p["peak_force_n"] for p in pushes), default=0.0),
+                             "impulse_ns": round(sum(p["impulse_ns"] for p in pushes), 3)},
+            "time_to_complete_s": s.get("sim_time_s") if ep.completed else None,
+            "sim_time_s": s.get("sim_time_s"),
+            "wall_time_s": round(ep.wall_time_s, 3),
+            "pot_on_stove": _pot_on_stove(s),
+        })
+    # each wanted action occurs once in the task, so a correction's target names its step
+    first = {c["to"] for c in episodes[0]["corrections"]} if episodes else set()
+    repeated = [sorted(first & {c["to"] for c in e["corrections"]}) for e in episodes[1:]]
+    return {"task": [step.wanted.text for step in task], "backend": backend_name, "memory": memory,
+            "episodes": episodes, "corrections_per_episode": [len(e["corrections"]) for e in episodes],
+            "repeated_corrections": repeated, "interrupted": interrupted,
+            "wall_time_s": round(sum(e["wall_time_s"] for e in episodes), 3)}
+
+
+def _pot_on_stove(summary: dict) -> bool:
+    positions = summary.get("object_positions", {})
+    pot, stove = positions.get("cooking pot"), positions.get("on the stove")
+    held = summary.get("holdings", {}).get("robot") == "cooking pot"
+    return bool(pot and stove and not held and sum((a - b) ** 2 for a, b in zip(pot, stove)) < 1e-6)

@@ -1,0 +1,101 @@
+"""The demo's report: transcript, per-episode figures, Fig. 3 e–g per correction, learning curve."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from nudgebot.events import read_events
+from nudgebot.trace import Trace
+
+
+def _learning_curve(summary: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    counts = summary["corrections_per_episode"]
+    fig, ax = plt.subplots(figsize=(5, 3.2), constrained_layout=True)
+    episodes = list(range(1, len(counts) + 1))
+    ax.bar(episodes, counts, color="tab:red", alpha=0.8)
+    for x, y in zip(episodes, counts):
+        ax.text(x, y + 0.05, str(y), ha="center", va="bottom")
+    ax.set_xticks(episodes)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("corrections")
+    ax.set_ylim(0, max(counts + [1]) * 1.3)
+    ax.set_title(f"corrections per episode (memory: {summary['memory']})")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _transcript(events_path: Path) -> list[str]:
+    lines = []
+    for event in read_events(events_path):
+        kind = event["type"]
+        if kind == "planner_reply":
+            prompt = event.get("prompt", "").replace("\n", " ")
+            lines += [f"- **{event['t']:.1f} s — prompt:** {prompt}",
+                      f"  - **reply** ({event.get('source')}, {event.get('latency_s', 0):.2f} s): "
+                      f"`{event.get('reply', '').strip()[:300]}` → **{event.get('action')}**"]
+        elif kind == "reply_rejected":
+            lines.append(f"  - rejected reply `{event.get('reply', '')[:120]}`: {event.get('reason')}")
+        elif kind == "planner_error":
+            lines.append(f"  - **planner error:** {event.get('error')} (the robot holds)")
+        elif kind == "push_started":
+            lines.append(f"  - {event['t']:.1f} s: the person pushes toward '{event.get('to')}'")
+        elif kind == "correction_detected":
+            lines.append(f"  - **{event['t']:.1f} s: correction {event.get('from')} → {event.get('to')}** "
+                         f"(peak {event.get('peak_force_n')} N, impulse {event.get('impulse_ns')} N·s)")
+        elif kind == "action_completed":
+            lines.append(f"  - {event['t']:.1f} s: completed {event.get('action')}")
+        elif kind == "action_failed":
+            lines.append(f"  - {event['t']:.1f} s: failed {event.get('action')}")
+    return lines
+
+
+def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -> Path:
+    """Write ``out/report.md`` (and its figures); safe to call on a partial run."""
+    lines = ["# nudgebot demo: cooking beans", "",
+             f"Backend `{summary['backend']}`, memory `{summary['memory']}`. "
+             f"The person wants: {', '.join(step.wanted.text for step in task)}.", ""]
+    if summary.get("interrupted"):
+        lines += ["**The run was interrupted; this report is partial.**", ""]
+    lines += ["| episode | completed | steps | corrections | pushes | peak force (N) | impulse (N·s) | "
+              "sim time (s) | wall time (s) |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in summary["episodes"]:
+        effort = e["human_effort"]
+        lines.append(f"| {e['episode']} | {'yes' if e['completed'] else 'no — ' + e['ended_because']} | "
+                     f"{e['steps_done']}/{len(task)} | {len(e['corrections'])} | {effort['pushes']} | "
+                     f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {e['sim_time_s']:.1f} | "
+                     f"{e['wall_time_s']:.1f} |")
+    lines.append("")
+    for i, repeated in enumerate(summary.get("repeated_corrections", []), start=2):
+        lines.append(f"Episode {i} repeated {len(repeated)} of episode 1's corrections"
+                     + (f": {', '.join(repeated)}." if repeated else "."))
+    lines.append("")
+    if plots and summary["episodes"]:
+        lines += [f"![learning curve]({_learning_curve(summary, out / 'learning_curve.png').name})", ""]
+    for episode, e in zip(episodes, summary["episodes"]):
+        lines += [f"## Episode {e['episode']}", ""]
+        if plots and episode.trace_path and Path(episode.trace_path).exists():
+            from nudgebot.plots import plot_window
+
+            trace = Trace.load(episode.trace_path)
+            if len(trace):
+                figure = plot_window(trace, episode.summary, out / f"episode_{e['episode']}.png",
+                                     title=f"episode {e['episode']}")
+                lines += [f"![episode {e['episode']}]({figure.name})", ""]
+                for j, c in enumerate(e["corrections"], start=1):
+                    figure = plot_window(trace, episode.summary, out / f"episode_{e['episode']}_correction_{j}.png",
+                                         max(0.0, c["t_push_start"] - 1.0), c["t_detected"] + 2.0,
+                                         title=f"episode {e['episode']}, correction {j}: {c['from']} → {c['to']}")
+                    lines += [f"![correction {j}]({figure.name})", ""]
+        events_path = out / f"episode_{e['episode']}_events.jsonl"
+        if events_path.exists():
+            lines += ["### Transcript", ""] + _transcript(events_path) + [""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,199 @@
+"""`nudgebot view`: a person drags the robot on the page and the session detects the correction."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nudgebot import cli
+from nudgebot.errors import NudgebotError
+from nudgebot.viewer import drag as drag_module
+from nudgebot.viewer.drag import DragConfig, DragState, drag_force, parse_target
+from nudgebot.viewer.runner import SimRunner
+from nudgebot.viewer.server import ViewerServer
+from viewer_browser import chromium
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+STOVE = (0.36, 0.42)       # m, world x–y (the kitchen scene)
+WAIT_S = 30.0              # bound on every wait: a failure, never a hang
+
+
+def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition"):
+    """Poll ``condition()`` until it returns something truthy; fail after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.05)
+    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+def request(server: ViewerServer, path: str, body: dict | None = None) -> tuple[int, dict | list]:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(server.url.rstrip("/") + path, data=data, method="GET" if body is None else "POST",
+                                 headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=5) as response:
+            return response.status, json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        return error.code, json.loads(error.read())
+
+
+def event_types(runner: SimRunner) -> list[str]:
+    return [e["type"] for e in runner.events_since(0)]
+
+
+# -- the mouse as a spring ---------------------------------------------------------------------------------------
+def test_drag_force_pulls_toward_the_target_and_is_bounded():
+    config = DragConfig()
+    ee, still = np.array([0.5, 0.0, 0.3]), np.zeros(3)
+    near = drag_force(ee + [0.0, 0.1, 0.0], ee, still, config)
+    np.testing.assert_allclose(near, [0.0, 15.0, 0.0])                 # k = 150 N/m
+    far = drag_force(ee + [0.0, 5.0, 0.0], ee, still, config)
+    assert np.linalg.norm(far) == pytest.approx(config.max_force_n)   # at most 30 N
+    assert far[1] > 0
+    damped = drag_force(ee, ee, np.array([0.1, 0.0, 0.0]), config)
+    assert damped[0] < 0                                              # a hand resists motion
+
+
+def test_drag_target_is_validated_and_clipped():
+    with pytest.raises(NudgebotError, match=r"\[x, y, z\]"):
+        parse_target([0.1, "a", 0.2])
+    with pytest.raises(NudgebotError):
+        parse_target([0.1, float("nan"), 0.2])
+    assert parse_target([9.0, 0.0, 0.3])[0] == drag_module.WORKSPACE_MAX[0]
+
+
+def test_a_drag_not_renewed_lapses(monkeypatch):
+    now = [100.0]
+    monkeypatch.setattr(drag_module.time, "monotonic", lambda: now[0])
+    state = DragState(DragConfig(lease_s=1.0))
+    state.set([0.4, 0.1, 0.3])
+    assert state.target() is not None
+    now[0] += 1.5                      # the page went away without /release
+    assert state.target() is None
+
+
+# -- the server -------------------------------------------------------------------------------------------------------
+def test_endpoints_validate_and_answer_json(viewer):
+    runner, server = viewer
+    status, reply = request(server, "/drag", {"target": [0.4, "x", 0.3]})
+    assert status == 400 and "[x, y, z]" in reply["error"]
+    status, reply = request(server, "/drag", {})
+    assert status == 400
+    assert request(server, "/drag", {"target": [0.4, 0.1, 0.3]}) == (200, {"ok": True})
+    assert runner.drag.target() is not None
+    assert request(server, "/release", {}) == (200, {"ok": True})
+    assert runner.drag.target() is None
+    status, reply = request(server, "/backend", {"backend": "gpt"})
+    assert status == 400 and "scripted" in reply["error"]
+    status, reply = request(server, "/nowhere")
+    assert status == 404
+    with urllib.request.urlopen(server.url, timeout=5) as page:
+        html = page.read().decode()
+    assert 'id="view-top"' in html
+    for asset in ("/style.css", "/views.js", "/drag.js", "/app.js"):   # everything local: works offline
+        assert f'"{asset}"' in html
+        with urllib.request.urlopen(server.url.rstrip("/") + asset, timeout=5) as response:
+            assert response.status == 200 and response.read()
+    assert "http" not in html.replace(server.url, "")
+
+
+def test_state_stream_sends_snapshots_and_events(viewer):
+    _, server = viewer
+    with urllib.request.urlopen(server.url + "state", timeout=5) as stream:
+        assert stream.headers["Content-Type"] == "text/event-stream"
+        messages = []
+        for raw in stream:
+            line = raw.decode()
+            if line.startswith("data: "):
+                messages.append(json.loads(line[6:]))
+                if any(e["type"] == "action_started" for m in messages for e in m["events"]):
+                    break
+    snapshot = messages[-1]["state"]["snapshot"]
+    assert {"ee_position", "link_positions", "particles", "mass", "objects"} <= snapshot.keys()
+    assert messages[-1]["state"]["viewer"]["backend"] == "scripted"
+
+
+def test_backend_switch_rebuilds_the_session(viewer):
+    runner, server = viewer
+    wait_for(lambda: "action_started" in event_types(runner), what="the first action")
+    assert request(server, "/backend", {"backend": "scripted"}) == (200, {"ok": True})
+    wait_for(lambda: "backend_switched" in event_types(runner), what="the switch")
+    events = runner.events_since(0)
+    assert {e["session"] for e in events} >= {1, 2}
+    wait_for(lambda: any(e["type"] == "action_started" and e["session"] == 2 for e in runner.events_since(0)),
+             what="the rebuilt session to start its action")
+
+
+def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
+    if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:   # until the lead registers the command
+        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code = cli.main(["view", "--port", str(port), "--no-browser"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err == f"nudgebot: error: port {port} is already in use on 127.0.0.1; pass --port N\n"
+
+
+# -- the page, in a real browser ----------------------------------------------------------------------------------------
+def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
+    from selenium.webdriver.common.actions.action_builder import ActionBuilder
+    from selenium.webdriver.common.by import By
+
+    runner, server = idle_viewer
+    ARTIFACTS.mkdir(exist_ok=True)
+    with chromium() as driver:
+        driver.get(server.url)
+        # start the sim once the page listens, so the drag surely begins while the pot is on its way
+        wait_for(lambda: driver.execute_script("return !!window.nudgebot"), what="the page's script")
+        runner.start()
+        wait_for(lambda: driver.execute_script(
+            "const s = window.nudgebot && window.nudgebot.state(); return s && s.snapshot.action;") == "place 'on the counter'",
+            what="the page to show the robot carrying the pot to the counter")
+        start = driver.execute_script("return window.nudgebot.eeScreenPosition('top');")
+        z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
+        goal = driver.execute_script("return window.nudgebot.worldToScreen('top', arguments[0]);", [*STOVE, z])
+
+        # press on the handle, pull toward the stove over ~0.8 s, hold ~0.6 s, let go
+        actions = ActionBuilder(driver, duration=0)
+        mouse = actions.pointer_action
+        mouse.move_to_location(round(start["x"]), round(start["y"]))
+        mouse.pointer_down()
+        steps = 16
+        for i in range(1, steps + 1):
+            a = i / steps
+            mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
+                                   round(start["y"] + a * (goal["y"] - start["y"])))
+            mouse.pause(0.05)
+        mouse.pause(0.3)
+        actions.perform()
+        driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
+        hold = ActionBuilder(driver, duration=0)
+        hold.pointer_action.pause(0.3)
+        hold.pointer_action.pointer_up()
+        hold.perform()
+
+        detected = wait_for(
+            lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),
+            what="the page's history to show correction_detected")
+        server_events = runner.events_since(0)
+        types = [e["type"] for e in server_events]
+        assert "drag_started" in types and "drag_ended" in types      # the page's pointer drag reached the sim
+        corrections = [e for e in server_events if e["type"] == "correction_detected"]
+        assert corrections and corrections[0]["from"] == "place 'on the counter'"
+        assert "stove" in corrections[0]["to"], corrections[0]
+        assert "stove" in detected[0].text
+        time.sleep(0.5)  # let the panels settle for a readable screenshot (not an assertion)
+        driver.save_screenshot(str(ARTIFACTS / "viewer.png"))
