@@ -80,7 +80,7 @@ class RunSettings:
     duration_s: float = 30.0
     seed: int = 0
     belief_hz: float = 100.0
-    particles: int = 1000
+    particles: int = 500
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,7 @@ def _run(raw: Any) -> RunSettings:
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise NudgebotError(f"run.seed: expected an integer >= 0, got {seed!r}")
-    particles = raw.get("particles", 1000)
+    particles = raw.get("particles", RunSettings.particles)
     if isinstance(particles, bool) or not isinstance(particles, int) or not 10 <= particles <= 100_000:
         raise NudgebotError(f"run.particles: expected an integer in 10…100000, got {particles!r}")
     return RunSettings(
