@@ -78,8 +78,8 @@ class Confidence(NamedTuple):
 
 def segment_error(velocity: np.ndarray, desired: np.ndarray) -> float:
     """Distance (same unit) from ``velocity`` (3,) to the segment [0, ``desired``] (3,)."""
-    dx, dy, dz = float(desired[0]), float(desired[1]), float(desired[2])
-    vx, vy, vz = float(velocity[0]), float(velocity[1]), float(velocity[2])
+    dx, dy, dz = desired.tolist()
+    vx, vy, vz = velocity.tolist()
     speed_sq = dx * dx + dy * dy + dz * dz
     along = 0.0 if speed_sq == 0.0 else min(max((vx * dx + vy * dy + vz * dz) / speed_sq, 0.0), 1.0)
     ex, ey, ez = vx - along * dx, vy - along * dy, vz - along * dz
@@ -100,7 +100,8 @@ class ConfidenceMonitor:
     """Windowed tracking-error mean (O(1) per step, ring buffer) and rate-limited confidence.
 
     One instance per controller; ``update`` is called at the control rate with
-    the measured and desired twists.
+    the measured and desired twists. Plain floats and lists inside: at 1 kHz the
+    per-call overhead of numpy on 3-vectors would dominate.
     """
 
     def __init__(self, config: ConfidenceConfig, dt_s: float) -> None:
@@ -108,15 +109,14 @@ class ConfidenceMonitor:
         self.config = config
         self.dt_s = float(dt_s)
         self._size = max(1, int(round(config.window_s / dt_s)))
-        self._errors = np.zeros((self._size, 2))  # (W, 2) [‖Δv‖ m/s, ‖Δω‖ rad/s]
         self.reset()
 
     def reset(self, value: float = 1.0) -> None:
         """Start confident (a new action) with an empty error window."""
-        self._errors[:] = 0.0
-        self._sum = np.zeros(2)
+        self._trans_errors = [0.0] * self._size  # m/s
+        self._rot_errors = [0.0] * self._size    # rad/s
+        self._trans_sum = self._rot_sum = 0.0
         self._head = 0
-        self._count = 0
         self._trans = self._rot = float(value)
         self.last_error = (0.0, 0.0)  # (m/s, rad/s) of the latest sample
 
@@ -126,8 +126,8 @@ class ConfidenceMonitor:
 
     @property
     def mean_error(self) -> tuple[float, float]:
-        """(m/s, rad/s) mean tracking error over the window."""
-        return float(self._sum[0] / self._size), float(self._sum[1] / self._size)
+        """(m/s, rad/s) mean tracking error over the window (it starts as zeros)."""
+        return self._trans_sum / self._size, self._rot_sum / self._size
 
     def update(self, twist: np.ndarray, twist_desired: np.ndarray) -> Confidence:
         """Push one sample — measured and desired twist (6,) [m/s, rad/s] world — and return
@@ -136,23 +136,21 @@ class ConfidenceMonitor:
         rot_error = segment_error(twist[3:], twist_desired[3:])
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
             raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
-        slot = self._errors[self._head]
-        self._sum[0] += trans_error - slot[0]
-        self._sum[1] += rot_error - slot[1]
-        slot[0], slot[1] = trans_error, rot_error
-        self._head = (self._head + 1) % self._size
-        self._count = min(self._count + 1, self._size)
-        # the window starts empty (zeros): one bad sample after a reset does not drop c at once
-        mean_trans, mean_rot = self._sum / self._size
+        head = self._head
+        self._trans_sum += trans_error - self._trans_errors[head]
+        self._rot_sum += rot_error - self._rot_errors[head]
+        self._trans_errors[head] = trans_error
+        self._rot_errors[head] = rot_error
+        self._head = head + 1 if head + 1 < self._size else 0
         cfg = self.config
         self._trans = rate_limited(
-            self._trans, confidence_target(mean_trans, cfg.error_ref_trans_m_s, cfg.tolerance_trans_m_s),
-            cfg.ascent_rate_trans_per_s, self.dt_s)
+            self._trans, confidence_target(self._trans_sum / self._size, cfg.error_ref_trans_m_s,
+                                           cfg.tolerance_trans_m_s), cfg.ascent_rate_trans_per_s, self.dt_s)
         self._rot = rate_limited(
-            self._rot, confidence_target(mean_rot, cfg.error_ref_rot_rad_s, cfg.tolerance_rot_rad_s),
-            cfg.ascent_rate_rot_per_s, self.dt_s)
+            self._rot, confidence_target(self._rot_sum / self._size, cfg.error_ref_rot_rad_s,
+                                         cfg.tolerance_rot_rad_s), cfg.ascent_rate_rot_per_s, self.dt_s)
         self.last_error = (trans_error, rot_error)
-        return self.confidence
+        return Confidence(min(self._trans, self._rot), self._trans, self._rot)
 
 
 @dataclass(frozen=True)

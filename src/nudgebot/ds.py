@@ -9,12 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import math
-
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import normalize_quat, pose_error
+from nudgebot.geometry import normalize_quat, orientation_error_one, pose_error
 
 # The paper's hyperparameter table: dynamics range, low/high, 1/s.
 A_POS_RANGE = (-0.6, -0.4)
@@ -95,21 +93,10 @@ class DSAction:
         position (3,) m, orientation (4,) unit wxyz, world -> (6,) [m/s, rad/s] world.
         """
         px, py, pz = position.tolist()
-        w, x, y, z = orientation.tolist()
-        sw, sx, sy, sz = self.orientation.tolist()
-        if w * sw + x * sx + y * sy + z * sz < 0.0:  # hemisphere of q
-            sw, sx, sy, sz = -sw, -sx, -sy, -sz
-        # vector part of q ⊗ q*⁻¹ = w* v − w v* − v × v*, exactly zero at q = q*
-        rw = w * sw + x * sx + y * sy + z * sz
-        rx = (sw * x - w * sx) - (y * sz - z * sy)
-        ry = (sw * y - w * sy) - (z * sx - x * sz)
-        rz = (sw * z - w * sz) - (x * sy - y * sx)
-        n = math.sqrt(rx * rx + ry * ry + rz * rz)
-        scale = 2.0 * math.atan2(n, rw) / n if n > 1e-7 else 2.0 / rw
+        ex, ey, ez = orientation_error_one(orientation, self.orientation)
         g = self.gains.tolist()
         tx, ty, tz = self.position.tolist()
-        return np.array((g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz),
-                         g[3] * scale * rx, g[4] * scale * ry, g[5] * scale * rz))
+        return np.array((g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz), g[3] * ex, g[4] * ey, g[5] * ez))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, DSAction):

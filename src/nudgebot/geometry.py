@@ -172,6 +172,26 @@ def orientation_error(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
     return quat_to_rotvec(quat_multiply_conjugate(q, q_star))
 
 
+def orientation_error_one(q: np.ndarray, q_star: np.ndarray) -> tuple[float, float, float]:
+    """:func:`orientation_error` for one pair of unit quaternions (4,), in scalar arithmetic.
+
+    For the 1 kHz control path, where numpy's per-call overhead dominates; exactly zero
+    at ``q = ±q*``. Returns the rotation vector (rad, world) as a tuple.
+    """
+    w, x, y, z = q.tolist()
+    sw, sx, sy, sz = q_star.tolist()
+    rw = w * sw + x * sx + y * sy + z * sz
+    if rw < 0.0:  # hemisphere of q
+        sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
+    # vector part of q ⊗ q*⁻¹ = w* v − w v* − v × v*
+    rx = (sw * x - w * sx) - (y * sz - z * sy)
+    ry = (sw * y - w * sy) - (z * sx - x * sz)
+    rz = (sw * z - w * sz) - (x * sy - y * sx)
+    n = math.sqrt(rx * rx + ry * ry + rz * rz)
+    scale = 2.0 * math.atan2(n, rw) / n if n > _SMALL_ANGLE else 2.0 / rw
+    return scale * rx, scale * ry, scale * rz
+
+
 def pose_error(
     position: np.ndarray, quat: np.ndarray, position_star: np.ndarray, quat_star: np.ndarray
 ) -> np.ndarray:

@@ -21,16 +21,22 @@ import numpy as np
 
 from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import orientation_error
+from nudgebot.geometry import orientation_error_one
 from nudgebot.scenario import HandWaypoint, PushRule
 
 _ZERO_WRENCH = np.zeros(6)
 _ZERO_WRENCH.setflags(write=False)
 
 
+def _norm(vector: np.ndarray) -> float:
+    """Euclidean norm of a (3,) vector without numpy's per-call overhead (1 kHz path)."""
+    x, y, z = vector.tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
 def _bounded(vector: np.ndarray, limit: float) -> np.ndarray:
     """``vector`` scaled down to norm ``limit`` if longer."""
-    norm = float(np.linalg.norm(vector))
+    norm = _norm(vector)
     return vector * (limit / norm) if norm > limit else vector
 
 
@@ -144,12 +150,12 @@ class SimulatedHuman:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
             self.records.append(push.record)
             offset = push.target_m - ee_position
-            push.direction = offset / max(np.linalg.norm(offset), 1e-9)
+            push.direction = offset / max(_norm(offset), 1e-9)
         if push.record.t_end is not None:
             return _ZERO_WRENCH
         elapsed = t - push.record.t_start
         to_target = push.target_m - ee_position
-        distance = float(np.linalg.norm(to_target))
+        distance = float(_norm(to_target))
         wrench = np.zeros(6)
         if rule.duration_s is not None:  # a bump: fixed direction, fixed length
             if elapsed >= rule.duration_s:
@@ -158,10 +164,10 @@ class SimulatedHuman:
             wrench[:3] = push.direction * rule.force_n * min(1.0, elapsed / ramp)
         else:
             fade = min(1.0, elapsed / rule.ramp_s)
-            turn = None if push.target_q is None else orientation_error(push.target_q, ee_quat)  # (3,) rad
+            turn = None if push.target_q is None else np.array(orientation_error_one(push.target_q, ee_quat))
             needed = cfg.guide_gain_n_s_m * (
                 to_target / max(distance, 1e-9) * min(cfg.guide_speed_m_s, 2.0 * distance) - ee_twist[:3])
-            effortless = float(np.linalg.norm(needed)) < cfg.satisfied_force_n
+            effortless = float(_norm(needed)) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading,
                                                             effortless):
                 push.released_at = t
@@ -173,10 +179,10 @@ class SimulatedHuman:
             wanted = direction * min(cfg.guide_speed_m_s, 2.0 * distance)
             wrench[:3] = _bounded(cfg.guide_gain_n_s_m * (wanted - ee_twist[:3]), rule.force_n * fade)
             if turn is not None:
-                angle = float(np.linalg.norm(turn))
+                angle = float(_norm(turn))
                 wanted_w = turn / max(angle, 1e-9) * min(cfg.guide_speed_rad_s, 2.0 * angle)
                 wrench[3:] = _bounded(cfg.guide_gain_nm_s_rad * (wanted_w - ee_twist[3:]), cfg.max_torque_nm * fade)
-        magnitude = float(np.linalg.norm(wrench[:3]))
+        magnitude = float(_norm(wrench[:3]))
         push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
         push.record.impulse_ns += magnitude * dt
         return wrench
@@ -188,13 +194,13 @@ class SimulatedHuman:
         cos_limit = math.cos(math.radians(cfg.satisfied_angle_deg))
 
         def aligned(commanded: np.ndarray, wanted: np.ndarray, wanted_size: float, done: float) -> bool:
-            speed = float(np.linalg.norm(commanded))
+            speed = float(_norm(commanded))
             return wanted_size < done or (speed > cfg.satisfied_speed_m_s
                                           and float(np.dot(commanded, wanted)) >= cos_limit * speed * wanted_size)
 
         ok = distance < cfg.arrived_m or (effortless and aligned(heading[:3], to_target, distance, cfg.arrived_m))
         if turn is not None:
-            ok = ok and aligned(heading[3:], turn, float(np.linalg.norm(turn)), math.radians(5.0))
+            ok = ok and aligned(heading[3:], turn, float(_norm(turn)), math.radians(5.0))
         if ok:
             if push.satisfied_since is None:
                 push.satisfied_since = t

@@ -1,0 +1,38 @@
+"""The demo end to end: real figures in the report and summary; memory carried across episodes."""
+
+import json
+
+import pytest
+
+from nudgebot.experiments.demo import run_demo
+
+
+def test_memory_override_means_episode_2_repeats_none_of_episode_1s_corrections(tmp_path):
+    # a planner that always proposes the same wrong action: the person corrects every step
+    summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", steps=3,
+                       backend_options={"replies": ["# Move ; in the sink &"], "repeat_last": True},
+                       episode_time_s=120, plots=False)
+    first, second = summary["episodes"]
+    assert first["completed"] and second["completed"]
+    assert len(first["corrections"]) == 3
+    assert summary["repeated_corrections"] == [[]]
+    assert len(second["corrections"]) == 0
+    assert first["pot_on_stove"] and second["pot_on_stove"]
+
+
+def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
+    pytest.importorskip("llama_cpp")
+    summary = run_demo(tmp_path, episodes=1, backend_name="local", memory="hint", steps=2, episode_time_s=150)
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved == json.loads(json.dumps(summary))
+    episode = saved["episodes"][0]
+    assert episode["completed"], episode["ended_because"]
+    assert episode["steps_done"] == 2 and episode["pot_on_stove"]
+    assert episode["wall_time_s"] > 0 and episode["sim_time_s"] > 1
+    assert [a["action"] for a in episode["actions"] if a["outcome"] == "succeeded"][-1] == "place 'on the stove'"
+    report = (tmp_path / "report.md").read_text()
+    assert "| 1 | yes |" in report and "prompt:" in report and "reply" in report
+    assert (tmp_path / "learning_curve.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "episode_1.png").exists()
+    history = (tmp_path / "history.jsonl").read_text().splitlines()
+    assert len(history) >= 2
