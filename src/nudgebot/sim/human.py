@@ -42,12 +42,14 @@ def _bounded(vector: np.ndarray, limit: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HumanConfig:
-    """guide_speed_m_s: the speed the person tries to move the robot at; guide_gain_n_s_m: force per
+    """guide_speed_m_s: the speed the person tries to move the robot at, slowing down near the target
+    at approach_rate_per_s (speed per metre left, as a DS does); guide_gain_n_s_m: force per
     m/s of shortfall; satisfied_*: they let go once the robot's own commanded motion points at the
     target (within the angle) and they barely need to push any more (below the force), for the hold
     time — the robot has taken over; release_s: force ramp-down time; hand_*: the reaching hand."""
 
     guide_speed_m_s: float = 0.25
+    approach_rate_per_s: float = 0.5
     guide_gain_n_s_m: float = 120.0
     guide_speed_rad_s: float = 0.4
     guide_gain_nm_s_rad: float = 8.0
@@ -166,7 +168,8 @@ class SimulatedHuman:
             fade = min(1.0, elapsed / rule.ramp_s)
             turn = None if push.target_q is None else np.array(orientation_error_one(push.target_q, ee_quat))
             needed = cfg.guide_gain_n_s_m * (
-                to_target / max(distance, 1e-9) * min(cfg.guide_speed_m_s, 2.0 * distance) - ee_twist[:3])
+                to_target / max(distance, 1e-9) * min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
+                - ee_twist[:3])
             effortless = float(_norm(needed)) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading,
                                                             effortless):
@@ -176,7 +179,7 @@ class SimulatedHuman:
                 if fade <= 0.0:
                     return self._end(t)
             direction = to_target / max(distance, 1e-9)
-            wanted = direction * min(cfg.guide_speed_m_s, 2.0 * distance)
+            wanted = direction * min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
             wrench[:3] = _bounded(cfg.guide_gain_n_s_m * (wanted - ee_twist[:3]), rule.force_n * fade)
             if turn is not None:
                 angle = float(_norm(turn))
