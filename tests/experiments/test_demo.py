@@ -36,3 +36,40 @@ def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
     assert (tmp_path / "episode_1.png").exists()
     history = (tmp_path / "history.jsonl").read_text().splitlines()
     assert len(history) >= 2
+
+
+def test_a_backend_that_fails_mid_episode_ends_it_cleanly(tmp_path):
+    # two good replies, then the scripted backend has nothing left: every later query fails
+    summary = run_demo(tmp_path, episodes=1, backend_name="scripted", memory="off",
+                       backend_options={"replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]},
+                       episode_time_s=120, plots=False)
+    episode = summary["episodes"][0]
+    assert not episode["completed"] and episode["steps_done"] == 2
+    assert "the planner gave up" in episode["ended_because"] and "no replies left" in episode["ended_because"]
+    assert (tmp_path / "report.md").exists() and (tmp_path / "summary.json").exists()
+
+
+def test_ctrl_c_leaves_a_readable_history_and_a_partial_report(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "nudgebot", "demo", "--backend", "scripted", "--reply", "# Move ; in the sink &",
+         "--repeat-last", "--episodes", "3", "--out", str(tmp_path), "--no-plots"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    history = tmp_path / "history.jsonl"
+    while time.monotonic() < deadline and not (history.exists() and history.stat().st_size > 0):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    lines = [json.loads(line) for line in history.read_text().splitlines() if line.strip()]
+    assert lines
+    report = (tmp_path / "report.md").read_text()
+    assert "partial" in report
+    assert json.loads((tmp_path / "summary.json").read_text())["interrupted"] is True

@@ -128,6 +128,7 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
     def watch(event: dict) -> None:
         if event["type"] == "planner_error":
             failures["n"] += 1
+            failures["error"] = event.get("error")
             if failures["n"] >= MAX_PLANNER_FAILURES:
                 episode.ended_because = f"the planner failed {failures['n']} times in a row: {event.get('error')}"
                 session.stop_requested = True
@@ -141,7 +142,9 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
     start = time.perf_counter()
     interrupted = False
     try:
-        session.run(scenario.run.duration_s, progress=view.progress)
+        session.run(scenario.run.duration_s, until_idle=True, progress=view.progress)
+        if session.idle and not person.done and not episode.ended_because:
+            episode.ended_because = f"the planner gave up: {failures.get('error')}"
     except KeyboardInterrupt:
         interrupted = True
         episode.ended_because = "interrupted (Ctrl-C)"

@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import sys
 
+from nudgebot.errors import NudgebotError
+
 
 def _demo(args) -> int:
     from nudgebot.experiments.demo import run_demo
 
     options = {}
-    if args.backend == "openai":
+    if args.backend == "scripted":
+        if not args.reply:
+            raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
+        options = {"replies": args.reply, "repeat_last": args.repeat_last}
+    elif args.backend == "openai":
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
     elif args.backend == "local" and args.model:
         options = {"model_path": args.model}
@@ -31,12 +37,14 @@ def register(subparsers) -> None:
 
     parser = subparsers.add_parser("demo", help="the cooking task end to end, learning across episodes")
     parser.add_argument("--episodes", type=int, default=2)
-    parser.add_argument("--backend", choices=sorted(set(BACKEND_NAMES) - {"scripted"}), default="local")
+    parser.add_argument("--backend", choices=sorted(BACKEND_NAMES), default="local")
     parser.add_argument("--memory", choices=["off", "hint", "override"], default="hint")
     parser.add_argument("--out", default="demo-out", help="folder for the report (default: demo-out)")
     parser.add_argument("--steps", type=int, default=None, help="only the first N steps of the task")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
+    parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
+    parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")
     parser.set_defaults(func=_demo)
