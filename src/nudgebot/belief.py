@@ -320,8 +320,9 @@ class BeliefFilter:
         count = int(round(rate * n))
         if count == 0:
             return 0
-        slots = ((self.rng.random() + np.arange(count)) * (n / count)).astype(np.intp)
-        draws = self.rng.integers(self._candidate_columns.shape[1], size=count)
+        u = self.rng.random(count + 1)  # one offset for the slots, one uniform per draw
+        slots = ((u[0] + np.arange(count)) * (n / count)).astype(np.intp)
+        draws = (u[1:] * self._candidate_columns.shape[1]).astype(np.intp)
         self.state[:, slots] = self._candidate_columns[:, draws]
         return count
 

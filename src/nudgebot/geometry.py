@@ -23,8 +23,8 @@ _SMALL_ANGLE = 1e-7
 # A quaternion whose norm is further than this from 1 is not a rotation the
 # caller meant; smaller deviations (rounding, float32 sensors) are normalised.
 _UNIT_TOLERANCE = 1e-3
-# Power-iteration steps of average_quat after its aligned-mean start.
-POWER_STEPS = 4
+# Power-iteration steps of average_quat after its aligned-mean start (a power of two).
+POWER_STEPS = 8
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -227,10 +227,10 @@ def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
     reference = quats[int(np.argmax(weights))]
     signed = weights * np.where(quats @ reference < 0.0, -1.0, 1.0)  # (N,) align to the heaviest
     mean = signed @ quats
-    scatter = (quats * weights[:, None]).T @ quats  # (4, 4)
-    for _ in range(POWER_STEPS):
-        mean = scatter @ mean
-        mean /= math.sqrt(mean @ mean)
+    scatter = (quats * weights[:, None]).T @ quats  # (4, 4), eigenvalues in [0, 1]
+    power = np.linalg.matrix_power(scatter, POWER_STEPS)  # M⁸ by three squarings
+    mean = power @ mean
+    mean /= math.sqrt(mean @ mean)
     return mean if mean[0] >= 0.0 else -mean
 
 
