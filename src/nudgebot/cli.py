@@ -18,6 +18,7 @@ from nudgebot.errors import NudgebotError
 COMMAND_MODULES = (
     "nudgebot.experiments.demo_cli",
     "nudgebot.run",
+    "nudgebot.viewer.view_cli",
     "nudgebot.experiments.recall_cli",
     "nudgebot.experiments.bench_cli",
 )

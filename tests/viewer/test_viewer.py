@@ -134,6 +134,29 @@ def test_backend_switch_rebuilds_the_session(viewer):
              what="the rebuilt session to start its action")
 
 
+def test_a_failed_switch_is_reported_and_the_old_session_runs_on(carry_pot):
+    from nudgebot.session import build_session
+
+    def build(scenario, events, backend_name=None, **options):
+        if backend_name == "local":
+            raise NudgebotError("model file not found: /nowhere.gguf")
+        return build_session(scenario, events, backend_name=backend_name, **options)
+
+    runner = SimRunner(carry_pot, build=build)
+    runner.start()
+    try:
+        runner.switch_backend("local")
+        error = wait_for(lambda: [e for e in runner.events_since(0) if e["type"] == "viewer_error"],
+                         what="the switch to fail")[0]
+        assert error["message"] == "could not switch to the local backend: model file not found: /nowhere.gguf"
+        _, state = runner.wait_state(0, 5.0)
+        assert state["viewer"]["backend"] == "scripted" and state["viewer"]["switching"] is None
+        t0 = state["snapshot"]["t"]
+        wait_for(lambda: runner.wait_state(0, 1.0)[1]["snapshot"]["t"] > t0, what="the old session to run on")
+    finally:
+        runner.stop()
+
+
 def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
     if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:   # until the lead registers the command
         monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))

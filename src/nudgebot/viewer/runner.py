@@ -156,6 +156,11 @@ class SimRunner:
             return
         self.drag.set(None)
         with self._session_lock:
+            if self._stop.is_set():   # stopped while the new session was being built
+                with self._published:
+                    self._switching = None
+                session.close()
+                return
             old, self._session = self._session, session
             with self._published:
                 self._session_id, self._backend, self._switching = session_id, name, None
