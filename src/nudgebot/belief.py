@@ -255,11 +255,19 @@ class BeliefFilter:
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
         state = self.state
-        noise = self._standard_normal(state.shape)
-        noise *= self._noise_low + np.float32(1.0 - c) * self._noise_span
-        state += noise
-        quat = state[QUAT]
-        quat /= np.sqrt(np.einsum("ij,ij->j", quat, quat))
+        scales = self._noise_low + np.float32(1.0 - c) * self._noise_span  # (9, 1)
+        if self.config.observe_rotation:
+            noise = self._standard_normal(state.shape)
+            noise *= scales
+            state += noise
+            quat = state[QUAT]
+            quat /= np.sqrt(np.einsum("ij,ij->j", quat, quat))
+        else:  # position-only: the orientation and A_o rows carry no information; leave them be
+            noise = self._standard_normal((4, state.shape[1]))
+            noise[:3] *= scales[POS]
+            noise[3] *= scales[A_P]
+            state[POS] += noise[:3]
+            state[A_P] += noise[3]
         gains = state[A_P:]
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)

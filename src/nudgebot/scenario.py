@@ -80,7 +80,7 @@ class RunSettings:
     duration_s: float = 30.0
     seed: int = 0
     belief_hz: float = 100.0
-    particles: int = 500
+    particles: int = 300
 
 
 @dataclass(frozen=True)

@@ -52,8 +52,8 @@ class SessionConfig:
     belief_hz: float = 100.0
     hand_hz: float = 20.0
     record_hz: float = 50.0
-    particles: int = 500
-    hand_particles: int = 300
+    particles: int = 300
+    hand_particles: int = 200
     hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
     correction_low: float = 0.7           # c below this: the person may be correcting
     correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
@@ -72,7 +72,7 @@ class SessionConfig:
     pace_planner: bool = True
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
-    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=500))
+    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
     human: HumanConfig = field(default_factory=HumanConfig)
 
     def __post_init__(self) -> None:

@@ -49,7 +49,7 @@ def register(subparsers) -> None:
     belief.set_defaults(func=_belief)
     sim = bench_sub.add_parser("sim", help="closed-loop real-time factor (1 kHz control)")
     sim.add_argument("--seconds", type=float, default=10.0, help="sim time to run (s)")
-    sim.add_argument("--particles", type=int, default=500)
+    sim.add_argument("--particles", type=int, default=300)
     sim.add_argument("--belief-hz", type=float, default=100.0)
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--json", action="store_true", help="print one JSON object")

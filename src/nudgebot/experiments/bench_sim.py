@@ -8,7 +8,7 @@ from nudgebot.events import EventLog
 from nudgebot.scenario import load_builtin_scenario
 
 
-def bench_sim(sim_seconds: float = 10.0, particles: int = 500, belief_hz: float = 100.0, seed: int = 0) -> dict:
+def bench_sim(sim_seconds: float = 10.0, particles: int = 300, belief_hz: float = 100.0, seed: int = 0) -> dict:
     """Run the push-to-stove scenario for ``sim_seconds`` and time it."""
     from nudgebot.session import SessionConfig, build_session
 

@@ -16,11 +16,14 @@ Two load-time choices, both measured on the 2-core target machine:
 
 Two ways to pick among the valid replies (``request.choices``):
 
-- ``"score"``: evaluate the prompt, then the log-probability of each candidate
-  reply as the assistant's continuation; return the best. The KV cache is
-  rolled back between candidates (``llama_memory_seq_rm``), and candidates are
-  scored in sorted token order so their shared prefixes ("# Place ; on the")
-  are evaluated once.
+- ``"score"`` (default): evaluate the prompt once, then the log-probability of
+  every choice as the assistant's reply (ending with ``<|im_end|>``), all in
+  one llama.cpp batch: the choices form a prefix tree whose nodes are shared
+  between KV-cache sequences, and the tree is removed afterwards. ``scoring``
+  ranks them by ``"pmi"`` (default): log p(choice | chat) − log p(choice | the
+  same history with a content-free last prompt), which cancels a small model's
+  pull towards repeating its earlier replies; or by ``"mean"`` / ``"total"``
+  token log-probability. The reply text is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
 
@@ -49,8 +52,10 @@ from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
 
 METHODS = ("score", "grammar")
-LENGTH_NORMS = ("mean", "total")
+SCORINGS = ("pmi", "mean", "total")
 WEIGHTS = ("q8_0", "original")
+_N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choices per batch
+_NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
 _ROLES = ("user", "assistant")
 _REASONING_CHARS = 160          # bound of the grammar's free reasoning line
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
@@ -103,29 +108,24 @@ class LocalBackend(Backend):
         method: ``"score"`` (likelihood of each choice) or ``"grammar"``.
         seed: llama.cpp's sampling seed (decoding is greedy either way).
         verbose: let llama.cpp print its logs to stderr.
-        length_norm: ``"mean"`` or ``"total"`` token log-probability ("score" only).
+        scoring: ``"pmi"``, ``"mean"`` or ``"total"`` ("score" only; see the module docstring).
         weights: ``"q8_0"`` (a cached Q8_0 copy of the file) or ``"original"``.
         extra_buffers: llama.cpp's weight-repacking buffers (see the module docstring).
-        flash_attn: llama.cpp's flash attention kernel.
     """
 
     name = "local"
 
     def __init__(self, model_path: str | None = None, n_threads: int = 2, n_ctx: int = 4096,
                  method: str = "score", seed: int = 0, verbose: bool = False,
-                 length_norm: str = "mean", weights: str = "q8_0",
-                 extra_buffers: bool = False, flash_attn: bool = False) -> None:
-        if method not in METHODS:
-            raise NudgebotError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-        if length_norm not in LENGTH_NORMS:
-            raise NudgebotError(f"length_norm must be one of {', '.join(LENGTH_NORMS)}; "
-                                f"got {length_norm!r}")
-        if weights not in WEIGHTS:
-            raise NudgebotError(f"weights must be one of {', '.join(WEIGHTS)}; got {weights!r}")
-        if int(n_threads) != n_threads or n_threads < 1:
-            raise NudgebotError(f"n_threads must be an integer >= 1; got {n_threads!r}")
-        if int(n_ctx) != n_ctx or n_ctx < 256:
-            raise NudgebotError(f"n_ctx must be an integer >= 256 tokens; got {n_ctx!r}")
+                 scoring: str = "pmi", weights: str = "q8_0",
+                 extra_buffers: bool = False) -> None:
+        for label, value, valid in (("method", method, METHODS), ("scoring", scoring, SCORINGS),
+                                    ("weights", weights, WEIGHTS)):
+            if value not in valid:
+                raise NudgebotError(f"{label} must be one of {', '.join(valid)}; got {value!r}")
+        for label, value, least in (("n_threads", n_threads, 1), ("n_ctx", n_ctx, 256)):
+            if not isinstance(value, int) or value < least:
+                raise NudgebotError(f"{label} must be an integer >= {least}; got {value!r}")
         path = Path(model_path) if model_path is not None else find_smollm2_gguf()
         if not path.is_file():
             raise NudgebotError(f"model file not found: {path} (pass a GGUF file, or "
@@ -136,23 +136,22 @@ class LocalBackend(Backend):
             raise NudgebotError("the local backend needs llama.cpp's Python binding: "
                                 "pip install llama-cpp-python") from error
         self._lc = llama_cpp
-        self.method, self.length_norm, self.model_path = method, length_norm, path
+        self.method, self.scoring, self.model_path = method, scoring, path
         self.weights_path = _q8_0_copy(llama_cpp, path) if weights == "q8_0" else path
-        with _model_params(llama_cpp, extra_buffers):
+        with _default_params(llama_cpp, extra_buffers, _N_SEQ):
             try:
                 self._llm = llama_cpp.Llama(
-                    model_path=str(self.weights_path), n_ctx=int(n_ctx),
-                    n_threads=int(n_threads), n_threads_batch=int(n_threads), seed=int(seed),
-                    flash_attn=bool(flash_attn), logits_all=False, verbose=bool(verbose))
+                    model_path=str(self.weights_path), n_ctx=n_ctx, n_threads=n_threads,
+                    n_threads_batch=n_threads, seed=int(seed), logits_all=False,
+                    verbose=bool(verbose))
             except (ValueError, RuntimeError) as error:
                 raise NudgebotError(f"llama.cpp could not load {path}: {error}") from error
-        self._n_ctx = self._llm.n_ctx()
-        self._n_vocab = self._llm.n_vocab()
+        self._n_ctx, self._n_vocab = self._llm.n_ctx(), self._llm.n_vocab()
         self._im_end = self._special_token("<|im_end|>")
-        self._batch_cap = 64
-        self._batch = llama_cpp.llama_batch_init(self._batch_cap, 0, 1)
+        self._batch_cap = 256
+        self._batch = llama_cpp.llama_batch_init(self._batch_cap, 0, _N_SEQ)
         self._lock = threading.Lock()
-        self._piece_cache: dict[tuple[str, str], list[int]] = {}
+        self._pieces: dict[tuple[str, str], list[int]] = {}
         self._trim = 0                  # leading messages dropped to fit n_ctx (even number)
 
     # -- Backend -----------------------------------------------------------
@@ -163,15 +162,20 @@ class LocalBackend(Backend):
             if self._llm is None:
                 raise NudgebotError("this local backend is closed; create a new one")
             start = time.perf_counter()
-            reserve = (max(len(self._tokens(c)) for c in request.choices) + 4
-                       if self.method == "score" else self._grammar_budget(request.choices))
-            prompt, dropped = self._prompt_tokens(request, reserve)
+            choices = tuple(dict.fromkeys(request.choices))
             if self.method == "score":
-                text, meta = self._complete_score(prompt, request.choices)
+                seqs = [self._tokens(c) + [self._im_end] for c in choices]
+                reserve = 2 + len({tuple(s[:d]) for s in seqs for d in range(1, len(s))})
             else:
-                text, meta = self._complete_grammar(prompt, request.choices)
+                seqs, reserve = [], self._grammar_budget(choices)
+            head, body, tail = self._chat_pieces(request, reserve)
+            prompt = head + [t for piece in body for t in piece] + tail
+            if self.method == "score":
+                text, meta = self._complete_score(head, body, tail, choices, seqs)
+            else:
+                text, meta = self._complete_grammar(prompt, choices)
             meta.update(method=self.method, model=self.model_path.name,
-                        prompt_tokens=len(prompt), dropped_messages=dropped)
+                        prompt_tokens=len(prompt), dropped_messages=self._trim)
             return BackendReply(text=text, latency_s=time.perf_counter() - start, meta=meta)
 
     def close(self) -> None:
@@ -183,17 +187,17 @@ class LocalBackend(Backend):
 
     # -- prompt and KV cache ---------------------------------------------
 
-    def _prompt_tokens(self, request: PlannerRequest, reserve: int) -> tuple[list[int], int]:
-        """Tokens of the rendered chat, oldest turns dropped if it would not fit."""
-        messages = request.messages
-        if self._trim >= len(messages):          # a shorter chat: a new session
+    def _chat_pieces(self, request: PlannerRequest,
+                     reserve: int) -> tuple[list[int], list[list[int]], list[int]]:
+        """System piece, kept message pieces, assistant header; old turns dropped to fit."""
+        if self._trim >= len(request.messages):          # a shorter chat: a new session
             self._trim = 0
         limit = self._n_ctx - reserve
         head = self._piece("system", request.system)
-        pieces = [self._piece(m["role"], m["content"]) for m in messages]
+        pieces = [self._piece(m["role"], m["content"]) for m in request.messages]
         tail = self._special_tokens("<|im_start|>assistant\n")
         size = len(head) + len(tail) + sum(len(p) for p in pieces[self._trim:])
-        if size > limit:                         # drop whole user/assistant pairs, generously
+        if size > limit:            # drop whole user/assistant pairs, well below the limit
             target = min(limit, int(self._n_ctx * _KEEP_FRACTION))
             while self._trim + 2 < len(pieces) and size > target:
                 size -= len(pieces[self._trim]) + len(pieces[self._trim + 1])
@@ -202,19 +206,17 @@ class LocalBackend(Backend):
                 raise NudgebotError(f"the system prompt and the last message need {size} tokens; "
                                     f"more than n_ctx={self._n_ctx} minus {reserve} for the "
                                     "reply: raise n_ctx")
-        tokens = head + [t for p in pieces[self._trim:] for t in p] + tail
-        return tokens, self._trim
+        return head, pieces[self._trim:], tail
 
     def _piece(self, role: str, content: str) -> list[int]:
         """``<|im_start|>role\\ncontent<|im_end|>\\n``; content is tokenized as plain text."""
         key = (role, content)
-        if key not in self._piece_cache:
-            if len(self._piece_cache) > 4096:    # bounded; rebuilt cheaply
-                self._piece_cache.clear()
-            self._piece_cache[key] = (self._special_tokens(f"<|im_start|>{role}\n")
-                                      + self._tokens(content)
-                                      + self._special_tokens("<|im_end|>\n"))
-        return self._piece_cache[key]
+        if key not in self._pieces:
+            if len(self._pieces) > 4096:         # bounded; rebuilt cheaply
+                self._pieces.clear()
+            self._pieces[key] = (self._special_tokens(f"<|im_start|>{role}\n")
+                                 + self._tokens(content) + self._special_tokens("<|im_end|>\n"))
+        return self._pieces[key]
 
     def _tokens(self, text: str) -> list[int]:
         # special=False: text in a message cannot forge chat markers
@@ -233,8 +235,6 @@ class LocalBackend(Backend):
     def _cached_prefix(self, tokens: Sequence[int]) -> int:
         """How many leading ``tokens`` the KV cache already holds."""
         n = min(len(tokens), self._llm.n_tokens)
-        if n == 0:
-            return 0
         diff = np.flatnonzero(np.asarray(tokens[:n], dtype=np.intc) != self._llm.input_ids[:n])
         return int(diff[0]) if diff.size else n
 
@@ -247,69 +247,96 @@ class LocalBackend(Backend):
         return len(tokens) - keep
 
     def _truncate(self, n: int) -> None:
-        mem = self._lc.llama_get_memory(self._llm.ctx)
-        if not self._lc.llama_memory_seq_rm(mem, -1, n, -1):
+        if not self._lc.llama_memory_seq_rm(self._memory(), -1, n, -1):
             raise NudgebotError("llama.cpp could not roll back its KV cache for this model")
         self._llm.n_tokens = n
 
-    def _decode_logprobs(self, tokens: Sequence[int]) -> list[np.ndarray]:
-        """Append ``tokens`` to the KV cache; log-softmax rows after each of them."""
-        lc, n, pos0 = self._lc, len(tokens), self._llm.n_tokens
-        if pos0 + n > self._n_ctx:
-            raise NudgebotError(f"the prompt and a choice exceed n_ctx={self._n_ctx}: raise n_ctx")
-        if n > self._batch_cap:
-            lc.llama_batch_free(self._batch)
-            self._batch_cap = max(n, 2 * self._batch_cap)
-            self._batch = lc.llama_batch_init(self._batch_cap, 0, 1)
-        batch = self._batch
-        batch.n_tokens = n
-        for k, token in enumerate(tokens):
-            batch.token[k], batch.pos[k] = token, pos0 + k
-            batch.n_seq_id[k], batch.seq_id[k][0], batch.logits[k] = 1, 0, True
-        if lc.llama_decode(self._llm.ctx, batch) != 0:
-            raise NudgebotError("llama.cpp failed to evaluate a choice (KV cache full?): raise n_ctx")
-        self._llm.input_ids[pos0:pos0 + n] = tokens
-        self._llm.n_tokens = pos0 + n
-        rows = []
-        for k in range(n):
-            ptr = lc.llama_get_logits_ith(self._llm.ctx, k)
-            logits = np.ctypeslib.as_array(ctypes.cast(ptr, ctypes.POINTER(ctypes.c_float)),
-                                           shape=(self._n_vocab,)).astype(np.float64)
-            top = logits.max()
-            rows.append(logits - (top + np.log(np.exp(logits - top).sum())))
-        return rows
+    def _memory(self) -> Any:
+        return self._lc.llama_get_memory(self._llm.ctx)
 
     # -- the two methods -------------------------------------------------
 
-    def _complete_score(self, prompt: list[int], choices: Sequence[str]) -> tuple[str, dict]:
-        """Best choice by (mean or total) log-probability of its tokens and the end of turn."""
-        fresh = self._sync(prompt[:-1])
-        base = len(prompt) - 1
-        # Each sequence starts with the prompt's last token, whose logits give the first
-        # choice token; it ends with <|im_end|> so a choice must also be a complete reply.
-        seqs = {c: [prompt[-1], *self._tokens(c), self._im_end] for c in dict.fromkeys(choices)}
-        held: list[int] = []                 # tokens in the KV cache after position base
-        rows: list[np.ndarray] = []          # rows[j]: log-probs of the token after held[j]
-        logprobs: dict[str, list[float]] = {}
-        for choice in sorted(seqs, key=seqs.__getitem__):   # neighbours share prefixes
-            needed = seqs[choice][:-1]
-            common = 0
-            while common < min(len(held), len(needed)) and held[common] == needed[common]:
-                common += 1
-            if common < len(held):
-                self._truncate(base + common)
-                del held[common:], rows[common:]
-            rows += self._decode_logprobs(needed[common:])
-            held += needed[common:]
-            seq = seqs[choice]
-            logprobs[choice] = [float(rows[j][seq[j + 1]]) for j in range(len(seq) - 1)]
-        totals = {c: sum(v) for c, v in logprobs.items()}
-        means = {c: sum(v) / len(v) for c, v in logprobs.items()}
-        ranking = means if self.length_norm == "mean" else totals
-        best = max(ranking, key=ranking.__getitem__)
-        return best, {"scores": {c: round(ranking[c], 4) for c in ranking},
-                      "total_logprob": {c: round(totals[c], 4) for c in totals},
-                      "length_norm": self.length_norm, "new_tokens": fresh + len(held)}
+    def _complete_score(self, head: list[int], body: list[list[int]], tail: list[int],
+                        choices: tuple[str, ...], seqs: list[list[int]]) -> tuple[str, dict]:
+        """Best choice by log-probability (pmi: minus that after a content-free prompt)."""
+        history = head + [t for piece in body[:-1] for t in piece]
+        prompt = history + body[-1] + tail
+        new = 0
+        if self.scoring == "pmi":        # first, so the real prompt stays cached for next time
+            neutral, n_new = self._logprobs(history + self._piece("user", _NEUTRAL) + tail, seqs)
+            new += n_new
+        real, n_new = self._logprobs(prompt, seqs)
+        new += n_new
+        totals = [sum(lp) for lp in real]
+        if self.scoring == "pmi":
+            ranking = [t - sum(lp) for t, lp in zip(totals, neutral)]
+        elif self.scoring == "mean":
+            ranking = [t / len(lp) for t, lp in zip(totals, real)]
+        else:
+            ranking = totals
+        best = int(np.argmax(ranking))
+        return choices[best], {"scores": dict(zip(choices, (round(r, 4) for r in ranking))),
+                               "total_logprob": dict(zip(choices, (round(t, 4) for t in totals))),
+                               "scoring": self.scoring, "prompt_new_tokens": new}
+
+    def _logprobs(self, prompt: list[int], seqs: list[list[int]]) -> tuple[list[list[float]], int]:
+        """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
+
+        The continuations form a prefix tree decoded in one batch: the prompt is
+        sequence 0, continuation i is sequence i (its cells shared with the
+        prompt and with the continuations it shares a prefix with). Afterwards
+        only the prompt stays in the KV cache. Returns (log-probs, prompt tokens evaluated).
+        """
+        lc, mem = self._lc, self._memory()
+        new = self._sync(prompt[:-1])
+        n = len(prompt)
+        rows: dict[tuple[int, ...], np.ndarray] = {}
+        for group in range(0, len(seqs), _N_SEQ - 1):
+            ids = range(group + 1, min(len(seqs), group + _N_SEQ - 1) + 1)   # sequence ids
+            entries: dict[tuple[int, ...], list[int]] = {}                   # prefix -> seq ids
+            if not rows:             # the prompt's last token: logits of each first token
+                entries[()] = [0, *ids]
+            for i in ids:
+                for d in range(1, len(seqs[i - 1])):                        # last needs no logits
+                    entries.setdefault(tuple(seqs[i - 1][:d]), []).append(i)
+            for i in ids:
+                lc.llama_memory_seq_cp(mem, 0, i, -1, -1)
+            if n - 1 + len(entries) > self._n_ctx:
+                raise NudgebotError(f"the prompt and the choices exceed n_ctx={self._n_ctx}")
+            self._decode(entries, n - 1, prompt[-1])
+            for k, key in enumerate(entries):
+                rows[key] = self._log_softmax(k)
+            for i in ids:
+                lc.llama_memory_seq_rm(mem, i, -1, -1)
+        self._llm.input_ids[n - 1] = prompt[-1]
+        self._llm.n_tokens = n
+        return [[float(rows[tuple(s[:d])][s[d]]) for d in range(len(s))] for s in seqs], new
+
+    def _decode(self, entries: dict[tuple[int, ...], list[int]], base: int, last: int) -> None:
+        """One batch: each prefix's last token (``()``: the prompt's last, at ``base``)."""
+        lc = self._lc
+        if len(entries) > self._batch_cap:
+            lc.llama_batch_free(self._batch)
+            self._batch_cap = 2 * len(entries)
+            self._batch = lc.llama_batch_init(self._batch_cap, 0, _N_SEQ)
+        batch = self._batch
+        batch.n_tokens = len(entries)
+        for k, (key, ids) in enumerate(entries.items()):
+            batch.token[k] = key[-1] if key else last
+            batch.pos[k] = base + len(key)
+            batch.n_seq_id[k] = len(ids)
+            for j, seq_id in enumerate(ids):
+                batch.seq_id[k][j] = seq_id
+            batch.logits[k] = True
+        if lc.llama_decode(self._llm.ctx, batch) != 0:
+            raise NudgebotError("llama.cpp failed to evaluate the choices (KV cache full?): "
+                                "raise n_ctx")
+
+    def _log_softmax(self, k: int) -> np.ndarray:
+        ptr = self._lc.llama_get_logits_ith(self._llm.ctx, k)
+        logits = np.ctypeslib.as_array(ptr, shape=(self._n_vocab,)).astype(np.float64)
+        top = logits.max()
+        return logits - (top + np.log(np.exp(logits - top).sum()))
 
     def _grammar_budget(self, choices: Sequence[str]) -> int:
         return _REASONING_CHARS + max(len(self._tokens(c)) for c in choices) + 8
@@ -321,40 +348,47 @@ class LocalBackend(Backend):
         out = self._llm.create_completion(
             prompt=prompt, max_tokens=self._grammar_budget(choices), temperature=0.0,
             top_k=1, repeat_penalty=1.0, grammar=grammar, stop=["<|im_end|>"])
-        text = out["choices"][0]["text"].strip()
         usage = out.get("usage", {})
-        return text, {"completion_tokens": usage.get("completion_tokens"),
-                      "new_tokens": len(prompt) - min(reused, len(prompt) - 1),
-                      "finish_reason": out["choices"][0].get("finish_reason")}
+        return out["choices"][0]["text"].strip(), {
+            "completion_tokens": usage.get("completion_tokens"),
+            "prompt_new_tokens": len(prompt) - min(reused, len(prompt) - 1),
+            "finish_reason": out["choices"][0].get("finish_reason")}
 
 
 _PARAMS_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
-def _model_params(llama_cpp: Any, extra_buffers: bool):
-    """While loading, make llama.cpp's default model parameters carry ``use_extra_bufts``.
+def _default_params(llama_cpp: Any, extra_buffers: bool, n_seq: int):
+    """While loading, give llama.cpp's default parameters what ``Llama`` does not expose.
 
-    ``Llama`` does not expose that field; it builds its parameters from
-    ``llama_model_default_params()``, so that function is wrapped for the duration.
+    Model: ``use_extra_bufts`` (see the module docstring). Context: ``n_seq_max``
+    sequences in one unified KV cache, so the choices can share the prompt's cells.
+    ``Llama`` builds its parameters from these two functions, wrapped for the duration.
     """
     module = llama_cpp.llama_cpp
-    original = module.llama_model_default_params
-    if extra_buffers or not hasattr(original(), "use_extra_bufts"):
-        yield
-        return
+    model_defaults = module.llama_model_default_params
+    context_defaults = module.llama_context_default_params
 
-    def without_extra_buffers():
-        params = original()
-        params.use_extra_bufts = False
+    def model_params():
+        params = model_defaults()
+        if not extra_buffers and hasattr(params, "use_extra_bufts"):
+            params.use_extra_bufts = False
+        return params
+
+    def context_params():
+        params = context_defaults()
+        params.n_seq_max, params.kv_unified = n_seq, True
         return params
 
     with _PARAMS_LOCK:
-        module.llama_model_default_params = without_extra_buffers
+        module.llama_model_default_params = model_params
+        module.llama_context_default_params = context_params
         try:
             yield
         finally:
-            module.llama_model_default_params = original
+            module.llama_model_default_params = model_defaults
+            module.llama_context_default_params = context_defaults
 
 
 def _q8_0_copy(llama_cpp: Any, source: Path) -> Path:
