@@ -66,8 +66,10 @@ def test_score_reuses_the_cached_prefix_of_a_growing_chat(scorer):
     chat = (FIRST, {"role": "assistant", "content": first.text}, SECOND)
     second = scorer.complete(PlannerRequest(SYSTEM, chat, EMPTY))
     assert second.text in EMPTY
-    # only the appended turn is evaluated, not the system prompt and the first turn again
-    assert 0 < second.meta["prompt_new_tokens"] < second.meta["prompt_tokens"] - first.meta["prompt_tokens"] + 8
+    # only the appended turns are evaluated, not the system prompt and the first turn again
+    # (pmi scoring also evaluates a short content-free user turn: < 32 tokens)
+    appended = second.meta["prompt_tokens"] - first.meta["prompt_tokens"]
+    assert 0 < second.meta["prompt_new_tokens"] < appended + 32 < second.meta["prompt_tokens"]
 
 
 def test_repeating_a_request_gives_the_same_answer(scorer):
@@ -129,7 +131,7 @@ def test_missing_model_file_names_the_path(tmp_path):
 
 @pytest.mark.parametrize("options, match", [
     ({"method": "beam"}, "method must be one of score, grammar"),
-    ({"length_norm": "max"}, "length_norm must be one of"),
+    ({"scoring": "max"}, "scoring must be one of"),
     ({"n_threads": 0}, "n_threads must be an integer >= 1"),
     ({"weights": "fp4"}, "weights must be one of"),
 ])

@@ -55,12 +55,12 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
-def _wait_until_up(process: subprocess.Popen, url: str, limit_s: float) -> None:
+def _wait_until_up(process: subprocess.Popen, url: str, limit_s: float, log) -> None:
     deadline = time.monotonic() + limit_s
     while time.monotonic() < deadline:
         if process.poll() is not None:
             raise RuntimeError(f"llama_cpp.server exited with {process.returncode}: "
-                               f"{process.stderr.read()[-2000:]}")
+                               f"{log.read_text()[-2000:]}")
         try:
             with urllib.request.urlopen(f"{url}/models", timeout=2) as response:
                 if response.status == 200:
@@ -71,24 +71,27 @@ def _wait_until_up(process: subprocess.Popen, url: str, limit_s: float) -> None:
 
 
 @pytest.fixture(scope="module")
-def server_url():
+def server_url(tmp_path_factory):
     pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
     pytest.importorskip("uvicorn", reason="llama-cpp-python[server] extras are not installed")
     from nudgebot.planner.backends.local import find_smollm2_gguf
 
     port = _free_port()
     url = f"http://127.0.0.1:{port}/v1"
+    # the server logs ~200 kB while loading: to a file, since an unread pipe would block it
+    log = tmp_path_factory.mktemp("llama_server") / "server.log"
+    log_file = open(log, "w")
     process = subprocess.Popen(
         [sys.executable, "-c", _LAUNCH, "--model", str(find_smollm2_gguf()),
          "--host", "127.0.0.1", "--port", str(port), "--n_threads", "2", "--n_ctx", "2048"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.DEVNULL, stderr=log_file)
     try:
-        _wait_until_up(process, url, limit_s=120)
+        _wait_until_up(process, url, limit_s=120, log=log)
         yield url
     finally:
         process.kill()
         process.wait(timeout=30)
-        process.stderr.close()
+        log_file.close()
 
 
 @pytest.fixture

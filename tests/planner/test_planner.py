@@ -172,17 +172,26 @@ def test_failed_remembered_action_is_forgotten():
     assert p.decide(STATE).source == "llm"
 
 
-def test_history_cap_drops_oldest_whole_interactions():
-    replies = ["bad", "# Place ; on the stove &"] + ["# Place ; on the counter &"] * 5
-    p, backend = planner(replies, config=PlannerConfig(max_interactions=3))
-    for _ in range(6):
+def test_history_cap_drops_oldest_whole_interactions_in_one_step():
+    replies = ["bad", "# Place ; on the stove &"] + ["# Place ; on the counter &"] * 9
+    p, backend = planner(replies, config=PlannerConfig(max_interactions=5))
+    sizes, first_request = [], []
+    for _ in range(10):
+        first_request.append(len(backend.requests))
         p.decide(STATE)
-    assert len(p.chat) == 3
+        sizes.append(len(p.chat))
+    # at most 4 past interactions; past that, down to 2 at once
+    assert sizes == [1, 2, 3, 4, 2, 3, 4, 2, 3, 4]
     assert all(interaction[0]["role"] == "user" for interaction in p.chat)
-    last_request = backend.requests[-1].messages
-    # Two kept interactions of two messages each, then the current prompt.
-    assert len(last_request) == 5 and last_request[0]["role"] == "user"
-    assert [m["role"] for m in last_request] == ["user", "assistant"] * 2 + ["user"]
+    requests = [r.messages for r in backend.requests]
+    assert all(len(r) <= 2 * 4 + 1 + 2 for r in requests)       # a retry adds two messages
+    assert [m["role"] for m in requests[-1]] == ["user", "assistant"] * 3 + ["user"]
+    # between trims every request extends the previous one (prefix reuse stays possible)
+    after_trim = {first_request[i + 1] for i in range(1, len(sizes) - 1) if sizes[i] < sizes[i - 1]}
+    assert after_trim == {first_request[5], first_request[8]}
+    for k in range(1, len(requests)):
+        if k not in after_trim:
+            assert requests[k][:len(requests[k - 1])] == requests[k - 1]
     # The first interaction (with its retry) is gone entirely.
     assert all("bad" != m["content"] for m in p.messages)
 

@@ -8,7 +8,7 @@ import json
 import sys
 
 # Further benchmarks register under `bench` through a module-level `register_bench(bench_subparsers)`.
-BENCH_MODULES = ()
+BENCH_MODULES = ("nudgebot.experiments.bench_planner_cli",)
 
 
 def _print(result: dict, as_json: bool) -> int:

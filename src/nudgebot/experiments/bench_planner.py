@@ -1,192 +1,143 @@
-"""Planner-backend benchmark: decision latency and accuracy on paper-style prompts.
+"""Planner benchmark: decision latency and accuracy of a backend in a growing session.
 
 A session queries the planner each time the robot reaches an attractor; the
 chat grows by one user prompt and one reply per query. What matters is the
 first query (the whole system prompt is evaluated) and, above all, the later
 ones (only the appended turn is new, when the backend reuses its prefix).
 
-Every query here has a right answer stated in the prompt ("Last time in this
-same situation the human corrected the robot to: place 'on the stove'. Choose
-that action."), so the same run also gives the backend's accuracy. The prompts
-are built with plain strings in the paper's style, independent of the
-planner's own prompt module.
+The queries walk through the built-in kitchen the way a session does (what
+the robot holds follows the chosen actions; the human approaches varying
+items). Before each query the correction memory is given a correction for
+that situation and the planner runs with ``memory="hint"``, so every query has
+a right answer stated in its prompt and the same run gives the accuracy.
+Everything goes through the real :class:`Planner`, prompts and parser.
 """
 
 from __future__ import annotations
 
 import statistics
+import sys
 import time
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
+from nudgebot.actions import SemanticAction, Verb, valid_actions
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, PlannerRequest
-
-SYSTEM_PROMPT = """\
-Role: You are a robotic assistant named ChefBot, tasked with aiding a human in the kitchen environment.
-Objective: Your mission is to facilitate kitchen tasks effectively, focusing on optimal interaction with items and the environment.
-Item Categories:
-- Category A (Items with Mount): These are items the robot can pick up, typically containers. (Examples: 'gallon of water', 'cooking pot', 'cutting board')
-- Category B (Environment Items): Places where items can be set down when held. (Examples: 'on the stove', 'in the sink', 'on the counter')
-- Category C (Items without Mount): Food items that can only be manipulated when placed atop a Category A item. (Examples: 'lettuce', 'chicken breast', 'beans')
-Abilities:
-- Pick: Executable only when the robot is empty-handed and over a Category A item, combining Move and Pick actions.
-- Move: Allows navigation over any item.
-- Place: Places items in hand at a Category B location. Placement should be generic, not specific.
-- Tilt/Untilt: Enables tilting objects held over a Category A item and subsequently reverting them to their original state.
-Operation Instructions:
-- Feedback Learning: Absorb lessons from human corrections and action feedback to refine actions independently of direct interventions.
-- Action Execution: Always begin actions with '#', separate commands and items with ';', and conclude with '&'.
-- Response Requirement: Every action response must include a reasoning step, clarifying the robot's decision-making process.
-Example Command: # Pick ; cooking pot &
-Special Notes:
-- One Command at a time.
-- Human corrections: Human will directly correct you to the right place. If last time human corrected you on the stove, next time when the same state happens, considering the command "go to the stove".
-- Interaction history and feedback on action results are provided. Use this information to improve performance.
-- Human Priority: Always prioritize assisting the human collaboratively and efficiently."""
-
-CATEGORY_A = ("cooking pot", "gallon of water", "cutting board", "mixing bowl")
-CATEGORY_B = ("on the stove", "in the sink", "on the counter")
-CATEGORY_C = ("beans", "lettuce")
+from nudgebot.planner.backend import Backend
+from nudgebot.planner.planner import Planner
+from nudgebot.planner.prompts import PlannerState
+from nudgebot.scene import Scene, kitchen
 
 
 class Query(NamedTuple):
-    prompt: str                 # the user message
-    choices: tuple[str, ...]    # valid replies, "# Verb ; item &"
-    expected: str               # the reply the prompt asks for
+    state: PlannerState
+    expected: SemanticAction        # the action the hint asks for
+    corrected_from: SemanticAction  # what the remembered correction replaced
 
 
-def valid_actions(robot_holding: str | None) -> list[tuple[str, str]]:
-    """(verb, item) pairs the paper's rules allow; ~15 in every state."""
-    actions: list[tuple[str, str]] = []
-    if robot_holding is None:
-        actions += [("pick", item) for item in CATEGORY_A]
-    else:
-        actions += [("place", place) for place in CATEGORY_B]
-        actions += [(verb, item) for verb in ("tilt", "untilt")
-                    for item in CATEGORY_A if item != robot_holding]
-    actions += [("move", item) for item in (*CATEGORY_A, *CATEGORY_B, *CATEGORY_C)
-                if item != robot_holding]
-    return actions
-
-
-def reply_form(verb: str, item: str) -> str:
-    return f"# {verb.capitalize()} ; {item} &"
-
-
-def make_queries(n: int) -> list[Query]:
-    """``n`` paper-style prompts of one session, each with a stated right answer.
-
-    Deterministic: the robot alternates between empty-handed and holding one
-    container; the stated answer walks through the valid actions.
-    """
-    queries = []
+def make_queries(n: int, scene: Scene | None = None) -> list[Query]:
+    """``n`` queries of one session in ``scene`` (default: the kitchen); deterministic."""
+    scene = kitchen() if scene is None else scene
+    foods = [o.name for o in scene.of_category("C")]
+    queries: list[Query] = []
     held: str | None = None
+    previous: SemanticAction | None = None
     for k in range(n):
-        actions = valid_actions(held)
-        verb, item = actions[(7 * k + 3) % len(actions)]
-        listed = ", ".join(f"{v} '{i}'" for v, i in actions)
-        if k == 0:
-            previous = "This is the first step."
-        elif k % 3 == 2:
-            previous = ("In the previous step, the human corrected the robot's action by pushing "
-                        f"it to: '{CATEGORY_B[k % 3]}'.")
-        else:
-            previous = "In the previous step, the human did not correct the robot's action."
-        prompt = (f"{previous} The robot is holding '{held or 'Nothing'}'. "
-                  f"The human is holding 'Nothing'. The robot is approaching 'Nothing'. "
-                  f"The human is approaching '{CATEGORY_C[k % 2]}'. "
-                  f"Last time in this same situation the human corrected the robot to: "
-                  f"{verb} '{item}'. Choose that action. "
-                  f"The available actions are: {listed}.")
-        queries.append(Query(prompt, tuple(reply_form(v, i) for v, i in actions),
-                             reply_form(verb, item)))
-        held = CATEGORY_A[k % len(CATEGORY_A)] if held is None else None
+        actions = tuple(valid_actions(scene.with_holdings(robot=held)))
+        expected = actions[(7 * k + 3) % len(actions)]
+        corrected_from = actions[(7 * k + 4) % len(actions)]
+        fields: dict[str, Any] = {"human_approaching": foods[k % len(foods)] if k % 4 else None}
+        if previous is not None:
+            fields.update(last_action=previous, last_outcome="succeeded")
+        state = PlannerState.from_scene(scene.with_holdings(robot=held), **fields)
+        queries.append(Query(state, expected, corrected_from))
+        previous = expected
+        if expected.verb is Verb.PICK:
+            held = expected.item
+        elif expected.verb is Verb.PLACE:
+            held = None
     return queries
 
 
-def chosen_action(text: str, choices: tuple[str, ...]) -> str | None:
-    """The last valid reply in ``text`` (the reasoning may come first), or None."""
-    found = [(text.rfind(choice), choice) for choice in choices if choice in text]
-    return max(found)[1] if found else None
+class _Metered(Backend):
+    """Passes calls through and keeps the last reply's meta (token counts)."""
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner, self.name, self.meta = inner, getattr(inner, "name", "backend"), {}
+
+    def complete(self, request):
+        reply = self.inner.complete(request)
+        self.meta = dict(reply.meta)
+        return reply
+
+    def close(self) -> None:
+        self.inner.close()
 
 
-def run_session(backend: Backend, queries: list[Query],
-                system: str = SYSTEM_PROMPT) -> list[dict[str, Any]]:
-    """Query ``backend`` once per prompt, growing the chat; one record per query."""
-    messages: list[dict] = []
+def run_session(backend: Backend, queries: list[Query], scene: Scene | None = None,
+                progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Ask ``backend`` through a planner once per query, growing the chat; one record per query."""
+    metered = _Metered(backend)
+    planner = Planner(metered, memory_mode="hint", scene=kitchen() if scene is None else scene)
     records = []
-    for query in queries:
-        messages.append({"role": "user", "content": query.prompt})
-        start = time.perf_counter()
-        reply = backend.complete(PlannerRequest(system, tuple(messages), query.choices))
-        wall = time.perf_counter() - start
-        action = chosen_action(reply.text, query.choices)
-        records.append({"latency_s": round(wall, 4), "action": action,
-                        "expected": query.expected, "correct": action == query.expected,
-                        "text": reply.text, "prompt_tokens": reply.meta.get("prompt_tokens"),
-                        "new_tokens": reply.meta.get("new_tokens")})
-        # the history holds what the robot did, in reply form
-        messages.append({"role": "assistant", "content": action or reply.text})
+    for k, query in enumerate(queries):
+        if progress is not None:
+            progress(k + 1, len(queries))
+        planner.memory.remember(query.state, query.corrected_from, query.expected)
+        metered.meta = {}
+        decision = planner.decide(query.state)
+        records.append({"latency_s": round(decision.latency_s, 4),
+                        "action": None if decision.action is None else decision.action.text,
+                        "expected": query.expected.text, "correct": decision.action == query.expected,
+                        "attempts": len(decision.attempts), "error": decision.error,
+                        "choices": len(query.state.valid_actions),
+                        "prompt_tokens": metered.meta.get("prompt_tokens"),
+                        "prompt_new_tokens": metered.meta.get("prompt_new_tokens")})
+        if decision.action is not None:
+            planner.record_outcome(query.state, decision.action, "succeeded")
     return records
 
 
-def make_backend(name: str, options: dict[str, Any]) -> Backend:
-    """The named backend, through the planner's factory when it is there."""
-    try:
-        from nudgebot.planner.backends import create
-    except ImportError:
-        create = None
-    if create is not None:
-        return create(name, **options)
-    if name == "local":
-        from nudgebot.planner.backends.local import LocalBackend
-        return LocalBackend(**options)
-    if name == "openai":
-        from nudgebot.planner.backends.openai_backend import OpenAIBackend
-        return OpenAIBackend(**options)
-    raise NudgebotError(f"unknown backend {name!r}; expected 'local' or 'openai'")
-
-
-def bench_planner(backend_name: str = "local", queries: int = 5, method: str | None = None,
-                  options: dict[str, Any] | None = None,
-                  backend: Backend | None = None) -> dict[str, Any]:
+def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[str, Any] | None = None,
+                  backend: Backend | None = None, quiet: bool = False) -> dict[str, Any]:
     """Latency of the first and of later (appended) queries, and accuracy.
 
     Args:
-        backend_name: ``"local"`` or ``"openai"`` (ignored when ``backend`` is given).
+        backend_name: a planner backend name (ignored when ``backend`` is given).
         queries: queries in the session (>= 2 for an appended-query latency).
-        method: the local backend's ``"score"`` or ``"grammar"``; None = its default.
-        options: further backend keyword options (e.g. ``base_url`` for openai).
+        options: backend keyword options (``method`` for local, ``base_url`` for openai, ...).
         backend: an existing backend to measure instead (not closed here).
+        quiet: no progress on stderr.
 
     Returns:
-        A JSON-ready dict: ``first_query_s``, ``appended_median_s``,
+        A JSON-ready dict: ``load_s``, ``first_query_s``, ``appended_median_s``,
         ``appended_max_s``, ``accuracy``, ``queries`` (per-query records).
     """
-    if int(queries) != queries or queries < 1:
-        raise NudgebotError(f"queries must be an integer >= 1; got {queries!r}")
-    opts = dict(options or {})
-    if method is not None:
-        if backend_name != "local" and backend is None:
-            raise NudgebotError("--method applies to the local backend only")
-        opts["method"] = method
+    if isinstance(queries, bool) or not isinstance(queries, int) or queries < 1:
+        raise NudgebotError(f"queries: expected an integer >= 1, got {queries!r}")
+    from nudgebot.planner.backends import create
+
+    def progress(k: int, total: int) -> None:
+        if not quiet:
+            print(f"\rquery {k}/{total} …", end="", file=sys.stderr, flush=True)
+
     start = time.perf_counter()
     owned = backend is None
-    planner = make_backend(backend_name, opts) if owned else backend
+    planner_backend = create(backend_name, **(options or {})) if owned else backend
     load_s = time.perf_counter() - start
     try:
-        records = run_session(planner, make_queries(int(queries)))
+        records = run_session(planner_backend, make_queries(queries), progress=progress)
     finally:
+        if not quiet:
+            print(file=sys.stderr)
         if owned:
-            planner.close()
+            planner_backend.close()
     later = [r["latency_s"] for r in records[1:]]
     return {
-        "backend": backend_name if owned else getattr(planner, "name", "backend"),
-        "method": getattr(planner, "method", method),
+        "backend": backend_name if owned else getattr(planner_backend, "name", "backend"),
+        "method": getattr(planner_backend, "method", None),
         "load_s": round(load_s, 3),
         "queries_run": len(records),
-        "choices_per_query": round(statistics.mean(len(q.choices)
-                                                   for q in make_queries(len(records))), 1),
+        "choices_per_query": round(statistics.mean(r["choices"] for r in records), 1),
         "first_query_s": records[0]["latency_s"],
         "first_prompt_tokens": records[0]["prompt_tokens"],
         "appended_median_s": round(statistics.median(later), 4) if later else None,

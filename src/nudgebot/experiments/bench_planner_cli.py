@@ -19,13 +19,13 @@ from nudgebot.errors import NudgebotError
 def register_bench(bench_subparsers: Any) -> argparse.ArgumentParser:
     """Add ``planner`` to the ``nudgebot bench`` subcommands."""
     parser = bench_subparsers.add_parser(
-        "planner", help="latency and accuracy of a planner backend on paper-style prompts",
+        "planner", help="latency and accuracy of a planner backend in a growing session",
         description="Run one growing planner session and report the first-query latency, "
                     "the median/max latency of later (appended) queries, and accuracy.")
     parser.add_argument("--backend", choices=("local", "openai"), default="local",
                         help="planner backend (default: local, the embedded SmolLM2)")
-    parser.add_argument("--queries", type=int, default=5, metavar="N",
-                        help="queries in the session (default: 5)")
+    parser.add_argument("--queries", type=int, default=6, metavar="N",
+                        help="queries in the session (default: 6)")
     parser.add_argument("--method", choices=("score", "grammar"), default=None,
                         help="local backend: likelihood scoring or grammar-constrained generation")
     parser.add_argument("--base-url", default=None, metavar="URL",
@@ -43,6 +43,10 @@ def run(args: argparse.Namespace) -> int:
     if args.queries < 1:
         raise NudgebotError(f"--queries must be >= 1; got {args.queries}")
     options: dict[str, Any] = {}
+    if args.method is not None:
+        if args.backend != "local":
+            raise NudgebotError("--method applies to --backend local only")
+        options["method"] = args.method
     if args.backend == "openai":
         if args.base_url:
             options["base_url"] = args.base_url
@@ -50,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
             options["model"] = args.model
     elif args.base_url or args.model:
         raise NudgebotError("--base-url and --model apply to --backend openai only")
-    result = bench_planner(args.backend, args.queries, method=args.method, options=options)
+    result = bench_planner(args.backend, args.queries, options=options)
     if args.json:
         print(json.dumps(result))
     else:

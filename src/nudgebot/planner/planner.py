@@ -40,8 +40,10 @@ MEMORY_MODES = ("off", "hint", "override")
 class PlannerConfig:
     """Scene-independent planner settings.
 
-    max_interactions: chat history cap in whole interactions (the current one included);
-        past it the oldest interactions are dropped whole.
+    max_interactions: chat history cap in whole interactions (the current one included).
+        Past it the oldest interactions are dropped whole, down to half the cap in one
+        step: a window sliding by one per query would change the start of every prompt
+        and defeat an embedded model's prefix reuse.
     """
 
     max_interactions: int = 30
@@ -117,7 +119,7 @@ class Planner:
         self.memory = memory if memory is not None else (history.memory if history is not None else CorrectionMemory())
         self.memory_mode = memory_mode
         self.max_retries = max_retries
-        # One tuple of messages per interaction, oldest first, at most config.max_interactions.
+        # One tuple of messages per interaction, oldest first, at most config.max_interactions - 1.
         self._chat: list[tuple[dict, ...]] = list(history.chat) if history is not None else []
         self._trim()
         self._index = history.interaction_count if history is not None else 0
@@ -138,14 +140,12 @@ class Planner:
         return tuple(m for interaction in self._chat for m in interaction)
 
     def _trim(self) -> None:
-        excess = len(self._chat) - self.config.max_interactions
-        if excess > 0:
-            del self._chat[:excess]
+        room = self.config.max_interactions - 1  # past interactions; the current one is added
+        if len(self._chat) > room:
+            del self._chat[:len(self._chat) - room // 2]
 
     def _request(self, current: list[dict], state: PlannerState) -> PlannerRequest:
-        keep = self.config.max_interactions - 1  # room for the current interaction
-        previous = self._chat[-keep:] if keep > 0 else []
-        messages = tuple(m for interaction in previous for m in interaction) + tuple(current)
+        messages = self.messages + tuple(current)
         return PlannerRequest(self.system, messages, tuple(a.reply for a in state.valid_actions))
 
     def _push(self, messages: list[dict]) -> None:

@@ -109,7 +109,7 @@ class OpenAIBackend(Backend):
                 response = self._create(request, mode)
             except self._openai.APIStatusError as error:
                 if (self.structured == "auto" and self._working_mode is None
-                        and error.status_code in _UNSUPPORTED_STATUSES and mode != "none"):
+                        and _rejects_format(error) and mode != "none"):
                     tried.append(f"{mode}: HTTP {error.status_code}")
                     continue
                 raise self._status_error(error) from None
@@ -219,6 +219,16 @@ def _describe(error: BaseException) -> str:
     if cause is not None and str(cause) and str(cause) not in parts[0]:
         parts.append(str(cause))
     return " ".join(" — ".join(parts).split())
+
+
+def _rejects_format(error: Any) -> bool:
+    """Whether a server's error says it does not take this ``response_format``.
+
+    Servers answer 400/422 and the like; llama-cpp-python's server answers 500 with a
+    validation message naming the field.
+    """
+    status = getattr(error, "status_code", None)
+    return status in _UNSUPPORTED_STATUSES or (status == 500 and "response_format" in str(error))
 
 
 def _without_credentials(url: str) -> str:
