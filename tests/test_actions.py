@@ -4,7 +4,7 @@ import pytest
 from nudgebot.actions import (DOWN_QUAT, ActionDictionary, ActionGeometry, SemanticAction, Verb, attractor_for,
                               pose_distance_sq, valid_actions)
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import quat_angle
+from nudgebot.geometry import average_quat, quat_angle
 from nudgebot.scene import Scene, SceneObject, kitchen
 
 
@@ -79,6 +79,19 @@ def test_nearest_attractor_of_a_perturbed_estimate():
     moved_over = dictionary.to_ds(SemanticAction(Verb.MOVE, "on the stove")).position
     assert dictionary.correction_target(moved_over, stove.orientation, planned) == SemanticAction(Verb.MOVE, "on the stove")
     assert dictionary.correction_target(moved_over, stove.orientation, None) == SemanticAction(Verb.MOVE, "on the stove")
+
+
+def test_a_twist_between_tilt_and_untilt_is_read_by_orientation_alone():
+    dictionary = ActionDictionary(kitchen().with_holdings(robot="gallon of water"))
+    tilt = dictionary.to_ds(SemanticAction(Verb.TILT, "cooking pot"))
+    untilt = dictionary.to_ds(SemanticAction(Verb.UNTILT, "cooking pot"))
+    # an estimate two thirds of the way from tilted back to level: within the verb margin of
+    # tilt, but the person twisted the hand, so the planner's verb is not kept
+    between = average_quat(np.stack([tilt.orientation, untilt.orientation]), np.array([1 / 3, 2 / 3]))
+    distances = dictionary.distances(untilt.position, between)
+    assert distances[dictionary.index(SemanticAction(Verb.TILT, "cooking pot"))] < 0.03
+    planned = SemanticAction(Verb.TILT, "cooking pot")
+    assert dictionary.correction_target(untilt.position, between, planned) == SemanticAction(Verb.UNTILT, "cooking pot")
 
 
 def test_tilt_attractor_is_tilted_by_20_degrees():

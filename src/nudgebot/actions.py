@@ -245,7 +245,9 @@ class ActionDictionary:
         The nearest entry decides. A push mostly says *where*, so the planner's verb is kept
         on that object when its attractor is within ``verb_margin_m`` of the nearest one
         (pushed from place 'on the counter' to over the stove means place 'on the stove');
-        a person who pushes the hand clearly down to pick height, or twists it, gets that verb.
+        a person who pushes the hand clearly down to pick height gets that verb. A twist
+        says *how*: entries at the same position (tilt and untilt) are told apart by
+        orientation alone, so there the nearest decides.
         """
         distances = self.distances(position, orientation)
         best = int(np.argmin(distances))
@@ -254,7 +256,9 @@ class ActionDictionary:
             same_verb = SemanticAction(planned.verb, nearest.item)
             index = self._index.get(same_verb)
             if index is not None and distances[index] <= distances[best] + verb_margin_m:
-                return same_verb
+                where = self.arrays.position
+                if not np.allclose(where[index], where[best], atol=1e-6):
+                    return same_verb
         return nearest
 
     def mass_per_object(self, mass_per_action: np.ndarray) -> dict[str, float]:

@@ -29,7 +29,7 @@ import numpy as np
 from nudgebot.actions import DSActionSet
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import average_quat, normalize_quat
+from nudgebot.geometry import average_quat_columns, normalize_quat
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ class BeliefEstimate:
 # Rows of the particle state (9, N): attractor position, attractor quaternion, A_p, A_o.
 # Row-major by quantity keeps every per-quantity operation on contiguous memory.
 POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
-_CONJ = np.array([[1.0], [-1.0], [-1.0], [-1.0]])
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 MAX_ABS_POSITION_M = 1e3
 MAX_ABS_VELOCITY = 1e3
 
@@ -108,7 +108,11 @@ def _left_matrix(q: np.ndarray) -> np.ndarray:
 
 
 class BeliefFilter:
-    """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world."""
+    """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world.
+
+    ``state`` is the first N columns of a (9, N + K) pool whose last K columns are the
+    candidates, so resampling and replenishment are one gather from the pool.
+    """
 
     def __init__(self, config: BeliefConfig, rng: np.random.Generator) -> None:
         if not isinstance(rng, np.random.Generator):
@@ -116,13 +120,13 @@ class BeliefFilter:
         self.config = config
         self.rng = rng
         n = config.particles
-        self.state = np.zeros((9, n))
+        self._pool = np.zeros((9, n))      # (9, N + K): particles, then candidates
+        self.state = self._pool[:, :n]
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
         self.candidates: DSActionSet | None = None
-        self._candidate_columns: np.ndarray | None = None  # (9, K) candidates as particle columns
         self._last: BeliefEstimate | None = None
         pairs = np.array([config.noise_goal_pos_m] * 3 + [config.noise_goal_rot_rad] * 4
                          + [config.noise_a_pos, config.noise_a_rot])  # (9, 2) low, high
@@ -163,8 +167,12 @@ class BeliefFilter:
         columns[POS], columns[QUAT] = position.T, orientation.T
         columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
-        self._candidate_columns = columns
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
+        n = self.config.particles
+        self._pool = np.concatenate((self.state, columns), axis=1)
+        self.state = self._pool[:, :n]
+        self._candidate_index = np.arange(n, n + columns.shape[1])  # (K,) their pool columns
+        self._ancestors = np.arange(n)
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
@@ -206,8 +214,7 @@ class BeliefFilter:
         weighed = self.state
         estimate_action = self._weighted_mean(weights)
         ess = float(1.0 / np.dot(weights, weights))
-        self._resample(weights)  # makes a new state array; ``weighed`` stays as it was
-        replenished = self._replenish(1.0 - c)
+        replenished = self._resample(weights, 1.0 - c)  # a new pool; ``weighed`` stays as it was
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
         return self._last
 
@@ -280,7 +287,7 @@ class BeliefFilter:
         log_w = np.einsum("ij,ij->j", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
         if cfg.observe_rotation:
             # q ⊗ q*ᵢ⁻¹ for every particle as one (4, 4) @ (4, N) product, then its rotation vector
-            rel = _left_matrix(orientation) @ (state[QUAT] * _CONJ)
+            rel = (_left_matrix(orientation) * _CONJ) @ state[QUAT]
             v = rel[1:]
             n = np.sqrt(np.einsum("ij,ij->j", v, v))
             # rotvec = v · 2 atan2(n, |w|) / n · sign(w): short way round; atan2(n, |w|)/n → 1/|w|
@@ -296,7 +303,7 @@ class BeliefFilter:
     def _weighted_mean(self, weights: np.ndarray) -> DSAction:
         mean = self.state @ weights  # (9,); the quaternion part is replaced below
         if self.config.observe_rotation:
-            orientation = average_quat(self.state[QUAT].T, weights)
+            orientation = average_quat_columns(self.state[QUAT], weights)
         else:
             orientation, mean[A_O] = self.state[QUAT, 0].copy(), np.mean(self.config.a_rot_range)
         gains = np.array([mean[A_P]] * 3 + [mean[A_O]] * 3)
@@ -311,27 +318,33 @@ class BeliefFilter:
             score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(cand.orientation @ state[QUAT])
         return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position))
 
-    def _resample(self, weights: np.ndarray) -> None:
-        """Systematic resampling: one uniform offset, N evenly spaced pointers."""
-        n = self.config.particles
-        positions = (self.rng.random() + np.arange(n)) * (1.0 / n)
-        index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)
-        self.state = np.take(self.state, index, axis=1)
+    def _resample(self, weights: np.ndarray, rate: float) -> int:
+        """Systematic resampling, then round(rate·N) particles replaced by candidates.
 
-    def _replenish(self, rate: float) -> int:
-        """Replace round(rate·N) particles by draws uniform over the candidates.
-
-        The slots are a systematic sample of the (ancestor-sorted) resampled set, so
-        every ancestor loses particles in proportion to its count.
+        Resampling: one uniform offset u, pointers (u + j)/N; particle i receives the
+        pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form.
+        Replenishment: draws uniform over the candidates, into slots that are a
+        systematic sample of the ancestor-sorted set, so every ancestor loses
+        particles in proportion to its count. Both are one gather from the pool.
+        Returns the number of particles replaced.
         """
         n = self.config.particles
         count = int(round(rate * n))
-        if count == 0:
-            return 0
-        u = self.rng.random(count + 1)  # one offset for the slots, one uniform per draw
-        slots = ((u[0] + np.arange(count)) * (n / count)).astype(np.intp)
-        draws = (u[1:] * self._candidate_columns.shape[1]).astype(np.intp)
-        self.state[:, slots] = self._candidate_columns[:, draws]
+        u = self.rng.random(count + 2)  # resampling offset, slot offset, one per draw
+        # pointers at or below each Cᵢ: floor(N Cᵢ − u) + 1 >= 0, at most N (Cᵢ <= 1 up to rounding)
+        reached = np.floor(np.cumsum(weights) * n - u[0]).astype(np.intp)
+        reached += 1
+        np.minimum(reached, n, out=reached)
+        reached[-1] = n
+        counts = np.empty(n, dtype=np.intp)   # pointers per particle
+        counts[0] = reached[0]
+        np.subtract(reached[1:], reached[:-1], out=counts[1:])
+        index = np.repeat(self._ancestors, counts)  # (N,) ancestor-sorted
+        if count:
+            slots = ((u[1] + np.arange(count)) * (n / count)).astype(np.intp)
+            index[slots] = self._candidate_index[(u[2:] * len(self._candidate_index)).astype(np.intp)]
+        self._pool = np.take(self._pool, np.concatenate((index, self._candidate_index)), axis=1)
+        self.state = self._pool[:, :n]
         return count
 
     # -- read-outs -----------------------------------------------------------------------------------

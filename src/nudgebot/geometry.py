@@ -23,8 +23,8 @@ _SMALL_ANGLE = 1e-7
 # A quaternion whose norm is further than this from 1 is not a rotation the
 # caller meant; smaller deviations (rounding, float32 sensors) are normalised.
 _UNIT_TOLERANCE = 1e-3
-# Power-iteration steps of average_quat after its aligned-mean start (a power of two).
-POWER_STEPS = 8
+# average_quat's power iteration after its aligned-mean start: M^8, by three squarings.
+POWER_SQUARINGS = 3
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -222,13 +222,18 @@ def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
     for the concentrated clouds a filter produces; a few steps then cost far less than
     a general eigensolver on the hot path. Tests check it against ``numpy.linalg.eigh``.
     """
-    quats = np.asarray(quats, dtype=float)
-    weights = np.asarray(weights, dtype=float)
-    reference = quats[int(np.argmax(weights))]
-    signed = weights * np.where(quats @ reference < 0.0, -1.0, 1.0)  # (N,) align to the heaviest
-    mean = signed @ quats
-    scatter = (quats * weights[:, None]).T @ quats  # (4, 4), eigenvalues in [0, 1]
-    power = np.linalg.matrix_power(scatter, POWER_STEPS)  # M⁸ by three squarings
+    return average_quat_columns(np.asarray(quats, dtype=float).T, np.asarray(weights, dtype=float))
+
+
+def average_quat_columns(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """:func:`average_quat` for quaternions as columns (4, N) wxyz (a filter's layout)."""
+    reference = quats[:, int(np.argmax(weights))]
+    signed = np.copysign(weights, reference @ quats)  # (N,) aligned to the heaviest
+    mean = quats @ signed
+    weighted = quats * weights
+    power = weighted @ quats.T  # (4, 4) M, eigenvalues in [0, 1]
+    for _ in range(POWER_SQUARINGS):  # M^(2^k) by squaring
+        power = power @ power
     mean = power @ mean
     mean /= math.sqrt(mean @ mean)
     return mean if mean[0] >= 0.0 else -mean

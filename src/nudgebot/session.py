@@ -237,7 +237,8 @@ class Session:
         if self._running is None:
             self._plan(t)
         state = self.robot.read()
-        ramp = 1.0 if t >= self._ramp_until else 1.0 - (self._ramp_until - t) / self.config.start_ramp_s
+        # clamped: the tick clock is a float sum, so t can sit a hair before the ramp's start
+        ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
             c = 1.0 if self._belief_held else self.monitor.confidence.value
             self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
@@ -372,10 +373,10 @@ class Session:
             self.events.emit("object_attached", t, object=self.world.robot_holding)
         elif effect == "released":
             self.events.emit("object_released", t, object=held, at=run.executing.item)
+        if outcome == "succeeded":  # first, so that a listener of the event sees the person's view of it
+            self.human.on_action_completed(run.executing, t)
         self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
                          action=run.executing, planned=run.planned, outcome=outcome)
-        if outcome == "succeeded":
-            self.human.on_action_completed(run.executing, t)
         self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
                              "outcome": outcome,
                              "corrected_from": run.corrected_from.text if run.corrected_from else None})
