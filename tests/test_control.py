@@ -131,6 +131,16 @@ def test_a_robot_left_still_after_a_push_regains_confidence():
     assert c.value > 0.9
 
 
+def test_a_robot_held_still_by_someone_loses_confidence():
+    monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
+    for _ in range(500):  # in contact, at rest, while the DS asks for 0.2 m/s: held back
+        c = monitor.update(np.zeros(6), np.array([0.2, 0, 0, 0, 0, 0]), held=True)
+    assert c.value == 0.0 and monitor.last_error[0] == pytest.approx(0.2)
+    for _ in range(3000):  # let go: at rest is no longer disagreement
+        c = monitor.update(np.zeros(6), np.array([0.2, 0, 0, 0, 0, 0]), held=False)
+    assert c.value > 0.9
+
+
 def test_config_validation():
     with pytest.raises(NudgebotError, match="window_s"):
         ConfidenceConfig(window_s=0)

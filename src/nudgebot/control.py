@@ -129,11 +129,21 @@ class ConfidenceMonitor:
         """(m/s, rad/s) mean tracking error over the window (it starts as zeros)."""
         return self._trans_sum / self._size, self._rot_sum / self._size
 
-    def update(self, twist: np.ndarray, twist_desired: np.ndarray) -> Confidence:
+    def update(self, twist: np.ndarray, twist_desired: np.ndarray, held: bool = False) -> Confidence:
         """Push one sample — measured and desired twist (6,) [m/s, rad/s] world — and return
-        the new confidence."""
-        trans_error = segment_error(twist[:3], twist_desired[:3])
-        rot_error = segment_error(twist[3:], twist_desired[3:])
+        the new confidence.
+
+        The error is the distance to the segment [0, ẋ_d]: a robot that is merely slower
+        than asked (at rest at c = 0, say) is not in disagreement. ``held``: someone is in
+        contact, so slower than asked *is* disagreement (a person holding the arm back);
+        the error is then the full ‖ẋ − ẋ_d‖.
+        """
+        if held:
+            trans_error = math.dist(twist[:3].tolist(), twist_desired[:3].tolist())
+            rot_error = math.dist(twist[3:].tolist(), twist_desired[3:].tolist())
+        else:
+            trans_error = segment_error(twist[:3], twist_desired[:3])
+            rot_error = segment_error(twist[3:], twist_desired[3:])
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
             raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
         head = self._head

@@ -61,6 +61,8 @@ class SessionConfig:
     min_push_s: float = 0.3               # shorter contacts are bumps
     release_s: float = 0.2                # no contact for this long: the person has let go
     contact_force_n: float = 2.0          # external force above which someone is touching the robot
+    contact_release_n: float = 0.5        # ... and below which a touch in progress has ended (hysteresis:
+                                          # holding a compliant arm in place takes little force)
     push_error_m_s: float = 0.08          # without a force estimate: tracking error that counts as a push
     complete_position_m: float = 0.02
     complete_angle_rad: float = 0.06
@@ -80,6 +82,9 @@ class SessionConfig:
             raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
         if not 0.0 < self.correction_low < self.correction_high <= 1.0:
             raise NudgebotError("SessionConfig: expected 0 < correction_low < correction_high <= 1")
+        if not 0.0 < self.contact_release_n <= self.contact_force_n:
+            raise NudgebotError(f"SessionConfig: expected 0 < contact_release_n <= contact_force_n, got "
+                                f"{self.contact_release_n} and {self.contact_force_n} N")
 
 
 @dataclass
@@ -153,6 +158,7 @@ class Session:
         self._force_applied = False
         self._ramp_until = 0.0
         self._belief_held = False  # after a dismissed bump: no replenishment until c has recovered
+        self._held = False         # someone is in contact (force estimate): see _in_contact
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
@@ -246,7 +252,7 @@ class Session:
         desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
             desired *= ramp
-        confidence = self.monitor.update(state.ee_twist, desired)
+        confidence = self.monitor.update(state.ee_twist, desired, self._held)
         command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
@@ -390,11 +396,18 @@ class Session:
 
     # -- corrections ---------------------------------------------------------------------------------------
     def _in_contact(self, tracking_error: float) -> bool:
-        """Is someone pushing the robot? From the external-force estimate when the arm has one."""
+        """Is someone pushing the robot? From the external-force estimate when the arm has one.
+
+        Also sets ``_held`` (contact known from a force estimate), which makes the confidence
+        monitor count a robot held back as disagreement until the next check.
+        """
         wrench = self.robot.external_wrench_estimate()
         if wrench is None:
+            self._held = False
             return tracking_error > self.config.push_error_m_s
-        return float(np.dot(wrench[:3], wrench[:3])) > self.config.contact_force_n ** 2
+        threshold = self.config.contact_release_n if self._held else self.config.contact_force_n
+        self._held = float(np.dot(wrench[:3], wrench[:3])) > threshold ** 2
+        return self._held
 
     def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
         """Called every ``dt`` s while an action runs: the correction state machine (module doc)."""

@@ -11,7 +11,7 @@ import pytest
 from nudgebot.actions import Verb
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments import recall_cli
-from nudgebot.experiments.recall import RecallConfig, generate_trial, generate_trials, run_recall
+from nudgebot.experiments.recall import RecallConfig, generate_trial, generate_trials, run_recall, run_recall_modes
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.prompts import user_prompt
 
@@ -217,3 +217,35 @@ def test_through_the_nudgebot_command(tmp_path, capsys, monkeypatch):
     assert "needs at least one --reply" in capsys.readouterr().err
     assert cli.main(["eval"]) == 2
     assert "recall" in capsys.readouterr().out
+
+
+def test_several_modes_share_trials_and_one_control():
+    config = RecallConfig(ns=(0, 4), trials=2, control=True)
+    trials = generate_trials(config, np.random.default_rng(3))
+    # hint gets the right answer, off the proposed one, the control the proposed one
+    replies = []
+    for n in config.ns:
+        for trial in trials[n]:
+            replies += [trial.corrected.reply, trial.proposed.reply, trial.proposed.reply]
+    backend = ScriptedBackend(replies)
+    hint, off = run_recall_modes(backend, config, ("hint", "off"), np.random.default_rng(3), trials=trials)
+    assert (hint.memory, off.memory) == ("hint", "off")
+    assert hint.success_rate == [1.0, 1.0] and off.success_rate == [0.0, 0.0]
+    assert hint.control_rate == off.control_rate == [0.0, 0.0]
+    assert len(backend.requests) == len(replies)          # the control ran once per trial, not per mode
+    # the two modes' queries of a trial differ only in their last message (the hint sentence)
+    first, second = backend.requests[0].messages, backend.requests[1].messages
+    assert first[:-1] == second[:-1] and "Choose that action." in first[-1]["content"]
+    assert "Choose that action." not in second[-1]["content"]
+
+
+def test_cli_runs_several_modes_into_one_file_each(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    args = parser_with(recall_cli).parse_args(
+        ["eval", "recall", "--backend", "scripted", "--reply", "# Place ; on the stove &", "--trials", "1",
+         "--n", "0", "--memory", "hint", "off", "--json", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [json.loads(line)["memory"] for line in lines] == ["hint", "off"]
+    assert json.loads((tmp_path / "recall_off.json").read_text()) == json.loads(lines[1])
+    assert (tmp_path / "recall_hint.json").exists() and (tmp_path / "recall.png").exists()

@@ -23,7 +23,7 @@ exactly the chat, prompts and memory a session would have produced.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -305,24 +305,56 @@ def run_recall(backend: Backend, config: RecallConfig, rng: np.random.Generator,
                trials: dict[int, list[Trial]] | None = None, progress: Progress | None = None,
                seed: int | None = None) -> RecallResult:
     """Run every trial (treatment, then its control when ``config.control``) in the order n, trial."""
+    return run_recall_modes(backend, config, (config.memory_mode,), rng, trials=trials, progress=progress,
+                            seed=seed)[0]
+
+
+def run_recall_modes(backend: Backend, config: RecallConfig, modes: tuple[str, ...], rng: np.random.Generator, *,
+                     trials: dict[int, list[Trial]] | None = None, progress: Progress | None = None,
+                     seed: int | None = None) -> list[RecallResult]:
+    """:func:`run_recall` for several memory modes on the same trials, one result per mode.
+
+    Each trial's history is asked under every mode in turn, then once without the
+    correction (the control does not depend on the mode: nothing is remembered). The
+    runs of one trial share their history, so a backend that reuses its prompt prefix
+    evaluates it once, not once per mode.
+    """
+    modes = tuple(dict.fromkeys(modes))
+    for mode in modes:
+        RecallConfig(memory_mode=mode)  # validates the name
     trials = generate_trials(config, rng) if trials is None else trials
-    success, control_rate, no_action, latency, details = [], [], [], [], []
+    per_mode = {mode: replace(config, memory_mode=mode) for mode in modes}
+    stats: dict[str, dict[str, list]] = {m: {"success": [], "no_action": [], "latency": []} for m in modes}
+    control_rate: list[float] = []
+    details: dict[str, list[dict]] = {m: [] for m in modes}
     for n in config.ns:
         group = trials[n]
-        rows: dict[bool, list[dict[str, Any]]] = {False: [], True: []}
+        rows: dict[str, list[dict[str, Any]]] = {m: [] for m in modes}
+        controls: list[dict[str, Any]] = []
         for i, trial in enumerate(group, start=1):
-            for control in ((False, True) if config.control else (False,)):
-                if progress is not None:
-                    progress(i, len(group), n, control)
-                result = run_trial(backend, trial, control, config)
+            if progress is not None:
+                progress(i, len(group), n, False)
+            for mode in modes:
+                result = run_trial(backend, trial, False, per_mode[mode])
                 result["trial"] = i
-                rows[control].append(result)
-                details.append(result)
-        treated = rows[False]
-        success.append(sum(r["success"] for r in treated) / len(treated))
-        no_action.append(sum(r["chosen"] is None for r in treated) / len(treated))
-        latency.append(float(np.mean([r["latency_s"] for r in treated])))
+                rows[mode].append(result)
+                details[mode].append(result)
+            if config.control:
+                if progress is not None:
+                    progress(i, len(group), n, True)
+                result = run_trial(backend, trial, True, per_mode[modes[0]])
+                result["trial"] = i
+                controls.append(result)
+                for mode in modes:
+                    details[mode].append(result)
+        for mode in modes:
+            treated = rows[mode]
+            stats[mode]["success"].append(sum(r["success"] for r in treated) / len(treated))
+            stats[mode]["no_action"].append(sum(r["chosen"] is None for r in treated) / len(treated))
+            stats[mode]["latency"].append(float(np.mean([r["latency_s"] for r in treated])))
         if config.control:
-            control_rate.append(sum(r["success"] for r in rows[True]) / len(rows[True]))
-    return RecallResult(getattr(backend, "name", "backend"), config.memory_mode, config.trials, list(config.ns),
-                        success, control_rate if config.control else None, no_action, latency, seed, details)
+            control_rate.append(sum(r["success"] for r in controls) / len(controls))
+    return [RecallResult(getattr(backend, "name", "backend"), mode, config.trials, list(config.ns),
+                         stats[mode]["success"], control_rate if config.control else None,
+                         stats[mode]["no_action"], stats[mode]["latency"], seed, details[mode])
+            for mode in modes]

@@ -1,8 +1,12 @@
 """`nudgebot eval recall`: the paper's text experiment (Table 1) from the command line.
 
 Writes ``DIR/recall.json`` and ``DIR/recall.png`` and prints a table like the
-paper's. With ``--json`` the JSON goes to stdout and the table to stderr, so
-the output pipes into other tools. Progress goes to stderr.
+paper's. Several memory modes (``--memory hint off``) run on the same trials,
+each trial under every mode in turn (a backend that reuses its prompt prefix
+evaluates each history once); they write ``DIR/recall_<mode>.json`` each and one
+chart. With ``--json`` the JSON goes to stdout (one object per mode, one per
+line) and the table to stderr, so the output pipes into other tools. Progress
+goes to stderr.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.recall import RecallConfig, RecallResult, run_recall
+from nudgebot.experiments.recall import RecallConfig, RecallResult, run_recall_modes
 from nudgebot.planner.backends import BACKEND_NAMES, create
 from nudgebot.planner.planner import MEMORY_MODES
 
@@ -46,8 +50,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "planner n interactions ago; success = the corrected action is chosen when the same "
                     "situation comes back.")
     parser.add_argument("--backend", choices=BACKEND_NAMES, default="local", help="planner backend (default: local)")
-    parser.add_argument("--memory", choices=MEMORY_MODES, default="off",
-                        help="correction memory: off = the paper (history only), hint, override (default: off)")
+    parser.add_argument("--memory", choices=MEMORY_MODES, nargs="+", default=["off"], metavar="MODE",
+                        help="correction memory: off = the paper (history only), hint, override; "
+                             "several run on the same trials (default: off)")
     parser.add_argument("--trials", type=int, default=20, help="trials per n (default: 20)")
     parser.add_argument("--n", type=int, nargs="+", default=[0, 5, 10, 15], metavar="N",
                         help="correction distances in interactions (default: 0 5 10 15)")
@@ -105,16 +110,17 @@ def format_table(result: RecallResult) -> str:
     return "\n".join([title, *lines])
 
 
-def plot_recall(result: RecallResult, path: Path) -> None:
-    """A grouped bar chart of success (and control) rate per n."""
+def plot_recall(results: list[RecallResult], path: Path) -> None:
+    """A grouped bar chart of success rate per n for each memory mode (and the control rate)."""
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as error:
         raise NudgebotError(f"plotting needs matplotlib ({error}); pip install matplotlib") from None
+    result = results[0]
     x = np.arange(len(result.ns))
-    series = [("success", result.success_rate)]
+    series = [(f"success, memory {r.memory}", r.success_rate) for r in results]
     if result.control_rate is not None:
         series.append(("control (no correction)", result.control_rate))
     width = 0.8 / len(series)
@@ -126,17 +132,18 @@ def plot_recall(result: RecallResult, path: Path) -> None:
     axes.set_xlabel("correction n interactions ago")
     axes.set_ylabel("rate (%)")
     axes.set_ylim(0, 110)
-    axes.set_title(f"Recall of corrections ({result.backend}, memory {result.memory}, {result.trials} trials)",
-                   fontsize=9)
+    axes.set_title(f"Recall of corrections ({result.backend}, {result.trials} trials per n)", fontsize=9)
     # Below the axes: bars may reach 100 % anywhere, so no corner inside is free.
-    axes.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=len(series), frameon=False)
+    axes.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=min(len(series), 2),
+                frameon=False)
     figure.tight_layout()
     figure.savefig(path)
     plt.close(figure)
 
 
 def run(args: argparse.Namespace) -> int:
-    config = RecallConfig(ns=tuple(args.n), trials=args.trials, memory_mode=args.memory, control=args.control,
+    modes = tuple(dict.fromkeys(args.memory))
+    config = RecallConfig(ns=tuple(args.n), trials=args.trials, memory_mode=modes[0], control=args.control,
                           max_retries=args.max_retries)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -148,18 +155,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"recall: n={n} trial {i}/{k}{' (control)' if control else ''}", file=sys.stderr, flush=True)
 
     try:
-        result = run_recall(backend, config, np.random.default_rng(args.seed), progress=progress, seed=args.seed)
+        results = run_recall_modes(backend, config, modes, np.random.default_rng(args.seed), progress=progress,
+                                   seed=args.seed)
     finally:
         backend.close()
-    data = result.to_json()
-    json_path = args.out / "recall.json"
-    json_path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    plot_recall(result, args.out / "recall.png")
-    table = format_table(result)
+    paths = []
+    for result in results:
+        path = args.out / ("recall.json" if len(results) == 1 else f"recall_{result.memory}.json")
+        path.write_text(json.dumps(result.to_json(), indent=2) + "\n", encoding="utf-8")
+        paths.append(path)
+    plot_recall(results, args.out / "recall.png")
+    table = "\n\n".join(format_table(result) for result in results)
     if args.json:
         print(table, file=sys.stderr)
-        print(json.dumps(data))
+        for result in results:
+            print(json.dumps(result.to_json()))
     else:
         print(table)
-        print(f"wrote {json_path} and {args.out / 'recall.png'}")
+        print(f"wrote {', '.join(map(str, paths))} and {args.out / 'recall.png'}")
     return 0

@@ -192,7 +192,11 @@ class SimulatedHuman:
 
     def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading, effortless: bool) -> bool:
         """The robot heads where the person wants by itself (its commanded motion points at the
-        aim, and any wanted turn too), or it has arrived, for ``satisfied_hold_s``."""
+        aim, and any wanted turn too), or it has arrived and means to stay, for ``satisfied_hold_s``.
+
+        Arrived alone is not enough: a robot held at the aim while its own command still leads
+        away would leave as soon as the person let go.
+        """
         cfg = self.config
         cos_limit = math.cos(math.radians(cfg.satisfied_angle_deg))
 
@@ -201,7 +205,10 @@ class SimulatedHuman:
             return wanted_size < done or (speed > cfg.satisfied_speed_m_s
                                           and float(np.dot(commanded, wanted)) >= cos_limit * speed * wanted_size)
 
-        ok = distance < cfg.arrived_m or (effortless and aligned(heading[:3], to_target, distance, cfg.arrived_m))
+        if distance < cfg.arrived_m:
+            ok = float(_norm(heading[:3])) <= cfg.satisfied_speed_m_s  # the robot means to stay
+        else:
+            ok = effortless and aligned(heading[:3], to_target, distance, 0.0)
         if turn is not None:
             ok = ok and aligned(heading[3:], turn, float(_norm(turn)), math.radians(5.0))
         if ok:
