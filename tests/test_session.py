@@ -69,3 +69,15 @@ def test_planner_that_fails_leaves_the_robot_holding_still():
     assert session.actions == []
     assert "reply_rejected" in types(session) and "hold" in types(session)
     assert np.linalg.norm(session.robot.read().ee_twist[:3]) < 1e-3
+
+
+def test_an_action_already_done_is_not_offered_again():
+    # after moving over the sink the arm is at that attractor: offering it again would be a no-op
+    replies = ["# Move ; in the sink &", "# Move ; in the sink &", "# Move ; on the stove &"]
+    session = run({"planner": {"backend": "scripted", "replies": replies}}, 30.0)
+    requests = session.planner.backend.requests
+    first, second = requests[0].choices, requests[1].choices
+    assert "# Move ; in the sink &" in first and "# Move ; in the sink &" not in second
+    assert set(second) == set(first) - {"# Move ; in the sink &"}
+    # the repeated reply was rejected as not available, the retry was taken
+    assert [a["action"] for a in session.actions] == ["move 'in the sink'", "move 'on the stove'"]

@@ -292,7 +292,17 @@ class Session:
             human_approaching=self.human_approaching,
             last_action=last["action"], last_outcome=last["outcome"],
             correction=last["correction"], executed=executed if last["correction"] else None,
-            valid_actions=self._dictionary.semantic)
+            valid_actions=self._useful_actions())
+
+    def _useful_actions(self) -> tuple[SemanticAction, ...]:
+        """The valid actions minus those whose attractor the arm already holds: such an action
+        would complete at once and do nothing (a small model likes to repeat its last reply)."""
+        state = self.robot.read()
+        arrays, cfg = self._dictionary.arrays, self.config
+        near = np.linalg.norm(arrays.position - state.ee_position, axis=1) < cfg.complete_position_m
+        near &= quat_angle(arrays.orientation, state.ee_quat) < cfg.complete_angle_rad
+        actions = self._dictionary.semantic
+        return tuple(a for a, done in zip(actions, near) if not done) if not near.all() else tuple(actions)
 
     def _plan(self, t: float) -> None:
         if self._pending is None:
