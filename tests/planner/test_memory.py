@@ -59,6 +59,26 @@ def test_newest_correction_wins():
     assert len(memory) == 2
 
 
+def test_the_same_holdings_at_two_steps_are_told_apart_by_the_previous_action():
+    # a task holds the pot twice: after picking it (-> stove) and after pouring (-> sink)
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    poured = SemanticAction.parse_text("untilt 'gallon of water'")
+    first = PlannerState.from_scene(POT, human_approaching="beans", last_action=picked, last_outcome="succeeded")
+    later = PlannerState.from_scene(POT, human_approaching="beans", last_action=poured, last_outcome="succeeded")
+    memory = CorrectionMemory()
+    memory.remember(first, COUNTER, STOVE)
+    memory.remember(later, COUNTER, SINK)
+    assert memory.lookup(first) == STOVE and memory.lookup(later) == SINK
+    # after some other action: the newest correction of the situation
+    other = PlannerState.from_scene(POT, human_approaching="beans")
+    assert memory.lookup(other) == SINK
+    # and the step survives the history round trip
+    replayed = CorrectionMemory()
+    for correction in (memory.entry(first), memory.entry(later)):
+        replayed.apply_record({"type": "correction", **correction.to_record()})
+    assert replayed.lookup(first) == STOVE and replayed.lookup(later) == SINK
+
+
 def test_only_valid_actions_are_returned():
     memory = CorrectionMemory()
     memory.remember(STATE, COUNTER, STOVE)

@@ -4,8 +4,10 @@ The paper keeps corrections only as interaction history and names retrieval as
 future work (§V). This memory is that retrieval: a correction is stored under
 the semantic situation it happened in — what the robot holds, what the human
 holds, what the human approaches — and the planner action that was corrected,
-and maps to the action the person pushed the robot to. The newest correction
-of a key wins. A remembered action that then fails in its situation is
+and maps to the action the person pushed the robot to. The action done just
+before (``after``) is kept too: a task can come back to the same holdings at
+two different steps, and a correction made after the same previous action is
+preferred. The newest correction of a key wins. A remembered action that then fails in its situation is
 forgotten, so a planner that follows memory cannot loop on it.
 
 The memory persists as records in the session history (``"correction"`` and
@@ -48,11 +50,13 @@ class Correction:
     situation: Situation
     corrected_from: SemanticAction | None
     corrected_to: SemanticAction
+    after: SemanticAction | None = None   # the state's last action when it happened
 
     def to_record(self) -> dict[str, Any]:
         return {"situation": dict(self.situation._asdict()),
                 "corrected_from": None if self.corrected_from is None else self.corrected_from.text,
-                "corrected_to": self.corrected_to.text}
+                "corrected_to": self.corrected_to.text,
+                "after": None if self.after is None else self.after.text}
 
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> "Correction":
@@ -60,7 +64,8 @@ class Correction:
         to = _action_from(record.get("corrected_to"), "corrected_to")
         if to is None:
             raise NudgebotError("correction record: corrected_to expected an action, got null")
-        return cls(situation, _action_from(record.get("corrected_from"), "corrected_from"), to)
+        return cls(situation, _action_from(record.get("corrected_from"), "corrected_from"), to,
+                   _action_from(record.get("after"), "after"))
 
 
 def _situation_from(raw: Any) -> Situation:
@@ -92,14 +97,14 @@ class CorrectionMemory:
     def __init__(self, corrections: tuple[Correction, ...] | list[Correction] = ()) -> None:
         self._lock = threading.RLock()
         # Insertion order is recency order: remembering again moves a key to the end.
-        self._entries: dict[tuple[Situation, SemanticAction | None], Correction] = {}
+        self._entries: dict[tuple[Situation, SemanticAction | None, SemanticAction | None], Correction] = {}
         for correction in corrections:
             self._put(correction)
 
     def _put(self, correction: Correction) -> None:
         if not isinstance(correction, Correction):
             raise NudgebotError(f"correction memory: expected a Correction, got {type(correction).__name__}")
-        key = (correction.situation, correction.corrected_from)
+        key = (correction.situation, correction.corrected_from, correction.after)
         with self._lock:
             self._entries.pop(key, None)
             self._entries[key] = correction
@@ -116,7 +121,7 @@ class CorrectionMemory:
         if corrected_from == corrected_to:
             raise NudgebotError(f"correction memory: {corrected_to.text} was corrected to itself; "
                                 "expected a different action")
-        correction = Correction(Situation.of(state), corrected_from, corrected_to)
+        correction = Correction(Situation.of(state), corrected_from, corrected_to, state.last_action)
         self._put(correction)
         return correction
 
@@ -132,20 +137,19 @@ class CorrectionMemory:
         return len(keys)
 
     def entry(self, state: PlannerState, proposed: SemanticAction | None = None) -> Correction | None:
-        """The newest correction for ``state``'s situation whose action is valid in ``state``.
+        """The newest correction for ``state``'s situation whose action is valid in ``state``,
+        preferring one made after the same previous action as ``state``'s.
 
         With ``proposed``, only a correction of exactly that planner action counts.
         """
         situation = Situation.of(state)
         valid = set(state.valid_actions)
         with self._lock:
-            if proposed is not None:
-                found = self._entries.get((situation, proposed))
-                return found if found is not None and found.corrected_to in valid else None
-            for correction in reversed(self._entries.values()):
-                if correction.situation == situation and correction.corrected_to in valid:
-                    return correction
-        return None
+            candidates = [c for c in reversed(self._entries.values())
+                          if c.situation == situation and c.corrected_to in valid
+                          and (proposed is None or c.corrected_from == proposed)]
+        same_step = [c for c in candidates if c.after == state.last_action]
+        return (same_step or candidates or [None])[0]
 
     def lookup(self, state: PlannerState, proposed: SemanticAction | None = None) -> SemanticAction | None:
         """The remembered action for ``state`` (see :meth:`entry`), or None."""
