@@ -129,7 +129,8 @@ def test_hint_memory_puts_the_correction_in_the_query_prompt():
     backend = ScriptedBackend([trials[5][0].corrected.reply])
     run_recall(backend, config, np.random.default_rng(0), trials=trials)
     prompt = backend.requests[0].messages[-1]["content"]
-    assert prompt.endswith(f"the human corrected the robot to: {trials[5][0].corrected.text}. Choose that action.")
+    corrected = trials[5][0].corrected
+    assert prompt.endswith(f"the human corrected the robot to: {corrected.text}. Choose that action: {corrected.reply}")
     assert len(backend.requests[0].messages) == 2 * (len(trials[5][0].steps)) + 1  # the whole history, kept
 
 
@@ -235,8 +236,8 @@ def test_several_modes_share_trials_and_one_control():
     assert len(backend.requests) == len(replies)          # the control ran once per trial, not per mode
     # the two modes' queries of a trial differ only in their last message (the hint sentence)
     first, second = backend.requests[0].messages, backend.requests[1].messages
-    assert first[:-1] == second[:-1] and "Choose that action." in first[-1]["content"]
-    assert "Choose that action." not in second[-1]["content"]
+    assert first[:-1] == second[:-1] and "Choose that action:" in first[-1]["content"]
+    assert "Choose that action" not in second[-1]["content"]
 
 
 def test_cli_runs_several_modes_into_one_file_each(tmp_path, capsys):

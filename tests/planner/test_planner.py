@@ -138,7 +138,8 @@ def test_memory_hint_adds_the_sentence_and_asks_the_backend():
     _remember(p)
     decision = p.decide(STATE)
     assert decision.source == "llm" and decision.action == STOVE
-    assert decision.prompt.endswith("the human corrected the robot to: place 'on the stove'. Choose that action.")
+    assert decision.prompt.endswith("the human corrected the robot to: place 'on the stove'. "
+                                    "Choose that action: # Place ; on the stove &")
     assert backend.requests[0].messages[-1]["content"] == decision.prompt
 
 

@@ -74,7 +74,7 @@ def test_hint_is_appended_last():
     hint = hint_sentence(state, a("place 'on the stove'"))
     assert hint == ("Last time in this same situation (the robot holding 'cooking pot', the human holding 'Nothing', "
                     "the human approaching 'Nothing') the human corrected the robot to: place 'on the stove'. "
-                    "Choose that action.")
+                    "Choose that action: # Place ; on the stove &")
     assert user_prompt(state, hint) == PAPER_INTERACTION_3 + " " + hint
 
 

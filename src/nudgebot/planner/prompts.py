@@ -209,8 +209,10 @@ def situation_text(robot_holding: str | None, human_holding: str | None, human_a
 def hint_sentence(state: PlannerState, action: SemanticAction) -> str:
     """The correction-memory hint (the retrieval the paper names as future work)."""
     situation = situation_text(state.robot_holding, state.human_holding, state.human_approaching)
+    # the reply form spelled out: a small model copies a token sequence far more reliably
+    # than it maps "tilt 'cooking pot'" onto "# Tilt ; cooking pot &"
     return (f"Last time in this same situation ({situation}) the human corrected the robot to: "
-            f"{action.text}. Choose that action.")
+            f"{action.text}. Choose that action: {action.reply}")
 
 
 def actions_text(actions: tuple[SemanticAction, ...]) -> str:
