@@ -22,7 +22,7 @@ from typing import Any, Callable, NamedTuple
 
 from nudgebot.actions import SemanticAction, Verb, valid_actions
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend
+from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scene import Scene, kitchen
@@ -64,7 +64,7 @@ class _Metered(Backend):
     def __init__(self, inner: Backend) -> None:
         self.inner, self.name, self.meta = inner, getattr(inner, "name", "backend"), {}
 
-    def complete(self, request):
+    def complete(self, request: PlannerRequest) -> BackendReply:
         reply = self.inner.complete(request)
         self.meta = dict(reply.meta)
         return reply
