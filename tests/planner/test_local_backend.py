@@ -67,9 +67,22 @@ def test_score_reuses_the_cached_prefix_of_a_growing_chat(scorer):
     second = scorer.complete(PlannerRequest(SYSTEM, chat, EMPTY))
     assert second.text in EMPTY
     # only the appended turns are evaluated, not the system prompt and the first turn again
-    # (pmi scoring also evaluates a short content-free user turn: < 32 tokens)
+    # (pmi scoring would also evaluate a short content-free user turn: < 32 tokens)
     appended = second.meta["prompt_tokens"] - first.meta["prompt_tokens"]
     assert 0 < second.meta["prompt_new_tokens"] < appended + 32 < second.meta["prompt_tokens"]
+
+
+def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
+    backend = LocalBackend(scoring="pmi")
+    try:
+        reply = backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    finally:
+        backend.close()
+    scores, totals = reply.meta["scores"], reply.meta["total_logprob"]
+    assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
+    # a difference of two log-probabilities: not the plain total, and of either sign
+    assert any(abs(scores[c] - totals[c]) > 1e-3 for c in HOLDING)
+    assert reply.meta["prompt_new_tokens"] > reply.meta["prompt_tokens"]   # the neutral turn too
 
 
 def test_repeating_a_request_gives_the_same_answer(scorer):
