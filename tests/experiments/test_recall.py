@@ -250,3 +250,12 @@ def test_cli_runs_several_modes_into_one_file_each(tmp_path, capsys):
     assert [json.loads(line)["memory"] for line in lines] == ["hint", "off"]
     assert json.loads((tmp_path / "recall_off.json").read_text()) == json.loads(lines[1])
     assert (tmp_path / "recall_hint.json").exists() and (tmp_path / "recall.png").exists()
+
+
+def test_scoring_is_only_for_the_local_backend(tmp_path):
+    args = parser_with(recall_cli).parse_args(["eval", "recall", "--backend", "scripted", "--reply", "x",
+                                               "--scoring", "mean", "--out", str(tmp_path)])
+    with pytest.raises(NudgebotError, match="--scoring is only for --backend local"):
+        args.func(args)
+    args = parser_with(recall_cli).parse_args(["eval", "recall", "--scoring", "mean", "--out", str(tmp_path)])
+    assert recall_cli.backend_options(args) == {"scoring": "mean"}

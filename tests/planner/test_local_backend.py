@@ -67,9 +67,21 @@ def test_score_reuses_the_cached_prefix_of_a_growing_chat(scorer):
     second = scorer.complete(PlannerRequest(SYSTEM, chat, EMPTY))
     assert second.text in EMPTY
     # only the appended turns are evaluated, not the system prompt and the first turn again
-    # (pmi scoring would also evaluate a short content-free user turn: < 32 tokens)
+    # (pmi scoring also evaluates a short content-free user turn: < 32 tokens)
     appended = second.meta["prompt_tokens"] - first.meta["prompt_tokens"]
     assert 0 < second.meta["prompt_new_tokens"] < appended + 32 < second.meta["prompt_tokens"]
+
+
+def test_mean_scoring_ranks_by_mean_token_log_probability():
+    backend = LocalBackend(scoring="mean")
+    try:
+        reply = backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    finally:
+        backend.close()
+    scores = reply.meta["scores"]
+    assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
+    assert all(s < 0 for s in scores.values())             # a mean of log-probabilities
+    assert reply.meta["prompt_new_tokens"] < reply.meta["prompt_tokens"]   # no second, neutral pass
 
 
 def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():

@@ -17,8 +17,10 @@ def _demo(args) -> int:
         options = {"replies": args.reply, "repeat_last": args.repeat_last}
     elif args.backend == "openai":
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
-    elif args.backend == "local" and args.model:
-        options = {"model_path": args.model}
+    elif args.backend == "local":
+        options = {k: v for k, v in (("model_path", args.model), ("scoring", args.scoring)) if v}
+    if args.scoring and args.backend != "local":
+        raise NudgebotError(f"--scoring is only for --backend local, not {args.backend}")
     try:
         summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
                            steps=args.steps, seed=args.seed, backend_options=options, plots=not args.no_plots)
@@ -44,6 +46,8 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
+    parser.add_argument("--scoring", choices=("pmi", "mean", "total"), default=None,
+                        help="local backend: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")

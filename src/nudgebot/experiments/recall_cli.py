@@ -65,6 +65,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", help="local: path to a GGUF model; openai: the model name")
     parser.add_argument("--n-ctx", type=int, default=None, metavar="TOKENS",
                         help="local: context length (long histories need more than the default 4096)")
+    parser.add_argument("--scoring", choices=("pmi", "mean", "total"), default=None,
+                        help="local: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--base-url", help="openai: server root, e.g. http://127.0.0.1:8080/v1")
     parser.add_argument("--reply", action="append", default=None, metavar="TEXT",
                         help="scripted: a reply to give (repeatable; the last one repeats)")
@@ -74,6 +76,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def backend_options(args: argparse.Namespace) -> dict[str, Any]:
     """The ``create`` options for the chosen backend from the command-line flags."""
+    if args.scoring and args.backend != "local":
+        raise NudgebotError(f"--scoring is only for --backend local, not {args.backend}")
     if args.backend == "scripted":
         if not args.reply:
             raise NudgebotError("--backend scripted needs at least one --reply TEXT, e.g. --reply '# Place ; on the stove &'")
@@ -87,6 +91,8 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
         if args.backend != "local":
             raise NudgebotError(f"--n-ctx is only for --backend local, not {args.backend}")
         options["n_ctx"] = args.n_ctx
+    if args.scoring:
+        options["scoring"] = args.scoring
     if args.base_url:
         if args.backend != "openai":
             raise NudgebotError(f"--base-url is only for --backend openai, not {args.backend}")

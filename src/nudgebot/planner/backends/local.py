@@ -9,14 +9,15 @@ once, at construction, so a missing file or package fails early.
 - ``"score"`` (default): the log-probability of every choice as the
   assistant's reply, all in one llama.cpp batch (the choices form a prefix
   tree whose KV cells are shared between sequences and dropped afterwards).
-  ``scoring="mean"`` (default) ranks by mean token log-probability,
-  ``"total"`` by their sum, ``"pmi"`` by log p(choice | chat) minus log
-  p(choice | same history, content-free last prompt). pmi cancels a small
-  model's pull towards repeating earlier replies, but it also discounts the
-  reply a remembered-correction hint spells out (its tokens are common in the
-  history), and it costs a second pass: on the recall trials that pmi got
-  wrong, mean and total chose the corrected action every time, and mean
-  answers ~20 % faster. The reply is the best choice alone.
+  ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus log
+  p(choice | same history, content-free last prompt), ``"mean"`` by mean
+  token log-probability, ``"total"`` by their sum. pmi cancels a small
+  model's pull towards repeating its earlier replies (with mean, SmolLM2
+  proposed the same move at every step of a demo episode); mean follows a
+  remembered-correction hint more reliably over long histories (it does not
+  discount the hinted reply's tokens, common in the history) and skips pmi's
+  second pass. See the planner issue's figures; ``--scoring`` picks one.
+  The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
 
@@ -119,7 +120,7 @@ class LocalBackend(Backend):
 
     def __init__(self, model_path: str | None = None, n_threads: int = 2, n_ctx: int = 4096,
                  method: str = "score", seed: int = 0, verbose: bool = False,
-                 scoring: str = "mean", weights: str = "q8_0",
+                 scoring: str = "pmi", weights: str = "q8_0",
                  extra_buffers: bool = False) -> None:
         for label, value, valid in (("method", method, METHODS), ("scoring", scoring, SCORINGS),
                                     ("weights", weights, WEIGHTS)):
