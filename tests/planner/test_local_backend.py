@@ -72,12 +72,16 @@ def test_score_reuses_the_cached_prefix_of_a_growing_chat(scorer):
     assert 0 < second.meta["prompt_new_tokens"] < appended + 32 < second.meta["prompt_tokens"]
 
 
-def test_mean_scoring_ranks_by_mean_token_log_probability():
-    backend = LocalBackend(scoring="mean")
+def _first_reply(scoring: str):
+    backend = LocalBackend(scoring=scoring)
     try:
-        reply = backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+        return backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
     finally:
         backend.close()
+
+
+def test_mean_scoring_ranks_by_mean_token_log_probability():
+    reply = _first_reply("mean")
     scores = reply.meta["scores"]
     assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
     assert all(s < 0 for s in scores.values())             # a mean of log-probabilities
@@ -85,11 +89,7 @@ def test_mean_scoring_ranks_by_mean_token_log_probability():
 
 
 def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
-    backend = LocalBackend(scoring="pmi")
-    try:
-        reply = backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
-    finally:
-        backend.close()
+    reply = _first_reply("pmi")
     scores, totals = reply.meta["scores"], reply.meta["total_logprob"]
     assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
     # a difference of two log-probabilities: not the plain total, and of either sign
