@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from nudgebot.actions import (DOWN_QUAT, ActionDictionary, ActionGeometry, SemanticAction, Verb, attractor_for,
-                              pose_distance_sq, valid_actions)
+                              holding_after, pose_distance_sq, valid_actions)
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import average_quat, quat_angle
 from nudgebot.scene import Scene, SceneObject, kitchen
@@ -121,3 +121,13 @@ def test_geometry_validation():
         ActionGeometry(move_height_m=0.12)
     with pytest.raises(NudgebotError, match="tilt_deg"):
         ActionGeometry(tilt_deg=0)
+
+
+def test_holding_after_an_action():
+    pot = SemanticAction(Verb.PICK, "cooking pot")
+    stove = SemanticAction(Verb.PLACE, "on the stove")
+    tilt = SemanticAction(Verb.TILT, "gallon of water")
+    assert holding_after(pot, None) == "cooking pot"
+    assert holding_after(stove, "cooking pot") is None
+    assert holding_after(tilt, "cooking pot") == "cooking pot"
+    assert holding_after(SemanticAction(Verb.MOVE, "beans"), None) is None

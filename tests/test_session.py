@@ -1,7 +1,6 @@
 """Headless scenario runs with short simulated times: the loop's behaviour end to end."""
 
 import numpy as np
-import pytest
 
 from nudgebot.events import EventLog
 from nudgebot.scenario import scenario_from_mapping

@@ -130,6 +130,15 @@ def valid_actions(scene: Scene) -> list[SemanticAction]:
     return actions
 
 
+def holding_after(action: SemanticAction, held: str | None) -> str | None:
+    """What the robot holds once ``action`` has succeeded, holding ``held`` before it."""
+    if action.verb is Verb.PICK:
+        return action.item
+    if action.verb is Verb.PLACE:
+        return None
+    return held
+
+
 def attractor_for(action: SemanticAction, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
                   a_pos: float | None = None, a_rot: float | None = None) -> DSAction:
     """The DS action that executes ``action`` in ``scene``."""

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
@@ -126,6 +125,8 @@ class BeliefFilter:
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
+        self._ancestors = np.arange(n)       # (N,) particle indices, for np.repeat
+        self._gather = np.arange(n)          # (N + K,) pool columns of the next state; tail = candidates
         self.candidates: DSActionSet | None = None
         self._last: BeliefEstimate | None = None
         pairs = np.array([config.noise_goal_pos_m] * 3 + [config.noise_goal_rot_rad] * 4
@@ -171,8 +172,7 @@ class BeliefFilter:
         n = self.config.particles
         self._pool = np.concatenate((self.state, columns), axis=1)
         self.state = self._pool[:, :n]
-        self._candidate_index = np.arange(n, n + columns.shape[1])  # (K,) their pool columns
-        self._ancestors = np.arange(n)
+        self._gather = np.arange(n + columns.shape[1])  # the candidate tail maps onto itself
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
@@ -339,11 +339,13 @@ class BeliefFilter:
         counts = np.empty(n, dtype=np.intp)   # pointers per particle
         counts[0] = reached[0]
         np.subtract(reached[1:], reached[:-1], out=counts[1:])
-        index = np.repeat(self._ancestors, counts)  # (N,) ancestor-sorted
+        gather = self._gather
+        gather[:n] = np.repeat(self._ancestors, counts)  # ancestor-sorted
         if count:
             slots = ((u[1] + np.arange(count)) * (n / count)).astype(np.intp)
-            index[slots] = self._candidate_index[(u[2:] * len(self._candidate_index)).astype(np.intp)]
-        self._pool = np.take(self._pool, np.concatenate((index, self._candidate_index)), axis=1)
+            k = len(gather) - n
+            gather[slots] = n + (u[2:] * k).astype(np.intp)
+        self._pool = np.take(self._pool, gather, axis=1)
         self.state = self._pool[:, :n]
         return count
 

@@ -21,7 +21,6 @@ and told to the planner.
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -158,7 +157,7 @@ class Session:
         self._force_applied = False
         self._ramp_until = 0.0
         self._belief_held = False  # after a dismissed bump: no replenishment until c has recovered
-        self._held = False         # someone is in contact (force estimate): see _in_contact
+        self._touching = False     # someone is in contact (force estimate): see _in_contact
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
@@ -252,7 +251,7 @@ class Session:
         desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
             desired *= ramp
-        confidence = self.monitor.update(state.ee_twist, desired, self._held)
+        confidence = self.monitor.update(state.ee_twist, desired, held=self._touching)
         command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
@@ -294,15 +293,19 @@ class Session:
             correction=last["correction"], executed=executed if last["correction"] else None,
             valid_actions=self._useful_actions())
 
+    def _at_attractor(self, position: np.ndarray, orientation: np.ndarray, state) -> np.ndarray | bool:
+        """Whether the arm's pose is within the completion tolerance of attractor(s) (..., 3), (..., 4)."""
+        cfg = self.config
+        return ((np.linalg.norm(position - state.ee_position, axis=-1) < cfg.complete_position_m)
+                & (quat_angle(orientation, state.ee_quat) < cfg.complete_angle_rad))
+
     def _useful_actions(self) -> tuple[SemanticAction, ...]:
         """The valid actions minus those whose attractor the arm already holds: such an action
         would complete at once and do nothing (a small model likes to repeat its last reply)."""
-        state = self.robot.read()
-        arrays, cfg = self._dictionary.arrays, self.config
-        near = np.linalg.norm(arrays.position - state.ee_position, axis=1) < cfg.complete_position_m
-        near &= quat_angle(arrays.orientation, state.ee_quat) < cfg.complete_angle_rad
-        actions = self._dictionary.semantic
-        return tuple(a for a, done in zip(actions, near) if not done) if not near.all() else tuple(actions)
+        arrays = self._dictionary.arrays
+        done = self._at_attractor(arrays.position, arrays.orientation, self.robot.read())
+        kept = tuple(a for a, at in zip(self._dictionary.semantic, done) if not at)
+        return kept or tuple(self._dictionary.semantic)
 
     def _plan(self, t: float) -> None:
         if self._pending is None:
@@ -376,8 +379,7 @@ class Session:
             return
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state)
-        if (np.linalg.norm(state.ee_position - run.ds.position) < cfg.complete_position_m
-                and quat_angle(state.ee_quat, run.ds.orientation) < cfg.complete_angle_rad
+        if (self._at_attractor(run.ds.position, run.ds.orientation, state)
                 and np.linalg.norm(state.ee_twist[:3]) < cfg.complete_speed_m_s):
             self._finish(t, "succeeded", state)
 
@@ -408,16 +410,16 @@ class Session:
     def _in_contact(self, tracking_error: float) -> bool:
         """Is someone pushing the robot? From the external-force estimate when the arm has one.
 
-        Also sets ``_held`` (contact known from a force estimate), which makes the confidence
-        monitor count a robot held back as disagreement until the next check.
+        Also sets ``_touching`` (contact known from a force estimate, with hysteresis), which
+        makes the confidence monitor count a robot held back as disagreement until the next check.
         """
         wrench = self.robot.external_wrench_estimate()
         if wrench is None:
-            self._held = False
+            self._touching = False
             return tracking_error > self.config.push_error_m_s
-        threshold = self.config.contact_release_n if self._held else self.config.contact_force_n
-        self._held = float(np.dot(wrench[:3], wrench[:3])) > threshold ** 2
-        return self._held
+        threshold = self.config.contact_release_n if self._touching else self.config.contact_force_n
+        self._touching = float(np.dot(wrench[:3], wrench[:3])) > threshold ** 2
+        return self._touching
 
     def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
         """Called every ``dt`` s while an action runs: the correction state machine (module doc)."""

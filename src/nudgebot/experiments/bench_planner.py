@@ -20,7 +20,7 @@ import sys
 import time
 from typing import Any, Callable, NamedTuple
 
-from nudgebot.actions import SemanticAction, Verb, valid_actions
+from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.planner import Planner
@@ -42,19 +42,15 @@ def make_queries(n: int, scene: Scene | None = None) -> list[Query]:
     held: str | None = None
     previous: SemanticAction | None = None
     for k in range(n):
-        actions = tuple(valid_actions(scene.with_holdings(robot=held)))
-        expected = actions[(7 * k + 3) % len(actions)]
-        corrected_from = actions[(7 * k + 4) % len(actions)]
         fields: dict[str, Any] = {"human_approaching": foods[k % len(foods)] if k % 4 else None}
         if previous is not None:
             fields.update(last_action=previous, last_outcome="succeeded")
         state = PlannerState.from_scene(scene.with_holdings(robot=held), **fields)
-        queries.append(Query(state, expected, corrected_from))
+        actions = state.valid_actions
+        expected = actions[(7 * k + 3) % len(actions)]
+        queries.append(Query(state, expected, actions[(7 * k + 4) % len(actions)]))
         previous = expected
-        if expected.verb is Verb.PICK:
-            held = expected.item
-        elif expected.verb is Verb.PLACE:
-            held = None
+        held = holding_after(expected, held)
     return queries
 
 

@@ -18,6 +18,8 @@ from nudgebot.errors import NudgebotError
 
 def register_bench(bench_subparsers: Any) -> argparse.ArgumentParser:
     """Add ``planner`` to the ``nudgebot bench`` subcommands."""
+    from nudgebot.planner.backends.local import METHODS
+
     parser = bench_subparsers.add_parser(
         "planner", help="latency and accuracy of a planner backend in a growing session",
         description="Run one growing planner session and report the first-query latency, "
@@ -26,7 +28,7 @@ def register_bench(bench_subparsers: Any) -> argparse.ArgumentParser:
                         help="planner backend (default: local, the embedded SmolLM2)")
     parser.add_argument("--queries", type=int, default=6, metavar="N",
                         help="queries in the session (default: 6)")
-    parser.add_argument("--method", choices=("score", "grammar"), default=None,
+    parser.add_argument("--method", choices=METHODS, default=None,
                         help="local backend: likelihood scoring or grammar-constrained generation")
     parser.add_argument("--base-url", default=None, metavar="URL",
                         help="openai backend: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1")

@@ -36,6 +36,7 @@ def _demo(args) -> int:
 
 def register(subparsers) -> None:
     from nudgebot.planner.backends import BACKEND_NAMES
+    from nudgebot.planner.backends.local import SCORINGS
 
     parser = subparsers.add_parser("demo", help="the cooking task end to end, learning across episodes")
     parser.add_argument("--episodes", type=int, default=2)
@@ -46,7 +47,7 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
-    parser.add_argument("--scoring", choices=("pmi", "mean", "total"), default=None,
+    parser.add_argument("--scoring", choices=SCORINGS, default=None,
                         help="local backend: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")

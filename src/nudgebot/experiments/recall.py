@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from nudgebot.actions import SemanticAction, Verb, valid_actions
+from nudgebot.actions import SemanticAction, Verb, holding_after, valid_actions
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend
 from nudgebot.planner.backends.scripted import ScriptedBackend
@@ -210,10 +210,7 @@ class _Walk:
                     options = [a for a in options if a.verb is Verb.PICK] or options
                 action = self._pick(options)
             out.append(Step(robot, human, approaching, action, _reply(self.rng, action, robot)))
-            if action.verb is Verb.PICK:
-                robot = action.item
-            elif action.verb is Verb.PLACE:
-                robot = None
+            robot = holding_after(action, robot)
         return out, robot
 
 
@@ -319,42 +316,31 @@ def run_recall_modes(backend: Backend, config: RecallConfig, modes: tuple[str, .
     runs of one trial share their history, so a backend that reuses its prompt prefix
     evaluates it once, not once per mode.
     """
-    modes = tuple(dict.fromkeys(modes))
-    for mode in modes:
-        RecallConfig(memory_mode=mode)  # validates the name
+    per_mode = {mode: replace(config, memory_mode=mode) for mode in dict.fromkeys(modes)}  # validated
     trials = generate_trials(config, rng) if trials is None else trials
-    per_mode = {mode: replace(config, memory_mode=mode) for mode in modes}
-    stats: dict[str, dict[str, list]] = {m: {"success": [], "no_action": [], "latency": []} for m in modes}
-    control_rate: list[float] = []
-    details: dict[str, list[dict]] = {m: [] for m in modes}
+    treated: dict[str, dict[int, list[dict]]] = {m: {n: [] for n in config.ns} for m in per_mode}
+    controls: dict[int, list[dict]] = {n: [] for n in config.ns}
+    details: dict[str, list[dict]] = {m: [] for m in per_mode}
     for n in config.ns:
-        group = trials[n]
-        rows: dict[str, list[dict[str, Any]]] = {m: [] for m in modes}
-        controls: list[dict[str, Any]] = []
-        for i, trial in enumerate(group, start=1):
-            if progress is not None:
-                progress(i, len(group), n, False)
-            for mode in modes:
-                result = run_trial(backend, trial, False, per_mode[mode])
-                result["trial"] = i
-                rows[mode].append(result)
-                details[mode].append(result)
-            if config.control:
+        for i, trial in enumerate(trials[n], start=1):
+            for control in ((False, True) if config.control else (False,)):
                 if progress is not None:
-                    progress(i, len(group), n, True)
-                result = run_trial(backend, trial, True, per_mode[modes[0]])
-                result["trial"] = i
-                controls.append(result)
-                for mode in modes:
+                    progress(i, len(trials[n]), n, control)
+                for mode, mode_config in per_mode.items():
+                    result = run_trial(backend, trial, control, mode_config)
+                    result["trial"] = i
+                    (controls[n] if control else treated[mode][n]).append(result)
+                    if control:   # nothing is remembered: the same for every mode
+                        for each in details.values():
+                            each.append(result)
+                        break
                     details[mode].append(result)
-        for mode in modes:
-            treated = rows[mode]
-            stats[mode]["success"].append(sum(r["success"] for r in treated) / len(treated))
-            stats[mode]["no_action"].append(sum(r["chosen"] is None for r in treated) / len(treated))
-            stats[mode]["latency"].append(float(np.mean([r["latency_s"] for r in treated])))
-        if config.control:
-            control_rate.append(sum(r["success"] for r in controls) / len(controls))
+
+    def rate(rows: dict[int, list[dict]], value: Callable[[dict], float]) -> list[float]:
+        return [float(np.mean([value(r) for r in rows[n]])) for n in config.ns]
+
+    control_rate = rate(controls, lambda r: r["success"]) if config.control else None
     return [RecallResult(getattr(backend, "name", "backend"), mode, config.trials, list(config.ns),
-                         stats[mode]["success"], control_rate if config.control else None,
-                         stats[mode]["no_action"], stats[mode]["latency"], seed, details[mode])
-            for mode in modes]
+                         rate(rows, lambda r: r["success"]), control_rate, rate(rows, lambda r: r["chosen"] is None),
+                         rate(rows, lambda r: r["latency_s"]), seed, details[mode])
+            for mode, rows in treated.items()]

@@ -22,6 +22,7 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.recall import RecallConfig, RecallResult, run_recall_modes
 from nudgebot.planner.backends import BACKEND_NAMES, create
+from nudgebot.planner.backends.local import SCORINGS
 from nudgebot.planner.planner import MEMORY_MODES
 
 
@@ -65,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", help="local: path to a GGUF model; openai: the model name")
     parser.add_argument("--n-ctx", type=int, default=None, metavar="TOKENS",
                         help="local: context length (long histories need more than the default 4096)")
-    parser.add_argument("--scoring", choices=("pmi", "mean", "total"), default=None,
+    parser.add_argument("--scoring", choices=SCORINGS, default=None,
                         help="local: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--base-url", help="openai: server root, e.g. http://127.0.0.1:8080/v1")
     parser.add_argument("--reply", action="append", default=None, metavar="TEXT",

@@ -7,8 +7,9 @@ holds, what the human approaches — and the planner action that was corrected,
 and maps to the action the person pushed the robot to. The action done just
 before (``after``) is kept too: a task can come back to the same holdings at
 two different steps, and a correction made after the same previous action is
-preferred. The newest correction of a key wins. A remembered action that then fails in its situation is
-forgotten, so a planner that follows memory cannot loop on it.
+preferred. The newest correction of a key wins. A remembered action that then
+fails in its situation is forgotten, so a planner that follows memory cannot
+loop on it.
 
 The memory persists as records in the session history (``"correction"`` and
 ``"outcome"`` lines) and is rebuilt from them with :meth:`CorrectionMemory.apply_record`.
@@ -148,8 +149,10 @@ class CorrectionMemory:
             candidates = [c for c in reversed(self._entries.values())
                           if c.situation == situation and c.corrected_to in valid
                           and (proposed is None or c.corrected_from == proposed)]
-        same_step = [c for c in candidates if c.after == state.last_action]
-        return (same_step or candidates or [None])[0]
+        for correction in candidates:
+            if correction.after == state.last_action:
+                return correction
+        return candidates[0] if candidates else None
 
     def lookup(self, state: PlannerState, proposed: SemanticAction | None = None) -> SemanticAction | None:
         """The remembered action for ``state`` (see :meth:`entry`), or None."""
