@@ -10,13 +10,11 @@ model costs the robot real waiting time, as it would on hardware).
 
 Action lifecycle: start (particles reset to the action) → tracked → completed
 at its attractor (pick attaches, place releases) → next planner query.
-Correction (DESIGN.md): confidence below ``correction_low`` starts an
-interaction; one whose active push lasted less than ``min_push_s`` is a bump
-and is dismissed (the belief returns to the planned action); otherwise, once
-confidence has recovered above ``correction_high`` and stayed there for
-``correction_hold_s``, the estimate maps to the nearest dictionary action, and
-if that differs from the executing action it is a correction: recorded, executed,
-and told to the planner.
+Corrections (DESIGN.md) are detected by :class:`nudgebot.correction.CorrectionWatch`;
+the session acts on its verdicts: a bump returns the belief to the planned
+action; an interaction that is over maps the estimate to the nearest dictionary
+action, and if that differs from the executing action it is a correction:
+recorded, executed, and told to the planner.
 """
 
 from __future__ import annotations
@@ -31,6 +29,7 @@ import numpy as np
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefConfig, BeliefFilter
 from nudgebot.control import ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, impedance_wrench
+from nudgebot.correction import CorrectionConfig, CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.errors import NudgebotError
 from nudgebot.events import EventLog
@@ -79,11 +78,15 @@ class SessionConfig:
     def __post_init__(self) -> None:
         if not 100.0 <= self.belief_hz <= 1000.0:
             raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
-        if not 0.0 < self.correction_low < self.correction_high <= 1.0:
-            raise NudgebotError("SessionConfig: expected 0 < correction_low < correction_high <= 1")
-        if not 0.0 < self.contact_release_n <= self.contact_force_n:
-            raise NudgebotError(f"SessionConfig: expected 0 < contact_release_n <= contact_force_n, got "
-                                f"{self.contact_release_n} and {self.contact_force_n} N")
+        self.correction  # validates the correction thresholds
+
+    @property
+    def correction(self) -> CorrectionConfig:
+        """The correction thresholds as the watch's configuration."""
+        return CorrectionConfig(low=self.correction_low, high=self.correction_high, hold_s=self.correction_hold_s,
+                                min_push_s=self.min_push_s, release_s=self.release_s,
+                                contact_force_n=self.contact_force_n, contact_release_n=self.contact_release_n,
+                                push_error_m_s=self.push_error_m_s)
 
 
 @dataclass
@@ -97,16 +100,6 @@ class _Running:
     state: PlannerState                   # the planner state it was chosen in
     corrected_from: SemanticAction | None = None
     correction: dict | None = None
-
-
-@dataclass
-class _Interaction:
-    """A stretch of low confidence: the person may be correcting."""
-
-    t_start: float
-    pushed_s: float = 0.0
-    quiet_s: float = 0.0
-    recovered_s: float = 0.0
 
 
 class Session:
@@ -135,7 +128,7 @@ class Session:
         self.human_approaching: str | None = None
         self._dictionary = ActionDictionary(self.world.scene)
         self._running: _Running | None = None
-        self._interaction: _Interaction | None = None
+        self.watch = CorrectionWatch(config.correction)
         self._pending: Future | None = None
         self._pending_state: PlannerState | None = None
         self._pending_since_wall = 0.0
@@ -156,8 +149,6 @@ class Session:
         self.wall_time_s = 0.0
         self._force_applied = False
         self._ramp_until = 0.0
-        self._belief_held = False  # after a dismissed bump: no replenishment until c has recovered
-        self._touching = False     # someone is in contact (force estimate): see _in_contact
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
@@ -216,7 +207,7 @@ class Session:
             "action": self._running.executing.text if self._running else None,
             "planned": self._running.planned.text if self._running else None,
             "thinking": self._pending is not None,
-            "correcting": self._interaction is not None,
+            "correcting": self.watch.interaction is not None,
             "estimate": self._estimate.position.round(4).tolist(),
             "mass": {k: round(v, 3) for k, v in mass.items()},
             "particles": self.belief.position[::step].round(3).tolist(),
@@ -245,13 +236,13 @@ class Session:
         # clamped: the tick clock is a float sum, so t can sit a hair before the ramp's start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
-            c = 1.0 if self._belief_held else self.monitor.confidence.value
+            c = 1.0 if self.watch.held else self.monitor.confidence.value
             self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             self._estimate = self._estimate_last.action
         desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
             desired *= ramp
-        confidence = self.monitor.update(state.ee_twist, desired, held=self._touching)
+        confidence = self.monitor.update(state.ee_twist, desired, held=self.watch.touching)
         command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
@@ -357,8 +348,7 @@ class Session:
         self._estimate = ds
         self.monitor.reset()
         self._ramp_until = t + self.config.start_ramp_s
-        self._interaction = None
-        self._belief_held = False
+        self.watch.reset()
         self._running = _Running(action, action, ds, t, state)
         self.human.on_action_started(action, t, self._aim)
         self.events.emit("action_started", t, action=action, attractor=ds.position)
@@ -375,7 +365,7 @@ class Session:
 
     def _check_completion(self, t: float, state) -> None:
         run, cfg = self._running, self.config
-        if self._interaction is not None:
+        if self.watch.interaction is not None:
             return
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state)
@@ -407,61 +397,27 @@ class Session:
         self._replan_at = t
 
     # -- corrections ---------------------------------------------------------------------------------------
-    def _in_contact(self, tracking_error: float) -> bool:
-        """Is someone pushing the robot? From the external-force estimate when the arm has one.
-
-        Also sets ``_touching`` (contact known from a force estimate, with hysteresis), which
-        makes the confidence monitor count a robot held back as disagreement until the next check.
-        """
-        wrench = self.robot.external_wrench_estimate()
-        if wrench is None:
-            self._touching = False
-            return tracking_error > self.config.push_error_m_s
-        threshold = self.config.contact_release_n if self._touching else self.config.contact_force_n
-        self._touching = float(np.dot(wrench[:3], wrench[:3])) > threshold ** 2
-        return self._touching
-
     def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
-        """Called every ``dt`` s while an action runs: the correction state machine (module doc)."""
-        cfg, run = self.config, self._running
-        contact = self._in_contact(tracking_error)
-        inter = self._interaction
-        if inter is None:
-            if contact or c < cfg.correction_low:
-                self._interaction = _Interaction(t)
-                self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
-                                 contact=contact)
-            if self._belief_held and c >= cfg.correction_high:
-                self._belief_held = False
+        """Called every ``dt`` s while an action runs: step the watch and act on its verdict."""
+        run = self._running
+        contact = self.watch.in_contact(self.robot.external_wrench_estimate(), tracking_error)
+        outcome, inter = self.watch.update(t, dt, c, contact)
+        if outcome is Outcome.STARTED:
+            self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
+                             contact=contact)
             return
-        if contact:
-            inter.pushed_s += dt
-            inter.quiet_s = 0.0
-        else:
-            inter.quiet_s += dt
-        if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
-            # a bump: too short to mean anything; go back to what the planner asked for
-            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
-            self.belief.reset_to(run.ds)
-            self._estimate = run.ds
-            self._interaction = None
-            # while the gains recover at the ascent rate, keep the belief on the planned action
-            self._belief_held = True
+        if outcome is Outcome.NONE:
             return
-        inter.recovered_s = inter.recovered_s + dt if (c >= cfg.correction_high and not contact) else 0.0
-        if inter.recovered_s < cfg.correction_hold_s:
-            return
-        self._interaction = None
-        estimate = self._estimate
-        target = self._dictionary.correction_target(estimate.position, estimate.orientation, run.executing)
+        target = run.executing if outcome is Outcome.BUMP else self._dictionary.correction_target(
+            self._estimate.position, self._estimate.orientation, run.executing)
         if target == run.executing:
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
+            if outcome is Outcome.BUMP:  # too short to mean anything: back to what the planner asked for
+                self.belief.reset_to(run.ds)
+                self._estimate = run.ds
             return
         push = self.human.records[-1] if self.human.records else None
-        correction = {"t_push_start": round(push.t_start, 3) if push else round(inter.t_start, 3),
-                      "t_detected": round(t, 3), "from": run.executing.text, "to": target.text,
-                      "peak_force_n": round(push.peak_force_n, 2) if push else 0.0,
-                      "impulse_ns": round(push.impulse_ns, 3) if push else 0.0}
+        correction = correction_record(t, inter, push, run.executing.text, target.text)
         self.corrections.append(correction)
         self.events.emit("correction_detected", t, **correction)
         self.planner.record_correction(run.state, run.executing, target)

@@ -1,0 +1,142 @@
+"""Correction detection (DESIGN.md): is the person correcting the robot, and when is it over?
+
+:class:`CorrectionWatch` is the state machine the session steps at the belief
+rate while an action runs. Confidence below ``low`` (or contact) starts an
+*interaction*; one whose active push lasted less than ``min_push_s`` before the
+person let go for ``release_s`` is a *bump* and is dismissed (the caller
+returns the belief to the planned action, and the watch holds it there —
+``held`` — until confidence has recovered above ``high``); otherwise, once
+confidence has stayed above ``high`` with no contact for ``hold_s``, the
+interaction is *over* and the caller maps the belief's estimate to the nearest
+dictionary action: a different one is a correction.
+
+Contact comes from the arm's external-force estimate with hysteresis (holding a
+compliant arm in place takes little force, so a touch in progress ends only
+below ``contact_release_n``); an arm without an estimate falls back on the
+tracking error.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from nudgebot.errors import NudgebotError
+
+
+@dataclass(frozen=True)
+class CorrectionConfig:
+    """low, high: confidence thresholds (start, recovered); hold_s: how long c must stay above ``high``;
+    min_push_s: shorter active contact is a bump; release_s: no contact for this long, the person has
+    let go; contact_force_n / contact_release_n: external force (N) that starts / ends a touch;
+    push_error_m_s: without a force estimate, tracking error (m/s) that counts as a push."""
+
+    low: float = 0.7
+    high: float = 0.9
+    hold_s: float = 0.3
+    min_push_s: float = 0.3
+    release_s: float = 0.2
+    contact_force_n: float = 2.0
+    contact_release_n: float = 0.5
+    push_error_m_s: float = 0.08
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.low < self.high <= 1.0:
+            raise NudgebotError(f"CorrectionConfig: expected 0 < low (correction_low) < high (correction_high) "
+                                f"<= 1, got {self.low} and {self.high}")
+        if not 0.0 < self.contact_release_n <= self.contact_force_n:
+            raise NudgebotError(f"CorrectionConfig: expected 0 < contact_release_n <= contact_force_n, got "
+                                f"{self.contact_release_n} and {self.contact_force_n} N")
+        for name in ("hold_s", "min_push_s", "release_s", "push_error_m_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise NudgebotError(f"CorrectionConfig.{name}: expected a finite number >= 0, got {value!r}")
+
+
+@dataclass
+class Interaction:
+    """A stretch of low confidence or contact: the person may be correcting. Times in s."""
+
+    t_start: float
+    pushed_s: float = 0.0      # contact time so far
+    quiet_s: float = 0.0       # time since the last contact
+    recovered_s: float = 0.0   # time c has stayed >= high without contact
+
+
+class Outcome(enum.Enum):
+    NONE = "none"          # nothing new
+    STARTED = "started"    # an interaction began
+    BUMP = "bump"          # it was a bump: dismiss it, return the belief to the planned action
+    OVER = "over"          # it is over: map the estimate to an action (a different one is a correction)
+
+
+class Verdict(NamedTuple):
+    outcome: Outcome
+    interaction: Interaction | None   # the interaction the outcome is about (None for NONE before any)
+
+
+class CorrectionWatch:
+    """State: the interaction in progress, contact (with hysteresis), the held belief."""
+
+    def __init__(self, config: CorrectionConfig = CorrectionConfig()) -> None:
+        self.config = config
+        self.interaction: Interaction | None = None
+        self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
+        self.held = False       # after a bump: the belief stays on the planned action until c has recovered
+
+    def reset(self) -> None:
+        """A new action: no interaction, belief not held (contact is physical and carries over)."""
+        self.interaction = None
+        self.held = False
+
+    def in_contact(self, wrench_estimate: np.ndarray | None, tracking_error_m_s: float) -> bool:
+        """Is someone pushing the robot? ``wrench_estimate`` (6,) [N, N·m] world, or None if the arm
+        cannot tell (then the tracking error, m/s, decides). Updates :attr:`touching`."""
+        cfg = self.config
+        if wrench_estimate is None:
+            self.touching = False
+            return tracking_error_m_s > cfg.push_error_m_s
+        threshold = cfg.contact_release_n if self.touching else cfg.contact_force_n
+        self.touching = float(np.dot(wrench_estimate[:3], wrench_estimate[:3])) > threshold ** 2
+        return self.touching
+
+    def update(self, t: float, dt: float, confidence: float, contact: bool) -> Verdict:
+        """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`)."""
+        cfg, inter = self.config, self.interaction
+        if inter is None:
+            outcome = Outcome.NONE
+            if contact or confidence < cfg.low:
+                inter = self.interaction = Interaction(t)
+                outcome = Outcome.STARTED
+            if self.held and confidence >= cfg.high:
+                self.held = False
+            return Verdict(outcome, inter)
+        if contact:
+            inter.pushed_s += dt
+            inter.quiet_s = 0.0
+        else:
+            inter.quiet_s += dt
+        if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
+            # a bump: too short to mean anything; while the gains recover at the ascent rate the
+            # belief stays on the planned action
+            self.interaction = None
+            self.held = True
+            return Verdict(Outcome.BUMP, inter)
+        inter.recovered_s = inter.recovered_s + dt if (confidence >= cfg.high and not contact) else 0.0
+        if inter.recovered_s < cfg.hold_s:
+            return Verdict(Outcome.NONE, inter)
+        self.interaction = None
+        return Verdict(Outcome.OVER, inter)
+
+
+def correction_record(t: float, interaction: Interaction, push, from_text: str, to_text: str) -> dict:
+    """The JSON-able record of a detected correction. ``push``: the person's latest push record
+    (``t_start``, ``peak_force_n``, ``impulse_ns``) or None if unknown (e.g. a real person)."""
+    return {"t_push_start": round(push.t_start, 3) if push else round(interaction.t_start, 3),
+            "t_detected": round(t, 3), "from": from_text, "to": to_text,
+            "peak_force_n": round(push.peak_force_n, 2) if push else 0.0,
+            "impulse_ns": round(push.impulse_ns, 3) if push else 0.0}
