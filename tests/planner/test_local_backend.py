@@ -8,8 +8,10 @@ pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
 
 from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.planner.backend import PlannerRequest  # noqa: E402
+from hypothesis import given, strategies as st  # noqa: E402
+
 from nudgebot.planner.backends.local import (  # noqa: E402
-    LocalBackend, choices_grammar, find_smollm2_gguf, render_chatml)
+    LocalBackend, choices_grammar, decision_prefixes, find_smollm2_gguf, render_chatml)
 
 SYSTEM = ("You are ChefBot, a robot assistant in a kitchen. Always answer with one action: "
           "begin with '#', separate the command and the item with ';', end with '&'.")
@@ -72,8 +74,8 @@ def test_score_reuses_the_cached_prefix_of_a_growing_chat(scorer):
     assert 0 < second.meta["prompt_new_tokens"] < appended + 32 < second.meta["prompt_tokens"]
 
 
-def _first_reply(scoring: str):
-    backend = LocalBackend(scoring=scoring)
+def _first_reply(scoring: str, **options):
+    backend = LocalBackend(scoring=scoring, **options)
     try:
         return backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
     finally:
@@ -95,6 +97,41 @@ def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
     # a difference of two log-probabilities: not the plain total, and of either sign
     assert any(abs(scores[c] - totals[c]) > 1e-3 for c in HOLDING)
     assert reply.meta["prompt_new_tokens"] > reply.meta["prompt_tokens"]   # the neutral turn too
+
+
+def test_pmi_weight_scales_the_content_free_discount():
+    full, half = _first_reply("pmi", pmi_weight=1.0), _first_reply("pmi", pmi_weight=0.5)
+    totals = full.meta["total_logprob"]
+    assert totals == half.meta["total_logprob"]
+    for choice in HOLDING:   # scores = total − λ · log p(choice | content-free prompt)
+        discount = totals[choice] - full.meta["scores"][choice]
+        assert half.meta["scores"][choice] == pytest.approx(totals[choice] - 0.5 * discount, abs=2e-4)
+    plain = _first_reply("total")
+    assert plain.meta["scores"] == plain.meta["total_logprob"]
+
+
+def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
+    tokens = [scorer._tokens(c) for c in HOLDING]
+    prefixes = decision_prefixes(tokens)
+    assert sum(map(len, prefixes)) < sum(map(len, tokens))   # the forced item tokens are left out
+    reply = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    assert reply.text in HOLDING
+
+
+_SEQS = st.lists(st.lists(st.integers(0, 4), min_size=1, max_size=6), min_size=2, max_size=12, unique_by=tuple)
+
+
+@given(_SEQS)
+def test_decision_prefixes_are_the_shortest_that_tell_each_sequence_apart(seqs):
+    prefixes = decision_prefixes(seqs)
+    for i, (seq, prefix) in enumerate(zip(seqs, prefixes)):
+        others = [s for j, s in enumerate(seqs) if j != i]
+        assert seq[:len(prefix)] == prefix
+        if any(other[:len(seq)] == seq for other in others):   # a prefix of another: kept whole
+            assert prefix == seq
+            continue
+        assert not any(other[:len(prefix)] == prefix for other in others)     # tells it apart
+        assert any(other[:len(prefix) - 1] == prefix[:-1] for other in others)  # and is shortest
 
 
 def test_repeating_a_request_gives_the_same_answer(scorer):
@@ -159,6 +196,7 @@ def test_missing_model_file_names_the_path(tmp_path):
     ({"scoring": "max"}, "scoring must be one of"),
     ({"n_threads": 0}, "n_threads must be an integer >= 1"),
     ({"weights": "fp4"}, "weights must be one of"),
+    ({"pmi_weight": 1.5}, "pmi_weight must be a number in"),
 ])
 def test_bad_options_name_what_is_expected(options, match):
     with pytest.raises(NudgebotError, match=match):

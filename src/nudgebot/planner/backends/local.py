@@ -9,14 +9,19 @@ once, at construction, so a missing file or package fails early.
 - ``"score"`` (default): the log-probability of every choice as the
   assistant's reply, all in one llama.cpp batch (the choices form a prefix
   tree whose KV cells are shared between sequences and dropped afterwards).
-  ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus log
-  p(choice | same history, content-free last prompt), ``"mean"`` by mean
-  token log-probability, ``"total"`` by their sum. pmi cancels a small
-  model's pull towards repeating its earlier replies (with mean, SmolLM2
-  proposed the same move at every step of a demo episode); mean follows a
-  remembered-correction hint more reliably over long histories (it does not
-  discount the hinted reply's tokens, common in the history) and skips pmi's
-  second pass. See the planner issue's figures; ``--scoring`` picks one.
+  Only each choice's decision tokens are scored, up to the one that tells it
+  apart from the others (:func:`decision_prefixes`): the rest is forced.
+  ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
+  ``pmi_weight`` (λ, default 0.5) times log p(choice | same history,
+  content-free last prompt); ``"mean"`` by mean token log-probability,
+  ``"total"`` by their sum (λ = 0). The discount cancels a small model's pull
+  towards repeating its earlier replies (with mean, SmolLM2 proposed the same
+  move at every step of a demo episode). With the full discount (λ = 1, the
+  classic pmi) a remembered-correction hint was followed less often as the
+  history grew (recall development set, 8 trials per n: 100/75/67 % at
+  n = 0/5/10), because the hinted reply is common in the history and its
+  tokens are discounted too; λ = 0.25–0.75 followed it in every trial, λ = 0
+  missed one at n = 0. See the planner issue's figures; ``--scoring`` picks one.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
@@ -61,6 +66,7 @@ _N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choi
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
 _ROLES = ("user", "assistant")
 _REASONING_CHARS = 160          # bound of the grammar's free reasoning line
+PMI_WEIGHT = 0.5                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
 
 
@@ -95,6 +101,32 @@ def choices_grammar(choices: Sequence[str], reasoning_chars: int = _REASONING_CH
             f"action ::= {alternatives}\n")
 
 
+def decision_prefixes(seqs: Sequence[Sequence[int]]) -> list[list[int]]:
+    """Each token sequence up to the token that tells it apart from all the others.
+
+    Past that token a choice is forced (no other choice continues its prefix), so
+    the model's probabilities there say nothing about which choice it prefers; not
+    scoring them leaves out most item tokens of the batch. A sequence that is a
+    prefix of another, or a duplicate, is kept whole.
+    """
+    order = sorted(range(len(seqs)), key=lambda i: list(seqs[i]))
+    shared = [0] * len(seqs)    # longest prefix shared with any other: a sorted neighbour's
+    for a, b in zip(order, order[1:]):
+        common = _common_prefix(seqs[a], seqs[b])
+        shared[a], shared[b] = max(shared[a], common), max(shared[b], common)
+    return [list(seq[:shared[i] + 1]) if shared[i] < len(seq) else list(seq)
+            for i, seq in enumerate(seqs)]
+
+
+def _common_prefix(a: Sequence[int], b: Sequence[int]) -> int:
+    n = 0
+    for x, y in zip(a, b):
+        if x != y:
+            break
+        n += 1
+    return n
+
+
 def _gbnf_literal(text: str) -> str:
     escaped = (text.replace("\\", "\\\\").replace('"', '\\"')
                .replace("\n", "\\n").replace("\r", "\\r").replace("\t", "\\t"))
@@ -112,6 +144,7 @@ class LocalBackend(Backend):
         seed: llama.cpp's sampling seed (decoding is greedy either way).
         verbose: let llama.cpp print its logs to stderr.
         scoring: ``"pmi"``, ``"mean"`` or ``"total"`` (method "score" only).
+        pmi_weight: λ in [0, 1] of ``"pmi"`` scoring (0 = ``"total"``, 1 = classic pmi).
         weights: ``"q8_0"`` (a cached Q8_0 copy of the file) or ``"original"``.
         extra_buffers: llama.cpp's weight repacking (off: it crashes on AMX here).
     """
@@ -121,7 +154,7 @@ class LocalBackend(Backend):
     def __init__(self, model_path: str | None = None, n_threads: int = 2, n_ctx: int = 4096,
                  method: str = "score", seed: int = 0, verbose: bool = False,
                  scoring: str = "pmi", weights: str = "q8_0",
-                 extra_buffers: bool = False) -> None:
+                 extra_buffers: bool = False, pmi_weight: float = PMI_WEIGHT) -> None:
         for label, value, valid in (("method", method, METHODS), ("scoring", scoring, SCORINGS),
                                     ("weights", weights, WEIGHTS)):
             if value not in valid:
@@ -129,6 +162,9 @@ class LocalBackend(Backend):
         for label, value, least in (("n_threads", n_threads, 1), ("n_ctx", n_ctx, 256)):
             if not isinstance(value, int) or value < least:
                 raise NudgebotError(f"{label} must be an integer >= {least}; got {value!r}")
+        if not (isinstance(pmi_weight, (int, float)) and 0.0 <= pmi_weight <= 1.0):
+            raise NudgebotError(f"pmi_weight must be a number in [0, 1]; got {pmi_weight!r}")
+        self.pmi_weight = float(pmi_weight)
         path = Path(model_path) if model_path is not None else find_smollm2_gguf()
         if not path.is_file():
             raise NudgebotError(f"model file not found: {path} (pass a GGUF file, or "
@@ -171,7 +207,7 @@ class LocalBackend(Backend):
             start = time.perf_counter()
             choices = tuple(dict.fromkeys(request.choices))
             if self.method == "score":
-                seqs = [self._tokens(c) for c in choices]
+                seqs = decision_prefixes([self._tokens(c) for c in choices])
                 reserve = 2 + len({tuple(s[:d]) for s in seqs for d in range(1, len(s))})
             else:
                 seqs, reserve = [], self._grammar_budget(choices)
@@ -269,7 +305,7 @@ class LocalBackend(Backend):
         new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
-            ranking = [t - sum(lp) for t, lp in zip(totals, neutral)]
+            ranking = [t - self.pmi_weight * sum(lp) for t, lp in zip(totals, neutral)]
         elif self.scoring == "mean":
             ranking = [t / len(lp) for t, lp in zip(totals, real)]
         else:
