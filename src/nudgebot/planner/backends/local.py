@@ -12,16 +12,18 @@ once, at construction, so a missing file or package fails early.
   Only each choice's decision tokens are scored, up to the one that tells it
   apart from the others (:func:`decision_prefixes`): the rest is forced.
   ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
-  ``pmi_weight`` (λ, default 0.5) times log p(choice | same history,
+  ``pmi_weight`` (λ, default 0.25) times log p(choice | same history,
   content-free last prompt); ``"mean"`` by mean token log-probability,
   ``"total"`` by their sum (λ = 0). The discount cancels a small model's pull
   towards repeating its earlier replies (with mean, SmolLM2 proposed the same
   move at every step of a demo episode). With the full discount (λ = 1, the
   classic pmi) a remembered-correction hint was followed less often as the
-  history grew (recall development set, 8 trials per n: 100/75/67 % at
-  n = 0/5/10), because the hinted reply is common in the history and its
-  tokens are discounted too; λ = 0.25–0.75 followed it in every trial, λ = 0
-  missed one at n = 0. See the planner issue's figures; ``--scoring`` picks one.
+  history grew: on a recall development set (seed 100, 7–8 trials per n, whole-choice scores,
+  n = 0/5/10) λ = 1 followed it in 100/75/57 %, λ = 0.75 in 100/100/71 %,
+  λ = 0.5 in 100/100/86 %, λ = 0.25 in 100/100/100 %, λ = 0 in 88/100/100 %.
+  The misses pick ``move`` to the hinted place: a rare verb whose
+  content-free probability is tiny, so a large discount lifts it. See the
+  planner issue's figures; ``--scoring`` picks another ranking.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
@@ -66,7 +68,7 @@ _N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choi
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
 _ROLES = ("user", "assistant")
 _REASONING_CHARS = 160          # bound of the grammar's free reasoning line
-PMI_WEIGHT = 0.5                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
+PMI_WEIGHT = 0.25               # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
 
 
