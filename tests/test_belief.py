@@ -7,7 +7,7 @@ from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefConfig, BeliefFilter
 from nudgebot.ds import DSAction
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import integrate_quat
+from nudgebot.geometry import integrate_quat, orientation_error
 from nudgebot.scene import kitchen
 
 from nudgebot.actions import DOWN_QUAT as DOWN  # noqa: E402
@@ -193,3 +193,68 @@ def test_same_seed_same_result():
         belief.reset_to(dictionary.ds[0])
         results.append(simulate_toward(belief, dictionary.ds[2], start=[0.5, 0, 0.3], steps=20).action.position)
     np.testing.assert_array_equal(results[0], results[1])
+
+
+@pytest.mark.parametrize("confidence", [0.0, 0.5, 1.0])
+def test_process_noise_has_the_configured_mean_and_spread(confidence):
+    """One predict step: per-row increments have mean 0 and std low + (1 − c)(high − low)."""
+    belief, dictionary = make_filter(particles=20_000, seed=11)
+    cfg = belief.config
+    middle = DSAction.from_scalar_gains([0.5, 0.0, 0.3], DOWN, np.mean(cfg.a_pos_range), np.mean(cfg.a_rot_range))
+    belief.reset_to(middle)  # gains mid-range: the clip never bites
+    before = belief.particles.copy()
+    belief._predict(confidence)
+    after = belief.particles
+    n = cfg.particles
+
+    def expected(pair):
+        return pair[0] + (1.0 - confidence) * (pair[1] - pair[0])
+
+    for rows, pair in (((0, 1, 2), cfg.noise_goal_pos_m), ((7,), cfg.noise_a_pos), ((8,), cfg.noise_a_rot)):
+        step = after[:, rows] - before[:, rows]
+        sigma = expected(pair)
+        assert np.all(np.abs(step.mean(axis=0)) < 5 * sigma / np.sqrt(n))
+        np.testing.assert_allclose(step.std(axis=0), sigma, rtol=5 * np.sqrt(0.5 / n))
+    # the orientation moves by a rotation δθ ~ N(0, σ² I₃) (to first order), and stays unit
+    np.testing.assert_allclose(np.linalg.norm(after[:, 3:7], axis=1), 1.0, atol=1e-12)
+    rotvec = orientation_error(after[:, 3:7], before[:, 3:7])  # (N, 3)
+    sigma = expected(cfg.noise_goal_rot_rad)
+    assert np.all(np.abs(rotvec.mean(axis=0)) < 5 * sigma / np.sqrt(n))
+    np.testing.assert_allclose(rotvec.std(axis=0), sigma, rtol=5 * np.sqrt(0.5 / n) + 1e-3)
+
+
+def test_position_only_process_noise_leaves_orientation_and_rotation_gain_alone():
+    cfg = BeliefConfig(particles=20_000, observe_rotation=False)
+    belief = BeliefFilter(cfg, np.random.default_rng(12))
+    belief.reset_to(DSAction.from_scalar_gains([0.1, 0.2, 0.3], DOWN, np.mean(cfg.a_pos_range), np.mean(cfg.a_rot_range)))
+    before = belief.particles.copy()
+    belief._predict(0.0)
+    after = belief.particles
+    np.testing.assert_array_equal(after[:, 3:7], before[:, 3:7])
+    np.testing.assert_array_equal(after[:, 8], before[:, 8])
+    step = after[:, :3] - before[:, :3]
+    np.testing.assert_allclose(step.std(axis=0), belief.config.noise_goal_pos_m[1], rtol=0.03)
+    np.testing.assert_allclose((after[:, 7] - before[:, 7]).std(), belief.config.noise_a_pos[1], rtol=0.03)
+
+
+def test_resampling_counts_follow_the_weights_and_replenishment_fills_round_rate_n():
+    """Systematic resampling: each particle is copied floor or ceil of N·wᵢ times."""
+    belief, dictionary = make_filter(particles=1000, seed=13)
+    rng = np.random.default_rng(14)
+    n = belief.config.particles
+    for rate in (0.0, 0.3):
+        belief.state[:] = belief.state[:, :1]
+        belief.state[0] = np.arange(n)  # tag each particle by its x
+        weights = rng.random(n) ** 4
+        weights /= weights.sum()
+        replaced = belief._resample(weights, rate)
+        assert replaced == round(rate * n)
+        tags = belief.state[0]
+        fresh = ~np.isin(tags, np.arange(n))
+        assert fresh.sum() == replaced
+        counts = np.bincount(tags[~fresh].astype(int), minlength=n)
+        if rate == 0.0:
+            assert counts.sum() == n
+            assert np.all(np.abs(counts - n * weights) < 1.0 + 1e-9)
+        else:  # every ancestor keeps about (1 − r) of its copies
+            assert np.all(np.abs(counts - (1 - rate) * n * weights) < 2.0 + 1e-9)

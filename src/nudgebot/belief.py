@@ -4,7 +4,8 @@ Each particle is a DS action ``(p*, q*, A_p, A_o)``. One update, given the
 current end-effector pose, the measured twist and the confidence ``c``:
 
 1. predict: zero dynamics plus Gaussian noise whose scale moves from the
-   table's low value (c = 1) to its high value (c = 0);
+   table's low value (c = 1) to its high value (c = 0) — drawn from a
+   65,536-level discretised normal (``belief_math.discrete_normal``);
 2. weigh: ``log wᵢ = −‖v − vᵢ‖²/σ_v² − ‖ω − ωᵢ‖²/σ_ω²`` with ``ẋᵢ = Aᵢ d(x, x*ᵢ)``,
    normalised in log space (no underflow, no NaN);
 3. estimate: weighted mean (Markley's quaternion average), posterior mass per
@@ -15,7 +16,9 @@ current end-effector pose, the measured twist and the confidence ``c``:
 Configured with ``observe_rotation=False`` the same filter estimates which
 object a person's hand approaches from hand velocities (3,).
 
-Everything is vectorised over particles; there is no Python loop over them.
+Everything is vectorised over particles; there is no Python loop over them. The
+mathematics of steps 1–2 lives in :mod:`nudgebot.belief_math`; at the particle counts
+used here numpy's per-call overhead dominates, so the hot path counts its calls.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot.actions import DSActionSet
+from nudgebot.belief_math import A_O, A_P, POS, QUAT, discrete_normal, twist_log_likelihood
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import average_quat_columns, normalize_quat
@@ -92,24 +96,18 @@ class BeliefEstimate:
         return self._mass
 
 
-# Rows of the particle state (9, N): attractor position, attractor quaternion, A_p, A_o.
-# Row-major by quantity keeps every per-quantity operation on contiguous memory.
-POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
-_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+# Rows of the particle state (9, N) (POS, QUAT, A_P, A_O from belief_math): attractor
+# position, attractor quaternion, A_p, A_o. Row-major by quantity keeps every
+# per-quantity operation on contiguous memory.
 MAX_ABS_POSITION_M = 1e3
 MAX_ABS_VELOCITY = 1e3
-
-
-def _left_matrix(q: np.ndarray) -> np.ndarray:
-    """L (4, 4) with ``q ⊗ r = L r`` for column quaternions r (wxyz)."""
-    w, x, y, z = q
-    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+_ONES4 = np.ones(4)
 
 
 class BeliefFilter:
     """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world.
 
-    ``state`` is the first N columns of a (9, N + K) pool whose last K columns are the
+    ``state`` is the last N columns of a (9, K + N) pool whose first K columns are the
     candidates, so resampling and replenishment are one gather from the pool.
     """
 
@@ -119,14 +117,16 @@ class BeliefFilter:
         self.config = config
         self.rng = rng
         n = config.particles
-        self._pool = np.zeros((9, n))      # (9, N + K): particles, then candidates
-        self.state = self._pool[:, :n]
+        self._pool = np.zeros((9, n))      # (9, K + N): candidates, then particles
+        self.state = self._pool[:, :]
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
-        self._ancestors = np.arange(n)       # (N,) particle indices, for np.repeat
-        self._gather = np.arange(n)          # (N + K,) pool columns of the next state; tail = candidates
+        self._ancestors = np.arange(n)       # (N,) pool columns of the particles, for np.repeat
+        self._gather = np.arange(n)          # (K + N,) pool columns of the next pool; head = candidates
+        self._slot_base = np.arange(n, dtype=float)  # (N,) 0, 1, … for the replenishment slots
+        self._running = np.zeros(n + 1)      # (N + 1,) 0, then the resampling's running sum
         self.candidates: DSActionSet | None = None
         self._last: BeliefEstimate | None = None
         pairs = np.array([config.noise_goal_pos_m] * 3 + [config.noise_goal_rot_rad] * 4
@@ -134,10 +134,10 @@ class BeliefFilter:
         # Isotropic 4-D noise of std σ/2 on q, renormalised, is to first order a rotation by
         # δθ ~ N(0, σ² I₃) (its tangent part): one addition instead of a quaternion product.
         pairs[QUAT] *= 0.5
-        if not config.observe_rotation:
-            pairs[QUAT] = pairs[A_O] = 0.0
-        self._noise_low = pairs[:, :1].astype(np.float32)                     # (9, 1)
-        self._noise_span = (pairs[:, 1:] - pairs[:, :1]).astype(np.float32)    # (9, 1)
+        if not config.observe_rotation:  # position-only: noise on p* and A_p alone
+            pairs = pairs[[0, 1, 2, A_P]]
+        self._noise_low = pairs[:, :1].copy()                 # (9, 1), or (4, 1) position-only
+        self._noise_span = pairs[:, 1:] - pairs[:, :1]        # (9, 1), or (4, 1)
         self._gain_low = np.array([[config.a_pos_range[0]], [config.a_rot_range[0]]])   # (2, 1)
         self._gain_high = np.array([[config.a_pos_range[1]], [config.a_rot_range[1]]])  # (2, 1)
 
@@ -164,15 +164,17 @@ class BeliefFilter:
             raise NudgebotError("BeliefFilter.set_candidates: expected at least one finite candidate (K, 3)")
         orientation = normalize_quat(np.asarray(candidates.orientation, dtype=float).reshape(-1, 4),
                                      "candidate orientation")
-        columns = np.empty((9, position.shape[0]))
+        k = position.shape[0]
+        columns = np.empty((9, k))
         columns[POS], columns[QUAT] = position.T, orientation.T
         columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
         n = self.config.particles
-        self._pool = np.concatenate((self.state, columns), axis=1)
-        self.state = self._pool[:, :n]
-        self._gather = np.arange(n + columns.shape[1])  # the candidate tail maps onto itself
+        self._pool = np.concatenate((columns, self.state), axis=1)
+        self.state = self._pool[:, k:]
+        self._ancestors = np.arange(k, k + n)
+        self._gather = np.arange(k + n)  # the candidate head maps onto itself
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
@@ -200,19 +202,21 @@ class BeliefFilter:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
         if not 0.0 <= velocity_scale <= 1.0:
             raise NudgebotError(f"BeliefFilter.update: expected velocity_scale in [0, 1], got {velocity_scale!r}")
+        cfg = self.config
         self._predict(c)
-        log_w = self._log_likelihood(position, orientation, twist, float(velocity_scale))
-        top = log_w.max()
-        if np.isfinite(top):
+        log_w = twist_log_likelihood(self.state, position, orientation, twist, float(velocity_scale),
+                                     cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
+        top = float(log_w.max())
+        if math.isfinite(top):
             log_w -= top  # log-space normalisation: the best particle has weight exp(0)
         else:
             # every particle overflowed (an absurd but finite observation): no information
             log_w[:] = 0.0
-        weights = np.exp(log_w)
+        weights = np.exp(log_w, out=log_w)
         weights /= weights.sum()
         self.weights = weights
         weighed = self.state
-        estimate_action = self._weighted_mean(weights)
+        estimate_action = self._weighted_mean(weights, orientation)
         ess = float(1.0 / np.dot(weights, weights))
         replenished = self._resample(weights, 1.0 - c)  # a new pool; ``weighed`` stays as it was
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
@@ -242,72 +246,39 @@ class BeliefFilter:
             if abs(norm - 1.0) > 1e-3:
                 orientation = normalize_quat(orientation, "BeliefFilter.update orientation")  # raises
             orientation = orientation / norm
+        else:
+            orientation = None
         if not (isinstance(confidence, (int, float, np.floating)) and 0.0 <= confidence <= 1.0):
             raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
         return position, orientation, twist, float(confidence)
 
-    def _standard_normal(self, shape: tuple[int, int]) -> np.ndarray:
-        """Standard normal draws (float32) by the Box–Muller transform of the Generator's
-        uniforms: exact, and on this hot path several times cheaper than float64 ziggurat."""
-        rows, cols = shape
-        half = (rows * cols + 1) // 2
-        u = self.rng.random((2, half), dtype=np.float32)
-        radius = np.sqrt(np.float32(-2.0) * np.log1p(-u[0]))
-        angle = np.float32(2.0 * np.pi) * u[1]
-        out = np.empty(2 * half, dtype=np.float32)
-        np.multiply(radius, np.cos(angle), out=out[:half])
-        np.multiply(radius, np.sin(angle), out=out[half:])
-        return out[: rows * cols].reshape(shape)
-
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
         state = self.state
-        scales = self._noise_low + np.float32(1.0 - c) * self._noise_span  # (9, 1)
+        scales = self._noise_low + (1.0 - c) * self._noise_span  # (9, 1), or (4, 1) position-only
+        noise = discrete_normal(self.rng, scales.shape[0] * state.shape[1]).reshape(scales.shape[0], -1)
+        noise *= scales
         if self.config.observe_rotation:
-            noise = self._standard_normal(state.shape)
-            noise *= scales
             state += noise
             quat = state[QUAT]
-            quat /= np.sqrt(np.einsum("ij,ij->j", quat, quat))
+            quat /= np.sqrt(_ONES4 @ (quat * quat))  # column norms
         else:  # position-only: the orientation and A_o rows carry no information; leave them be
-            noise = self._standard_normal((4, state.shape[1]))
-            noise[:3] *= scales[POS]
-            noise[3] *= scales[A_P]
             state[POS] += noise[:3]
             state[A_P] += noise[3]
         gains = state[A_P:]
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)
 
-    def _log_likelihood(self, position, orientation, twist, scale: float = 1.0) -> np.ndarray:
-        cfg = self.config
-        state = self.state
-        # predicted linear velocity vᵢ = s A_p,i (p − p*ᵢ); residual v − vᵢ, (3, N)
-        residual_v = twist[:3, None] - (scale * state[A_P]) * (position[:, None] - state[POS])
-        log_w = np.einsum("ij,ij->j", residual_v, residual_v) * (-1.0 / cfg.sigma_trans_m_s**2)
-        if cfg.observe_rotation:
-            # q ⊗ q*ᵢ⁻¹ for every particle as one (4, 4) @ (4, N) product, then its rotation vector
-            rel = (_left_matrix(orientation) * _CONJ) @ state[QUAT]
-            v = rel[1:]
-            n = np.sqrt(np.einsum("ij,ij->j", v, v))
-            # rotvec = v · 2 atan2(n, |w|) / n · sign(w): short way round; atan2(n, |w|)/n → 1/|w|
-            # as n → 0 with no special case, and n = 0 gives exactly 0.
-            factor = np.arctan2(n, np.abs(rel[0]))
-            factor /= np.maximum(n, 1e-300)
-            factor = np.copysign(factor, rel[0])
-            factor *= (2.0 * scale) * state[A_O]
-            residual_w = twist[3:, None] - factor * v
-            log_w -= np.einsum("ij,ij->j", residual_w, residual_w) * (1.0 / cfg.sigma_rot_rad_s**2)
-        return log_w
-
-    def _weighted_mean(self, weights: np.ndarray) -> DSAction:
-        mean = self.state @ weights  # (9,); the quaternion part is replaced below
-        if self.config.observe_rotation:
-            orientation = average_quat_columns(self.state[QUAT], weights)
+    def _weighted_mean(self, weights: np.ndarray, orientation: np.ndarray | None) -> DSAction:
+        mean = (self.state @ weights).tolist()  # (9,); the quaternion part is replaced below
+        if orientation is not None:
+            # hemisphere of the end effector: the particles' rotations relative to it are short
+            quat = average_quat_columns(self.state[QUAT], weights, orientation)
+            a_rot = mean[A_O]
         else:
-            orientation, mean[A_O] = self.state[QUAT, 0].copy(), np.mean(self.config.a_rot_range)
-        gains = np.array([mean[A_P]] * 3 + [mean[A_O]] * 3)
-        return DSAction._trusted(mean[POS].copy(), orientation, gains)
+            quat, a_rot = self.state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
+        a_pos = mean[A_P]
+        return DSAction._trusted(np.array(mean[POS]), quat, np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
     def _mass(self, state: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """Weight of the particles (state (9, N)) nearest to each candidate: (K,)."""
@@ -329,24 +300,28 @@ class BeliefFilter:
         Returns the number of particles replaced.
         """
         n = self.config.particles
+        k = self._pool.shape[1] - n
         count = int(round(rate * n))
         u = self.rng.random(count + 2)  # resampling offset, slot offset, one per draw
-        # pointers at or below each Cᵢ: floor(N Cᵢ − u) + 1 >= 0, at most N (Cᵢ <= 1 up to rounding)
-        reached = np.floor(np.cumsum(weights) * n - u[0]).astype(np.intp)
-        reached += 1
+        # pointers at or below each Cᵢ: floor(N Cᵢ + 1 − u) >= 1, at most N (Cᵢ <= 1 up to rounding);
+        # the constant rides on the first term of the running sum
+        running = self._running  # [0] stays 0, so the counts are one difference
+        np.multiply(weights, n, out=running[1:])
+        running[1] += 1.0 - u[0]
+        np.add.accumulate(running[1:], out=running[1:])
+        reached = running.astype(np.intp)  # non-negative: truncation floors
         np.minimum(reached, n, out=reached)
         reached[-1] = n
-        counts = np.empty(n, dtype=np.intp)   # pointers per particle
-        counts[0] = reached[0]
-        np.subtract(reached[1:], reached[:-1], out=counts[1:])
+        counts = reached[1:] - reached[:-1]  # (N,) pointers per particle
         gather = self._gather
-        gather[:n] = np.repeat(self._ancestors, counts)  # ancestor-sorted
+        gather[k:] = self._ancestors.repeat(counts)  # ancestor-sorted
         if count:
-            slots = ((u[1] + np.arange(count)) * (n / count)).astype(np.intp)
-            k = len(gather) - n
-            gather[slots] = n + (u[2:] * k).astype(np.intp)
-        self._pool = np.take(self._pool, gather, axis=1)
-        self.state = self._pool[:, :n]
+            step = n / count
+            slots = self._slot_base[:count] * step
+            slots += u[1] * step + k
+            gather[slots.astype(np.intp)] = (u[2:] * k).astype(np.intp)
+        self._pool = self._pool.take(gather, axis=1)
+        self.state = self._pool[:, k:]
         return count
 
     # -- read-outs -----------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ _SMALL_ANGLE = 1e-7
 # A quaternion whose norm is further than this from 1 is not a rotation the
 # caller meant; smaller deviations (rounding, float32 sensors) are normalised.
 _UNIT_TOLERANCE = 1e-3
-# average_quat's power iteration after its aligned-mean start: M^8, by three squarings.
+# average_quat's power iteration after its aligned start M r: M^8, by three squarings.
 POWER_SQUARINGS = 3
 
 
@@ -218,25 +218,30 @@ def average_quat(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
     Markley's average: the dominant eigenvector of ``M = Σ wᵢ qᵢ qᵢᵀ``, sign-invariant
     and exact for identical inputs. It is found by power iteration on the 4 × 4 ``M``
-    from the sign-aligned weighted mean, which is already within second order of it
-    for the concentrated clouds a filter produces; a few steps then cost far less than
-    a general eigensolver on the hot path. Tests check it against ``numpy.linalg.eigh``.
+    from ``M r`` for the heaviest input r, a sign-aligned weighted mean, already close
+    to it for the concentrated clouds a filter produces; a few steps then cost far less
+    than a general eigensolver on the hot path. Tests check it against ``numpy.linalg.eigh``.
     """
     return average_quat_columns(np.asarray(quats, dtype=float).T, np.asarray(weights, dtype=float))
 
 
-def average_quat_columns(quats: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """:func:`average_quat` for quaternions as columns (4, N) wxyz (a filter's layout)."""
-    reference = quats[:, int(np.argmax(weights))]
-    signed = np.copysign(weights, reference @ quats)  # (N,) aligned to the heaviest
-    mean = quats @ signed
-    weighted = quats * weights
-    power = weighted @ quats.T  # (4, 4) M, eigenvalues in [0, 1]
+def average_quat_columns(quats: np.ndarray, weights: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+    """:func:`average_quat` for quaternions as columns (4, N) wxyz (a filter's layout).
+
+    The power iteration starts from ``M r`` = Σ wᵢ (qᵢ·r) qᵢ, a sign-aligned mean, for a
+    reference rotation ``r`` (4,) near the cloud: by default the heaviest input; a filter
+    passes one it already has. Either gives the same eigenvector.
+    """
+    if reference is None:
+        reference = quats[:, int(np.argmax(weights))]
+    scatter = (quats * weights) @ quats.T  # (4, 4) M, eigenvalues in [0, 1]
+    power = scatter
     for _ in range(POWER_SQUARINGS):  # M^(2^k) by squaring
         power = power @ power
-    mean = power @ mean
-    mean /= math.sqrt(mean @ mean)
-    return mean if mean[0] >= 0.0 else -mean
+    w, x, y, z = (power @ (scatter @ reference)).tolist()
+    scale = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    scale = scale if w >= 0.0 else -scale  # unit, w >= 0
+    return np.array([w * scale, x * scale, y * scale, z * scale])
 
 
 def quat_angle(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:

@@ -1,0 +1,122 @@
+"""Pure mathematics of the belief filter's hot path (see :mod:`nudgebot.belief`).
+
+Two pieces, each written for few numpy calls, because at the filter's particle
+counts numpy's per-call overhead, not arithmetic, sets the update rate:
+
+* :func:`discrete_normal` — process noise by inverse-CDF table lookup from raw
+  generator bits;
+* :func:`twist_log_likelihood` — the Gaussian twist likelihood in closed form
+  from a few linear functionals of each particle.
+
+Particle states are columns of a (9, N) array: attractor position p* (3) m,
+attractor quaternion q* (4) wxyz, A_p, A_o (1/s); world frame.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from statistics import NormalDist
+
+import numpy as np
+
+POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
+NORMAL_LEVELS = 65536  # one uint16 of generator bits per draw
+# (2, 6) sums of three rows: squared (6, N) rows -> (2, N) norms², cheaper than einsum here
+_SUM_THREES = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
+
+
+@functools.cache
+def normal_quantile_table() -> np.ndarray:
+    """(65536,) float64: Φ⁻¹((k + ½)/65536), rescaled to exactly unit variance.
+
+    A uniform index into it samples a discretised standard normal: 65,536 equiprobable
+    levels, symmetric (mean exactly 0), tails truncated at ≈ 4.3σ (probability 1.5e-5
+    beyond). For a particle filter's process noise — a jitter that keeps the cloud
+    diverse, whose scale is itself a tuning value — neither the steps (≈ 4e-5σ near 0)
+    nor the missing far tails matter, and summed over updates the walk is Gaussian.
+    """
+    inv_cdf = NormalDist().inv_cdf
+    upper = np.array([inv_cdf((k + 0.5) / NORMAL_LEVELS) for k in range(NORMAL_LEVELS // 2, NORMAL_LEVELS)])
+    table = np.concatenate((-upper[::-1], upper))  # exact antisymmetry: the mean is 0
+    table /= math.sqrt(float(np.mean(table * table)))
+    table.setflags(write=False)
+    return table
+
+
+def discrete_normal(rng: np.random.Generator, size: int) -> np.ndarray:
+    """(size,) float64 draws of :func:`normal_quantile_table`'s discretised standard normal.
+
+    One raw 64-bit draw of the generator gives four table indices: about three times
+    cheaper on the filter's hot path than the Generator's own normals.
+    """
+    raw = rng.bit_generator.random_raw((size + 3) // 4)  # (⌈size/4⌉,) uint64
+    index = raw.view(np.uint16)[:size].astype(np.intp)  # take() is fastest on intp
+    return normal_quantile_table().take(index, mode="clip")
+
+
+def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: np.ndarray | None,
+                         twist: np.ndarray, scale: float, sigma_v: float, sigma_w: float) -> np.ndarray:
+    """(N,) ``log wᵢ = −‖v − vᵢ‖²/σ_v² − ‖ω − ωᵢ‖²/σ_ω²`` for the particles ``state`` (9, N).
+
+    ``vᵢ = s A_p,i (p − p*ᵢ)`` and ``ωᵢ = s A_o,i rotvec(q ⊗ q*ᵢ⁻¹)`` (short way round) are the
+    particles' predicted twists at the pose ``position`` (3,) m, ``orientation`` (4,) unit
+    wxyz (None: position only, ``twist`` (3,) and no rotation term), scaled by ``scale`` s.
+
+    Closed form, without forming the predicted twists: with e = p − p* and
+    rel = q ⊗ q*⁻¹ = (w, u) — linear in q*, so one (6, 9) @ (9, N) product gives u, w,
+    v·p* and ω·u — ``‖v − g e‖² = ‖v‖² − 2g v·e + g²‖e‖²`` and, rotvec being
+    u·θ/|u|·sign(w) with θ = 2 atan2(|u|, |w|), ``‖ω − h rotvec‖² = ‖ω‖² − 2h θ/|u| sign(w) ω·u
+    + h²θ²``. |u| comes from u itself, not from 1 − w² (small-angle precision, float64);
+    θ/|u| → 2/|w| as |u| → 0, and |u| = 0 gives a zero rotation vector exactly.
+    """
+    n = state.shape[1]
+    px, py, pz = position.tolist()
+    vx, vy, vz, *omega = twist.tolist()
+    const = (vx * vx + vy * vy + vz * vz) / sigma_v**2
+    c = 2.0 / sigma_v
+    offset = -c * (vx * px + vy * py + vz * pz)  # −2 v·e/σ_v = offset + 2 v·p*/σ_v
+    if orientation is None:
+        work = np.empty((4, n))  # rows: e (3), then −2 v·e/σ_v
+        np.subtract(position[:, None], state[POS], out=work[:3])
+        np.matmul(np.array([[c * vx, c * vy, c * vz]]), state[POS], out=work[3:])
+        squares = np.einsum("ij,ij->j", work[:3], work[:3])[None]  # (1, N) ‖e‖²
+        linear = work[3:]
+        gain = state[A_P:A_P + 1] * (scale / sigma_v)  # (1, N)
+    else:
+        qw, qx, qy, qz = orientation.tolist()
+        ox, oy, oz = omega
+        const += (ox * ox + oy * oy + oz * oz) / sigma_w**2
+        d = -2.0 / sigma_w
+        product = np.array([  # (6, 9) on [p*, q* = (w*, x*, y*, z*), A_p, A_o]
+            [0.0, 0.0, 0.0, qx, -qw, qz, -qy, 0.0, 0.0],  # u = vector part of q ⊗ q*⁻¹
+            [0.0, 0.0, 0.0, qy, -qz, -qw, qx, 0.0, 0.0],
+            [0.0, 0.0, 0.0, qz, qy, -qx, -qw, 0.0, 0.0],
+            [0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0],  # w
+            [c * vx, c * vy, c * vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # 2 v·p*/σ_v
+            [0.0, 0.0, 0.0, d * (ox * qx + oy * qy + oz * qz), d * (oz * qy - ox * qw - oy * qz),  # −2 ω·u/σ_ω
+             d * (ox * qz - oy * qw - oz * qx), d * (oy * qx - ox * qy - oz * qw), 0.0, 0.0],
+        ])
+        work = np.empty((9, n))  # rows: e (3), u (3), w, then the two linear terms
+        np.subtract(position[:, None], state[POS], out=work[:3])
+        np.matmul(product, state, out=work[3:])
+        squares = np.matmul(_SUM_THREES, np.square(work[:6], out=work[:6]))  # (2, N) ‖e‖², |u|²
+        norm = np.sqrt(squares[1])
+        w = work[6]
+        half = np.arctan2(norm, np.abs(w))  # θ/2 in [0, π/2]
+        np.square(half, out=squares[1])
+        np.maximum(norm, 1e-300, out=norm)
+        ratio = np.divide(half, norm, out=norm)
+        np.copysign(ratio, w, out=ratio)  # (θ/2)/|u| · sign(w)
+        linear = work[7:9]  # rows: −2 v·e/σ_v − offset, −2 (θ/2)/|u| sign(w) ω·u/σ_ω
+        np.multiply(ratio, work[8], out=linear[1])
+        gain = state[A_P:] * np.array([[scale / sigma_v], [2.0 * scale / sigma_w]])  # (2, N)
+    linear[0] += offset
+    # per row: g (g·square + linear), g = s A/σ — the quadratic and cross terms of ‖·‖²/σ²
+    np.multiply(gain, squares, out=squares)
+    squares += linear
+    squares *= gain
+    log_w = np.subtract(-const, squares[0], out=linear[0])
+    if orientation is not None:
+        log_w -= squares[1]
+    return log_w
