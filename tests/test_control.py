@@ -4,7 +4,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nudgebot.control import (Confidence, ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, damping_gains,
-                              impedance_wrench, segment_error, wrench_to_joint_torques)
+                              confidence_target, impedance_wrench, impedance_wrench_scalar, rate_limited,
+                              segment_error, wrench_to_joint_torques)
 from nudgebot.errors import NudgebotError
 
 DT = 0.001
@@ -148,3 +149,58 @@ def test_config_validation():
         ImpedanceConfig(damping_trans_low=100.0)
     with pytest.raises(NudgebotError):
         ConfidenceMonitor(ConfidenceConfig(), DT).update(np.array([np.nan, 0, 0, 0, 0, 0]), np.zeros(6))
+
+
+def random_twists(rng, scale):
+    """Pairs of (6,) twists [m/s, rad/s]: ordinary tracking, pushes and saturating errors."""
+    return rng.normal(size=6) * scale, rng.normal(size=6) * scale
+
+
+@pytest.mark.parametrize("gain_scale", [1.0, 0.15])
+def test_scalar_impedance_law_matches_the_reference(gain_scale):
+    rng = np.random.default_rng(3)
+    config = ImpedanceConfig()
+    saturated = 0
+    for scale in (0.01, 0.1, 1.0, 10.0):
+        for _ in range(100):
+            twist, desired = random_twists(rng, scale)
+            c_trans, c_rot = rng.uniform(0, 1, 2)
+            reference = impedance_wrench(twist, desired, Confidence(min(c_trans, c_rot), c_trans, c_rot), config,
+                                         gain_scale)
+            wrench, g_trans, g_rot = impedance_wrench_scalar(twist.tolist(), desired.tolist(), c_trans, c_rot,
+                                                             config, gain_scale)
+            np.testing.assert_allclose(wrench, reference.wrench, rtol=0, atol=1e-12)
+            np.testing.assert_allclose((g_trans, g_rot), reference.gains[[0, 3]], rtol=0, atol=1e-12)
+            saturated += reference.saturated
+    assert 0 < saturated < 400  # both branches of the saturation were exercised
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_monitor_matches_a_reference_built_from_the_pure_functions(held):
+    # the monitor inlines the maths for speed: check it, scalar and array entry points, against
+    # segment_error / confidence_target / rate_limited over an explicit window
+    rng = np.random.default_rng(4)
+    cfg = ConfidenceConfig()
+    monitor, scalar = ConfidenceMonitor(cfg, DT), ConfidenceMonitor(cfg, DT)
+    size = int(round(cfg.window_s / DT))
+    window, c_trans, c_rot, seen = [], 1.0, 1.0, set()
+    for scale in np.repeat([0.005, 0.05, 0.3, 0.01, 0.002], 300):  # c falls and recovers
+        twist, desired = random_twists(rng, scale)
+        if held:
+            errors = (np.linalg.norm(twist[:3] - desired[:3]), np.linalg.norm(twist[3:] - desired[3:]))
+        else:
+            errors = (segment_error(twist[:3], desired[:3]), segment_error(twist[3:], desired[3:]))
+        window = (window + [errors])[-size:]
+        mean_t, mean_r = np.sum(window, axis=0) / size
+        c_trans = rate_limited(c_trans, confidence_target(mean_t, cfg.error_ref_trans_m_s, cfg.tolerance_trans_m_s),
+                               cfg.ascent_rate_trans_per_s, DT)
+        c_rot = rate_limited(c_rot, confidence_target(mean_r, cfg.error_ref_rot_rad_s, cfg.tolerance_rot_rad_s),
+                             cfg.ascent_rate_rot_per_s, DT)
+        got = monitor.update(twist, desired, held=held)
+        np.testing.assert_allclose(got, (min(c_trans, c_rot), c_trans, c_rot), rtol=0, atol=1e-12)
+        assert scalar.update_scalar(twist.tolist(), tuple(desired.tolist()), held=held) == got
+        np.testing.assert_allclose(monitor.last_error, errors, rtol=0, atol=1e-15)
+        seen.add((round(c_trans, 1), round(c_rot, 1)))
+    assert len(seen) > 10  # the confidence moved
+    with pytest.raises(NudgebotError):
+        scalar.update_scalar([np.nan] + [0.0] * 5, [0.0] * 6)

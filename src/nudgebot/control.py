@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -78,10 +78,20 @@ class Confidence(NamedTuple):
 
 def segment_error(velocity: np.ndarray, desired: np.ndarray) -> float:
     """Distance (same unit) from ``velocity`` (3,) to the segment [0, ``desired``] (3,)."""
-    dx, dy, dz = desired.tolist()
     vx, vy, vz = velocity.tolist()
+    dx, dy, dz = desired.tolist()
+    return _segment_error(vx, vy, vz, dx, dy, dz)
+
+
+def _segment_error(vx: float, vy: float, vz: float, dx: float, dy: float, dz: float) -> float:
+    """:func:`segment_error` on plain floats."""
     speed_sq = dx * dx + dy * dy + dz * dz
-    along = 0.0 if speed_sq == 0.0 else min(max((vx * dx + vy * dy + vz * dz) / speed_sq, 0.0), 1.0)
+    if speed_sq == 0.0:
+        along = 0.0
+    else:  # clip to [0, 1], as min(max(·, 0), 1) but without the builtins' call overhead (1 kHz)
+        along = (vx * dx + vy * dy + vz * dz) / speed_sq
+        along = 0.0 if 0.0 > along else along
+        along = 1.0 if 1.0 < along else along
     ex, ey, ez = vx - along * dx, vy - along * dy, vz - along * dz
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
@@ -109,6 +119,11 @@ class ConfidenceMonitor:
         self.config = config
         self.dt_s = float(dt_s)
         self._size = max(1, int(round(config.window_s / dt_s)))
+        # (tolerance, error_ref, ascent per step) for translation and rotation
+        self._limits = ((config.tolerance_trans_m_s, config.error_ref_trans_m_s,
+                         config.ascent_rate_trans_per_s * self.dt_s),
+                        (config.tolerance_rot_rad_s, config.error_ref_rot_rad_s,
+                         config.ascent_rate_rot_per_s * self.dt_s))
         self.reset()
 
     def reset(self, value: float = 1.0) -> None:
@@ -138,29 +153,41 @@ class ConfidenceMonitor:
         contact, so slower than asked *is* disagreement (a person holding the arm back);
         the error is then the full ‖ẋ − ẋ_d‖.
         """
+        return self.update_scalar(twist.tolist(), twist_desired.tolist(), held)
+
+    def update_scalar(self, twist: Sequence[float], twist_desired: Sequence[float], held: bool = False) -> Confidence:
+        """:meth:`update` on plain floats (6 each, same units and frame): the 1 kHz path."""
+        vx, vy, vz, wx, wy, wz = twist
+        dvx, dvy, dvz, dwx, dwy, dwz = twist_desired
         if held:
-            trans_error = math.dist(twist[:3].tolist(), twist_desired[:3].tolist())
-            rot_error = math.dist(twist[3:].tolist(), twist_desired[3:].tolist())
+            trans_error = math.dist((vx, vy, vz), (dvx, dvy, dvz))
+            rot_error = math.dist((wx, wy, wz), (dwx, dwy, dwz))
         else:
-            trans_error = segment_error(twist[:3], twist_desired[:3])
-            rot_error = segment_error(twist[3:], twist_desired[3:])
+            trans_error = _segment_error(vx, vy, vz, dvx, dvy, dvz)
+            rot_error = _segment_error(wx, wy, wz, dwx, dwy, dwz)
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
             raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
         head = self._head
-        self._trans_sum += trans_error - self._trans_errors[head]
-        self._rot_sum += rot_error - self._rot_errors[head]
+        size = self._size
+        self._trans_sum = trans_sum = self._trans_sum + (trans_error - self._trans_errors[head])
+        self._rot_sum = rot_sum = self._rot_sum + (rot_error - self._rot_errors[head])
         self._trans_errors[head] = trans_error
         self._rot_errors[head] = rot_error
-        self._head = head + 1 if head + 1 < self._size else 0
-        cfg = self.config
-        self._trans = rate_limited(
-            self._trans, confidence_target(self._trans_sum / self._size, cfg.error_ref_trans_m_s,
-                                           cfg.tolerance_trans_m_s), cfg.ascent_rate_trans_per_s, self.dt_s)
-        self._rot = rate_limited(
-            self._rot, confidence_target(self._rot_sum / self._size, cfg.error_ref_rot_rad_s,
-                                         cfg.tolerance_rot_rad_s), cfg.ascent_rate_rot_per_s, self.dt_s)
+        self._head = head + 1 if head + 1 < size else 0
+        # rate_limited(c, confidence_target(mean, ref, tol), rate, dt), inlined with conditional
+        # expressions in place of min/max (same results, without the builtins' call overhead at 1 kHz)
+        (tol_t, ref_t, up_t), (tol_r, ref_r, up_r) = self._limits
+        x = (trans_sum / size - tol_t) / ref_t
+        x = 0.0 if 0.0 > x else x
+        target, rising = 1.0 - (1.0 if 1.0 < x else x), self._trans + up_t
+        c_trans = rising if rising < target else target
+        x = (rot_sum / size - tol_r) / ref_r
+        x = 0.0 if 0.0 > x else x
+        target, rising = 1.0 - (1.0 if 1.0 < x else x), self._rot + up_r
+        c_rot = rising if rising < target else target
+        self._trans, self._rot = c_trans, c_rot
         self.last_error = (trans_error, rot_error)
-        return Confidence(min(self._trans, self._rot), self._trans, self._rot)
+        return Confidence(c_rot if c_rot < c_trans else c_trans, c_trans, c_rot)
 
 
 @dataclass(frozen=True)
@@ -232,6 +259,34 @@ def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: C
     torque, torque_clipped = _saturate(raw[3:], config.max_torque_nm)
     wrench = raw if not (force_clipped or torque_clipped) else np.concatenate((force, torque))
     return WrenchCommand(wrench, gains, force_clipped or torque_clipped)
+
+
+def impedance_wrench_scalar(twist: Sequence[float], twist_desired: Sequence[float], c_trans: float, c_rot: float,
+                            config: ImpedanceConfig, gain_scale: float = 1.0) -> tuple[tuple[float, ...], float, float]:
+    """:func:`impedance_wrench` on plain floats: the 1 kHz path, where numpy's per-call overhead on
+    6-vectors would dominate. twist, twist_desired: 6 floats [m/s, rad/s] world.
+
+    Returns (wrench: 6 floats [N, N·m] world, saturated; g_trans N·s/m; g_rot N·m·s/rad), the
+    effective damping c·D(c) of each block. Tests check it against :func:`impedance_wrench`.
+    """
+    vx, vy, vz, wx, wy, wz = twist
+    dvx, dvy, dvz, dwx, dwy, dwz = twist_desired
+    g_trans = gain_scale * c_trans * (config.damping_trans_low
+                                      + c_trans * (config.damping_trans_high - config.damping_trans_low))
+    g_rot = gain_scale * c_rot * (config.damping_rot_low + c_rot * (config.damping_rot_high - config.damping_rot_low))
+    r_trans, r_rot = (1.0 - c_trans) * config.rest_damping_trans, (1.0 - c_rot) * config.rest_damping_rot
+    fx, fy, fz = (g_trans * (dvx - vx) - r_trans * vx, g_trans * (dvy - vy) - r_trans * vy,
+                  g_trans * (dvz - vz) - r_trans * vz)
+    mx, my, mz = g_rot * (dwx - wx) - r_rot * wx, g_rot * (dwy - wy) - r_rot * wy, g_rot * (dwz - wz) - r_rot * wz
+    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if norm > config.max_force_n:
+        scale = config.max_force_n / norm
+        fx, fy, fz = fx * scale, fy * scale, fz * scale
+    norm = math.sqrt(mx * mx + my * my + mz * mz)
+    if norm > config.max_torque_nm:
+        scale = config.max_torque_nm / norm
+        mx, my, mz = mx * scale, my * scale, mz * scale
+    return (fx, fy, fz, mx, my, mz), g_trans, g_rot
 
 
 def wrench_to_joint_torques(jacobian: np.ndarray, wrench: np.ndarray) -> np.ndarray:

@@ -52,18 +52,21 @@ class DSAction:
         gains = _finite_vector(self.gains, 6, "DSAction.gains")
         if np.any(gains >= 0.0):
             raise NudgebotError(f"DSAction.gains: expected all < 0 (negative definite A), got {gains.tolist()}")
-        for name, array in (("position", position), ("orientation", orientation), ("gains", gains)):
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+        self._freeze(position, orientation, gains)
 
     @classmethod
     def _trusted(cls, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> "DSAction":
         """Construct without validation, for arrays the filter has already made valid."""
         action = object.__new__(cls)
+        action._freeze(position, orientation, gains)
+        return action
+
+    def _freeze(self, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> None:
         for name, array in (("position", position), ("orientation", orientation), ("gains", gains)):
             array.setflags(write=False)
-            object.__setattr__(action, name, array)
-        return action
+            object.__setattr__(self, name, array)
+        # the attractor position and gains as floats, for velocity_scalar at 1 kHz
+        object.__setattr__(self, "_scalars", (tuple(position.tolist()), tuple(gains.tolist())))
 
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
@@ -92,11 +95,14 @@ class DSAction:
 
         position (3,) m, orientation (4,) unit wxyz, world -> (6,) [m/s, rad/s] world.
         """
+        return np.array(self.velocity_scalar(position, orientation))
+
+    def velocity_scalar(self, position: np.ndarray, orientation: np.ndarray) -> tuple[float, ...]:
+        """:meth:`velocity_unchecked` as a tuple of 6 floats [m/s, rad/s] world (no array built)."""
         px, py, pz = position.tolist()
         ex, ey, ez = orientation_error_one(orientation, self.orientation)
-        g = self.gains.tolist()
-        tx, ty, tz = self.position.tolist()
-        return np.array((g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz), g[3] * ex, g[4] * ey, g[5] * ez))
+        (tx, ty, tz), g = self._scalars
+        return (g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz), g[3] * ex, g[4] * ey, g[5] * ez)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, DSAction):

@@ -92,6 +92,18 @@ class Robot(abc.ABC):
     def disconnect(self) -> None:
         """Stop commanding torques and release the arm; idempotent."""
 
+    # -- the 1 kHz path: the session's loop, no validation, no copies ---------------------------------
+    def read_unchecked(self) -> RobotState:
+        """:meth:`read` for the control loop: the arrays may be the robot's own buffers, valid until
+        the next ``send_*`` or step — read them, do not keep or modify them. Default: :meth:`read`."""
+        return self.read()
+
+    def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+        """:meth:`send_wrench` for the control loop: ``wrench_world`` (6,) [f N, m N·m] world must be
+        finite (the caller computed it); applies the same torques, reports nothing.
+        Default: :meth:`send_wrench`."""
+        self.send_wrench(wrench_world)
+
     def external_wrench_estimate(self) -> np.ndarray | None:
         """The wrench (6,) [f N, m N·m] world others apply at the EE, if the arm can tell.
 

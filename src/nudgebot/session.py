@@ -21,72 +21,31 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefConfig, BeliefFilter
-from nudgebot.control import ConfidenceConfig, ConfidenceMonitor, ImpedanceConfig, impedance_wrench
-from nudgebot.correction import CorrectionConfig, CorrectionWatch, Outcome, correction_record
+from nudgebot.control import ConfidenceMonitor, impedance_wrench_scalar
+from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
-from nudgebot.errors import NudgebotError
 from nudgebot.events import EventLog
 from nudgebot.geometry import quat_angle
+from nudgebot.hand_intent import HandIntent
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
-from nudgebot.sim.human import HumanConfig, SimulatedHuman
+from nudgebot.session_config import SessionConfig
+from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.trace import Trace
 
+__all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig", "build_session"]
+
 # Co-carry: the robot follows the person's lead with a fraction of its damping.
 CO_CARRY_GAIN_SCALE = 0.15
-
-
-@dataclass(frozen=True)
-class SessionConfig:
-    belief_hz: float = 100.0
-    hand_hz: float = 20.0
-    record_hz: float = 50.0
-    particles: int = 300
-    hand_particles: int = 200
-    hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
-    correction_low: float = 0.7           # c below this: the person may be correcting
-    correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
-    correction_hold_s: float = 0.3
-    min_push_s: float = 0.3               # shorter contacts are bumps
-    release_s: float = 0.2                # no contact for this long: the person has let go
-    contact_force_n: float = 2.0          # external force above which someone is touching the robot
-    contact_release_n: float = 0.5        # ... and below which a touch in progress has ended (hysteresis:
-                                          # holding a compliant arm in place takes little force)
-    push_error_m_s: float = 0.08          # without a force estimate: tracking error that counts as a push
-    complete_position_m: float = 0.02
-    complete_angle_rad: float = 0.06
-    complete_speed_m_s: float = 0.03
-    action_timeout_s: float = 40.0
-    replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
-    start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
-    first_query_s: float = 0.0            # sim time of the first planner query
-    pace_planner: bool = True
-    confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
-    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
-    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
-    human: HumanConfig = field(default_factory=HumanConfig)
-
-    def __post_init__(self) -> None:
-        if not 100.0 <= self.belief_hz <= 1000.0:
-            raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
-        self.correction  # validates the correction thresholds
-
-    @property
-    def correction(self) -> CorrectionConfig:
-        """The correction thresholds as the watch's configuration."""
-        return CorrectionConfig(low=self.correction_low, high=self.correction_high, hold_s=self.correction_hold_s,
-                                min_push_s=self.min_push_s, release_s=self.release_s,
-                                contact_force_n=self.contact_force_n, contact_release_n=self.contact_release_n,
-                                push_error_m_s=self.push_error_m_s)
 
 
 @dataclass
@@ -118,14 +77,12 @@ class Session:
         self.dt = self.robot.timestep_s
         self.monitor = ConfidenceMonitor(config.confidence, self.dt)
         self.belief = BeliefFilter(config.belief, self.rng)
-        self.hand_belief = BeliefFilter(BeliefConfig(particles=config.hand_particles, observe_rotation=False),
-                                        self.rng)
         self.human = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, config.human)
         self.trace = Trace(scenario.scene.names)
+        self.hand_intent = HandIntent(self.trace.objects, config.hand_particles, config.hand_confidence, self.rng)
         self.actions: list[dict] = []
         self.corrections: list[dict] = []
         self.rejected_replies = 0
-        self.human_approaching: str | None = None
         self._dictionary = ActionDictionary(self.world.scene)
         self._running: _Running | None = None
         self.watch = CorrectionWatch(config.correction)
@@ -154,6 +111,11 @@ class Session:
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
 
     # -- public ------------------------------------------------------------------------------------------
+    @property
+    def human_approaching(self) -> str | None:
+        """The object the person's hand is approaching (hand-intent filter), or None."""
+        return self.hand_intent.approaching
+
     @property
     def time_s(self) -> float:
         return self._steps * self.dt
@@ -226,32 +188,40 @@ class Session:
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One 1 kHz control step; the belief, hand filter, event checks and trace run at lower rates."""
-        t = self.time_s
+        """One 1 kHz control step; the belief, hand filter, event checks and trace run at lower rates.
+
+        The control path runs on plain floats (numpy's per-call overhead on 6-vectors would dominate):
+        the scalar forms of the DS field, the confidence monitor and the impedance law, and the robot's
+        unchecked read and send.
+        """
         step = self._steps
+        t = step * self.dt
         slow = step % self._belief_every == 0
+        record = step % self._record_every == 0
         if self._running is None:
             self._plan(t)
-        state = self.robot.read()
+        # a copy where the state outlives the physics step (belief, completion, trace), else views
+        state = self.robot.read() if slow or record else self.robot.read_unchecked()
         # clamped: the tick clock is a float sum, so t can sit a hair before the ramp's start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
             c = 1.0 if self.watch.held else self.monitor.confidence.value
             self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             self._estimate = self._estimate_last.action
-        desired = self._estimate.velocity_unchecked(state.ee_position, state.ee_quat)  # (6,) world
+        desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
-            desired *= ramp
-        confidence = self.monitor.update(state.ee_twist, desired, held=self.watch.touching)
-        command = impedance_wrench(state.ee_twist, desired, confidence, self.config.impedance, self._gain_scale)
+            desired = tuple(v * ramp for v in desired)
+        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
+        confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
+        command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
+                                                          self.config.impedance, self._gain_scale)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
             wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
-        if self._force_applied or wrench.any():
+        if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
             self.robot.apply_external_force(wrench[:3], wrench[3:])
             self._force_applied = bool(wrench.any())
-        force = wrench[:3]
-        self.robot.send_wrench(command.wrench)
+        self.robot.send_wrench_unchecked(command)
         self.robot.step()
         self._steps += 1
         if step % self._hand_every == 0:
@@ -263,8 +233,8 @@ class Session:
                 if self._running is not None:
                     self._check_completion(t, state)
             self._log_pushes()
-        if step % self._record_every == 0:
-            self._record(t, state, desired, confidence, command.gains, force)
+        if record:
+            self._record(t, state, desired, confidence, (g_trans, g_rot), wrench[:3])
 
     @property
     def _gain_scale(self) -> float:
@@ -433,28 +403,17 @@ class Session:
     def _update_hand(self, t: float) -> None:
         dt = self._hand_every * self.dt
         position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
-        names = self.trace.objects
-        if self.hand_belief.candidates is None:
-            positions = np.array([self.world.positions[n] for n in names])
-            self.hand_belief.set_candidates(DSActionSet(positions, np.tile([1.0, 0, 0, 0], (len(names), 1)),
-                                                        np.full(len(names), -0.5), np.full(len(names), -0.75)))
-            self.hand_belief.reset_to(DSAction(position, [1.0, 0, 0, 0]))
-        estimate = self.hand_belief.update(position, None, velocity, self.config.hand_confidence)
-        best = int(np.argmax(estimate.mass))
-        approaching = names[best] if estimate.mass[best] > 0.5 and np.linalg.norm(velocity) > 0.01 else None
-        if approaching is None and self.human_approaching is not None and np.linalg.norm(velocity) <= 0.01:
-            approaching = self.human_approaching  # still at the object it reached
-        if approaching != self.human_approaching:
-            self.human_approaching = approaching
-            self.events.emit("human_intent", t, approaching=approaching)
+        if self.hand_intent.update(position, velocity, self.world.positions):
+            self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
 
     def _record(self, t, state, desired, confidence, gains, force) -> None:
-        error = state.ee_twist - desired
+        """desired: 6 floats, world; gains: (g_trans, g_rot) effective damping; force (3,) N world."""
+        error = state.ee_twist - np.array(desired)
         est = self._estimate_last
         mass = self._dictionary.mass_per_object(est.mass) if (est is not None and self._running is not None
                                                              and len(est.mass) == len(self._dictionary)) else {}
         self.trace.add((t, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])), confidence.value,
-                        confidence.trans, confidence.rot, float(gains[0]), float(gains[3]), 1.0 - confidence.value,
+                        confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - confidence.value,
                         float(np.linalg.norm(force)), *map(float, state.ee_position)), mass)
 
     def _log_pushes(self) -> None:

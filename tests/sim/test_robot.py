@@ -185,6 +185,42 @@ def test_read_returns_copies(robot: MujocoRobot):
     assert np.allclose(s2.q, HOME_Q) and np.any(s2.jacobian != 0.0)
 
 
+def test_unchecked_read_and_send_match_the_checked_ones():
+    # two arms from the same random states (one near its limits), one driven through read/send_wrench,
+    # the other through the 1 kHz path: same state, same torques, step after step
+    rng = np.random.default_rng(7)
+    checked, fast = MujocoRobot(), MujocoRobot()
+    checked.connect()
+    fast.connect()
+    lo, hi = checked.joint_limits
+    for q in (rng.uniform(0.7 * lo, 0.7 * hi), np.where(rng.uniform(size=7) < 0.5, lo + 0.05, hi - 0.05)):
+        qd = rng.normal(size=7) * 0.3
+        checked.set_joint_positions(q, qd)
+        fast.set_joint_positions(q, qd)
+        for step in range(60):
+            a, b = checked.read(), fast.read_unchecked()
+            for name in RobotState._fields:
+                np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+            wrench = -D_HIGH * a.ee_twist + rng.normal(size=6) * (5.0 if step % 7 else 400.0)  # some clip
+            applied = checked.send_wrench(wrench)
+            fast.send_wrench_unchecked(wrench)
+            np.testing.assert_array_equal(fast.data.ctrl, checked.data.ctrl)
+            np.testing.assert_array_equal(fast.data.ctrl, applied.joint_torques)
+            checked.step()
+            fast.step()
+    # the unchecked state is a view: it follows the arm (read() is the one to keep)
+    view = fast.read_unchecked()
+    before = view.ee_position.copy()
+    fast.send_wrench_unchecked(np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0]))
+    fast.step(20)
+    assert not np.array_equal(view.ee_position, before)
+    fast.disconnect()
+    with pytest.raises(NudgebotError, match="connect"):
+        fast.read_unchecked()
+    with pytest.raises(NudgebotError, match="connect"):
+        fast.send_wrench_unchecked(np.zeros(6))
+
+
 # -- control --------------------------------------------------------------------
 
 

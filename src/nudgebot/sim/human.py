@@ -24,8 +24,8 @@ from nudgebot.errors import NudgebotError
 from nudgebot.geometry import orientation_error_one
 from nudgebot.scenario import HandWaypoint, PushRule
 
-_ZERO_WRENCH = np.zeros(6)
-_ZERO_WRENCH.setflags(write=False)
+ZERO_WRENCH = np.zeros(6)  # (6,) what force() returns while nobody pushes (the loop skips the force path)
+ZERO_WRENCH.setflags(write=False)
 
 
 def _norm(vector: np.ndarray) -> float:
@@ -34,10 +34,17 @@ def _norm(vector: np.ndarray) -> float:
     return math.sqrt(x * x + y * y + z * z)
 
 
-def _bounded(vector: np.ndarray, limit: float) -> np.ndarray:
-    """``vector`` scaled down to norm ``limit`` if longer."""
-    norm = _norm(vector)
-    return vector * (limit / norm) if norm > limit else vector
+def _norm3(x: float, y: float, z: float) -> float:
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _bounded3(vector: tuple[float, float, float], limit: float) -> tuple[float, float, float]:
+    """``vector`` (3 floats) scaled down to norm ``limit`` if longer."""
+    norm = _norm3(*vector)
+    if norm <= limit:
+        return vector
+    scale = limit / norm
+    return vector[0] * scale, vector[1] * scale, vector[2] * scale
 
 
 @dataclass(frozen=True)
@@ -142,11 +149,13 @@ class SimulatedHuman:
         """Wrench (6,) [N, N·m] world the person applies at the end effector during [t, t + dt).
 
         ee_position (3,) m, ee_quat (4,) wxyz, ee_twist (6,) [m/s, rad/s]; robot_heading (6,):
-        the robot's own commanded twist, which the person feels as where it is going.
+        the robot's own commanded twist, which the person feels as where it is going (any sequence of
+        6 floats: converted only while a push is on).
         """
         push = self._active
         if push is None or t < push.t_armed + push.rule.after_s:
-            return _ZERO_WRENCH
+            return ZERO_WRENCH
+        robot_heading = np.asarray(robot_heading, dtype=float)
         rule, cfg = push.rule, self.config
         if push.record is None:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
@@ -154,63 +163,70 @@ class SimulatedHuman:
             offset = push.target_m - ee_position
             push.direction = offset / max(_norm(offset), 1e-9)
         if push.record.t_end is not None:
-            return _ZERO_WRENCH
+            return ZERO_WRENCH
         elapsed = t - push.record.t_start
-        to_target = push.target_m - ee_position
-        distance = float(_norm(to_target))
-        wrench = np.zeros(6)
+        # plain floats on (3,) vectors: this runs at the control rate while a push is on
+        tx, ty, tz = push.target_m.tolist()
+        px, py, pz = ee_position.tolist()
+        vx, vy, vz, wx, wy, wz = ee_twist.tolist()
+        to_target = (tx - px, ty - py, tz - pz)  # m world
+        distance = _norm3(*to_target)
+        torque = (0.0, 0.0, 0.0)
         if rule.duration_s is not None:  # a bump: fixed direction, fixed length
             if elapsed >= rule.duration_s:
                 return self._end(t)
             ramp = min(rule.ramp_s, rule.duration_s / 3.0)
-            wrench[:3] = push.direction * rule.force_n * min(1.0, elapsed / ramp)
+            scale = min(1.0, elapsed / ramp)
+            force = tuple(d * rule.force_n * scale for d in push.direction.tolist())
         else:
             fade = min(1.0, elapsed / rule.ramp_s)
-            turn = None if push.target_q is None else np.array(orientation_error_one(push.target_q, ee_quat))
-            needed = cfg.guide_gain_n_s_m * (
-                to_target / max(distance, 1e-9) * min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
-                - ee_twist[:3])
-            effortless = float(_norm(needed)) < cfg.satisfied_force_n
-            if push.released_at is None and self._satisfied(t, push, to_target, distance, turn, robot_heading,
-                                                            effortless):
+            turn = None if push.target_q is None else orientation_error_one(push.target_q, ee_quat)
+            inv, speed = max(distance, 1e-9), min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
+            wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
+            gain = cfg.guide_gain_n_s_m
+            needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
+            effortless = _norm3(*needed) < cfg.satisfied_force_n
+            if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
+                                                            robot_heading.tolist(), effortless):
                 push.released_at = t
             if push.released_at is not None:
                 fade *= 1.0 - (t - push.released_at) / cfg.release_s
                 if fade <= 0.0:
                     return self._end(t)
-            direction = to_target / max(distance, 1e-9)
-            wanted = direction * min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
-            wrench[:3] = _bounded(cfg.guide_gain_n_s_m * (wanted - ee_twist[:3]), rule.force_n * fade)
+            force = _bounded3(needed, rule.force_n * fade)
             if turn is not None:
-                angle = float(_norm(turn))
-                wanted_w = turn / max(angle, 1e-9) * min(cfg.guide_speed_rad_s, 2.0 * angle)
-                wrench[3:] = _bounded(cfg.guide_gain_nm_s_rad * (wanted_w - ee_twist[3:]), cfg.max_torque_nm * fade)
-        magnitude = float(_norm(wrench[:3]))
+                angle = _norm3(*turn)
+                inv, rate = max(angle, 1e-9), min(cfg.guide_speed_rad_s, 2.0 * angle)
+                gain = cfg.guide_gain_nm_s_rad
+                torque = _bounded3((gain * (turn[0] / inv * rate - wx), gain * (turn[1] / inv * rate - wy),
+                                    gain * (turn[2] / inv * rate - wz)), cfg.max_torque_nm * fade)
+        magnitude = _norm3(*force)
         push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
         push.record.impulse_ns += magnitude * dt
-        return wrench
+        return np.array(force + torque)
 
     def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading, effortless: bool) -> bool:
         """The robot heads where the person wants by itself (its commanded motion points at the
         aim, and any wanted turn too), or it has arrived and means to stay, for ``satisfied_hold_s``.
 
         Arrived alone is not enough: a robot held at the aim while its own command still leads
-        away would leave as soon as the person let go.
+        away would leave as soon as the person let go. to_target, turn: 3 floats (m, rad) world;
+        heading: 6 floats, the robot's commanded twist.
         """
         cfg = self.config
         cos_limit = math.cos(math.radians(cfg.satisfied_angle_deg))
 
-        def aligned(commanded: np.ndarray, wanted: np.ndarray, wanted_size: float, done: float) -> bool:
-            speed = float(_norm(commanded))
-            return wanted_size < done or (speed > cfg.satisfied_speed_m_s
-                                          and float(np.dot(commanded, wanted)) >= cos_limit * speed * wanted_size)
+        def aligned(commanded, wanted, wanted_size: float, done: float) -> bool:
+            speed = _norm3(*commanded)
+            along = commanded[0] * wanted[0] + commanded[1] * wanted[1] + commanded[2] * wanted[2]
+            return wanted_size < done or (speed > cfg.satisfied_speed_m_s and along >= cos_limit * speed * wanted_size)
 
         if distance < cfg.arrived_m:
-            ok = float(_norm(heading[:3])) <= cfg.satisfied_speed_m_s  # the robot means to stay
+            ok = _norm3(*heading[:3]) <= cfg.satisfied_speed_m_s  # the robot means to stay
         else:
             ok = effortless and aligned(heading[:3], to_target, distance, 0.0)
         if turn is not None:
-            ok = ok and aligned(heading[3:], turn, float(_norm(turn)), math.radians(5.0))
+            ok = ok and aligned(heading[3:], turn, _norm3(*turn), math.radians(5.0))
         if ok:
             if push.satisfied_since is None:
                 push.satisfied_since = t
@@ -221,7 +237,7 @@ class SimulatedHuman:
     def _end(self, t: float) -> np.ndarray:
         if self._active is not None and self._active.record is not None and self._active.record.t_end is None:
             self._active.record.t_end = t
-        return _ZERO_WRENCH
+        return ZERO_WRENCH
 
     def _finish(self, t: float) -> None:
         self._end(t)

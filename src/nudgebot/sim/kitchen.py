@@ -13,7 +13,8 @@ import numpy as np
 from nudgebot.actions import ActionGeometry, SemanticAction, Verb
 from nudgebot.errors import NudgebotError
 from nudgebot.scene import Scene
-from nudgebot.sim.robot import MujocoRobot, iiwa14_spec
+from nudgebot.sim.iiwa14 import iiwa14_spec
+from nudgebot.sim.robot import MujocoRobot
 
 # Marker looks per category: (geom type, size, rgba)
 _LOOKS = {

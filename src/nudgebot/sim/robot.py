@@ -32,63 +32,20 @@ shifted to its CoM, redone every physics step — until changed or cleared.
 
 from __future__ import annotations
 
-import importlib.resources
 import math
-import os
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import Applied, Robot, RobotState
+from nudgebot.sim.iiwa14 import (ACTUATOR_NAMES, EE_BODY, EE_SITE, HOME_Q, JOINT_NAMES, TORQUE_LIMITS_NM, iiwa14_spec,
+                                 iiwa14_xml, load_model)
 
 __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot",
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
-JOINT_NAMES = tuple(f"iiwa_joint{i}" for i in range(1, 8))
-ACTUATOR_NAMES = tuple(f"iiwa_motor{i}" for i in range(1, 8))
-EE_SITE = "ee"
-EE_BODY = "iiwa_link7"
-TORQUE_LIMITS_NM = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # (7,)
-
-# Home: EE at (0.5, 0.0, 0.35) m, flange z axis pointing straight down, elbow
-# up, all joints ≥ 17° inside their limits. Solved once by damped least
-# squares; tests/sim/test_robot.py checks the pose.
-HOME_Q = np.array([0.0, 0.4784134, 0.0, -1.7896341, 0.0, 0.8735452, 0.0])  # (7,) rad
-
-_ASSET = "assets/iiwa14.xml"
 _MIN_MANIPULABILITY = 1e-4  # below this J is treated as singular: no null-space term
-
-
-def iiwa14_xml() -> str:
-    """The shipped MJCF of the iiwa14 (with table plane) as a string."""
-    return importlib.resources.files("nudgebot.sim").joinpath(_ASSET).read_text(encoding="utf-8")
-
-
-def iiwa14_spec() -> mujoco.MjSpec:
-    """An editable ``MjSpec`` of the shipped model: add markers, then ``compile()``."""
-    return mujoco.MjSpec.from_string(iiwa14_xml())
-
-
-def load_model(path: str | os.PathLike[str] | None = None, *, xml: str | None = None) -> mujoco.MjModel:
-    """Compile a model: the shipped iiwa14 by default, else an MJCF file or string.
-
-    Raises NudgebotError for a missing file or an MJCF that does not compile.
-    """
-    if path is not None and xml is not None:
-        raise NudgebotError("load_model: give either a path or an xml string, not both")
-    if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise NudgebotError(f"MJCF file not found: {str(p)!r} (expected an existing .xml file)")
-        source = p.read_text(encoding="utf-8")
-    else:
-        source = iiwa14_xml() if xml is None else xml
-    try:
-        return mujoco.MjModel.from_xml_string(source)
-    except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError
-        raise NudgebotError(f"MJCF does not compile: {exc}") from exc
 
 
 def _vector(x: object, n: int, name: str) -> np.ndarray:
@@ -218,25 +175,33 @@ class MujocoRobot(Robot):
         return RobotState(self._ee_pos.copy(), self._quat.copy(), self._twist.copy(), self._jac.copy(),
                           self._qpos.copy(), self._qvel.copy(), float(self._d.time))
 
+    def read_unchecked(self) -> RobotState:
+        """:meth:`read` without the copies: views of MjData and of the robot's buffers, valid until
+        the next step (the Jacobian and twist until the next read)."""
+        if not self._connected:
+            self._require_connected()
+        if not self._jac_fresh:
+            self._refresh_jacobian()
+        np.dot(self._jac, self._qvel, out=self._twist)
+        mujoco.mju_mat2Quat(self._quat, self._ee_mat)
+        return RobotState(self._ee_pos, self._quat, self._twist, self._jac, self._qpos, self._qvel, self._d.time)
+
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit, clipped (see module doc)."""
         if not self._connected:
             self._require_connected()
         w = _vector(wrench_world, 6, "wrench_world (f N, m N·m)")
-        if not self._jac_fresh:
-            self._refresh_jacobian()
-        if self._steps >= self._aux_due:
-            self._refresh_aux(with_null_space=True)
-        tau = self._tau
-        np.dot(w, self._jac, out=tau)
-        tau += self._bias
-        tau += self._tau_null
-        extra = self._tau_null
-        if self._near_limit:
-            lim = self._limit_torque()
-            tau += lim
-            extra = extra + lim
-        return self._apply(tau, w, extra)
+        extra = self._joint_torques(w)
+        return self._apply(self._tau, w, extra)
+
+    def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+        """:meth:`send_wrench` without validation or report: the same torques into ctrl."""
+        if not self._connected:
+            self._require_connected()
+        self._joint_torques(wrench_world)
+        ctrl = self._ctrl
+        np.minimum(self._tau, self._tau_max, out=ctrl)
+        np.maximum(ctrl, self._tau_min, out=ctrl)
 
     def send_torques(self, tau: np.ndarray) -> Applied:
         """τ + τ_limit, clipped; no gravity compensation is added.
@@ -323,6 +288,23 @@ class MujocoRobot(Robot):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------
+
+    def _joint_torques(self, w: np.ndarray) -> np.ndarray:
+        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``_tau`` (7,) N·m, before clipping, for the
+        wrench w (6,) world; returns the part beyond Jᵀ w + qfrc_bias (7,) N·m."""
+        if not self._jac_fresh:
+            self._refresh_jacobian()
+        if self._steps >= self._aux_due:
+            self._refresh_aux(with_null_space=True)
+        tau = self._tau
+        np.dot(w, self._jac, out=tau)
+        tau += self._bias
+        tau += self._tau_null
+        if not self._near_limit:
+            return self._tau_null
+        lim = self._limit_torque()
+        tau += lim
+        return self._tau_null + lim
 
     def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
         """Clip ``tau`` (7,) into ctrl and report what was applied.

@@ -1,0 +1,74 @@
+"""The simulated person's pushes, driven directly: force bounds, direction, bumps, letting go."""
+
+import numpy as np
+
+from nudgebot.actions import SemanticAction, Verb
+from nudgebot.scenario import PushRule
+from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
+
+WHEN = SemanticAction(Verb.PLACE, "on the counter")
+DT = 0.001
+LEVEL = np.array([0.0, 1.0, 0.0, 0.0])  # (4,) wxyz, the flange pointing down
+
+
+def armed(rule, aim=(0.4, 0.4, 0.2), aim_q=None):
+    human = SimulatedHuman((rule,), ())
+    human.arm(rule, 0.0, np.array(aim), aim_q)
+    return human
+
+
+def test_no_force_before_the_delay_and_a_bounded_push_toward_the_aim():
+    human = armed(PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.5))
+    still, position = np.zeros(6), np.array([0.5, 0.0, 0.35])
+    assert human.force(0.2, DT, position, LEVEL, still, np.zeros(6)) is ZERO_WRENCH
+    wrenches = [human.force(0.5 + k * DT, DT, position, LEVEL, still, (0.0,) * 6) for k in range(600)]
+    forces = np.array([w[:3] for w in wrenches])  # (600, 3) N world
+    norms = np.linalg.norm(forces, axis=1)
+    assert norms.max() <= 15.0 + 1e-9 and norms[-1] > 14.0           # ramps up to its peak, never beyond
+    assert np.all(np.diff(norms[:250]) >= -1e-12)                     # ... monotonically
+    aim = np.array([0.4, 0.4, 0.2]) - position
+    np.testing.assert_allclose(forces[-1] / norms[-1], aim / np.linalg.norm(aim), atol=1e-9)
+    assert np.all(np.array(wrenches)[:, 3:] == 0.0)                   # no turn wanted: no torque
+    record = human.records[0]
+    assert record.peak_force_n == norms.max() and record.t_end is None and human.pushing
+
+
+def test_a_wanted_turn_adds_a_bounded_torque():
+    twisted = np.array([np.cos(0.3), 0.0, np.sin(0.3), 0.0])
+    human = armed(PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0), aim_q=twisted)
+    position = np.array([0.5, 0.0, 0.35])
+    human.force(0.0, DT, position, LEVEL, np.zeros(6), np.zeros(6))  # the push starts (zero force at first)
+    wrench = human.force(0.5, DT, position, LEVEL, np.zeros(6), np.zeros(6))
+    torque = np.linalg.norm(wrench[3:])
+    assert 0.0 < torque <= human.config.max_torque_nm + 1e-9
+
+
+def test_a_bump_keeps_its_direction_and_length():
+    human = armed(PushRule(WHEN, "on the stove", force_n=10.0, after_s=0.0, duration_s=0.15))
+    position = np.array([0.5, 0.0, 0.35])
+    wrenches = [human.force(k * DT, DT, position + [0.0, 0.001 * k, 0.0], LEVEL, np.zeros(6), np.zeros(6))
+                for k in range(300)]
+    forces = np.array([w[:3] for w in wrenches])
+    active = np.linalg.norm(forces, axis=1) > 0
+    assert active[1:150].all() and not active[150:].any()            # 0.15 s, then nothing
+    direction = forces[100] / np.linalg.norm(forces[100])
+    np.testing.assert_allclose(forces[140] / np.linalg.norm(forces[140]), direction)
+    record = human.records[0]
+    assert record.bump and record.t_end == 0.15 and abs(record.impulse_ns - 10.0 * (0.15 - 0.05 / 2)) < 0.05
+
+
+def test_the_person_lets_go_once_the_robot_heads_there_by_itself():
+    human = armed(PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0))
+    position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])
+    # the robot moves toward the aim at the speed the person wants: barely any force needed
+    direction = (aim - position) / np.linalg.norm(aim - position)
+    speed = min(human.config.guide_speed_m_s, human.config.approach_rate_per_s * np.linalg.norm(aim - position))
+    twist = np.concatenate((direction * speed, np.zeros(3)))
+    t = 0.0
+    while human.records == [] or human.records[0].t_end is None:
+        human.force(t, DT, position, LEVEL, twist, twist)
+        t += DT
+        assert t < 2.0, "the person never let go"
+    # held for satisfied_hold_s, then faded out over release_s
+    assert human.records[0].t_end >= human.config.satisfied_hold_s + human.config.release_s - 2 * DT
+    assert human.force(t, DT, position, LEVEL, twist, twist) is ZERO_WRENCH and not human.pushing
