@@ -44,8 +44,11 @@ def test_bench_belief_prints_one_json_object():
     figures = json.loads(result.stdout)
     assert figures["particles"] == 200
     assert figures["nudgebot_hz"] > 0 and figures["pfilter_hz"] > 0
-    assert figures["ratio"] == round(figures["nudgebot_hz"] / figures["pfilter_hz"], 1) or abs(
-        figures["ratio"] - figures["nudgebot_hz"] / figures["pfilter_hz"]) < 0.1
+    # the ratio of the unrounded rates, rounded to 0.1: it differs from the ratio of the printed
+    # rates (rounded to 0.1 and 0.01 Hz) by at most its own rounding plus theirs, propagated
+    ours, theirs = figures["nudgebot_hz"], figures["pfilter_hz"]
+    slack = 0.05 + 1.01 * (ours / theirs) * (0.05 / ours + 0.005 / theirs)
+    assert abs(figures["ratio"] - ours / theirs) <= slack
 
 
 def test_usage_errors_exit_2():

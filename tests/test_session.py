@@ -4,7 +4,7 @@ import numpy as np
 
 from nudgebot.events import EventLog
 from nudgebot.scenario import scenario_from_mapping
-from nudgebot.session import build_session
+from nudgebot.session_build import build_session
 
 
 def run(mapping, seconds, **kwargs):

@@ -65,7 +65,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
                  duration_s: float | None = None, backend_name: str | None = None,
                  memory_mode: str | None = None, progress: bool = True) -> dict:
     """Run a scenario headless; writes events.jsonl, summary.json (and figures) into ``out_dir``."""
-    from nudgebot.session import build_session
+    from nudgebot.session_build import build_session
 
     out = Path(out_dir)
     try:

@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
-from nudgebot.belief import BeliefConfig, BeliefFilter
-from nudgebot.control import ConfidenceMonitor, impedance_wrench_scalar
+from nudgebot.belief import BeliefFilter
+from nudgebot.control import ConfidenceMonitor, damping_gains, impedance_wrench_scalar
 from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
@@ -42,7 +42,7 @@ from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.trace import Trace
 
-__all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig", "build_session"]
+__all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
 
 # Co-carry: the robot follows the person's lead with a fraction of its damping.
 CO_CARRY_GAIN_SCALE = 0.15
@@ -97,7 +97,6 @@ class Session:
         self._estimate = DSAction(start.ee_position, start.ee_quat)
         self._estimate_last = None
         self._hold(self._estimate)
-        self._pushes_logged: list[int] = []  # per human push record: 0 none, 1 started, 2 ended
         self._steps = 0
         self._belief_every = max(1, round(1.0 / (config.belief_hz * self.dt)))
         self._hand_every = max(1, round(1.0 / (config.hand_hz * self.dt)))
@@ -154,11 +153,8 @@ class Session:
         """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
         state = self.robot.read()
         c = self.monitor.confidence
-        est = self._estimate_last
-        mass = (self._dictionary.mass_per_object(est.mass) if est is not None and self._running is not None
-                and len(est.mass) == len(self._dictionary) else {})
-        gains = c.trans * self.config.impedance.damping_trans_low + c.trans * c.trans * (
-            self.config.impedance.damping_trans_high - self.config.impedance.damping_trans_low)
+        mass = self._object_mass()
+        gains = c.trans * float(damping_gains(c.trans, c.rot, self.config.impedance)[0])  # c·D(c), N·s/m
         step = max(1, self.belief.config.particles // max_particles)
         return {
             "t": round(self.time_s, 3),
@@ -409,52 +405,19 @@ class Session:
     def _record(self, t, state, desired, confidence, gains, force) -> None:
         """desired: 6 floats, world; gains: (g_trans, g_rot) effective damping; force (3,) N world."""
         error = state.ee_twist - np.array(desired)
-        est = self._estimate_last
-        mass = self._dictionary.mass_per_object(est.mass) if (est is not None and self._running is not None
-                                                             and len(est.mass) == len(self._dictionary)) else {}
+        mass = self._object_mass()
         self.trace.add((t, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - confidence.value,
                         float(np.linalg.norm(force)), *map(float, state.ee_position)), mass)
 
+    def _object_mass(self) -> dict[str, float]:
+        """Posterior mass per object of the last belief update while an action runs, else {}."""
+        est = self._estimate_last
+        if est is None or self._running is None or len(est.mass) != len(self._dictionary):
+            return {}
+        return self._dictionary.mass_per_object(est.mass)
+
     def _log_pushes(self) -> None:
-        records = self.human.records
-        self._pushes_logged += [0] * (len(records) - len(self._pushes_logged))
-        for index, record in enumerate(records):
-            logged = self._pushes_logged[index]
-            if logged == 0:
-                self.events.emit("push_started", record.t_start, to=record.target, during=record.during,
-                                 bump=record.bump)
-                logged = 1
-            if logged == 1 and record.t_end is not None:
-                self.events.emit("push_ended", record.t_end, to=record.target,
-                                 peak_force_n=round(record.peak_force_n, 2), impulse_ns=round(record.impulse_ns, 3))
-                logged = 2
-            self._pushes_logged[index] = logged
+        for name, t, fields in self.human.push_events():
+            self.events.emit(name, t, **fields)
 
-
-def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | None = None, seed: int | None = None,
-                  backend_name: str | None = None, memory_mode: str | None = None, history=None,
-                  repeat_last: bool = False, backend=None, planner: Planner | None = None,
-                  human: SimulatedHuman | None = None) -> Session:
-    """A session wired from a scenario: its planner backend (or ``backend_name``), memory mode and seed."""
-    from nudgebot.planner.backends import create
-
-    run = scenario.run
-    if config is None:
-        config = SessionConfig(belief_hz=run.belief_hz, particles=run.particles,
-                               belief=BeliefConfig(particles=run.particles))
-    elif config.belief.particles != config.particles:
-        config = replace(config, belief=replace(config.belief, particles=config.particles))
-    name = backend_name or scenario.planner.backend
-    if planner is not None:
-        rng = np.random.default_rng(run.seed if seed is None else seed)
-        return Session(scenario, planner, events, config, rng, human)
-    if backend is None:
-        options = dict(scenario.planner.options)
-        if name == "scripted":
-            options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
-        backend = create(name, **options)
-    planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
-                      scene=scenario.scene)
-    rng = np.random.default_rng(run.seed if seed is None else seed)
-    return Session(scenario, planner, events, config, rng, human)

@@ -6,7 +6,8 @@ from nudgebot.actions import SemanticAction, Verb
 from nudgebot.events import EventLog
 from nudgebot.experiments.cooking import TaskPerson, TaskStep, cooking_scenario
 from nudgebot.planner.backends.scripted import ScriptedBackend
-from nudgebot.session import SessionConfig, build_session
+from nudgebot.session import SessionConfig
+from nudgebot.session_build import build_session
 
 TILT = SemanticAction(Verb.TILT, "cooking pot")
 UNTILT = SemanticAction(Verb.UNTILT, "cooking pot")

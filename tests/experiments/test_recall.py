@@ -176,6 +176,14 @@ def test_cli_writes_json_table_and_chart(tmp_path, capsys):
     assert saved["n"] == [0, 3] and saved["trials"] == 2 and saved["backend"] == "scripted"
     assert "Success rate" in err and "Control (no correction)" in err and "trial 2/2" in err
     assert (tmp_path / "recall.png").read_bytes()[:4] == b"\x89PNG"
+    # every trial's result, as it finished: 2 trials × 2 n × (treatment, control)
+    rows = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    assert [(r["mode"], r["n"], r["trial"]) for r in rows] == [
+        (mode, n, i) for n in (0, 3) for i in (1, 2) for mode in ("off", "control")]
+    assert [r["success"] for r in rows if r["mode"] == "off"] == [
+        d["success"] for d in saved["details"] if not d["control"]]
+    first = {r["mode"]: int(r["success"]) for r in rows[:2]}   # n = 0, trial 1: told before trial 2
+    assert f"n=0 trial 2/2  [off {first['off']}/1, control {first['control']}/1]" in err
 
 
 def test_cli_table_goes_to_stdout_without_json(tmp_path, capsys):

@@ -72,3 +72,17 @@ def test_the_person_lets_go_once_the_robot_heads_there_by_itself():
     # held for satisfied_hold_s, then faded out over release_s
     assert human.records[0].t_end >= human.config.satisfied_hold_s + human.config.release_s - 2 * DT
     assert human.force(t, DT, position, LEVEL, twist, twist) is ZERO_WRENCH and not human.pushing
+
+
+
+def test_push_events_tell_each_start_and_end_once():
+    human = armed(PushRule(WHEN, "on the stove", force_n=10.0, after_s=0.0, duration_s=0.05))
+    seen = []
+    for k in range(100):
+        human.force(k * DT, DT, np.array([0.5, 0.0, 0.35]), LEVEL, np.zeros(6), np.zeros(6))
+        seen += human.push_events()
+    assert [name for name, _, _ in seen] == ["push_started", "push_ended"]
+    (_, t_start, started), (_, t_end, ended) = seen
+    assert started == {"to": "on the stove", "during": WHEN.text, "bump": True}
+    assert abs(t_end - t_start - 0.05) <= 2 * DT and abs(ended["peak_force_n"] - 10.0) < 1e-6
+    assert ended["impulse_ns"] > 0 and human.push_events() == []

@@ -135,7 +135,7 @@ def test_backend_switch_rebuilds_the_session(viewer):
 
 
 def test_a_failed_switch_is_reported_and_the_old_session_runs_on(carry_pot):
-    from nudgebot.session import build_session
+    from nudgebot.session_build import build_session
 
     def build(scenario, events, backend_name=None, **options):
         if backend_name == "local":

@@ -10,7 +10,8 @@ from nudgebot.scenario import load_builtin_scenario
 
 def bench_sim(sim_seconds: float = 10.0, particles: int = 300, belief_hz: float = 100.0, seed: int = 0) -> dict:
     """Run the push-to-stove scenario for ``sim_seconds`` and time it."""
-    from nudgebot.session import SessionConfig, build_session
+    from nudgebot.session import SessionConfig
+    from nudgebot.session_build import build_session
 
     scenario = load_builtin_scenario("push_to_stove")
     config = SessionConfig(belief_hz=belief_hz, particles=particles)

@@ -70,7 +70,8 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
              stream=sys.stdout, plots: bool = True) -> dict:
     """Run the episodes; writes history, events, summary.json and report.md into ``out_dir``."""
     from nudgebot.planner.backends import create
-    from nudgebot.session import SessionConfig, build_session
+    from nudgebot.session import SessionConfig
+    from nudgebot.session_build import build_session
 
     if episodes < 1:
         raise NudgebotError(f"--episodes expected >= 1, got {episodes}")

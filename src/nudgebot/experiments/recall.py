@@ -296,25 +296,27 @@ class RecallResult:
 
 
 Progress = Callable[[int, int, int, bool], None]  # (trial index from 1, trials, n, control)
+OnResult = Callable[[str, dict], None]  # (memory mode, or "control"; run_trial's facts) after each trial
 
 
 def run_recall(backend: Backend, config: RecallConfig, rng: np.random.Generator, *,
                trials: dict[int, list[Trial]] | None = None, progress: Progress | None = None,
-               seed: int | None = None) -> RecallResult:
+               seed: int | None = None, on_result: OnResult | None = None) -> RecallResult:
     """Run every trial (treatment, then its control when ``config.control``) in the order n, trial."""
     return run_recall_modes(backend, config, (config.memory_mode,), rng, trials=trials, progress=progress,
-                            seed=seed)[0]
+                            seed=seed, on_result=on_result)[0]
 
 
 def run_recall_modes(backend: Backend, config: RecallConfig, modes: tuple[str, ...], rng: np.random.Generator, *,
                      trials: dict[int, list[Trial]] | None = None, progress: Progress | None = None,
-                     seed: int | None = None) -> list[RecallResult]:
+                     seed: int | None = None, on_result: OnResult | None = None) -> list[RecallResult]:
     """:func:`run_recall` for several memory modes on the same trials, one result per mode.
 
     Each trial's history is asked under every mode in turn, then once without the
     correction (the control does not depend on the mode: nothing is remembered). The
     runs of one trial share their history, so a backend that reuses its prompt prefix
-    evaluates it once, not once per mode.
+    evaluates it once, not once per mode. ``on_result`` sees each result as it comes
+    (long runs keep what they measured if stopped).
     """
     per_mode = {mode: replace(config, memory_mode=mode) for mode in dict.fromkeys(modes)}  # validated
     trials = generate_trials(config, rng) if trials is None else trials
@@ -329,6 +331,8 @@ def run_recall_modes(backend: Backend, config: RecallConfig, modes: tuple[str, .
                 for mode, mode_config in per_mode.items():
                     result = run_trial(backend, trial, control, mode_config)
                     result["trial"] = i
+                    if on_result is not None:
+                        on_result("control" if control else mode, result)
                     (controls[n] if control else treated[mode][n]).append(result)
                     if control:   # nothing is remembered: the same for every mode
                         for each in details.values():

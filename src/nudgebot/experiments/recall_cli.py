@@ -1,6 +1,7 @@
 """`nudgebot eval recall`: the paper's text experiment (Table 1) from the command line.
 
-Writes ``DIR/recall.json`` and ``DIR/recall.png`` and prints a table like the
+Writes ``DIR/recall.json``, ``DIR/recall.png`` and, trial by trial as they finish,
+``DIR/trials.jsonl``, and prints a table like the
 paper's. Several memory modes (``--memory hint off``) run on the same trials,
 each trial under every mode in turn (a backend that reuses its prompt prefix
 evaluates each history once); they write ``DIR/recall_<mode>.json`` each and one
@@ -158,14 +159,25 @@ def run(args: argparse.Namespace) -> int:
         raise NudgebotError(f"--out {args.out}: cannot create the directory: {error.strerror}") from None
     backend = create(args.backend, **backend_options(args))
 
-    def progress(i: int, k: int, n: int, control: bool) -> None:
-        print(f"recall: n={n} trial {i}/{k}{' (control)' if control else ''}", file=sys.stderr, flush=True)
+    tally: dict[tuple[int, str], list[bool]] = {}
 
-    try:
-        results = run_recall_modes(backend, config, modes, np.random.default_rng(args.seed), progress=progress,
-                                   seed=args.seed)
-    finally:
-        backend.close()
+    def progress(i: int, k: int, n: int, control: bool) -> None:
+        so_far = ", ".join(f"{mode} {sum(hits)}/{len(hits)}" for (m, mode), hits in tally.items() if m == n)
+        print(f"recall: n={n} trial {i}/{k}{' (control)' if control else ''}" + (f"  [{so_far}]" if so_far else ""),
+              file=sys.stderr, flush=True)
+
+    trials_path = args.out / "trials.jsonl"
+    with trials_path.open("w", encoding="utf-8") as log:
+        def on_result(mode: str, result: dict) -> None:   # kept as it comes: a stopped run keeps its trials
+            tally.setdefault((result["n"], mode), []).append(bool(result["success"]))
+            log.write(json.dumps({"mode": mode, **result}) + "\n")
+            log.flush()
+
+        try:
+            results = run_recall_modes(backend, config, modes, np.random.default_rng(args.seed), progress=progress,
+                                       seed=args.seed, on_result=on_result)
+        finally:
+            backend.close()
     paths = []
     for result in results:
         path = args.out / ("recall.json" if len(results) == 1 else f"recall_{result.memory}.json")

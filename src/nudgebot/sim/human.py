@@ -114,6 +114,7 @@ class SimulatedHuman:
         self.waypoints = hand
         self.config = config
         self.records: list[PushRecord] = []
+        self._reported: list[int] = []   # per record: 0 nothing, 1 its start, 2 its end told
         self._active: _ActivePush | None = None
         self._hand = np.array(config.hand_rest_m, dtype=float)       # (3,) m world
         self._hand_velocity = np.zeros(3)                            # (3,) m/s world
@@ -139,6 +140,22 @@ class SimulatedHuman:
         self._finish(t)
         self._active = _ActivePush(rule, np.asarray(aim_position, dtype=float),
                                    None if aim_quat is None else np.asarray(aim_quat, dtype=float), t)
+
+    def push_events(self) -> list[tuple[str, float, dict]]:
+        """Starts and ends of pushes not reported before, as (event name, sim time s, fields)."""
+        self._reported += [0] * (len(self.records) - len(self._reported))
+        out = []
+        for index, record in enumerate(self.records):
+            if self._reported[index] == 0:
+                out.append(("push_started", record.t_start,
+                            {"to": record.target, "during": record.during, "bump": record.bump}))
+                self._reported[index] = 1
+            if self._reported[index] == 1 and record.t_end is not None:
+                out.append(("push_ended", record.t_end, {"to": record.target,
+                                                         "peak_force_n": round(record.peak_force_n, 2),
+                                                         "impulse_ns": round(record.impulse_ns, 3)}))
+                self._reported[index] = 2
+        return out
 
     @property
     def pushing(self) -> bool:

@@ -166,14 +166,8 @@ class MujocoRobot(Robot):
         self._connected = False
 
     def read(self) -> RobotState:
-        if not self._connected:
-            self._require_connected()
-        if not self._jac_fresh:
-            self._refresh_jacobian()
-        np.dot(self._jac, self._qvel, out=self._twist)
-        mujoco.mju_mat2Quat(self._quat, self._ee_mat)
-        return RobotState(self._ee_pos.copy(), self._quat.copy(), self._twist.copy(), self._jac.copy(),
-                          self._qpos.copy(), self._qvel.copy(), float(self._d.time))
+        state = self.read_unchecked()
+        return RobotState(*(array.copy() for array in state[:6]), float(state.time_s))
 
     def read_unchecked(self) -> RobotState:
         """:meth:`read` without the copies: views of MjData and of the robot's buffers, valid until

@@ -26,7 +26,8 @@ from nudgebot.errors import NudgebotError
 from nudgebot.events import EventLog
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.scenario import Scenario
-from nudgebot.session import Session, build_session
+from nudgebot.session import Session
+from nudgebot.session_build import build_session
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force
 
 # Wall seconds the sim may fall behind before it stops trying to catch up (no burst of fast-forward).
