@@ -73,3 +73,15 @@ def test_ctrl_c_leaves_a_readable_history_and_a_partial_report(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "partial" in report
     assert json.loads((tmp_path / "summary.json").read_text())["interrupted"] is True
+
+
+@pytest.mark.parametrize("flag, value", [("--scoring", "mean"), ("--pmi-weight", "0.5")])
+def test_local_ranking_flags_are_refused_for_other_backends(tmp_path, flag, value):
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-m", "nudgebot", "demo", "--backend", "scripted", "--reply",
+                             "# Move ; in the sink &", flag, value, "--out", str(tmp_path)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip() == f"nudgebot: error: {flag} is only for --backend local, not scripted"

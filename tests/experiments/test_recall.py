@@ -267,3 +267,12 @@ def test_scoring_is_only_for_the_local_backend(tmp_path):
         args.func(args)
     args = parser_with(recall_cli).parse_args(["eval", "recall", "--scoring", "mean", "--out", str(tmp_path)])
     assert recall_cli.backend_options(args) == {"scoring": "mean"}
+
+
+def test_pmi_weight_is_only_for_the_local_backend(tmp_path):
+    args = parser_with(recall_cli).parse_args(["eval", "recall", "--backend", "scripted", "--reply", "x",
+                                               "--pmi-weight", "0.5", "--out", str(tmp_path)])
+    with pytest.raises(NudgebotError, match="--pmi-weight is only for --backend local"):
+        args.func(args)
+    args = parser_with(recall_cli).parse_args(["eval", "recall", "--pmi-weight", "0.25", "--out", str(tmp_path)])
+    assert recall_cli.backend_options(args) == {"pmi_weight": 0.25}

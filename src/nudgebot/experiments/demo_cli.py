@@ -18,9 +18,11 @@ def _demo(args) -> int:
     elif args.backend == "openai":
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
     elif args.backend == "local":
-        options = {k: v for k, v in (("model_path", args.model), ("scoring", args.scoring)) if v}
-    if args.scoring and args.backend != "local":
-        raise NudgebotError(f"--scoring is only for --backend local, not {args.backend}")
+        options = {k: v for k, v in (("model_path", args.model), ("scoring", args.scoring),
+                                     ("pmi_weight", args.pmi_weight)) if v is not None}
+    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight)):
+        if value is not None and args.backend != "local":
+            raise NudgebotError(f"{flag} is only for --backend local, not {args.backend}")
     try:
         summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
                            steps=args.steps, seed=args.seed, backend_options=options, plots=not args.no_plots)
@@ -49,6 +51,8 @@ def register(subparsers) -> None:
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
     parser.add_argument("--scoring", choices=SCORINGS, default=None,
                         help="local backend: how the valid replies are ranked (default: pmi)")
+    parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
+                        help="local backend, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")

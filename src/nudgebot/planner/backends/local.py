@@ -12,18 +12,22 @@ once, at construction, so a missing file or package fails early.
   Only each choice's decision tokens are scored, up to the one that tells it
   apart from the others (:func:`decision_prefixes`): the rest is forced.
   ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
-  ``pmi_weight`` (λ, default 0.25) times log p(choice | same history,
+  ``pmi_weight`` (λ, default 1: classic pmi) times log p(choice | same history,
   content-free last prompt); ``"mean"`` by mean token log-probability,
   ``"total"`` by their sum (λ = 0). The discount cancels a small model's pull
   towards repeating its earlier replies (with mean, SmolLM2 proposed the same
   move at every step of a demo episode). With the full discount (λ = 1, the
-  classic pmi) a remembered-correction hint was followed less often as the
-  history grew: on a recall development set (seed 100, 7–8 trials per n, whole-choice scores,
-  n = 0/5/10) λ = 1 followed it in 100/75/57 %, λ = 0.75 in 100/100/71 %,
-  λ = 0.5 in 100/100/86 %, λ = 0.25 in 100/100/100 %, λ = 0 in 88/100/100 %.
-  The misses pick ``move`` to the hinted place: a rare verb whose
-  content-free probability is tiny, so a large discount lifts it. See the
-  planner issue's figures; ``--scoring`` picks another ranking.
+  classic pmi) a remembered-correction hint is followed less often as the
+  history grows: on a recall development set (seed 100, 7–8 trials per n,
+  n = 0/5/10, whole-choice scores) λ = 1 followed it in 100/75/57 %,
+  λ = 0.75 in 100/100/71 %, λ = 0.5 in 100/100/86 %, λ = 0.25 in
+  100/100/100 %, λ = 0 in 88/100/100 %; the misses pick ``move`` to the
+  hinted place, a rare verb whose content-free probability is tiny. But
+  less discount brings the repetition back: in ``nudgebot demo`` λ = 0.25
+  proposed move 'cutting board' at every step of episode 1 and needed
+  corrections [6, 2], λ = 1 [6, 0]. The closed loop is the product, so
+  λ = 1 stays the default; ``pmi_weight`` / ``--pmi-weight`` trades one for
+  the other, ``--scoring`` picks another ranking.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
@@ -68,7 +72,7 @@ _N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choi
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
 _ROLES = ("user", "assistant")
 _REASONING_CHARS = 160          # bound of the grammar's free reasoning line
-PMI_WEIGHT = 0.25               # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
+PMI_WEIGHT = 1.0                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
 
 
