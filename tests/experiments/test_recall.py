@@ -260,19 +260,12 @@ def test_cli_runs_several_modes_into_one_file_each(tmp_path, capsys):
     assert (tmp_path / "recall_hint.json").exists() and (tmp_path / "recall.png").exists()
 
 
-def test_scoring_is_only_for_the_local_backend(tmp_path):
+@pytest.mark.parametrize("flag, value, option", [("--scoring", "mean", {"scoring": "mean"}),
+                                                ("--pmi-weight", "0.25", {"pmi_weight": 0.25})])
+def test_local_ranking_flags_are_only_for_the_local_backend(tmp_path, flag, value, option):
     args = parser_with(recall_cli).parse_args(["eval", "recall", "--backend", "scripted", "--reply", "x",
-                                               "--scoring", "mean", "--out", str(tmp_path)])
-    with pytest.raises(NudgebotError, match="--scoring is only for --backend local"):
+                                               flag, value, "--out", str(tmp_path)])
+    with pytest.raises(NudgebotError, match=f"{flag} is only for --backend local"):
         args.func(args)
-    args = parser_with(recall_cli).parse_args(["eval", "recall", "--scoring", "mean", "--out", str(tmp_path)])
-    assert recall_cli.backend_options(args) == {"scoring": "mean"}
-
-
-def test_pmi_weight_is_only_for_the_local_backend(tmp_path):
-    args = parser_with(recall_cli).parse_args(["eval", "recall", "--backend", "scripted", "--reply", "x",
-                                               "--pmi-weight", "0.5", "--out", str(tmp_path)])
-    with pytest.raises(NudgebotError, match="--pmi-weight is only for --backend local"):
-        args.func(args)
-    args = parser_with(recall_cli).parse_args(["eval", "recall", "--pmi-weight", "0.25", "--out", str(tmp_path)])
-    assert recall_cli.backend_options(args) == {"pmi_weight": 0.25}
+    args = parser_with(recall_cli).parse_args(["eval", "recall", flag, value, "--out", str(tmp_path)])
+    assert recall_cli.backend_options(args) == option
