@@ -243,8 +243,8 @@ class BeliefFilter:
             orientation = np.asarray(orientation, dtype=float)
             values = orientation.tolist() if orientation.shape == (4,) else None
             norm = math.sqrt(sum(v * v for v in values)) if values and all(map(math.isfinite, values)) else 0.0
-            if abs(norm - 1.0) > 1e-3:
-                orientation = normalize_quat(orientation, "BeliefFilter.update orientation")  # raises
+            if abs(norm - 1.0) > 1e-3:  # not a unit quaternion: normalize_quat raises, naming why
+                normalize_quat(orientation, "BeliefFilter.update orientation")
             orientation = orientation / norm
         else:
             orientation = None

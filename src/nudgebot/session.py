@@ -198,7 +198,7 @@ class Session:
             self._plan(t)
         # a copy where the state outlives the physics step (belief, completion, trace), else views
         state = self.robot.read() if slow or record else self.robot.read_unchecked()
-        # clamped: the tick clock is a float sum, so t can sit a hair before the ramp's start
+        # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
             c = 1.0 if self.watch.held else self.monitor.confidence.value

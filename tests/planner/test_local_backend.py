@@ -115,7 +115,7 @@ def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
     prefixes = decision_prefixes(tokens)
     assert sum(map(len, prefixes)) < sum(map(len, tokens))   # the forced item tokens are left out
     reply = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
-    assert reply.text in HOLDING
+    assert reply.meta["scored_tokens"] == sum(map(len, prefixes))
 
 
 _SEQS = st.lists(st.lists(st.integers(0, 4), min_size=1, max_size=6), min_size=2, max_size=12, unique_by=tuple)

@@ -319,7 +319,8 @@ class LocalBackend(Backend):
         best = int(np.argmax(ranking))
         return choices[best], {"scores": dict(zip(choices, (round(r, 4) for r in ranking))),
                                "total_logprob": dict(zip(choices, (round(t, 4) for t in totals))),
-                               "scoring": self.scoring, "prompt_new_tokens": new}
+                               "scoring": self.scoring, "prompt_new_tokens": new,
+                               "scored_tokens": sum(map(len, seqs))}
 
     def _logprobs(self, prompt: list[int], seqs: list[list[int]]) -> tuple[list[list[float]], int]:
         """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
