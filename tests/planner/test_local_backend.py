@@ -8,10 +8,10 @@ pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
 
 from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.planner.backend import PlannerRequest  # noqa: E402
-from hypothesis import given, strategies as st  # noqa: E402
 
 from nudgebot.planner.backends.local import (  # noqa: E402
-    LocalBackend, choices_grammar, decision_prefixes, find_smollm2_gguf, render_chatml)
+    LocalBackend, choices_grammar, find_smollm2_gguf, render_chatml)
+from nudgebot.planner.backends.choice_batch import decision_prefixes  # noqa: E402
 
 SYSTEM = ("You are ChefBot, a robot assistant in a kitchen. Always answer with one action: "
           "begin with '#', separate the command and the item with ';', end with '&'.")
@@ -87,7 +87,7 @@ def test_mean_scoring_ranks_by_mean_token_log_probability():
     scores = reply.meta["scores"]
     assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
     assert all(s < 0 for s in scores.values())             # a mean of log-probabilities
-    assert reply.meta["prompt_new_tokens"] < reply.meta["prompt_tokens"]   # no second, neutral pass
+    assert reply.meta["prompt_new_tokens"] == reply.meta["prompt_tokens"]   # each once: no neutral pass
 
 
 def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
@@ -118,20 +118,20 @@ def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
     assert reply.meta["scored_tokens"] == sum(map(len, prefixes))
 
 
-_SEQS = st.lists(st.lists(st.integers(0, 4), min_size=1, max_size=6), min_size=2, max_size=12, unique_by=tuple)
-
-
-@given(_SEQS)
-def test_decision_prefixes_are_the_shortest_that_tell_each_sequence_apart(seqs):
-    prefixes = decision_prefixes(seqs)
-    for i, (seq, prefix) in enumerate(zip(seqs, prefixes)):
-        others = [s for j, s in enumerate(seqs) if j != i]
-        assert seq[:len(prefix)] == prefix
-        if any(other[:len(seq)] == seq for other in others):   # a prefix of another: kept whole
-            assert prefix == seq
-            continue
-        assert not any(other[:len(prefix)] == prefix for other in others)     # tells it apart
-        assert any(other[:len(prefix) - 1] == prefix[:-1] for other in others)  # and is shortest
+def test_a_prompt_and_its_choices_in_one_batch_score_as_with_the_prompt_cached(scorer):
+    """New prompt tokens decoded in the choices' batch give the log-probs of a cached prompt."""
+    prompt = scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
+    prompt += scorer._special_tokens("<|im_start|>assistant\n")
+    seqs = decision_prefixes([scorer._tokens(c) for c in HOLDING])
+    scorer._sync(prompt[:-1])
+    cached, new = scorer._logprobs(prompt, seqs)
+    assert new == 1
+    scorer._truncate(len(prompt) // 2)
+    merged, new = scorer._logprobs(prompt, seqs)
+    assert new == len(prompt) - len(prompt) // 2
+    assert scorer._cached_prefix(prompt) == len(prompt)   # only the prompt stays cached
+    for a, b in zip(merged, cached):
+        assert a == pytest.approx(b, abs=1e-4)
 
 
 def test_repeating_a_request_gives_the_same_answer(scorer):

@@ -7,8 +7,10 @@ once, at construction, so a missing file or package fails early.
 ``method`` picks among the valid replies (``request.choices``):
 
 - ``"score"`` (default): the log-probability of every choice as the
-  assistant's reply, all in one llama.cpp batch (the choices form a prefix
-  tree whose KV cells are shared between sequences and dropped afterwards).
+  assistant's reply. The prompt's new tokens and all choices go into one
+  llama.cpp batch (the choices form a prefix tree whose KV cells are shared
+  between sequences and dropped afterwards; see ``choice_batch``): every
+  llama.cpp call costs ~0.1 s here, whatever its size.
   Only each choice's decision tokens are scored, up to the one that tells it
   apart from the others (:func:`decision_prefixes`): the rest is forced.
   ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
@@ -64,6 +66,7 @@ import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.choice_batch import choice_batch, decision_prefixes
 
 METHODS = ("score", "grammar")
 SCORINGS = ("pmi", "mean", "total")
@@ -105,32 +108,6 @@ def choices_grammar(choices: Sequence[str], reasoning_chars: int = _REASONING_CH
     return (f"root ::= reasoning \"\\n\" action\n"
             f"reasoning ::= [^\\n#]{{0,{reasoning_chars}}}\n"
             f"action ::= {alternatives}\n")
-
-
-def decision_prefixes(seqs: Sequence[Sequence[int]]) -> list[list[int]]:
-    """Each token sequence up to the token that tells it apart from all the others.
-
-    Past that token a choice is forced (no other choice continues its prefix), so
-    the model's probabilities there say nothing about which choice it prefers; not
-    scoring them leaves out most item tokens of the batch. A sequence that is a
-    prefix of another, or a duplicate, is kept whole.
-    """
-    order = sorted(range(len(seqs)), key=lambda i: list(seqs[i]))
-    shared = [0] * len(seqs)    # longest prefix shared with any other: a sorted neighbour's
-    for a, b in zip(order, order[1:]):
-        common = _common_prefix(seqs[a], seqs[b])
-        shared[a], shared[b] = max(shared[a], common), max(shared[b], common)
-    return [list(seq[:shared[i] + 1]) if shared[i] < len(seq) else list(seq)
-            for i, seq in enumerate(seqs)]
-
-
-def _common_prefix(a: Sequence[int], b: Sequence[int]) -> int:
-    n = 0
-    for x, y in zip(a, b):
-        if x != y:
-            break
-        n += 1
-    return n
 
 
 def _gbnf_literal(text: str) -> str:
@@ -322,58 +299,55 @@ class LocalBackend(Backend):
                                "scoring": self.scoring, "prompt_new_tokens": new,
                                "scored_tokens": sum(map(len, seqs))}
 
+    def _decode_rows(self, rows) -> None:
+        """Decode ``rows`` (:class:`~nudgebot.planner.backends.choice_batch.Row`) as one batch."""
+        lc = self._lc
+        if len(rows) > self._batch_cap:
+            lc.llama_batch_free(self._batch)
+            self._batch_cap = 2 * len(rows)
+            self._batch = lc.llama_batch_init(self._batch_cap, 0, _N_SEQ)
+        batch = self._batch
+        batch.n_tokens = len(rows)
+        for k, row in enumerate(rows):
+            batch.token[k], batch.pos[k], batch.n_seq_id[k] = row.token, row.pos, len(row.seq_ids)
+            for j, seq_id in enumerate(row.seq_ids):
+                batch.seq_id[k][j] = seq_id
+            batch.logits[k] = row.key is not None
+        if lc.llama_decode(self._llm.ctx, batch) != 0:
+            raise NudgebotError("llama.cpp failed to evaluate the prompt and choices (KV cache full?): "
+                                "raise n_ctx")
+
     def _logprobs(self, prompt: list[int], seqs: list[list[int]]) -> tuple[list[list[float]], int]:
         """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
 
-        The continuations form a prefix tree decoded in one batch: the prompt is
-        sequence 0, continuation i is sequence i (its cells shared with the
-        prompt and with the continuations it shares a prefix with). Afterwards
-        only the prompt stays in the KV cache. Returns (log-probs, prompt tokens evaluated).
+        The prompt's new tokens and the choices' prefix tree go into one batch
+        (:func:`choice_batch`); more than ``_N_SEQ - 1`` choices take further batches
+        on the cached prompt, and a prompt too long for one batch is evaluated first.
+        Afterwards only the prompt stays in the KV cache.
+        Returns (log-probs, prompt tokens evaluated).
         """
-        lc, mem = self._lc, self._memory()
-        new = self._sync(prompt[:-1])
-        n = len(prompt)
-        rows: dict[tuple[int, ...], np.ndarray] = {}
+        lc, mem, n = self._lc, self._memory(), len(prompt)
+        keep = min(self._cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
+        self._truncate(keep)
+        if n - keep + sum(map(len, seqs)) > self._llm.n_batch:
+            self._sync(prompt[:-1])
+        new_tokens, evaluated = prompt[self._llm.n_tokens:], n - keep
+        rows_by_key: dict[tuple[int, ...], np.ndarray] = {}
         for group in range(0, len(seqs), _N_SEQ - 1):
-            ids = range(group + 1, min(len(seqs), group + _N_SEQ - 1) + 1)   # sequence ids
-            entries: dict[tuple[int, ...], list[int]] = {}                   # prefix -> seq ids
-            if not rows:             # the prompt's last token: logits of each first token
-                entries[()] = [0, *ids]
-            for i in ids:
-                for d in range(1, len(seqs[i - 1])):                        # last needs no logits
-                    entries.setdefault(tuple(seqs[i - 1][:d]), []).append(i)
-            for i in ids:
-                lc.llama_memory_seq_cp(mem, 0, i, -1, -1)
-            if n - 1 + len(entries) > self._n_ctx:
+            part = seqs[group:group + _N_SEQ - 1]
+            rows = choice_batch(n, new_tokens, part)
+            if self._llm.n_tokens + len(rows) > self._n_ctx:
                 raise NudgebotError(f"the prompt and the choices exceed n_ctx={self._n_ctx}")
-            self._decode(entries, n - 1, prompt[-1])
-            for k, key in enumerate(entries):
-                rows[key] = self._log_softmax(k)
-            for i in ids:
-                lc.llama_memory_seq_rm(mem, i, -1, -1)
-        self._llm.input_ids[n - 1] = prompt[-1]
-        self._llm.n_tokens = n
-        return [[float(rows[tuple(s[:d])][s[d]]) for d in range(len(s))] for s in seqs], new
-
-    def _decode(self, entries: dict[tuple[int, ...], list[int]], base: int, last: int) -> None:
-        """One batch: each prefix's last token (``()``: the prompt's last, at ``base``)."""
-        lc = self._lc
-        if len(entries) > self._batch_cap:
-            lc.llama_batch_free(self._batch)
-            self._batch_cap = 2 * len(entries)
-            self._batch = lc.llama_batch_init(self._batch_cap, 0, _N_SEQ)
-        batch = self._batch
-        batch.n_tokens = len(entries)
-        for k, (key, ids) in enumerate(entries.items()):
-            batch.token[k] = key[-1] if key else last
-            batch.pos[k] = base + len(key)
-            batch.n_seq_id[k] = len(ids)
-            for j, seq_id in enumerate(ids):
-                batch.seq_id[k][j] = seq_id
-            batch.logits[k] = True
-        if lc.llama_decode(self._llm.ctx, batch) != 0:
-            raise NudgebotError("llama.cpp failed to evaluate the choices (KV cache full?): "
-                                "raise n_ctx")
+            for seq_id in range(1, len(part) + 1):
+                lc.llama_memory_seq_cp(mem, 0, seq_id, -1, -1)
+            self._decode_rows(rows)
+            rows_by_key.update((row.key, self._log_softmax(k)) for k, row in enumerate(rows) if row.key is not None)
+            for seq_id in range(1, len(part) + 1):
+                lc.llama_memory_seq_rm(mem, seq_id, -1, -1)
+            if new_tokens:
+                self._llm.input_ids[n - len(new_tokens):n] = new_tokens
+                self._llm.n_tokens, new_tokens = n, []
+        return [[float(rows_by_key[tuple(s[:d])][s[d]]) for d in range(len(s))] for s in seqs], evaluated
 
     def _log_softmax(self, k: int) -> np.ndarray:
         ptr = self._lc.llama_get_logits_ith(self._llm.ctx, k)
