@@ -75,7 +75,8 @@ def test_ctrl_c_leaves_a_readable_history_and_a_partial_report(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["interrupted"] is True
 
 
-@pytest.mark.parametrize("flag, value", [("--scoring", "mean"), ("--pmi-weight", "0.5")])
+@pytest.mark.parametrize("flag, value", [("--scoring", "mean"), ("--pmi-weight", "0.5"),
+                                         ("--hint-pmi-weight", "0.5")])
 def test_local_ranking_flags_are_refused_for_other_backends(tmp_path, flag, value):
     import subprocess
     import sys

@@ -261,7 +261,8 @@ def test_cli_runs_several_modes_into_one_file_each(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("flag, value, option", [("--scoring", "mean", {"scoring": "mean"}),
-                                                ("--pmi-weight", "0.25", {"pmi_weight": 0.25})])
+                                                ("--pmi-weight", "0.25", {"pmi_weight": 0.25}),
+                                                ("--hint-pmi-weight", "0.5", {"hint_pmi_weight": 0.5})])
 def test_local_ranking_flags_are_only_for_the_local_backend(tmp_path, flag, value, option):
     args = parser_with(recall_cli).parse_args(["eval", "recall", "--backend", "scripted", "--reply", "x",
                                                flag, value, "--out", str(tmp_path)])

@@ -110,6 +110,17 @@ def test_pmi_weight_scales_the_content_free_discount():
     assert plain.meta["scores"] == plain.meta["total_logprob"]
 
 
+def test_a_prompt_with_a_remembered_correction_is_scored_with_the_hint_weight(scorer):
+    plain = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    hinted = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING, hinted=True))
+    assert (plain.meta["pmi_weight"], hinted.meta["pmi_weight"]) == (1.0, 0.25)   # the defaults
+    totals = plain.meta["total_logprob"]
+    assert hinted.meta["total_logprob"] == totals
+    for choice in HOLDING:
+        discount = totals[choice] - plain.meta["scores"][choice]
+        assert hinted.meta["scores"][choice] == pytest.approx(totals[choice] - 0.25 * discount, abs=2e-4)
+
+
 def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
     tokens = [scorer._tokens(c) for c in HOLDING]
     prefixes = decision_prefixes(tokens)
@@ -197,6 +208,7 @@ def test_missing_model_file_names_the_path(tmp_path):
     ({"n_threads": 0}, "n_threads must be an integer >= 1"),
     ({"weights": "fp4"}, "weights must be one of"),
     ({"pmi_weight": 1.5}, "pmi_weight must be a number in"),
+    ({"hint_pmi_weight": -0.1}, "hint_pmi_weight must be a number in"),
 ])
 def test_bad_options_name_what_is_expected(options, match):
     with pytest.raises(NudgebotError, match=match):

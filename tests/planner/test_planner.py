@@ -131,6 +131,7 @@ def test_memory_off_is_the_paper():
     _remember(p)
     decision = p.decide(STATE)
     assert decision.action == COUNTER and "Last time" not in decision.prompt
+    assert backend.requests[0].hinted is False
 
 
 def test_memory_hint_adds_the_sentence_and_asks_the_backend():
@@ -141,6 +142,7 @@ def test_memory_hint_adds_the_sentence_and_asks_the_backend():
     assert decision.prompt.endswith("the human corrected the robot to: place 'on the stove'. "
                                     "Choose that action: # Place ; on the stove &")
     assert backend.requests[0].messages[-1]["content"] == decision.prompt
+    assert backend.requests[0].hinted is True   # the backend may rank a stated correction differently
 
 
 def test_memory_override_chooses_without_the_backend(tmp_path):

@@ -19,8 +19,10 @@ def _demo(args) -> int:
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
     elif args.backend == "local":
         options = {k: v for k, v in (("model_path", args.model), ("scoring", args.scoring),
-                                     ("pmi_weight", args.pmi_weight)) if v is not None}
-    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight)):
+                                     ("pmi_weight", args.pmi_weight), ("hint_pmi_weight", args.hint_pmi_weight))
+                   if v is not None}
+    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight),
+                        ("--hint-pmi-weight", args.hint_pmi_weight)):
         if value is not None and args.backend != "local":
             raise NudgebotError(f"{flag} is only for --backend local, not {args.backend}")
     try:
@@ -53,6 +55,9 @@ def register(subparsers) -> None:
                         help="local backend: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
                         help="local backend, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
+    parser.add_argument("--hint-pmi-weight", type=float, default=None, metavar="λ",
+                        help="local backend, pmi scoring: λ for a prompt that states a remembered correction "
+                             "(default: 0.25)")
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")

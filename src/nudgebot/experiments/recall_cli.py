@@ -71,6 +71,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="local: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
                         help="local, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
+    parser.add_argument("--hint-pmi-weight", type=float, default=None, metavar="λ",
+                        help="local, pmi scoring: λ for a prompt that states a remembered correction (default: 0.25)")
     parser.add_argument("--base-url", help="openai: server root, e.g. http://127.0.0.1:8080/v1")
     parser.add_argument("--reply", action="append", default=None, metavar="TEXT",
                         help="scripted: a reply to give (repeatable; the last one repeats)")
@@ -80,7 +82,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def backend_options(args: argparse.Namespace) -> dict[str, Any]:
     """The ``create`` options for the chosen backend from the command-line flags."""
-    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight)):
+    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight),
+                        ("--hint-pmi-weight", args.hint_pmi_weight)):
         if value is not None and args.backend != "local":
             raise NudgebotError(f"{flag} is only for --backend local, not {args.backend}")
     if args.backend == "scripted":
@@ -100,6 +103,8 @@ def backend_options(args: argparse.Namespace) -> dict[str, Any]:
         options["scoring"] = args.scoring
     if args.pmi_weight is not None:
         options["pmi_weight"] = args.pmi_weight
+    if args.hint_pmi_weight is not None:
+        options["hint_pmi_weight"] = args.hint_pmi_weight
     if args.base_url:
         if args.backend != "openai":
             raise NudgebotError(f"--base-url is only for --backend openai, not {args.backend}")

@@ -18,6 +18,7 @@ class PlannerRequest(NamedTuple):
     system: str                       # the system prompt
     messages: tuple[dict, ...]        # ({"role": "user"|"assistant", "content": str}, ...); last is "user"
     choices: tuple[str, ...]          # valid replies, e.g. ("# Place ; on the stove &", ...)
+    hinted: bool = False              # the current user prompt states a remembered correction
 
 
 class BackendReply(NamedTuple):

@@ -144,9 +144,9 @@ class Planner:
         if len(self._chat) > room:
             del self._chat[:len(self._chat) - room // 2]
 
-    def _request(self, current: list[dict], state: PlannerState) -> PlannerRequest:
+    def _request(self, current: list[dict], state: PlannerState, hinted: bool) -> PlannerRequest:
         messages = self.messages + tuple(current)
-        return PlannerRequest(self.system, messages, tuple(a.reply for a in state.valid_actions))
+        return PlannerRequest(self.system, messages, tuple(a.reply for a in state.valid_actions), hinted)
 
     def _push(self, messages: list[dict]) -> None:
         if messages:
@@ -197,7 +197,7 @@ class Planner:
         calls = self.max_retries + 1 if error is None else 0
         for attempt in range(calls):
             try:
-                answer = self.backend.complete(self._request(messages, state))
+                answer = self.backend.complete(self._request(messages, state, hint is not None))
             except Exception as exc:  # any backend failure (network, model, bug) means hold, not crash
                 # scrub: a client's message may quote a key, and the error is shown and logged
                 error = scrub(f"backend {getattr(self.backend, 'name', 'backend')!r} failed: "

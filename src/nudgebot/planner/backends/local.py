@@ -27,9 +27,13 @@ once, at construction, so a missing file or package fails early.
   hinted place, a rare verb whose content-free probability is tiny. But
   less discount brings the repetition back: in ``nudgebot demo`` λ = 0.25
   proposed move 'cutting board' at every step of episode 1 and needed
-  corrections [6, 2], λ = 1 [6, 0]. The closed loop is the product, so
-  λ = 1 stays the default; ``pmi_weight`` / ``--pmi-weight`` trades one for
-  the other, ``--scoring`` picks another ranking.
+  corrections [6, 2], λ = 1 [6, 0]. Hence two weights: ``pmi_weight`` (λ,
+  default 1) in general, ``hint_pmi_weight`` (default 0.25) for a prompt that
+  states a remembered correction (``PlannerRequest.hinted``). There the
+  answer is spelled out in the prompt, and discounting it against the
+  content-free prior is what turns "place" into the rarer "move". Both are
+  flags (``--pmi-weight``, ``--hint-pmi-weight``); ``--scoring`` picks another
+  ranking.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
@@ -73,6 +77,7 @@ _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" s
 _ROLES = ("user", "assistant")
 _REASONING_CHARS = 160          # bound of the grammar's free reasoning line
 PMI_WEIGHT = 1.0                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
+HINT_PMI_WEIGHT = 0.25          # λ when the prompt states a remembered correction
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
 
 
@@ -109,6 +114,7 @@ class LocalBackend(Backend):
         verbose: let llama.cpp print its logs to stderr.
         scoring: ``"pmi"``, ``"mean"`` or ``"total"`` (method "score" only).
         pmi_weight: λ in [0, 1] of ``"pmi"`` scoring (0 = ``"total"``, 1 = classic pmi).
+        hint_pmi_weight: λ for a request whose prompt states a remembered correction.
         weights: ``"q8_0"`` (a cached Q8_0 copy of the file) or ``"original"``.
         extra_buffers: llama.cpp's weight repacking (off: it crashes on AMX here).
     """
@@ -118,7 +124,8 @@ class LocalBackend(Backend):
     def __init__(self, model_path: str | None = None, n_threads: int = 2, n_ctx: int = 4096,
                  method: str = "score", seed: int = 0, verbose: bool = False,
                  scoring: str = "pmi", weights: str = "q8_0",
-                 extra_buffers: bool = False, pmi_weight: float = PMI_WEIGHT) -> None:
+                 extra_buffers: bool = False, pmi_weight: float = PMI_WEIGHT,
+                 hint_pmi_weight: float = HINT_PMI_WEIGHT) -> None:
         for label, value, valid in (("method", method, METHODS), ("scoring", scoring, SCORINGS),
                                     ("weights", weights, WEIGHTS)):
             if value not in valid:
@@ -126,9 +133,10 @@ class LocalBackend(Backend):
         for label, value, least in (("n_threads", n_threads, 1), ("n_ctx", n_ctx, 256)):
             if not isinstance(value, int) or value < least:
                 raise NudgebotError(f"{label} must be an integer >= {least}; got {value!r}")
-        if not (isinstance(pmi_weight, (int, float)) and 0.0 <= pmi_weight <= 1.0):
-            raise NudgebotError(f"pmi_weight must be a number in [0, 1]; got {pmi_weight!r}")
-        self.pmi_weight = float(pmi_weight)
+        for label, value in (("pmi_weight", pmi_weight), ("hint_pmi_weight", hint_pmi_weight)):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+                raise NudgebotError(f"{label} must be a number in [0, 1]; got {value!r}")
+        self.pmi_weight, self.hint_pmi_weight = float(pmi_weight), float(hint_pmi_weight)
         path = Path(model_path) if model_path is not None else find_smollm2_gguf()
         if not path.is_file():
             raise NudgebotError(f"model file not found: {path} (pass a GGUF file, or "
@@ -178,7 +186,8 @@ class LocalBackend(Backend):
             head, body, tail = self._chat_pieces(request, reserve)
             prompt = head + [t for piece in body for t in piece] + tail
             if self.method == "score":
-                text, meta = self._complete_score(head, body, tail, choices, seqs)
+                weight = self.hint_pmi_weight if request.hinted else self.pmi_weight
+                text, meta = self._complete_score(head, body, tail, choices, seqs, weight)
             else:
                 text, meta = self._complete_grammar(prompt, choices)
             meta.update(method=self.method, model=self.model_path.name,
@@ -257,8 +266,8 @@ class LocalBackend(Backend):
     # -- the two methods -------------------------------------------------
 
     def _complete_score(self, head: list[int], body: list[list[int]], tail: list[int],
-                        choices: tuple[str, ...], seqs: list[list[int]]) -> tuple[str, dict]:
-        """Best choice by log-probability (pmi: minus that after a content-free prompt)."""
+                        choices: tuple[str, ...], seqs: list[list[int]], weight: float) -> tuple[str, dict]:
+        """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
         history = head + [t for piece in body[:-1] for t in piece]
         prompt = history + body[-1] + tail
         new = 0
@@ -269,7 +278,7 @@ class LocalBackend(Backend):
         new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
-            ranking = [t - self.pmi_weight * sum(lp) for t, lp in zip(totals, neutral)]
+            ranking = [t - weight * sum(lp) for t, lp in zip(totals, neutral)]
         elif self.scoring == "mean":
             ranking = [t / len(lp) for t, lp in zip(totals, real)]
         else:
@@ -278,6 +287,7 @@ class LocalBackend(Backend):
         return choices[best], {"scores": dict(zip(choices, (round(r, 4) for r in ranking))),
                                "total_logprob": dict(zip(choices, (round(t, 4) for t in totals))),
                                "scoring": self.scoring, "prompt_new_tokens": new,
+                               "pmi_weight": weight if self.scoring == "pmi" else None,
                                "scored_tokens": sum(map(len, seqs))}
 
     def _decode_rows(self, rows) -> None:
