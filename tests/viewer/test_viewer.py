@@ -189,7 +189,9 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
         goal = driver.execute_script("return window.nudgebot.worldToScreen('top', arguments[0]);", [*STOVE, z])
 
-        # press on the handle, pull toward the stove over ~0.8 s, hold ~0.6 s, let go
+        # press on the handle, pull toward the stove over ~0.8 s, hold 0.6 s of sim time, let go
+        # (sim time, not wall time: on a loaded machine the paced sim falls behind the clock)
+        sim_time = lambda: driver.execute_script("return window.nudgebot.state().snapshot.t;")  # noqa: E731
         actions = ActionBuilder(driver, duration=0)
         mouse = actions.pointer_action
         mouse.move_to_location(round(start["x"]), round(start["y"]))
@@ -200,13 +202,14 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
             mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
                                    round(start["y"] + a * (goal["y"] - start["y"])))
             mouse.pause(0.05)
-        mouse.pause(0.3)
         actions.perform()
+        held_from = sim_time()
+        wait_for(lambda: sim_time() - held_from >= 0.3, what="0.3 s of sim time with the hand held")
         driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
-        hold = ActionBuilder(driver, duration=0)
-        hold.pointer_action.pause(0.3)
-        hold.pointer_action.pointer_up()
-        hold.perform()
+        wait_for(lambda: sim_time() - held_from >= 0.6, what="0.6 s of sim time with the hand held")
+        release = ActionBuilder(driver, duration=0)
+        release.pointer_action.pointer_up()
+        release.perform()
 
         detected = wait_for(
             lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),
