@@ -420,4 +420,3 @@ class Session:
     def _log_pushes(self) -> None:
         for name, t, fields in self.human.push_events():
             self.events.emit(name, t, **fields)
-

@@ -30,16 +30,14 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
                                belief=BeliefConfig(particles=run.particles))
     elif config.belief.particles != config.particles:
         config = replace(config, belief=replace(config.belief, particles=config.particles))
-    name = backend_name or scenario.planner.backend
-    if planner is not None:
-        rng = np.random.default_rng(run.seed if seed is None else seed)
-        return Session(scenario, planner, events, config, rng, human)
-    if backend is None:
-        options = dict(scenario.planner.options)
-        if name == "scripted":
-            options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
-        backend = create(name, **options)
-    planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
-                      scene=scenario.scene)
+    if planner is None:
+        if backend is None:
+            name = backend_name or scenario.planner.backend
+            options = dict(scenario.planner.options)
+            if name == "scripted":
+                options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
+            backend = create(name, **options)
+        planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
+                          scene=scenario.scene)
     rng = np.random.default_rng(run.seed if seed is None else seed)
     return Session(scenario, planner, events, config, rng, human)

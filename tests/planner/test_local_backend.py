@@ -99,13 +99,17 @@ def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
     assert reply.meta["prompt_new_tokens"] > reply.meta["prompt_tokens"]   # the neutral turn too
 
 
-def test_pmi_weight_scales_the_content_free_discount():
-    full, half = _first_reply("pmi", pmi_weight=1.0), _first_reply("pmi", pmi_weight=0.5)
+def _assert_discount_scaled(full, scaled, weight: float) -> None:
+    """``scaled`` ranks by total − weight · log p(choice | content-free prompt); ``full`` by λ = 1."""
     totals = full.meta["total_logprob"]
-    assert totals == half.meta["total_logprob"]
-    for choice in HOLDING:   # scores = total − λ · log p(choice | content-free prompt)
+    assert scaled.meta["total_logprob"] == totals
+    for choice in HOLDING:
         discount = totals[choice] - full.meta["scores"][choice]
-        assert half.meta["scores"][choice] == pytest.approx(totals[choice] - 0.5 * discount, abs=2e-4)
+        assert scaled.meta["scores"][choice] == pytest.approx(totals[choice] - weight * discount, abs=2e-4)
+
+
+def test_pmi_weight_scales_the_content_free_discount():
+    _assert_discount_scaled(_first_reply("pmi", pmi_weight=1.0), _first_reply("pmi", pmi_weight=0.5), 0.5)
     plain = _first_reply("total")
     assert plain.meta["scores"] == plain.meta["total_logprob"]
 
@@ -114,11 +118,7 @@ def test_a_prompt_with_a_remembered_correction_is_scored_with_the_hint_weight(sc
     plain = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
     hinted = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING, hinted=True))
     assert (plain.meta["pmi_weight"], hinted.meta["pmi_weight"]) == (1.0, 0.25)   # the defaults
-    totals = plain.meta["total_logprob"]
-    assert hinted.meta["total_logprob"] == totals
-    for choice in HOLDING:
-        discount = totals[choice] - plain.meta["scores"][choice]
-        assert hinted.meta["scores"][choice] == pytest.approx(totals[choice] - 0.25 * discount, abs=2e-4)
+    _assert_discount_scaled(plain, hinted, 0.25)
 
 
 def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
@@ -134,8 +134,8 @@ def test_a_prompt_and_its_choices_in_one_batch_score_as_with_the_prompt_cached(s
     prompt = scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
     prompt += scorer._special_tokens("<|im_start|>assistant\n")
     seqs = decision_prefixes([scorer._tokens(c) for c in HOLDING])
-    scorer._sync(prompt[:-1])
-    cached, new = scorer._logprobs(prompt, seqs)
+    scorer._logprobs(prompt, seqs)                # leaves the whole prompt cached
+    cached, new = scorer._logprobs(prompt, seqs)  # so only its last token is evaluated again
     assert new == 1
     scorer._truncate(len(prompt) // 2)
     merged, new = scorer._logprobs(prompt, seqs)

@@ -74,7 +74,6 @@ def test_the_person_lets_go_once_the_robot_heads_there_by_itself():
     assert human.force(t, DT, position, LEVEL, twist, twist) is ZERO_WRENCH and not human.pushing
 
 
-
 def test_push_events_tell_each_start_and_end_once():
     human = armed(PushRule(WHEN, "on the stove", force_n=10.0, after_s=0.0, duration_s=0.05))
     seen = []

@@ -5,26 +5,21 @@ from __future__ import annotations
 import sys
 
 from nudgebot.errors import NudgebotError
+from nudgebot.experiments.ranking_flags import add_ranking_flags, ranking_options
 
 
 def _demo(args) -> int:
     from nudgebot.experiments.demo import run_demo
 
-    options = {}
+    options = ranking_options(args)
     if args.backend == "scripted":
         if not args.reply:
             raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
         options = {"replies": args.reply, "repeat_last": args.repeat_last}
     elif args.backend == "openai":
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
-    elif args.backend == "local":
-        options = {k: v for k, v in (("model_path", args.model), ("scoring", args.scoring),
-                                     ("pmi_weight", args.pmi_weight), ("hint_pmi_weight", args.hint_pmi_weight))
-                   if v is not None}
-    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight),
-                        ("--hint-pmi-weight", args.hint_pmi_weight)):
-        if value is not None and args.backend != "local":
-            raise NudgebotError(f"{flag} is only for --backend local, not {args.backend}")
+    elif args.backend == "local" and args.model:
+        options["model_path"] = args.model
     try:
         summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
                            steps=args.steps, seed=args.seed, backend_options=options, plots=not args.no_plots)
@@ -40,7 +35,6 @@ def _demo(args) -> int:
 
 def register(subparsers) -> None:
     from nudgebot.planner.backends import BACKEND_NAMES
-    from nudgebot.planner.backends.local import SCORINGS
 
     parser = subparsers.add_parser("demo", help="the cooking task end to end, learning across episodes")
     parser.add_argument("--episodes", type=int, default=2)
@@ -51,13 +45,7 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
-    parser.add_argument("--scoring", choices=SCORINGS, default=None,
-                        help="local backend: how the valid replies are ranked (default: pmi)")
-    parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
-                        help="local backend, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
-    parser.add_argument("--hint-pmi-weight", type=float, default=None, metavar="λ",
-                        help="local backend, pmi scoring: λ for a prompt that states a remembered correction "
-                             "(default: 0.25)")
+    add_ranking_flags(parser)
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")

@@ -23,7 +23,7 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.recall import RecallConfig, RecallResult, run_recall_modes
 from nudgebot.planner.backends import BACKEND_NAMES, create
-from nudgebot.planner.backends.local import SCORINGS
+from nudgebot.experiments.ranking_flags import add_ranking_flags, ranking_options
 from nudgebot.planner.planner import MEMORY_MODES
 
 
@@ -67,12 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", help="local: path to a GGUF model; openai: the model name")
     parser.add_argument("--n-ctx", type=int, default=None, metavar="TOKENS",
                         help="local: context length (long histories need more than the default 4096)")
-    parser.add_argument("--scoring", choices=SCORINGS, default=None,
-                        help="local: how the valid replies are ranked (default: pmi)")
-    parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
-                        help="local, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
-    parser.add_argument("--hint-pmi-weight", type=float, default=None, metavar="λ",
-                        help="local, pmi scoring: λ for a prompt that states a remembered correction (default: 0.25)")
+    add_ranking_flags(parser)
     parser.add_argument("--base-url", help="openai: server root, e.g. http://127.0.0.1:8080/v1")
     parser.add_argument("--reply", action="append", default=None, metavar="TEXT",
                         help="scripted: a reply to give (repeatable; the last one repeats)")
@@ -82,29 +77,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def backend_options(args: argparse.Namespace) -> dict[str, Any]:
     """The ``create`` options for the chosen backend from the command-line flags."""
-    for flag, value in (("--scoring", args.scoring), ("--pmi-weight", args.pmi_weight),
-                        ("--hint-pmi-weight", args.hint_pmi_weight)):
-        if value is not None and args.backend != "local":
-            raise NudgebotError(f"{flag} is only for --backend local, not {args.backend}")
+    options = ranking_options(args)   # raises first if they are given for another backend
     if args.backend == "scripted":
         if not args.reply:
             raise NudgebotError("--backend scripted needs at least one --reply TEXT, e.g. --reply '# Place ; on the stove &'")
         return {"replies": args.reply, "repeat_last": True}
     if args.reply:
         raise NudgebotError(f"--reply is only for --backend scripted, not {args.backend}")
-    options: dict[str, Any] = {}
     if args.model:
         options["model_path" if args.backend == "local" else "model"] = args.model
     if args.n_ctx is not None:
         if args.backend != "local":
             raise NudgebotError(f"--n-ctx is only for --backend local, not {args.backend}")
         options["n_ctx"] = args.n_ctx
-    if args.scoring:
-        options["scoring"] = args.scoring
-    if args.pmi_weight is not None:
-        options["pmi_weight"] = args.pmi_weight
-    if args.hint_pmi_weight is not None:
-        options["hint_pmi_weight"] = args.hint_pmi_weight
     if args.base_url:
         if args.backend != "openai":
             raise NudgebotError(f"--base-url is only for --backend openai, not {args.backend}")

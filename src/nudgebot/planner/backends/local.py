@@ -247,14 +247,6 @@ class LocalBackend(Backend):
         diff = np.flatnonzero(np.asarray(tokens[:n], dtype=np.intc) != self._llm.input_ids[:n])
         return int(diff[0]) if diff.size else n
 
-    def _sync(self, tokens: Sequence[int]) -> int:
-        """Make the KV cache hold exactly ``tokens``; returns how many were evaluated."""
-        keep = self._cached_prefix(tokens)
-        self._truncate(keep)
-        if keep < len(tokens):
-            self._llm.eval(list(tokens[keep:]))   # batches by n_batch, keeps n_tokens/input_ids
-        return len(tokens) - keep
-
     def _truncate(self, n: int) -> None:
         if not self._lc.llama_memory_seq_rm(self._memory(), -1, n, -1):
             raise NudgebotError("llama.cpp could not roll back its KV cache for this model")
@@ -320,8 +312,8 @@ class LocalBackend(Backend):
         lc, mem, n = self._lc, self._memory(), len(prompt)
         keep = min(self._cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
         self._truncate(keep)
-        if n - keep + sum(map(len, seqs)) > self._llm.n_batch:
-            self._sync(prompt[:-1])
+        if n - keep + sum(map(len, seqs)) > self._llm.n_batch:   # too long for one batch: the prompt first
+            self._llm.eval(list(prompt[keep:n - 1]))   # batches by n_batch, keeps n_tokens/input_ids
         new_tokens, evaluated = prompt[self._llm.n_tokens:], n - keep
         rows_by_key: dict[tuple[int, ...], np.ndarray] = {}
         for group in range(0, len(seqs), _N_SEQ - 1):
