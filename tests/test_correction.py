@@ -50,6 +50,17 @@ def test_a_short_bump_is_dismissed_and_holds_the_belief_until_c_recovers():
     assert not watch.held and outcomes(v3) == []
 
 
+def test_after_a_bump_low_confidence_alone_starts_nothing_but_a_new_touch_does():
+    watch = CorrectionWatch()
+    t, _ = drive(watch, 0.0, 0.1, 1.0, 10.0)
+    t, v1 = drive(watch, t, 0.3, 0.3, 0.0)           # bump dismissed; c far below low, still recovering
+    assert outcomes(v1) == [Outcome.BUMP] and watch.held
+    t, v2 = drive(watch, t, 1.0, 0.3, 0.0)           # no train of empty interactions while c climbs back
+    assert outcomes(v2) == [] and watch.interaction is None and watch.held
+    _, v3 = drive(watch, t, 0.1, 0.3, 10.0)          # but the person touching again is heard at once
+    assert outcomes(v3) == [Outcome.STARTED]
+
+
 def test_a_sustained_push_is_over_once_c_has_stayed_high_for_hold_s():
     watch = CorrectionWatch()
     cfg = watch.config

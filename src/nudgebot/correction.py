@@ -5,7 +5,8 @@ rate while an action runs. Confidence below ``low`` (or contact) starts an
 *interaction*; one whose active push lasted less than ``min_push_s`` before the
 person let go for ``release_s`` is a *bump* and is dismissed (the caller
 returns the belief to the planned action, and the watch holds it there —
-``held`` — until confidence has recovered above ``high``); otherwise, once
+``held`` — until confidence has recovered above ``high``; meanwhile only
+contact starts a new interaction); otherwise, once
 confidence has stayed above ``high`` with no contact for ``hold_s``, the
 interaction is *over* and the caller maps the belief's estimate to the nearest
 dictionary action: a different one is a correction.
@@ -109,7 +110,9 @@ class CorrectionWatch:
         cfg, inter = self.config, self.interaction
         if inter is None:
             outcome = Outcome.NONE
-            if contact or confidence < cfg.low:
+            # while held after a bump, c is still climbing back at the ascent rate: only a new touch
+            # starts an interaction, or every release_s would bring another empty one
+            if contact or (confidence < cfg.low and not self.held):
                 inter = self.interaction = Interaction(t)
                 outcome = Outcome.STARTED
             if self.held and confidence >= cfg.high:

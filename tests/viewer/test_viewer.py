@@ -25,15 +25,25 @@ STOVE = (0.36, 0.42)       # m, world x–y (the kitchen scene)
 WAIT_S = 30.0              # bound on every wait: a failure, never a hang
 
 
-def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition"):
-    """Poll ``condition()`` until it returns something truthy; fail after ``timeout_s``."""
+def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition", explain=None):
+    """Poll ``condition()`` until it returns something truthy; fail after ``timeout_s``.
+
+    ``explain()``, if given, adds what the sim did to the failure message.
+    """
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         value = condition()
         if value:
             return value
         time.sleep(0.05)
-    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}")
+    detail = f"\n{explain()}" if explain is not None else ""
+    pytest.fail(f"timed out after {timeout_s:.0f} s waiting for {what}{detail}")
+
+
+def event_log(runner: SimRunner) -> str:
+    """The server's events, one short line each (for failure messages)."""
+    keys = ("t", "action", "from", "to", "pushed_s", "peak_force_n", "reason", "message")
+    return "\n".join(e["type"] + " " + json.dumps({k: e[k] for k in keys if k in e}) for e in runner.events_since(0))
 
 
 def request(server: ViewerServer, path: str, body: dict | None = None) -> tuple[int, dict | list]:
@@ -171,6 +181,36 @@ def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
 
 
 # -- the page, in a real browser ----------------------------------------------------------------------------------------
+def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5) -> None:
+    """Press on the moving end-effector handle and pull it to ``goal`` (screen px) over ~0.8 s, mouse kept down.
+
+    The handle moves while the gesture travels through WebDriver (slowly, on a loaded machine), so a
+    press can land beside it, as a person's can; then the mouse is let go and the gesture repeated.
+    Press and pull go in one action chain: chromedriver ends the pointer capture between chains.
+    """
+    from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+    for _ in range(attempts):
+        start = driver.execute_script("return window.nudgebot.eeScreenPosition('top');")
+        actions = ActionBuilder(driver, duration=0)
+        mouse = actions.pointer_action
+        mouse.move_to_location(round(start["x"]), round(start["y"]))
+        mouse.pointer_down()
+        steps = 16
+        for i in range(1, steps + 1):
+            a = i / steps
+            mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
+                                   round(start["y"] + a * (goal["y"] - start["y"])))
+            mouse.pause(0.05)
+        actions.perform()
+        if runner.drag.target() is not None:
+            return
+        release = ActionBuilder(driver, duration=0)
+        release.pointer_action.pointer_up()
+        release.perform()
+    pytest.fail(f"the page took no drag in {attempts} presses on the handle\n{event_log(runner)}")
+
+
 def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
     from selenium.webdriver.common.by import By
@@ -185,24 +225,13 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         wait_for(lambda: driver.execute_script(
             "const s = window.nudgebot && window.nudgebot.state(); return s && s.snapshot.action;") == "place 'on the counter'",
             what="the page to show the robot carrying the pot to the counter")
-        start = driver.execute_script("return window.nudgebot.eeScreenPosition('top');")
         z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
         goal = driver.execute_script("return window.nudgebot.worldToScreen('top', arguments[0]);", [*STOVE, z])
+        drag_handle_toward(driver, runner, goal)
 
-        # press on the handle, pull toward the stove over ~0.8 s, hold 0.6 s of sim time, let go
-        # (sim time, not wall time: on a loaded machine the paced sim falls behind the clock)
+        # hold 0.6 s of sim time, let go (sim time, not wall time: on a loaded machine the paced
+        # sim falls behind the clock)
         sim_time = lambda: driver.execute_script("return window.nudgebot.state().snapshot.t;")  # noqa: E731
-        actions = ActionBuilder(driver, duration=0)
-        mouse = actions.pointer_action
-        mouse.move_to_location(round(start["x"]), round(start["y"]))
-        mouse.pointer_down()
-        steps = 16
-        for i in range(1, steps + 1):
-            a = i / steps
-            mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
-                                   round(start["y"] + a * (goal["y"] - start["y"])))
-            mouse.pause(0.05)
-        actions.perform()
         held_from = sim_time()
         wait_for(lambda: sim_time() - held_from >= 0.3, what="0.3 s of sim time with the hand held")
         driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
@@ -213,7 +242,7 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
 
         detected = wait_for(
             lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),
-            what="the page's history to show correction_detected")
+            what="the page's history to show correction_detected", explain=lambda: event_log(runner))
         server_events = runner.events_since(0)
         types = [e["type"] for e in server_events]
         assert "drag_started" in types and "drag_ended" in types      # the page's pointer drag reached the sim
