@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
@@ -120,8 +120,8 @@ def test_normalize_quat_normalises_small_deviation_and_rejects_bad_input():
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=4, max_size=4))
 def test_pose_error_never_nan_for_unit_inputs(values):
     q = np.array(values, dtype=float)
-    if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-3 or np.linalg.norm(q) > 1e150:
-        return
+    # bounded before the norm is taken: squaring a component above ~1e154 overflows
+    assume(np.all(np.isfinite(q)) and np.max(np.abs(q)) < 1e150 and np.linalg.norm(q) >= 1e-3)
     q = q / np.linalg.norm(q)
     assert np.all(np.isfinite(pose_error(np.zeros(3), q, np.ones(3), np.array([1.0, 0, 0, 0]))))
 
