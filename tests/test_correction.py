@@ -130,6 +130,19 @@ def test_correction_record_uses_the_push_when_known():
     assert unknown["t_push_start"] == 1.235 and unknown["peak_force_n"] == 0.0
 
 
+def test_without_an_overlapping_push_the_effort_is_the_force_estimates():
+    watch = CorrectionWatch()
+    drive(watch, 0.0, 0.5, 0.5, 12.0)                # e.g. a mouse drag: no person's push record
+    inter = watch.interaction
+    assert inter.peak_force_n == pytest.approx(12.0)
+    assert inter.impulse_ns == pytest.approx(12.0 * (0.5 - DT))    # the starting step counts no time
+    stale = PushRecord("in the sink", "move 'beans'", False, -3.0, -2.0, 19.0, 5.0)   # ended before
+    record = correction_record(1.0, inter, stale, "a", "b")
+    assert (record["t_push_start"], record["peak_force_n"], record["impulse_ns"]) == (0.0, 12.0, 5.88)
+    ongoing = PushRecord("in the sink", "a", False, 0.1, None, 15.0, 4.0)             # still pushing
+    assert correction_record(1.0, inter, ongoing, "a", "b")["peak_force_n"] == 15.0
+
+
 @pytest.mark.parametrize("kwargs", [{"low": 0.9, "high": 0.8}, {"high": 1.2}, {"low": 0.0},
                                     {"contact_release_n": 3.0}, {"contact_release_n": 0.0}, {"hold_s": -1.0}])
 def test_bad_config_raises(kwargs):

@@ -64,6 +64,8 @@ class Interaction:
 
     t_start: float
     pushed_s: float = 0.0      # contact time so far
+    peak_force_n: float = 0.0  # largest estimated external force so far (0 without an estimate)
+    impulse_ns: float = 0.0    # its integral over the interaction
     quiet_s: float = 0.0       # time since the last contact
     recovered_s: float = 0.0   # time c has stayed >= high without contact
 
@@ -88,6 +90,7 @@ class CorrectionWatch:
         self.interaction: Interaction | None = None
         self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
         self.held = False       # after a bump: the belief stays on the planned action until c has recovered
+        self.force_n = 0.0      # the last estimated external force (N), 0 when the arm cannot tell
 
     def reset(self) -> None:
         """A new action: no interaction, belief not held (contact is physical and carries over)."""
@@ -99,25 +102,29 @@ class CorrectionWatch:
         cannot tell (then the tracking error, m/s, decides). Updates :attr:`touching`."""
         cfg = self.config
         if wrench_estimate is None:
-            self.touching = False
+            self.touching, self.force_n = False, 0.0
             return tracking_error_m_s > cfg.push_error_m_s
         threshold = cfg.contact_release_n if self.touching else cfg.contact_force_n
-        self.touching = float(np.dot(wrench_estimate[:3], wrench_estimate[:3])) > threshold ** 2
+        self.force_n = math.sqrt(float(np.dot(wrench_estimate[:3], wrench_estimate[:3])))
+        self.touching = self.force_n > threshold
         return self.touching
 
     def update(self, t: float, dt: float, confidence: float, contact: bool) -> Verdict:
-        """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`)."""
+        """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`,
+        whose force estimate the interaction's effort accumulates)."""
         cfg, inter = self.config, self.interaction
         if inter is None:
             outcome = Outcome.NONE
             # while held after a bump, c is still climbing back at the ascent rate: only a new touch
             # starts an interaction, or every release_s would bring another empty one
             if contact or (confidence < cfg.low and not self.held):
-                inter = self.interaction = Interaction(t)
+                inter = self.interaction = Interaction(t, peak_force_n=self.force_n)
                 outcome = Outcome.STARTED
             if self.held and confidence >= cfg.high:
                 self.held = False
             return Verdict(outcome, inter)
+        inter.peak_force_n = max(inter.peak_force_n, self.force_n)
+        inter.impulse_ns += self.force_n * dt
         if contact:
             inter.pushed_s += dt
             inter.quiet_s = 0.0
@@ -137,9 +144,16 @@ class CorrectionWatch:
 
 
 def correction_record(t: float, interaction: Interaction, push, from_text: str, to_text: str) -> dict:
-    """The JSON-able record of a detected correction. ``push``: the person's latest push record
-    (``t_start``, ``peak_force_n``, ``impulse_ns``) or None if unknown (e.g. a real person)."""
-    return {"t_push_start": round(push.t_start, 3) if push else round(interaction.t_start, 3),
-            "t_detected": round(t, 3), "from": from_text, "to": to_text,
-            "peak_force_n": round(push.peak_force_n, 2) if push else 0.0,
-            "impulse_ns": round(push.impulse_ns, 3) if push else 0.0}
+    """The JSON-able record of a detected correction.
+
+    ``push``: the simulated person's latest push record (``t_start``, ``t_end``, ``peak_force_n``,
+    ``impulse_ns``), exact, used if it overlaps the interaction; otherwise (a real person, a mouse
+    drag in the viewer, or an older push) the effort is the interaction's, from the arm's external
+    force estimate.
+    """
+    if push is not None and (push.t_end is None or push.t_end >= interaction.t_start):
+        start, peak, impulse = push.t_start, push.peak_force_n, push.impulse_ns
+    else:
+        start, peak, impulse = interaction.t_start, interaction.peak_force_n, interaction.impulse_ns
+    return {"t_push_start": round(start, 3), "t_detected": round(t, 3), "from": from_text, "to": to_text,
+            "peak_force_n": round(peak, 2), "impulse_ns": round(impulse, 3)}

@@ -249,6 +249,7 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         corrections = [e for e in server_events if e["type"] == "correction_detected"]
         assert corrections and corrections[0]["from"] == "place 'on the counter'"
         assert "stove" in corrections[0]["to"], corrections[0]
+        assert corrections[0]["peak_force_n"] > 2.0      # the drag's force, from the arm's estimate
         assert "stove" in detected[0].text
         time.sleep(0.5)  # let the panels settle for a readable screenshot (not an assertion)
         driver.save_screenshot(str(ARTIFACTS / "viewer.png"))
