@@ -54,9 +54,13 @@ def test_bump_gives_no_correction_and_the_action_completes():
     session = run({"robot": {"holding": "cooking pot"},
                    "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
-                                       "after_s": 1.0, "duration_s": 0.15}]}}, 25.0)
+                                       "after_s": 1.001, "duration_s": 0.15}]}}, 25.0)  # off the 100 Hz grid
     assert session.human.records and session.human.records[0].bump
     assert session.corrections == []
+    # the log reads in time order: the push, then the watch noticing it, then its dismissal
+    watched = [e for e in session.events.events if e["type"].startswith(("push_", "correction_"))]
+    assert [e["type"] for e in watched] == ["push_started", "correction_started", "push_ended", "correction_dismissed"]
+    assert [e["t"] for e in watched] == sorted(e["t"] for e in watched)
     assert [a["action"] for a in session.actions] == ["place 'on the counter'"]
     assert session.actions[0]["outcome"] == "succeeded"
     np.testing.assert_allclose(session.world.positions["cooking pot"],

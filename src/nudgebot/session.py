@@ -223,12 +223,12 @@ class Session:
         if step % self._hand_every == 0:
             self._update_hand(t)
         if slow:
+            self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
             if self._running is not None:
                 self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
                 self.world.follow_hand(state.ee_position)
                 if self._running is not None:
                     self._check_completion(t, state)
-            self._log_pushes()
         if record:
             self._record(t, state, desired, confidence, (g_trans, g_rot), wrench[:3])
 
