@@ -181,6 +181,14 @@ def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
 
 
 # -- the page, in a real browser ----------------------------------------------------------------------------------------
+def release_mouse(driver) -> None:
+    from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+    release = ActionBuilder(driver, duration=0)
+    release.pointer_action.pointer_up()
+    release.perform()
+
+
 def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5) -> None:
     """Press on the moving end-effector handle and pull it to ``goal`` (screen px) over ~0.8 s, mouse kept down.
 
@@ -205,14 +213,11 @@ def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5)
         actions.perform()
         if runner.drag.target() is not None:
             return
-        release = ActionBuilder(driver, duration=0)
-        release.pointer_action.pointer_up()
-        release.perform()
+        release_mouse(driver)
     pytest.fail(f"the page took no drag in {attempts} presses on the handle\n{event_log(runner)}")
 
 
 def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
-    from selenium.webdriver.common.actions.action_builder import ActionBuilder
     from selenium.webdriver.common.by import By
 
     runner, server = idle_viewer
@@ -236,9 +241,7 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         wait_for(lambda: sim_time() - held_from >= 0.3, what="0.3 s of sim time with the hand held")
         driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
         wait_for(lambda: sim_time() - held_from >= 0.6, what="0.6 s of sim time with the hand held")
-        release = ActionBuilder(driver, duration=0)
-        release.pointer_action.pointer_up()
-        release.perform()
+        release_mouse(driver)
 
         detected = wait_for(
             lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),

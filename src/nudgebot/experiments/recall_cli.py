@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from nudgebot.errors import NudgebotError
+from nudgebot.experiments.ranking_flags import add_ranking_flags, ranking_options
 from nudgebot.experiments.recall import RecallConfig, RecallResult, run_recall_modes
 from nudgebot.planner.backends import BACKEND_NAMES, create
-from nudgebot.experiments.ranking_flags import add_ranking_flags, ranking_options
 from nudgebot.planner.planner import MEMORY_MODES
 
 
