@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from nudgebot.belief_math import NORMAL_LEVELS, discrete_normal, normal_quantile_table, twist_log_likelihood
+from nudgebot.belief_math import NOISE_BANK_MIN_DRAWS, noise_bank, noise_window, twist_log_likelihood
+from nudgebot.errors import NudgebotError
 from nudgebot.geometry import pose_error, quat_multiply, rotvec_to_quat
 
 
@@ -78,33 +79,43 @@ def test_closed_form_likelihood_is_finite_at_extreme_observations():
     np.testing.assert_allclose(got, want, rtol=1e-9)
 
 
-def test_normal_table_is_a_symmetric_unit_variance_quantile_grid():
-    table = normal_quantile_table()
-    assert table.shape == (NORMAL_LEVELS,)
-    assert np.all(np.diff(table) > 0)
-    np.testing.assert_array_equal(table, -table[::-1])
-    assert np.mean(table) == 0.0
-    assert np.mean(table**2) == pytest.approx(1.0, abs=1e-12)
-    assert 4.2 < table[-1] < 4.4  # tails truncated at ≈ 4.3σ
+def test_noise_bank_is_standard_normal_and_read_only():
+    bank = noise_bank(np.random.default_rng(4), 1000)
+    assert bank.shape == (NOISE_BANK_MIN_DRAWS,) and bank.dtype == np.float64
+    assert noise_bank(np.random.default_rng(4), 10**5).shape == (8 * 10**5,)  # at least 8 windows
+    se = 1.0 / np.sqrt(bank.size)
+    assert abs(bank.mean()) < 5 * se
+    assert abs(bank.var() - 1.0) < 5 * np.sqrt(2.0) * se
+    assert abs(np.mean(bank**4) - 3.0) < 5 * np.sqrt(96.0) * se  # Gaussian kurtosis
+    assert abs(np.mean(np.abs(bank) < 1.0) - 0.6827) < 0.005
+    assert abs(np.corrcoef(bank[:-1], bank[1:])[0, 1]) < 5 * se
+    with pytest.raises(ValueError):
+        bank[0] = 0.0
 
 
-def test_discrete_normal_moments_within_sampling_tolerance():
-    rng = np.random.default_rng(4)
-    n = 400_000
-    draws = discrete_normal(rng, n)
-    assert draws.shape == (n,) and draws.dtype == np.float64
-    se = 1.0 / np.sqrt(n)
-    assert abs(draws.mean()) < 5 * se
-    assert abs(draws.var() - 1.0) < 5 * np.sqrt(2.0) * se
-    assert abs(np.mean(draws**4) - 3.0) < 5 * np.sqrt(96.0) * se  # Gaussian kurtosis
-    assert abs(np.mean(np.abs(draws) < 1.0) - 0.6827) < 0.005
-    # consecutive draws are uncorrelated (the four indices of one raw word, too)
-    assert abs(np.corrcoef(draws[:-1], draws[1:])[0, 1]) < 5 * se
+def test_noise_windows_of_successive_updates_are_uncorrelated_normals():
+    rng = np.random.default_rng(5)
+    size = 9 * 1000
+    bank = noise_bank(rng, size)
+    assert np.shares_memory(noise_window(bank, 0.5, size), bank)  # reading, not copying, is the point
+    windows = np.array([noise_window(bank, rng.random(), size) for _ in range(400)])  # (T, size)
+    # the same slot (a particle's row) across successive updates: independent draws
+    same_slot = [np.corrcoef(windows[:-1, j], windows[1:, j])[0, 1] for j in range(0, size, 450)]
+    assert np.max(np.abs(same_slot)) < 5 / np.sqrt(len(windows))
+    # a slot's walk over the updates has the variance of a Gaussian walk
+    walk_var = windows.sum(axis=0).var() / len(windows)
+    assert walk_var == pytest.approx(1.0, rel=0.05)
 
 
-def test_discrete_normal_is_reproducible_and_any_size():
-    for size in (1, 2, 3, 5, 9 * 7):
-        a = discrete_normal(np.random.default_rng(5), size)
-        b = discrete_normal(np.random.default_rng(5), size)
-        assert a.shape == (size,)
-        np.testing.assert_array_equal(a, b)
+def test_noise_window_bounds_and_reproducibility():
+    bank = noise_bank(np.random.default_rng(6), 10)
+    first = noise_window(bank, 0.0, 10)
+    last = noise_window(bank, np.nextafter(1.0, 0.0), 10)
+    np.testing.assert_array_equal(first, bank[:10])
+    np.testing.assert_array_equal(last, bank[-10:])
+    np.testing.assert_array_equal(bank, noise_bank(np.random.default_rng(6), 10))
+    for fraction, size in ((1.0, 10), (-0.1, 10), (0.5, 0), (0.5, bank.size + 1)):
+        with pytest.raises(NudgebotError, match="noise_window: expected"):
+            noise_window(bank, fraction, size)
+    with pytest.raises(NudgebotError, match="noise_bank: expected"):
+        noise_bank(np.random.default_rng(6), 0)

@@ -4,8 +4,8 @@ Each particle is a DS action ``(p*, q*, A_p, A_o)``. One update, given the
 current end-effector pose, the measured twist and the confidence ``c``:
 
 1. predict: zero dynamics plus Gaussian noise whose scale moves from the
-   table's low value (c = 1) to its high value (c = 0) — drawn from a
-   65,536-level discretised normal (``belief_math.discrete_normal``);
+   table's low value (c = 1) to its high value (c = 0) — read as one window of
+   a bank of normals drawn at construction (``belief_math.noise_window``);
 2. weigh: ``log wᵢ = −‖v − vᵢ‖²/σ_v² − ‖ω − ωᵢ‖²/σ_ω²`` with ``ẋᵢ = Aᵢ d(x, x*ᵢ)``,
    normalised in log space (no underflow, no NaN);
 3. estimate: weighted mean (Markley's quaternion average), posterior mass per
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot.actions import DSActionSet
-from nudgebot.belief_math import A_O, A_P, POS, QUAT, discrete_normal, twist_log_likelihood
+from nudgebot.belief_math import A_O, A_P, POS, QUAT, noise_bank, noise_window, twist_log_likelihood
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import average_quat_columns, normalize_quat
@@ -107,8 +107,9 @@ _ONES4 = np.ones(4)
 class BeliefFilter:
     """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world.
 
-    ``state`` is the last N columns of a (9, K + N) pool whose first K columns are the
-    candidates, so resampling and replenishment are one gather from the pool.
+    ``state`` is C-contiguous: numpy runs about three times slower on a strided view
+    of the same shape. Resampling and replenishment are one gather from the
+    candidates (9, K) followed by the particles.
     """
 
     def __init__(self, config: BeliefConfig, rng: np.random.Generator) -> None:
@@ -117,14 +118,13 @@ class BeliefFilter:
         self.config = config
         self.rng = rng
         n = config.particles
-        self._pool = np.zeros((9, n))      # (9, K + N): candidates, then particles
-        self.state = self._pool[:, :]
+        self.state = np.zeros((9, n))
+        self._candidate_columns = np.zeros((9, 0))  # (9, K) the candidates as particle columns
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
-        self._ancestors = np.arange(n)       # (N,) pool columns of the particles, for np.repeat
-        self._gather = np.arange(n)          # (K + N,) pool columns of the next pool; head = candidates
+        self._ancestors = np.arange(n)       # (N,) gather columns of the particles, for np.repeat
         self._slot_base = np.arange(n, dtype=float)  # (N,) 0, 1, … for the replenishment slots
         self._running = np.zeros(n + 1)      # (N + 1,) 0, then the resampling's running sum
         self.candidates: DSActionSet | None = None
@@ -138,6 +138,8 @@ class BeliefFilter:
             pairs = pairs[[0, 1, 2, A_P]]
         self._noise_low = pairs[:, :1].copy()                 # (9, 1), or (4, 1) position-only
         self._noise_span = pairs[:, 1:] - pairs[:, :1]        # (9, 1), or (4, 1)
+        self._noise = np.empty((pairs.shape[0], n))           # (9, N), or (4, N): one update's noise
+        self._noise_bank = noise_bank(rng, self._noise.size)  # (L,) standard normals
         self._gain_low = np.array([[config.a_pos_range[0]], [config.a_rot_range[0]]])   # (2, 1)
         self._gain_high = np.array([[config.a_pos_range[1]], [config.a_rot_range[1]]])  # (2, 1)
 
@@ -170,11 +172,8 @@ class BeliefFilter:
         columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
-        n = self.config.particles
-        self._pool = np.concatenate((columns, self.state), axis=1)
-        self.state = self._pool[:, k:]
-        self._ancestors = np.arange(k, k + n)
-        self._gather = np.arange(k + n)  # the candidate head maps onto itself
+        self._candidate_columns = columns
+        self._ancestors = np.arange(k, k + self.config.particles)
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
@@ -256,8 +255,9 @@ class BeliefFilter:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
         state = self.state
         scales = self._noise_low + (1.0 - c) * self._noise_span  # (9, 1), or (4, 1) position-only
-        noise = discrete_normal(self.rng, scales.shape[0] * state.shape[1]).reshape(scales.shape[0], -1)
-        noise *= scales
+        noise = self._noise
+        window = noise_window(self._noise_bank, self.rng.random(), noise.size)
+        np.multiply(window.reshape(noise.shape), scales, out=noise)
         if self.config.observe_rotation:
             state += noise
             quat = state[QUAT]
@@ -296,11 +296,11 @@ class BeliefFilter:
         pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form.
         Replenishment: draws uniform over the candidates, into slots that are a
         systematic sample of the ancestor-sorted set, so every ancestor loses
-        particles in proportion to its count. Both are one gather from the pool.
-        Returns the number of particles replaced.
+        particles in proportion to its count. Both are one gather from
+        [candidates, particles] (9, K + N). Returns the number of particles replaced.
         """
         n = self.config.particles
-        k = self._pool.shape[1] - n
+        k = self._candidate_columns.shape[1]
         count = int(round(rate * n))
         u = self.rng.random(count + 2)  # resampling offset, slot offset, one per draw
         # pointers at or below each Cᵢ: floor(N Cᵢ + 1 − u) >= 1, at most N (Cᵢ <= 1 up to rounding);
@@ -313,15 +313,13 @@ class BeliefFilter:
         np.minimum(reached, n, out=reached)
         reached[-1] = n
         counts = reached[1:] - reached[:-1]  # (N,) pointers per particle
-        gather = self._gather
-        gather[k:] = self._ancestors.repeat(counts)  # ancestor-sorted
+        gather = self._ancestors.repeat(counts)  # (N,) ancestor-sorted
         if count:
             step = n / count
             slots = self._slot_base[:count] * step
-            slots += u[1] * step + k
+            slots += u[1] * step
             gather[slots.astype(np.intp)] = (u[2:] * k).astype(np.intp)
-        self._pool = self._pool.take(gather, axis=1)
-        self.state = self._pool[:, k:]
+        self.state = np.concatenate((self._candidate_columns, self.state), axis=1).take(gather, axis=1)
         return count
 
     # -- read-outs -----------------------------------------------------------------------------------

@@ -3,8 +3,8 @@
 Two pieces, each written for few numpy calls, because at the filter's particle
 counts numpy's per-call overhead, not arithmetic, sets the update rate:
 
-* :func:`discrete_normal` — process noise by inverse-CDF table lookup from raw
-  generator bits;
+* :func:`noise_bank` / :func:`noise_window` — process noise read as one contiguous
+  window, at a random offset, of a bank of standard normals drawn once;
 * :func:`twist_log_likelihood` — the Gaussian twist likelihood in closed form
   from a few linear functionals of each particle.
 
@@ -14,45 +14,48 @@ attractor quaternion q* (4) wxyz, A_p, A_o (1/s); world frame.
 
 from __future__ import annotations
 
-import functools
-import math
-from statistics import NormalDist
-
 import numpy as np
 
+from nudgebot.errors import NudgebotError
+
 POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
-NORMAL_LEVELS = 65536  # one uint16 of generator bits per draw
+NOISE_BANK_MIN_DRAWS = 1 << 18  # 2 MiB of float64: stays in a core's L2 cache
+NOISE_BANK_WINDOWS = 8  # the bank holds at least this many windows
 # (2, 6) sums of three rows: squared (6, N) rows -> (2, N) norms², cheaper than einsum here
 _SUM_THREES = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
 
 
-@functools.cache
-def normal_quantile_table() -> np.ndarray:
-    """(65536,) float64: Φ⁻¹((k + ½)/65536), rescaled to exactly unit variance.
+def noise_bank(rng: np.random.Generator, window: int) -> np.ndarray:
+    """(L,) float64 standard normals, read-only, for windows of ``window`` draws.
 
-    A uniform index into it samples a discretised standard normal: 65,536 equiprobable
-    levels, symmetric (mean exactly 0), tails truncated at ≈ 4.3σ (probability 1.5e-5
-    beyond). For a particle filter's process noise — a jitter that keeps the cloud
-    diverse, whose scale is itself a tuning value — neither the steps (≈ 4e-5σ near 0)
-    nor the missing far tails matter, and summed over updates the walk is Gaussian.
+    L = max(2¹⁸, 8·window). The filter reads each update's process noise as one
+    contiguous window of the bank (:func:`noise_window`): sequential reads from
+    cache instead of generating 9·N normals per update, the cost that dominated
+    the update. Within a window the draws are independent normals. Windows of
+    successive updates start at independent uniform offsets, so a particle meets
+    a value it has met before only when two offsets coincide to within its
+    index drift (probability ~1e-5 per update); summed over updates the walk is
+    Gaussian, which is all process noise has to be — a jitter that keeps the
+    cloud diverse, whose scale is itself a tuning value.
     """
-    inv_cdf = NormalDist().inv_cdf
-    upper = np.array([inv_cdf((k + 0.5) / NORMAL_LEVELS) for k in range(NORMAL_LEVELS // 2, NORMAL_LEVELS)])
-    table = np.concatenate((-upper[::-1], upper))  # exact antisymmetry: the mean is 0
-    table /= math.sqrt(float(np.mean(table * table)))
-    table.setflags(write=False)
-    return table
+    if not isinstance(window, int) or window < 1:
+        raise NudgebotError(f"noise_bank: expected a window of at least 1 draw, got {window!r}")
+    bank = rng.standard_normal(max(NOISE_BANK_MIN_DRAWS, NOISE_BANK_WINDOWS * window))
+    bank.setflags(write=False)
+    return bank
 
 
-def discrete_normal(rng: np.random.Generator, size: int) -> np.ndarray:
-    """(size,) float64 draws of :func:`normal_quantile_table`'s discretised standard normal.
+def noise_window(bank: np.ndarray, fraction: float, size: int) -> np.ndarray:
+    """(size,) contiguous read-only view of ``bank`` (L,) from offset ⌊fraction·(L − size + 1)⌋.
 
-    One raw 64-bit draw of the generator gives four table indices: about three times
-    cheaper on the filter's hot path than the Generator's own normals.
+    ``fraction`` is a uniform draw in [0, 1) (the caller's generator), so every
+    offset with a full window is equally likely.
     """
-    raw = rng.bit_generator.random_raw((size + 3) // 4)  # (⌈size/4⌉,) uint64
-    index = raw.view(np.uint16)[:size].astype(np.intp)  # take() is fastest on intp
-    return normal_quantile_table().take(index, mode="clip")
+    if not 0.0 <= fraction < 1.0 or not 1 <= size <= bank.shape[0]:
+        raise NudgebotError(f"noise_window: expected fraction in [0, 1) and 1 <= size <= {bank.shape[0]}, "
+                            f"got {fraction!r}, {size!r}")
+    start = int(fraction * (bank.shape[0] - size + 1))
+    return bank[start:start + size]
 
 
 def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: np.ndarray | None,
