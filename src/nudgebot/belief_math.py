@@ -21,8 +21,10 @@ from nudgebot.errors import NudgebotError
 POS, QUAT, A_P, A_O = slice(0, 3), slice(3, 7), 7, 8
 NOISE_BANK_MIN_DRAWS = 1 << 18  # 2 MiB of float64: stays in a core's L2 cache
 NOISE_BANK_WINDOWS = 8  # the bank holds at least this many windows
-# (2, 6) sums of three rows: squared (6, N) rows -> (2, N) norms², cheaper than einsum here
-_SUM_THREES = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]])
+# sums of rows, cheaper than einsum here: (2, 7) [p*², u², −2 p·p*] -> [‖p*‖² − 2 p·p*, |u|²],
+# (1, 4) [p*², −2 p·p*] -> ‖p*‖² − 2 p·p*
+_SUM_THREES = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0]])
+_SUM_FOUR = np.ones((1, 4))
 
 
 def noise_bank(rng: np.random.Generator, window: int) -> np.ndarray:
@@ -66,11 +68,13 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
     particles' predicted twists at the pose ``position`` (3,) m, ``orientation`` (4,) unit
     wxyz (None: position only, ``twist`` (3,) and no rotation term), scaled by ``scale`` s.
 
-    Closed form, without forming the predicted twists: with e = p − p* and
-    rel = q ⊗ q*⁻¹ = (w, u) — linear in q*, so one (6, 9) @ (9, N) product gives u, w,
-    v·p* and ω·u — ``‖v − g e‖² = ‖v‖² − 2g v·e + g²‖e‖²`` and, rotvec being
-    u·θ/|u|·sign(w) with θ = 2 atan2(|u|, |w|), ``‖ω − h rotvec‖² = ‖ω‖² − 2h θ/|u| sign(w) ω·u
-    + h²θ²``. |u| comes from u itself, not from 1 − w² (small-angle precision, float64);
+    Closed form, without forming the predicted twists: rel = q ⊗ q*⁻¹ = (w, u) is linear
+    in q*, so one (K, 9) @ (9, N) product gives p*, u, w, the gains g = s A/σ and the
+    linear terms v·p*, p·p*, ω·u. Then ``‖v − g e‖²/σ² = ‖v‖²/σ² + g (g‖e‖² − 2 v·e/σ)``
+    with ‖e‖² = ‖p‖² − 2 p·p* + ‖p*‖² (float64: the cancellation costs < 1e-12 in log w
+    at table gains), and, rotvec being u·θ/|u|·sign(w) with θ = 2 atan2(|u|, |w|),
+    ``‖ω − h rotvec‖²/σ_ω² = ‖ω‖²/σ_ω² + h' (h' (θ/2)² − 2 (θ/2)/|u| sign(w) ω·u/σ_ω)``,
+    h' = 2h/σ_ω. |u| comes from u itself, not from 1 − w² (small-angle precision);
     θ/|u| → 2/|w| as |u| → 0, and |u| = 0 gives a zero rotation vector exactly.
     """
     n = state.shape[1]
@@ -79,42 +83,56 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
     const = (vx * vx + vy * vy + vz * vz) / sigma_v**2
     c = 2.0 / sigma_v
     offset = -c * (vx * px + vy * py + vz * pz)  # −2 v·e/σ_v = offset + 2 v·p*/σ_v
+    position_sq = px * px + py * py + pz * pz
+    g = scale / sigma_v
     if orientation is None:
-        work = np.empty((4, n))  # rows: e (3), then −2 v·e/σ_v
-        np.subtract(position[:, None], state[POS], out=work[:3])
-        np.matmul(np.array([[c * vx, c * vy, c * vz]]), state[POS], out=work[3:])
-        squares = np.einsum("ij,ij->j", work[:3], work[:3])[None]  # (1, N) ‖e‖²
-        linear = work[3:]
-        gain = state[A_P:A_P + 1] * (scale / sigma_v)  # (1, N)
+        product = np.array([  # (6, 9): rows p* (3), −2 p·p*, g_p, 2 v·p*/σ_v
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [-2.0 * px, -2.0 * py, -2.0 * pz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, g, 0.0],
+            [c * vx, c * vy, c * vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ])
+        work = product @ state
+        np.square(work[:3], out=work[:3])
+        squares = _SUM_FOUR @ work[:4]  # (1, N) ‖p*‖² − 2 p·p*
+        gain, linear = work[4:5], work[5:6]
     else:
         qw, qx, qy, qz = orientation.tolist()
         ox, oy, oz = omega
         const += (ox * ox + oy * oy + oz * oz) / sigma_w**2
         d = -2.0 / sigma_w
-        product = np.array([  # (6, 9) on [p*, q* = (w*, x*, y*, z*), A_p, A_o]
+        h = 2.0 * scale / sigma_w
+        product = np.array([  # (12, 9) on [p*, q* = (w*, x*, y*, z*), A_p, A_o]
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # p*
+            [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             [0.0, 0.0, 0.0, qx, -qw, qz, -qy, 0.0, 0.0],  # u = vector part of q ⊗ q*⁻¹
             [0.0, 0.0, 0.0, qy, -qz, -qw, qx, 0.0, 0.0],
             [0.0, 0.0, 0.0, qz, qy, -qx, -qw, 0.0, 0.0],
+            [-2.0 * px, -2.0 * py, -2.0 * pz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # −2 p·p*
             [0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0],  # w
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, g, 0.0],  # g_p
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h],  # h'
             [c * vx, c * vy, c * vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # 2 v·p*/σ_v
             [0.0, 0.0, 0.0, d * (ox * qx + oy * qy + oz * qz), d * (oz * qy - ox * qw - oy * qz),  # −2 ω·u/σ_ω
              d * (ox * qz - oy * qw - oz * qx), d * (oy * qx - ox * qy - oz * qw), 0.0, 0.0],
         ])
-        work = np.empty((9, n))  # rows: e (3), u (3), w, then the two linear terms
-        np.subtract(position[:, None], state[POS], out=work[:3])
-        np.matmul(product, state, out=work[3:])
-        squares = np.matmul(_SUM_THREES, np.square(work[:6], out=work[:6]))  # (2, N) ‖e‖², |u|²
+        work = product @ state
+        np.square(work[:6], out=work[:6])
+        squares = _SUM_THREES @ work[:7]  # (2, N) ‖p*‖² − 2 p·p*, |u|²
         norm = np.sqrt(squares[1])
-        w = work[6]
+        w = work[7]
         half = np.arctan2(norm, np.abs(w))  # θ/2 in [0, π/2]
         np.square(half, out=squares[1])
         np.maximum(norm, 1e-300, out=norm)
         ratio = np.divide(half, norm, out=norm)
         np.copysign(ratio, w, out=ratio)  # (θ/2)/|u| · sign(w)
-        linear = work[7:9]  # rows: −2 v·e/σ_v − offset, −2 (θ/2)/|u| sign(w) ω·u/σ_ω
-        np.multiply(ratio, work[8], out=linear[1])
-        gain = state[A_P:] * np.array([[scale / sigma_v], [2.0 * scale / sigma_w]])  # (2, N)
-    linear[0] += offset
+        gain, linear = work[8:10], work[10:12]  # (2, N) each
+        np.multiply(ratio, linear[1], out=linear[1])
+    squares[0] += position_sq  # ‖e‖²
+    linear[0] += offset  # −2 v·e/σ_v
     # per row: g (g·square + linear), g = s A/σ — the quadratic and cross terms of ‖·‖²/σ²
     np.multiply(gain, squares, out=squares)
     squares += linear
