@@ -25,6 +25,14 @@ NOISE_BANK_WINDOWS = 8  # the bank holds at least this many windows
 # (1, 4) [p*², −2 p·p*] -> ‖p*‖² − 2 p·p*
 _SUM_THREES = np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0]])
 _SUM_FOUR = np.ones((1, 4))
+# the likelihood's (12, 9) product (see twist_log_likelihood): constant p* rows, and the flat
+# slots the pose and twist fill, in the order they are listed there
+_PRODUCT = np.zeros((12, 9))
+_PRODUCT[[0, 1, 2], [0, 1, 2]] = 1.0
+_PRODUCT_SLOTS = np.ravel_multi_index(np.array(
+    [(row, col) for row in (3, 4, 5) for col in (3, 4, 5, 6)] + [(6, col) for col in (0, 1, 2)]
+    + [(7, col) for col in (3, 4, 5, 6)] + [(8, 7), (9, 8)] + [(10, col) for col in (0, 1, 2)]
+    + [(11, col) for col in (3, 4, 5, 6)]).T, (12, 9))
 
 
 def noise_bank(rng: np.random.Generator, window: int) -> np.ndarray:
@@ -104,21 +112,15 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
         const += (ox * ox + oy * oy + oz * oz) / sigma_w**2
         d = -2.0 / sigma_w
         h = 2.0 * scale / sigma_w
-        product = np.array([  # (12, 9) on [p*, q* = (w*, x*, y*, z*), A_p, A_o]
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # p*
-            [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, qx, -qw, qz, -qy, 0.0, 0.0],  # u = vector part of q ⊗ q*⁻¹
-            [0.0, 0.0, 0.0, qy, -qz, -qw, qx, 0.0, 0.0],
-            [0.0, 0.0, 0.0, qz, qy, -qx, -qw, 0.0, 0.0],
-            [-2.0 * px, -2.0 * py, -2.0 * pz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # −2 p·p*
-            [0.0, 0.0, 0.0, qw, qx, qy, qz, 0.0, 0.0],  # w
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, g, 0.0],  # g_p
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h],  # h'
-            [c * vx, c * vy, c * vz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # 2 v·p*/σ_v
-            [0.0, 0.0, 0.0, d * (ox * qx + oy * qy + oz * qz), d * (oz * qy - ox * qw - oy * qz),  # −2 ω·u/σ_ω
-             d * (ox * qz - oy * qw - oz * qx), d * (oy * qx - ox * qy - oz * qw), 0.0, 0.0],
-        ])
+        product = _PRODUCT.copy()  # (12, 9) on [p*, q* = (w*, x*, y*, z*), A_p, A_o]; p* rows set
+        product.flat[_PRODUCT_SLOTS] = [  # one conversion from a flat list: nested lists cost 4x more
+            qx, -qw, qz, -qy, qy, -qz, -qw, qx, qz, qy, -qx, -qw,  # u = vector part of q ⊗ q*⁻¹
+            -2.0 * px, -2.0 * py, -2.0 * pz,  # −2 p·p*
+            qw, qx, qy, qz,  # w
+            g, h,  # g_p, h'
+            c * vx, c * vy, c * vz,  # 2 v·p*/σ_v
+            d * (ox * qx + oy * qy + oz * qz), d * (oz * qy - ox * qw - oy * qz),  # −2 ω·u/σ_ω
+            d * (ox * qz - oy * qw - oz * qx), d * (oy * qx - ox * qy - oz * qw)]
         work = product @ state
         np.square(work[:6], out=work[:6])
         squares = _SUM_THREES @ work[:7]  # (2, N) ‖p*‖² − 2 p·p*, |u|²
