@@ -27,9 +27,12 @@ def test_a_hand_reaching_for_an_object_is_approaching_it_and_stays_there_when_st
     position, seen, changes = reach(intent, start, OBJECTS["lettuce"] + [0.0, 0.0, 0.12], 3.0)
     assert seen[-1] == "lettuce" and changes == 1  # decided once, never flipping to another object
     assert set(seen) <= {None, "lettuce"}
-    # arrived and still: it stays at the object it reached
+    # arrived and still: it stays at the object it reached, and the filter (whose answer is not
+    # needed then) does not run
+    particles = intent.filter.state.copy()
     _, still, changes = reach(intent, position, position, 1.0)
     assert still == ["lettuce"] * len(still) and changes == 0
+    np.testing.assert_array_equal(intent.filter.state, particles)
 
 
 def test_the_hand_turning_to_another_object_changes_the_intent():

@@ -1,10 +1,15 @@
 """Headless scenario runs with short simulated times: the loop's behaviour end to end."""
 
 import numpy as np
+import pytest
 
 from nudgebot.events import EventLog
 from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session_build import build_session
+from nudgebot.session_config import SessionConfig
+
+# the belief filter in a worker process (the default) and inside the control loop
+BELIEF_PLACES = pytest.mark.parametrize("belief_worker", [True, False], ids=["worker", "in-loop"])
 
 
 def run(mapping, seconds, **kwargs):
@@ -18,9 +23,10 @@ def types(session):
     return [e["type"] for e in session.events.events]
 
 
-def test_no_push_no_correction_and_planned_actions_complete():
+@BELIEF_PLACES
+def test_no_push_no_correction_and_planned_actions_complete(belief_worker):
     session = run({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}},
-                  40.0)
+                  40.0, config=SessionConfig(belief_worker=belief_worker))
     assert session.corrections == []
     assert [a["action"] for a in session.actions] == ["pick 'cooking pot'", "place 'on the stove'"]
     assert all(a["outcome"] == "succeeded" for a in session.actions)
@@ -30,11 +36,12 @@ def test_no_push_no_correction_and_planned_actions_complete():
     assert "object_attached" in types(session) and "object_released" in types(session)
 
 
-def test_push_corrects_to_the_intended_object():
+@BELIEF_PLACES
+def test_push_corrects_to_the_intended_object(belief_worker):
     session = run({"robot": {"holding": "cooking pot"},
                    "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
-                                       "after_s": 0.5}]}}, 20.0)
+                                       "after_s": 0.5}]}}, 20.0, config=SessionConfig(belief_worker=belief_worker))
     assert len(session.corrections) == 1
     correction = session.corrections[0]
     assert (correction["from"], correction["to"]) == ("place 'on the counter'", "place 'on the stove'")
@@ -50,11 +57,13 @@ def test_push_corrects_to_the_intended_object():
     assert stove_mass[(t > push) & (t < push + 1.0)].max() > 0.5
 
 
-def test_bump_gives_no_correction_and_the_action_completes():
+@BELIEF_PLACES
+def test_bump_gives_no_correction_and_the_action_completes(belief_worker):
     session = run({"robot": {"holding": "cooking pot"},
                    "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
-                                       "after_s": 1.001, "duration_s": 0.15}]}}, 25.0)  # off the 100 Hz grid
+                                       "after_s": 1.001, "duration_s": 0.15}]}},  # off the 100 Hz grid
+                  25.0, config=SessionConfig(belief_worker=belief_worker))
     assert session.human.records and session.human.records[0].bump
     assert session.corrections == []
     # the log reads in time order: the push, then the watch noticing it, then its dismissal

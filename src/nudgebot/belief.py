@@ -88,6 +88,15 @@ class BeliefEstimate:
         self._mass: np.ndarray | None = None
         self._filter = belief
 
+    @classmethod
+    def computed(cls, action: DSAction, ess: float, resample_rate: float, replenished: int,
+                 mass: np.ndarray) -> "BeliefEstimate":
+        """An estimate whose mass (K,) is already known (one made in another process)."""
+        estimate = cls.__new__(cls)
+        estimate.action, estimate.ess, estimate.resample_rate = action, ess, resample_rate
+        estimate.replenished, estimate._weighed, estimate._mass, estimate._filter = replenished, None, mass, None
+        return estimate
+
     @property
     def mass(self) -> np.ndarray:
         """(K,) posterior mass per candidate (dictionary) action, sums to 1 (paper Fig. 3 g)."""
@@ -102,6 +111,37 @@ class BeliefEstimate:
 MAX_ABS_POSITION_M = 1e3
 MAX_ABS_VELOCITY = 1e3
 _ONES4 = np.ones(4)
+
+
+def validate_observation(config: BeliefConfig, position, orientation, twist, confidence, velocity_scale):
+    """The checked, float64 form of one observation for a filter with ``config`` (see
+    :meth:`BeliefFilter.update`): (position (3,), unit orientation (4,) or None, twist, c, scale).
+
+    Finite and physically plausible: larger values are sensor faults, and would overflow.
+    Plain-Python checks: on (3,)-sized inputs they cost less than numpy reductions.
+    """
+    position = np.asarray(position, dtype=float)
+    twist = np.asarray(twist, dtype=float)
+    twist_size = 6 if config.observe_rotation else 3
+    if position.shape != (3,) or not max(map(abs, position.tolist())) <= MAX_ABS_POSITION_M:
+        raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
+                            f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
+    if twist.shape != (twist_size,) or not max(map(abs, twist.tolist())) <= MAX_ABS_VELOCITY:
+        raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
+                            f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
+    if config.observe_rotation:
+        orientation = np.asarray(orientation, dtype=float)
+        norm = math.hypot(*orientation.tolist()) if orientation.shape == (4,) else 0.0  # NaN or inf if not finite
+        if not abs(norm - 1.0) <= 1e-3:  # not a finite unit quaternion: normalize_quat raises, naming why
+            normalize_quat(orientation, "BeliefFilter.update orientation")
+        orientation = orientation / norm
+    else:
+        orientation = None
+    if not (isinstance(confidence, (int, float, np.floating)) and 0.0 <= confidence <= 1.0):
+        raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
+    if not (isinstance(velocity_scale, (int, float, np.floating)) and 0.0 <= velocity_scale <= 1.0):
+        raise NudgebotError(f"BeliefFilter.update: expected velocity_scale in [0, 1], got {velocity_scale!r}")
+    return position, orientation, twist, float(confidence), float(velocity_scale)
 
 
 class BeliefFilter:
@@ -196,14 +236,13 @@ class BeliefFilter:
         controller's soft-start factor on ẋ_d, so the observation model predicts what the
         robot is actually asked to do. Invalid input raises before any state changes.
         """
-        position, orientation, twist, c = self._validated(position, orientation, twist, confidence)
+        position, orientation, twist, c, velocity_scale = validate_observation(
+            self.config, position, orientation, twist, confidence, velocity_scale)
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
-        if not 0.0 <= velocity_scale <= 1.0:
-            raise NudgebotError(f"BeliefFilter.update: expected velocity_scale in [0, 1], got {velocity_scale!r}")
         cfg = self.config
         self._predict(c)
-        log_w = twist_log_likelihood(self.state, position, orientation, twist, float(velocity_scale),
+        log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
                                      cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
         top = float(log_w.max())
         if math.isfinite(top):
@@ -226,30 +265,11 @@ class BeliefFilter:
         """The estimate of the last update (None right after a reset)."""
         return self._last
 
-    def _validated(self, position, orientation, twist, confidence):
-        # finite and physically plausible: larger values are sensor faults, and would overflow.
-        # Plain-Python checks: on (3,)-sized inputs they cost less than numpy reductions.
-        position = np.asarray(position, dtype=float)
-        twist = np.asarray(twist, dtype=float)
-        twist_size = 6 if self.config.observe_rotation else 3
-        if position.shape != (3,) or not max(map(abs, position.tolist())) <= MAX_ABS_POSITION_M:
-            raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
-                                f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
-        if twist.shape != (twist_size,) or not max(map(abs, twist.tolist())) <= MAX_ABS_VELOCITY:
-            raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
-                                f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
-        if self.config.observe_rotation:
-            orientation = np.asarray(orientation, dtype=float)
-            values = orientation.tolist() if orientation.shape == (4,) else None
-            norm = math.sqrt(sum(v * v for v in values)) if values and all(map(math.isfinite, values)) else 0.0
-            if abs(norm - 1.0) > 1e-3:  # not a unit quaternion: normalize_quat raises, naming why
-                normalize_quat(orientation, "BeliefFilter.update orientation")
-            orientation = orientation / norm
-        else:
-            orientation = None
-        if not (isinstance(confidence, (int, float, np.floating)) and 0.0 <= confidence <= 1.0):
-            raise NudgebotError(f"BeliefFilter.update: expected confidence in [0, 1], got {confidence!r}")
-        return position, orientation, twist, float(confidence)
+    def particle_sample(self, max_particles: int) -> np.ndarray:
+        """(M, 3) m world positions of every k-th particle, M ≤ ``max_particles`` (for viewers)."""
+        step = max(1, -(-self.config.particles // max(1, max_particles)))
+        return self.state[POS, ::step].T.copy()
+
 
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""

@@ -37,12 +37,14 @@ class HandIntent:
             belief.set_candidates(DSActionSet(points, np.tile(_IDENTITY, (len(names), 1)),
                                               np.full(len(names), -0.5), np.full(len(names), -0.75)))
             belief.reset_to(DSAction(position, _IDENTITY))
+        speed = float(np.linalg.norm(velocity))
+        if speed <= MOVING_M_S:
+            # still: it stays at the object it reached (or at none). The filter's answer would not be
+            # used, so it does not run (a still hand costs the session nothing at 20 Hz).
+            return False
         estimate = belief.update(position, None, velocity, self.confidence)
         best = int(np.argmax(estimate.mass))
-        speed = np.linalg.norm(velocity)
-        approaching = names[best] if estimate.mass[best] > 0.5 and speed > MOVING_M_S else None
-        if approaching is None and self.approaching is not None and speed <= MOVING_M_S:
-            approaching = self.approaching  # still at the object it reached
+        approaching = names[best] if estimate.mass[best] > 0.5 else None
         changed = approaching != self.approaching
         self.approaching = approaching
         return changed

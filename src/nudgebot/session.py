@@ -19,6 +19,7 @@ recorded, executed, and told to the planner.
 
 from __future__ import annotations
 
+import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ import numpy as np
 
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefFilter
+from nudgebot.belief_worker import BeliefWorker
 from nudgebot.control import ConfidenceMonitor, damping_gains, impedance_wrench_scalar
 from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
@@ -76,7 +78,9 @@ class Session:
         self.robot = self.world.robot
         self.dt = self.robot.timestep_s
         self.monitor = ConfidenceMonitor(config.confidence, self.dt)
-        self.belief = BeliefFilter(config.belief, self.rng)
+        # its own stream: in a worker the generator lives in another process
+        belief_rng = self.rng.spawn(1)[0]
+        self.belief = (BeliefWorker if config.belief_worker else BeliefFilter)(config.belief, belief_rng)
         self.human = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, config.human)
         self.trace = Trace(scenario.scene.names)
         self.hand_intent = HandIntent(self.trace.objects, config.hand_particles, config.hand_confidence, self.rng)
@@ -155,7 +159,6 @@ class Session:
         c = self.monitor.confidence
         mass = self._object_mass()
         gains = c.trans * float(damping_gains(c.trans, c.rot, self.config.impedance)[0])  # c·D(c), N·s/m
-        step = max(1, self.belief.config.particles // max_particles)
         return {
             "t": round(self.time_s, 3),
             "ee_position": state.ee_position.round(4).tolist(), "ee_quat": state.ee_quat.round(4).tolist(),
@@ -168,7 +171,7 @@ class Session:
             "correcting": self.watch.interaction is not None,
             "estimate": self._estimate.position.round(4).tolist(),
             "mass": {k: round(v, 3) for k, v in mass.items()},
-            "particles": self.belief.position[::step].round(3).tolist(),
+            "particles": self.belief.particle_sample(max_particles).round(3).tolist(),
             "objects": {name: {"position": pos.round(4).tolist(), "category": self.scenario.scene[name].category}
                         for name, pos in self.world.positions.items()},
             "robot_holding": self.world.robot_holding, "human_holding": self.world.human_holding,
@@ -180,6 +183,8 @@ class Session:
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
         self._executor.shutdown(wait=False, cancel_futures=True)
+        if isinstance(self.belief, BeliefWorker):
+            self.belief.close()
         self.robot.disconnect()
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
@@ -202,8 +207,11 @@ class Session:
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
             c = 1.0 if self.watch.held else self.monitor.confidence.value
-            self._estimate_last = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
-            self._estimate = self._estimate_last.action
+            # a worker answers with the previous update's estimate (None right after a reset)
+            estimate = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
+            if estimate is not None:
+                self._estimate_last = estimate
+                self._estimate = estimate.action
         desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
             desired = tuple(v * ramp for v in desired)
@@ -335,8 +343,8 @@ class Session:
             return
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state)
-        if (self._at_attractor(run.ds.position, run.ds.orientation, state)
-                and np.linalg.norm(state.ee_twist[:3]) < cfg.complete_speed_m_s):
+        if (math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s  # cheapest first: fails in motion
+                and self._at_attractor(run.ds.position, run.ds.orientation, state)):
             self._finish(t, "succeeded", state)
 
     def _finish(self, t: float, outcome: str, state) -> None:
@@ -404,11 +412,10 @@ class Session:
 
     def _record(self, t, state, desired, confidence, gains, force) -> None:
         """desired: 6 floats, world; gains: (g_trans, g_rot) effective damping; force (3,) N world."""
-        error = state.ee_twist - np.array(desired)
-        mass = self._object_mass()
-        self.trace.add((t, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])), confidence.value,
+        twist = state.ee_twist.tolist()
+        self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - confidence.value,
-                        float(np.linalg.norm(force)), *map(float, state.ee_position)), mass)
+                        math.hypot(*force.tolist()), *state.ee_position.tolist()), self._object_mass())
 
     def _object_mass(self) -> dict[str, float]:
         """Posterior mass per object of the last belief update while an action runs, else {}."""

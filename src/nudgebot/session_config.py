@@ -16,6 +16,8 @@ class SessionConfig:
     """Rates (Hz), filter sizes, correction and completion thresholds of one session (SI units)."""
 
     belief_hz: float = 100.0
+    belief_worker: bool = True            # the filter in a child process, one belief period behind
+                                          # (nudgebot.belief_worker); False: inside the control loop
     hand_hz: float = 20.0
     record_hz: float = 50.0
     particles: int = 300

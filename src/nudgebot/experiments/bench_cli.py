@@ -34,8 +34,8 @@ def _sim(args: argparse.Namespace) -> int:
 
     if not args.json:
         print(f"running the closed loop for {args.seconds} s of sim time …", file=sys.stderr)
-    return _print(bench_sim(args.seconds, particles=args.particles, belief_hz=args.belief_hz, seed=args.seed),
-                  args.json)
+    return _print(bench_sim(args.seconds, particles=args.particles, belief_hz=args.belief_hz, seed=args.seed,
+                            belief_worker=not args.in_process), args.json)
 
 
 def register(subparsers) -> None:
@@ -51,6 +51,8 @@ def register(subparsers) -> None:
     sim.add_argument("--seconds", type=float, default=10.0, help="sim time to run (s)")
     sim.add_argument("--particles", type=int, default=300)
     sim.add_argument("--belief-hz", type=float, default=100.0)
+    sim.add_argument("--in-process", action="store_true",
+                     help="run the belief filter inside the control loop instead of in a worker process")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(func=_sim)

@@ -111,7 +111,7 @@ class MujocoRobot(Robot):
         # Near-limit band: ≥ 10 rad/s × the refresh period, so no joint can
         # enter the margin unseen between two checks.
         band = limit_margin_rad + 10.0 * self._ns_period * self._dt
-        self._lo_band, self._hi_band = self._lo + band, self._hi - band
+        self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
 
         d = self._d
         # Views into MjData (stable for the data's lifetime).
@@ -139,7 +139,8 @@ class MujocoRobot(Robot):
         self._aux_due = 0  # step count at which τ_null is refreshed next
         self._steps = 0
         self._minor_cols = np.array([[j for j in range(7) if j != i] for i in range(7)])  # (7, 6)
-        self._minor_sign = np.array([(-1.0) ** i for i in range(7)])  # (7,)
+        self._minor_sign = [(-1.0) ** i for i in range(7)]  # (7,) floats
+        self._home_list = self._home.tolist()
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
@@ -269,11 +270,15 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
-        for _ in range(n):
-            if self._ext_active:
-                self._push_external()
+        if n == 1 and not self._ext_active:  # the control loop's case, without the loop
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
+        else:
+            for _ in range(n):
+                if self._ext_active:
+                    self._push_external()
+                mujoco.mj_step2(m, d)
+                mujoco.mj_step1(m, d)
         self._steps += n
         self._jac_fresh = False
         if abs(d.time - t0 - n * self._dt) > 0.5 * self._dt or (
@@ -326,8 +331,9 @@ class MujocoRobot(Robot):
     def _refresh_aux(self, *, with_null_space: bool) -> None:
         """The 100 Hz part: near-limit check and (optionally) τ_null."""
         self._aux_due = self._steps + self._ns_period
-        q = self._qpos
-        self._near_limit = bool(np.any(q < self._lo_band) or np.any(q > self._hi_band))
+        # plain floats: on 7 joints the comparisons cost less than four numpy calls
+        self._near_limit = not all(lo < q < hi for q, lo, hi in zip(self._qpos.tolist(), self._lo_band_list,
+                                                                    self._hi_band_list))
         if with_null_space:
             self._refresh_null_space()
 
@@ -343,16 +349,18 @@ class MujocoRobot(Robot):
     def _refresh_null_space(self) -> None:
         self._refresh_jacobian()
         # Signed 6×6 minors of J: a null vector of J whose norm is the
-        # manipulability sqrt(det(J Jᵀ)) (Cauchy–Binet).
-        minors = np.linalg.det(self._jac[:, self._minor_cols].transpose(1, 0, 2))  # (7,)
-        nvec = minors * self._minor_sign
-        w = math.sqrt(float(np.dot(nvec, nvec)))
+        # manipulability sqrt(det(J Jᵀ)) (Cauchy–Binet). Plain floats on the 7-vectors after the
+        # one batched determinant: cheaper than ten numpy calls.
+        minors = np.linalg.det(self._jac[:, self._minor_cols].transpose(1, 0, 2)).tolist()  # (7,)
+        nvec = [m * s for m, s in zip(minors, self._minor_sign)]
+        w = math.hypot(*nvec)
         if w < _MIN_MANIPULABILITY:
             self._tau_null[:] = 0.0
             return
-        nvec /= w
-        tau0 = -self._kp * (self._qpos - self._home) - self._kd * self._qvel  # (7,)
-        np.multiply(nvec, float(np.dot(nvec, tau0)), out=self._tau_null)
+        kp, kd = self._kp, self._kd
+        tau0 = [-kp * (q - h) - kd * v for q, h, v in zip(self._qpos.tolist(), self._home_list, self._qvel.tolist())]
+        along = sum(n * t for n, t in zip(nvec, tau0)) / (w * w)  # (n̂·τ0) / |n| with n̂ = n / |n|
+        self._tau_null[:] = [n * along for n in nvec]
 
     def _refresh_jacobian(self) -> None:
         if not self._jac_fresh:
