@@ -223,7 +223,7 @@ class Session:
         if self.user_force is not None:
             wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
         if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
-            self.robot.apply_external_force(wrench[:3], wrench[3:])
+            self.robot.apply_external_wrench_unchecked(wrench)  # the person's, or the viewer's checked drag
             self._force_applied = bool(wrench.any())
         self.robot.send_wrench_unchecked(command)
         self.robot.step()

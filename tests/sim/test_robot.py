@@ -186,8 +186,8 @@ def test_read_returns_copies(robot: MujocoRobot):
 
 
 def test_unchecked_read_and_send_match_the_checked_ones():
-    # two arms from the same random states (one near its limits), one driven through read/send_wrench,
-    # the other through the 1 kHz path: same state, same torques, step after step
+    # two arms from the same random states (one near its limits), one driven through read/send_wrench
+    # and apply_external_force, the other through the 1 kHz path: same state, same torques, step after step
     rng = np.random.default_rng(7)
     checked, fast = MujocoRobot(), MujocoRobot()
     checked.connect()
@@ -202,6 +202,9 @@ def test_unchecked_read_and_send_match_the_checked_ones():
             for name in RobotState._fields:
                 np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
             wrench = -D_HIGH * a.ee_twist + rng.normal(size=6) * (5.0 if step % 7 else 400.0)  # some clip
+            person = rng.normal(size=6) * 5.0 if step % 20 < 10 else np.zeros(6)  # pushes on and off
+            checked.apply_external_force(person[:3], person[3:])
+            fast.apply_external_wrench_unchecked(person)
             applied = checked.send_wrench(wrench)
             fast.send_wrench_unchecked(wrench)
             np.testing.assert_array_equal(fast.data.ctrl, checked.data.ctrl)

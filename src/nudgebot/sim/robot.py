@@ -124,16 +124,21 @@ class MujocoRobot(Robot):
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
         self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
         # Preallocated work arrays.
-        self._jac_full = np.zeros((6, m.nv))  # (6, nv) world [lin; ang]
-        self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:]
-        self._jac = self._jac_full[:, self._dsl]  # (6, 7) world, a view
+        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then qfrc_bias and τ_null, so that
+        # τ = [w, 1, 1] · rows is one product at 1 kHz (one numpy call instead of three)
+        self._jac_full = np.zeros((8, m.nv))
+        self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:6]
+        self._jac = self._jac_full[:6, self._dsl]  # (6, 7) world, a view
+        self._torque_rows = self._jac_full[:, self._dsl]  # (8, 7) view
+        self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
+        self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
         self._jac_fresh = False
         self._quat = np.zeros(4)  # (4,) wxyz world
         self._twist = np.zeros(6)  # (6,) world
         self._tau = np.zeros(7)  # (7,) N·m, before clipping
         self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
         self._zeros7 = np.zeros(7)
-        self._tau_null = np.zeros(7)  # (7,) N·m, held between refreshes
+        self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._tau_lim = np.zeros(7)  # (7,) N·m
         self._near_limit = False
         self._aux_due = 0  # step count at which τ_null is refreshed next
@@ -249,6 +254,15 @@ class MujocoRobot(Robot):
         if not self._ext_active:
             self._xfrc[:] = 0.0
 
+    def apply_external_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+        """:meth:`apply_external_force` for a wrench (6,) [f N, m N·m] world, without validation: the
+        simulated person's force at 1 kHz (a non-finite one shows up as a diverged simulation)."""
+        ext = self._ext
+        ext[:] = wrench_world
+        self._ext_active = any(ext.tolist())
+        if not self._ext_active:
+            self._xfrc[:] = 0.0
+
     def clear_external_force(self) -> None:
         self._ext[:] = 0.0
         self._ext_active = False
@@ -296,9 +310,9 @@ class MujocoRobot(Robot):
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=True)
         tau = self._tau
-        np.dot(w, self._jac, out=tau)
-        tau += self._bias
-        tau += self._tau_null
+        self._wrench_row[:6] = w
+        self._bias_row[:] = self._bias
+        np.dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
         if not self._near_limit:
             return self._tau_null
         lim = self._limit_torque()

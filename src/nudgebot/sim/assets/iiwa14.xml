@@ -22,7 +22,11 @@
 -->
 <mujoco model="iiwa14">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" gravity="0 0 -9.81"/>
+  <!-- no geom here collides (contype 0 throughout; the kitchen adds visual markers only), so
+       contact detection is off: it would cost a broadphase every step for nothing -->
+  <option timestep="0.001" gravity="0 0 -9.81">
+    <flag contact="disable"/>
+  </option>
 
   <visual>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
