@@ -17,8 +17,9 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
 - ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
   the last ``limit_margin_rad`` before each limit (K_lim: half the joint's
   torque limit per margin), computed only while a joint is near its margin
-  (checked at the null-space rate with a band no joint under 10 rad/s crosses
-  between checks). MuJoCo's joint limits (stiffened in the MJCF) back it up.
+  (checked at the null-space rate with a band no joint under 4 rad/s crosses
+  between checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
+  MuJoCo's joint limits (stiffened in the MJCF) back it up.
 
 ``send_torques(τ)`` applies τ + τ_limit, clipped, with no compensation added.
 
@@ -46,6 +47,7 @@ __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot"
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 _MIN_MANIPULABILITY = 1e-4  # below this J is treated as singular: no null-space term
+_BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
 
 
 def _vector(x: object, n: int, name: str) -> np.ndarray:
@@ -108,9 +110,9 @@ class MujocoRobot(Robot):
         self._lo_soft = self._lo + limit_margin_rad  # (7,) rad
         self._hi_soft = self._hi - limit_margin_rad
         self._k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
-        # Near-limit band: ≥ 10 rad/s × the refresh period, so no joint can
-        # enter the margin unseen between two checks.
-        band = limit_margin_rad + 10.0 * self._ns_period * self._dt
+        # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the refresh period, so no
+        # joint can enter the margin unseen between two checks.
+        band = limit_margin_rad + _BAND_SPEED_RAD_S * self._ns_period * self._dt
         self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
 
         d = self._d
