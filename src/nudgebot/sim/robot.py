@@ -11,7 +11,7 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   in the arm's one-dimensional self-motion (elbow) null space, so the elbow
   does not drift after pushes. ``n`` is J's unit null vector (signed 6×6
   minors; ``n nᵀ = I − J⁺J``), so ``J⁺ᵀ τ_null = 0``: no wrench at the EE.
-  Refreshed every ``null_space_period_steps`` (10 ms) and held in between —
+  Refreshed every ``null_space_period_steps`` (20 ms) and held in between —
   the minors cost more than the rest of the loop and the elbow is slow; zero
   near singularities (manipulability < 1e-4).
 - ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
@@ -78,7 +78,7 @@ class MujocoRobot(Robot):
         home_q: np.ndarray = HOME_Q,
         posture_stiffness: float = 10.0,  # N·m/rad, null space only
         posture_damping: float = 2.0,  # N·m·s/rad, null space only
-        null_space_period_steps: int = 10,
+        null_space_period_steps: int = 20,
         limit_margin_rad: float = 0.15,
     ) -> None:
         if model is not None and not isinstance(model, mujoco.MjModel):
