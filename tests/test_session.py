@@ -93,3 +93,40 @@ def test_an_action_already_done_is_not_offered_again():
     assert set(second) == set(first) - {"# Move ; in the sink &"}
     # the repeated reply was rejected as not available, the retry was taken
     assert [a["action"] for a in session.actions] == ["move 'in the sink'", "move 'on the stove'"]
+
+
+def _watch_planner(session):
+    """The states the session prefetches for, and the states it then asks about."""
+    prefetched, asked = [], []
+    planner = session.planner
+    prefetch, decide = planner.prefetch, planner.decide
+    planner.prefetch = lambda state: (prefetched.append(state), prefetch(state))[1]
+    planner.decide = lambda state: (asked.append(state), decide(state))[1]
+    return prefetched, asked
+
+
+def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds():
+    scenario = scenario_from_mapping({"scene": "kitchen", "planner": {
+        "backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}}, name="test")
+    session = build_session(scenario, EventLog(None))
+    prefetched, asked = _watch_planner(session)
+    session.run(40.0, until_idle=True)
+    assert [a["outcome"] for a in session.actions] == ["succeeded", "succeeded"]
+    # one prefetch per action (no correction, the hand never moves), each the next query's state
+    assert len(prefetched) == 2 and len(asked) == 3
+    assert prefetched == asked[1:]
+    assert asked[1].robot_holding == "cooking pot" and asked[2].robot_holding is None
+
+
+def test_after_a_correction_the_prefetched_state_reports_it():
+    scenario = scenario_from_mapping({"scene": "kitchen", "robot": {"holding": "cooking pot"},
+                                      "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
+                                      "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove",
+                                                          "force_n": 15.0, "after_s": 0.5}]}}, name="test")
+    session = build_session(scenario, EventLog(None))
+    prefetched, asked = _watch_planner(session)
+    session.run(20.0, until_idle=True)
+    assert len(session.corrections) == 1
+    assert prefetched[-1] == asked[-1]
+    assert asked[-1].correction is not None and asked[-1].correction.text == "place 'on the stove'"
+    assert prefetched[0].correction is None  # before the push, success as planned was expected

@@ -85,7 +85,6 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
     h' = 2h/σ_ω. |u| comes from u itself, not from 1 − w² (small-angle precision);
     θ/|u| → 2/|w| as |u| → 0, and |u| = 0 gives a zero rotation vector exactly.
     """
-    n = state.shape[1]
     px, py, pz = position.tolist()
     vx, vy, vz, *omega = twist.tolist()
     const = (vx * vx + vy * vy + vz * vz) / sigma_v**2

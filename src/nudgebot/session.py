@@ -34,8 +34,8 @@ from nudgebot.control import ConfidenceMonitor, damping_gains, impedance_wrench_
 from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
-from nudgebot.geometry import quat_angle
 from nudgebot.hand_intent import HandIntent
+from nudgebot.next_state import at_attractor, expected_state, planner_state
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
@@ -247,30 +247,17 @@ class Session:
 
     # -- planning ------------------------------------------------------------------------------------------
     def _planner_state(self) -> PlannerState:
-        scene = self.world.scene
-        last = self._last
-        executed = last["executed"]
-        return PlannerState(
-            robot_holding=scene.robot_holding, human_holding=scene.human_holding,
-            robot_approaching=executed.item if executed is not None else None,
-            human_approaching=self.human_approaching,
-            last_action=last["action"], last_outcome=last["outcome"],
-            correction=last["correction"], executed=executed if last["correction"] else None,
-            valid_actions=self._useful_actions())
+        state, cfg = self.robot.read(), self.config
+        return planner_state(self.world.scene, self._last, self.human_approaching, self._dictionary,
+                             state.ee_position, state.ee_quat, cfg.complete_position_m, cfg.complete_angle_rad)
 
-    def _at_attractor(self, position: np.ndarray, orientation: np.ndarray, state) -> np.ndarray | bool:
-        """Whether the arm's pose is within the completion tolerance of attractor(s) (..., 3), (..., 4)."""
-        cfg = self.config
-        return ((np.linalg.norm(position - state.ee_position, axis=-1) < cfg.complete_position_m)
-                & (quat_angle(orientation, state.ee_quat) < cfg.complete_angle_rad))
-
-    def _useful_actions(self) -> tuple[SemanticAction, ...]:
-        """The valid actions minus those whose attractor the arm already holds: such an action
-        would complete at once and do nothing (a small model likes to repeat its last reply)."""
-        arrays = self._dictionary.arrays
-        done = self._at_attractor(arrays.position, arrays.orientation, self.robot.read())
-        kept = tuple(a for a, at in zip(self._dictionary.semantic, done) if not at)
-        return kept or tuple(self._dictionary.semantic)
+    def _prefetch_next(self) -> None:
+        """While an action runs, let the planner prepare the decision it is expected to need next."""
+        run, cfg = self._running, self.config
+        if cfg.prefetch_planner and run is not None:
+            self.planner.prefetch(expected_state(self.world.scene, run.executing, run.corrected_from is not None,
+                                                 run.ds, self.human_approaching, cfg.complete_position_m,
+                                                 cfg.complete_angle_rad))
 
     def _plan(self, t: float) -> None:
         if self._pending is None:
@@ -325,6 +312,7 @@ class Session:
         self.watch.reset()
         self._running = _Running(action, action, ds, t, state)
         self.human.on_action_started(action, t, self._aim)
+        self._prefetch_next()
         self.events.emit("action_started", t, action=action, attractor=ds.position)
 
     def _aim(self, rule) -> tuple[np.ndarray, np.ndarray | None]:
@@ -344,7 +332,8 @@ class Session:
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state)
         if (math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s  # cheapest first: fails in motion
-                and self._at_attractor(run.ds.position, run.ds.orientation, state)):
+                and at_attractor(run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat,
+                                 cfg.complete_position_m, cfg.complete_angle_rad)):
             self._finish(t, "succeeded", state)
 
     def _finish(self, t: float, outcome: str, state) -> None:
@@ -402,6 +391,7 @@ class Session:
         # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
         # so gains barely change), with no soft start since the robot is already moving
         self.monitor.reset(1.0)
+        self._prefetch_next()  # the next prompt now reports the correction
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:
@@ -409,6 +399,7 @@ class Session:
         position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
         if self.hand_intent.update(position, velocity, self.world.positions):
             self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
+            self._prefetch_next()  # the next prompt names what the person approaches
 
     def _record(self, t, state, desired, confidence, gains, force) -> None:
         """desired: 6 floats, world; gains: (g_trans, g_rot) effective damping; force (3,) N world."""

@@ -40,6 +40,7 @@ class SessionConfig:
     start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
     first_query_s: float = 0.0            # sim time of the first planner query
     pace_planner: bool = True
+    prefetch_planner: bool = True         # while an action runs, the planner prepares the next prompt
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
     belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))

@@ -55,3 +55,35 @@ def test_scripted_backend_from_the_cli_is_not_offered(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["bench", "planner", "--backend", "scripted"])
     assert exit_info.value.code == 2
+
+
+class _Prefetching(ScriptedBackend):
+    """A scripted backend that also keeps the requests it is asked to prefetch."""
+
+    def __init__(self, replies):
+        super().__init__(replies)
+        self.prefetched = []
+
+    def prefetch(self, request):
+        self.prefetched.append(request)
+
+
+def test_with_action_time_the_next_prompt_is_prefetched_as_a_session_predicts_it():
+    queries = make_queries(5)
+    backend = _Prefetching([q.expected.reply for q in queries])
+    result = bench_planner(queries=5, backend=backend, quiet=True, action_s=0.02)
+    assert result["accuracy"] == 1.0 and result["action_s"] == 0.02 and result["approach_seen_s"] == 0.01
+    asked = backend.requests  # complete() calls, one per query
+    # first the prediction with the person's approach unchanged, then, when it changed, the real one
+    for k in range(1, 5):
+        changed = queries[k].state.human_approaching != queries[k - 1].state.human_approaching
+        mine = [r for r in backend.prefetched if len(r.messages) == len(asked[k].messages)]
+        assert mine[-1] == asked[k] if changed else mine == [asked[k]]
+        if changed:
+            assert len(mine) == 2 and mine[0] != asked[k]
+    # worst case: the change is seen only at the query, so the one prefetch missed it
+    backend = _Prefetching([q.expected.reply for q in queries])
+    bench_planner(queries=5, backend=backend, quiet=True, action_s=0.02, approach_seen_s=1.0)
+    assert len(backend.prefetched) == 4
+    with pytest.raises(NudgebotError, match="action_s"):
+        bench_planner(queries=2, backend=ScriptedBackend([]), action_s=-1.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 
 pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
@@ -9,8 +11,8 @@ pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
 from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.planner.backend import PlannerRequest  # noqa: E402
 
-from nudgebot.planner.backends.local import (  # noqa: E402
-    LocalBackend, choices_grammar, find_smollm2_gguf, render_chatml)
+from nudgebot.planner.backends.chat_format import choices_grammar, render_chatml  # noqa: E402
+from nudgebot.planner.backends.local import LocalBackend, find_smollm2_gguf  # noqa: E402
 from nudgebot.planner.backends.choice_batch import decision_prefixes  # noqa: E402
 
 SYSTEM = ("You are ChefBot, a robot assistant in a kitchen. Always answer with one action: "
@@ -232,3 +234,42 @@ def test_closed_backend_refuses():
     backend.close()                                 # idempotent
     with pytest.raises(NudgebotError, match="closed"):
         backend.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+
+
+def _join_prefetches():
+    for thread in threading.enumerate():
+        if thread.name == "llm-prefetch":
+            thread.join()
+
+
+def test_a_prefetched_prompt_leaves_the_decision_only_its_last_token_and_the_content_free_turn(scorer):
+    first = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    request = PlannerRequest(SYSTEM, (FIRST, {"role": "assistant", "content": first.text}, SECOND), EMPTY)
+    scorer.prefetch(request)
+    _join_prefetches()
+    assert scorer.prefetch_error is None
+    prefetched = scorer.complete(request)
+    scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))  # back to the first turn cached
+    plain = scorer.complete(request)
+    assert prefetched.text == plain.text
+    for choice in EMPTY:
+        assert prefetched.meta["scores"][choice] == pytest.approx(plain.meta["scores"][choice], abs=1e-3)
+    # prefetched: the prompt's last token, then the content-free turn (< 32 tokens) beside it
+    assert prefetched.meta["prompt_new_tokens"] < 32 < plain.meta["prompt_new_tokens"]
+
+
+def test_a_decision_overtakes_a_prefetch_and_a_stale_one_changes_nothing(scorer):
+    chat = (SECOND,)  # another first turn than the decision's, and long: its prefetch takes several steps
+    for k in range(6):
+        chat += ({"role": "assistant", "content": EMPTY[k % len(EMPTY)]}, SECOND)
+    scorer.prefetch(PlannerRequest(SYSTEM, chat, EMPTY))
+    reply = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
+    _join_prefetches()
+    assert reply.meta["scores"] == scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING)).meta["scores"]
+    # whether the prefetch ran before the decision or gave up after it, the decision's prompt is
+    # what the cache holds now: a prefetch that lost the race did not evaluate its chat afterwards
+    prompt = (scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
+              + scorer._special_tokens("<|im_start|>assistant\n"))
+    assert scorer._cached_prefix(prompt) >= len(prompt) - 1
+    with pytest.raises(NudgebotError, match="chat must end with a user message"):
+        scorer.prefetch(PlannerRequest(SYSTEM, (FIRST, {"role": "assistant", "content": "x"}), HOLDING))

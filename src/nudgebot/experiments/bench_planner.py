@@ -18,6 +18,7 @@ from __future__ import annotations
 import statistics
 import sys
 import time
+from dataclasses import replace
 from typing import Any, Callable, NamedTuple
 
 from nudgebot.actions import SemanticAction, holding_after
@@ -65,20 +66,32 @@ class _Metered(Backend):
         self.meta = dict(reply.meta)
         return reply
 
+    def prefetch(self, request: PlannerRequest) -> None:
+        self.inner.prefetch(request)
+
     def close(self) -> None:
         self.inner.close()
 
 
 def run_session(backend: Backend, queries: list[Query], scene: Scene | None = None,
-                progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Ask ``backend`` through a planner once per query, growing the chat; one record per query."""
+                progress: Callable[[int, int], None] | None = None, action_s: float = 0.0,
+                approach_seen_s: float | None = None) -> list[dict[str, Any]]:
+    """Ask ``backend`` through a planner once per query, growing the chat; one record per query.
+
+    ``action_s`` > 0: between two queries the robot executes the chosen action for that long
+    (wall time) and the planner prefetches the next prompt meanwhile, predicted as a session
+    predicts it: the action succeeds and the person still approaches what they approached. In
+    these queries the person's approach changes three times in four; a session prefetches again
+    when its hand-intent filter sees such a change, which here happens ``approach_seen_s`` into
+    the action (None: half-way; ≥ ``action_s``: only at the query, the worst case).
+    """
     metered = _Metered(backend)
     planner = Planner(metered, memory_mode="hint", scene=kitchen() if scene is None else scene)
     records = []
+    planner.memory.remember(queries[0].state, queries[0].corrected_from, queries[0].expected)
     for k, query in enumerate(queries):
         if progress is not None:
             progress(k + 1, len(queries))
-        planner.memory.remember(query.state, query.corrected_from, query.expected)
         metered.meta = {}
         decision = planner.decide(query.state)
         records.append({"latency_s": round(decision.latency_s, 4),
@@ -90,11 +103,23 @@ def run_session(backend: Backend, queries: list[Query], scene: Scene | None = No
                         "prompt_new_tokens": metered.meta.get("prompt_new_tokens")})
         if decision.action is not None:
             planner.record_outcome(query.state, decision.action, "succeeded")
+        if k + 1 < len(queries):
+            upcoming = queries[k + 1]
+            # a correction in the upcoming situation is in memory before the robot gets there
+            planner.memory.remember(upcoming.state, upcoming.corrected_from, upcoming.expected)
+            if action_s > 0.0:
+                seen_s = min(action_s, action_s / 2 if approach_seen_s is None else approach_seen_s)
+                planner.prefetch(replace(upcoming.state, human_approaching=query.state.human_approaching))
+                time.sleep(seen_s)
+                if seen_s < action_s and upcoming.state.human_approaching != query.state.human_approaching:
+                    planner.prefetch(upcoming.state)  # the new approach is seen: prefetch again
+                time.sleep(action_s - seen_s)
     return records
 
 
 def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[str, Any] | None = None,
-                  backend: Backend | None = None, quiet: bool = False) -> dict[str, Any]:
+                  backend: Backend | None = None, quiet: bool = False, action_s: float = 0.0,
+                  approach_seen_s: float | None = None) -> dict[str, Any]:
     """Latency of the first and of later (appended) queries, and accuracy.
 
     Args:
@@ -103,6 +128,8 @@ def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[s
         options: backend keyword options (``method`` for local, ``base_url`` for openai, ...).
         backend: an existing backend to measure instead (not closed here).
         quiet: no progress on stderr.
+        action_s: wall seconds the robot executes each action, with prefetching (0: queries back to back).
+        approach_seen_s: when, into an action, the person's next approach is seen (see :func:`run_session`).
 
     Returns:
         A JSON-ready dict: ``load_s``, ``first_query_s``, ``appended_median_s``,
@@ -110,6 +137,9 @@ def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[s
     """
     if isinstance(queries, bool) or not isinstance(queries, int) or queries < 1:
         raise NudgebotError(f"queries: expected an integer >= 1, got {queries!r}")
+    for label, value in (("action_s", action_s), ("approach_seen_s", 0.0 if approach_seen_s is None else approach_seen_s)):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and 0.0 <= value <= 600.0):
+            raise NudgebotError(f"{label}: expected 0 to 600 s, got {value!r}")
     from nudgebot.planner.backends import create
 
     def progress(k: int, total: int) -> None:
@@ -121,7 +151,8 @@ def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[s
     planner_backend = create(backend_name, **(options or {})) if owned else backend
     load_s = time.perf_counter() - start
     try:
-        records = run_session(planner_backend, make_queries(queries), progress=progress)
+        records = run_session(planner_backend, make_queries(queries), progress=progress, action_s=float(action_s),
+                              approach_seen_s=approach_seen_s)
     finally:
         if not quiet:
             print(file=sys.stderr)
@@ -138,6 +169,9 @@ def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[s
         "first_prompt_tokens": records[0]["prompt_tokens"],
         "appended_median_s": round(statistics.median(later), 4) if later else None,
         "appended_max_s": round(max(later), 4) if later else None,
+        "action_s": float(action_s),
+        "approach_seen_s": (action_s / 2 if approach_seen_s is None else min(approach_seen_s, action_s))
+        if action_s else None,
         "accuracy": round(sum(r["correct"] for r in records) / len(records), 3),
         "queries": records,
     }

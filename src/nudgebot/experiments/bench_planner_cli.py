@@ -1,6 +1,6 @@
 """`nudgebot bench planner`: decision latency and accuracy of a planner backend.
 
-    nudgebot bench planner [--backend local|openai] [--queries N]
+    nudgebot bench planner [--backend local|openai] [--queries N] [--action-s S [--approach-seen-s S]]
                            [--method score|grammar] [--base-url URL] [--model NAME] [--json]
 
 Prints one JSON object with ``--json`` (per-query records included), else a
@@ -28,6 +28,12 @@ def register_bench(bench_subparsers: Any) -> argparse.ArgumentParser:
                         help="planner backend (default: local, the embedded SmolLM2)")
     parser.add_argument("--queries", type=int, default=6, metavar="N",
                         help="queries in the session (default: 6)")
+    parser.add_argument("--action-s", type=float, default=0.0, metavar="S",
+                        help="wall seconds the robot executes each action, while the planner prefetches "
+                             "the next prompt (default: 0, queries back to back)")
+    parser.add_argument("--approach-seen-s", type=float, default=None, metavar="S",
+                        help="with --action-s: when, into the action, the person's next approach is seen and "
+                             "the prompt prefetched again (default: half-way; >= --action-s: at the query)")
     parser.add_argument("--method", choices=METHODS, default=None,
                         help="local backend: likelihood scoring or grammar-constrained generation")
     parser.add_argument("--base-url", default=None, metavar="URL",
@@ -56,7 +62,12 @@ def run(args: argparse.Namespace) -> int:
             options["model"] = args.model
     elif args.base_url or args.model:
         raise NudgebotError("--base-url and --model apply to --backend openai only")
-    result = bench_planner(args.backend, args.queries, options=options)
+    if not 0.0 <= args.action_s <= 600.0:
+        raise NudgebotError(f"--action-s must be between 0 and 600 s; got {args.action_s}")
+    if args.approach_seen_s is not None and not 0.0 <= args.approach_seen_s <= 600.0:
+        raise NudgebotError(f"--approach-seen-s must be between 0 and 600 s; got {args.approach_seen_s}")
+    result = bench_planner(args.backend, args.queries, options=options, action_s=args.action_s,
+                           approach_seen_s=args.approach_seen_s)
     if args.json:
         print(json.dumps(result))
     else:

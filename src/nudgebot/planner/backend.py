@@ -36,5 +36,9 @@ class Backend(ABC):
     def complete(self, request: PlannerRequest) -> BackendReply:
         """Return one reply for the chat in ``request``."""
 
+    def prefetch(self, request: PlannerRequest) -> None:
+        """Optionally start, in the background, on a request expected next, so that ``complete`` of
+        the same (or a similar) request returns sooner. Must not block or raise. Default: nothing."""
+
     def close(self) -> None:
         """Release resources (a loaded model, an HTTP client). Idempotent."""

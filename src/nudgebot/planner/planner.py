@@ -179,10 +179,7 @@ class Planner:
         if not isinstance(state, PlannerState):
             raise NudgebotError(f"Planner.decide: expected a PlannerState, got {type(state).__name__}")
         start = time.perf_counter()
-        remembered = self.memory.entry(state) if self.memory_mode != "off" else None
-        hint = (hint_sentence(state, remembered.corrected_to)
-                if remembered is not None and self.memory_mode == "hint" else None)
-        prompt = user_prompt(state, hint)
+        remembered, hint, prompt = self._prompt(state)
         if remembered is not None and self.memory_mode == "override":
             return self._from_memory(state, prompt, remembered, start)
 
@@ -223,6 +220,27 @@ class Planner:
             error = f"no valid action after {len(attempts)} attempt(s): {attempts[-1][1]}; holding"
         self._push(messages)
         return self._finish(state, prompt, messages, action, reply, attempts, error, "llm", meta, start)
+
+    def prefetch(self, state: PlannerState) -> None:
+        """Let the backend start on the request ``decide(state)`` would send — e.g. for the state the
+        running action is expected to end in, while the robot executes it. Never raises, changes no
+        history; a no-op for backends without prefetch, for a remembered override, or no valid action."""
+        if not isinstance(state, PlannerState) or not state.valid_actions:
+            return
+        remembered, hint, prompt = self._prompt(state)
+        if remembered is not None and self.memory_mode == "override":
+            return
+        try:
+            self.backend.prefetch(self._request([{"role": "user", "content": prompt}], state, hint is not None))
+        except Exception:  # a hint for speed only: the decision itself reports any backend problem
+            pass
+
+    def _prompt(self, state: PlannerState) -> tuple[Correction | None, str | None, str]:
+        """(the remembered correction for ``state`` or None, its hint sentence or None, the user prompt)."""
+        remembered = self.memory.entry(state) if self.memory_mode != "off" else None
+        hint = (hint_sentence(state, remembered.corrected_to)
+                if remembered is not None and self.memory_mode == "hint" else None)
+        return remembered, hint, user_prompt(state, hint)
 
     def _from_memory(self, state: PlannerState, prompt: str, remembered: Correction, start: float) -> Decision:
         action = remembered.corrected_to

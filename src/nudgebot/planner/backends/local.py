@@ -39,7 +39,11 @@ once, at construction, so a missing file or package fails early.
   reasoning line, a newline, then exactly one of the choices.
 
 The chat is rendered in SmolLM2's ChatML, append-only, and the KV cache is
-reused: a call evaluates only what is new since the last one. A chat that
+reused: a call evaluates only what is new since the last one. ``prefetch`` goes
+further: while the robot executes an action, the prompt the planner expects to
+send next (the action succeeded, nothing else changed) is evaluated in the
+background, so the decision itself costs only the new tail and the choices. A
+``complete`` call stops a prefetch within one step; whatever matches stays cached. A chat that
 outgrows ``n_ctx`` loses its oldest turns in one large step, so the full
 re-evaluation that follows happens rarely. Calls are serialised by a lock.
 
@@ -55,6 +59,7 @@ whenever another process shared the two cores.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -66,40 +71,20 @@ import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
-from nudgebot.planner.backends.choice_batch import choice_batch, decision_prefixes
+from nudgebot.planner.backends.chat_format import REASONING_CHARS, check_request, choices_grammar
+from nudgebot.planner.backends.choice_batch import Row, choice_batch, decision_prefixes
 from nudgebot.planner.backends.llama_setup import default_params, find_smollm2_gguf, q8_0_copy
 
 METHODS = ("score", "grammar")
 SCORINGS = ("pmi", "mean", "total")
 WEIGHTS = ("q8_0", "original")
-_N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choices per batch
+_N_SEQ = 64                     # KV-cache sequences: the prompt, up to 62 choices per batch, the parked prompt
+_PARK = _N_SEQ - 1              # holds the real prompt while the content-free prompt of "pmi" is scored
+_PREFETCH_CHUNK = 32            # tokens per prefetch step: complete() waits at most one step for the lock
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
-_ROLES = ("user", "assistant")
-_REASONING_CHARS = 160          # bound of the grammar's free reasoning line
 PMI_WEIGHT = 1.0                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
 HINT_PMI_WEIGHT = 0.25          # λ when the prompt states a remembered correction
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
-
-
-def render_chatml(system: str, messages: Sequence[dict]) -> str:
-    """The chat as SmolLM2's template renders it, ending with the assistant header."""
-    parts = [f"<|im_start|>system\n{system}<|im_end|>\n"]
-    parts += [f"<|im_start|>{m['role']}\n{m['content']}<|im_end|>\n" for m in messages]
-    return "".join(parts) + "<|im_start|>assistant\n"
-
-
-def choices_grammar(choices: Sequence[str], reasoning_chars: int = _REASONING_CHARS) -> str:
-    """GBNF: a free reasoning line (no '#', bounded), a newline, one of ``choices``."""
-    alternatives = " | ".join(_gbnf_literal(c) for c in dict.fromkeys(choices))
-    return (f"root ::= reasoning \"\\n\" action\n"
-            f"reasoning ::= [^\\n#]{{0,{reasoning_chars}}}\n"
-            f"action ::= {alternatives}\n")
-
-
-def _gbnf_literal(text: str) -> str:
-    escaped = (text.replace("\\", "\\\\").replace('"', '\\"')
-               .replace("\n", "\\n").replace("\r", "\\r").replace("\t", "\\t"))
-    return f'"{escaped}"'
 
 
 class LocalBackend(Backend):
@@ -166,24 +151,21 @@ class LocalBackend(Backend):
         self._batch_cap = 256
         self._batch = llama_cpp.llama_batch_init(self._batch_cap, 0, _N_SEQ)
         self._lock = threading.Lock()
+        self._generation = 0            # bumped by complete() and prefetch(): an older prefetch stops
+        self.prefetch_error: str | None = None  # why the last prefetch failed (the decision then says so too)
         self._pieces: dict[tuple[str, str], list[int]] = {}
         self._trim = 0                  # leading messages dropped to fit n_ctx (even number)
 
     # -- Backend -----------------------------------------------------------
 
     def complete(self, request: PlannerRequest) -> BackendReply:
-        _check_request(request)
+        check_request(request)
+        start = time.perf_counter()
+        self._generation += 1  # a prefetch in progress stops at its next step
         with self._lock:
             if self._llm is None:
                 raise NudgebotError("this local backend is closed; create a new one")
-            start = time.perf_counter()
-            choices = tuple(dict.fromkeys(request.choices))
-            if self.method == "score":
-                seqs = decision_prefixes([self._tokens(c) for c in choices])
-                reserve = 2 + len({tuple(s[:d]) for s in seqs for d in range(1, len(s))})
-            else:
-                seqs, reserve = [], self._grammar_budget(choices)
-            head, body, tail = self._chat_pieces(request, reserve)
+            choices, seqs, head, body, tail = self._layout(request)
             prompt = head + [t for piece in body for t in piece] + tail
             if self.method == "score":
                 weight = self.hint_pmi_weight if request.hinted else self.pmi_weight
@@ -194,7 +176,32 @@ class LocalBackend(Backend):
                         prompt_tokens=len(prompt), dropped_messages=self._trim)
             return BackendReply(text=text, latency_s=time.perf_counter() - start, meta=meta)
 
+    def prefetch(self, request: PlannerRequest) -> None:
+        """Evaluate the prompt of ``request`` into the KV cache in the background (see the module doc)."""
+        check_request(request)
+        self._generation += 1
+        threading.Thread(target=self._prefetch, args=(request, self._generation), name="llm-prefetch",
+                         daemon=True).start()
+
+    def _prefetch(self, request: PlannerRequest, generation: int) -> None:
+        with self._lock:
+            if self._llm is None or generation != self._generation:
+                return
+            try:
+                _, _, head, body, tail = self._layout(request)
+                prompt = head + [t for piece in body for t in piece] + tail
+                keep = min(self._cached_prefix(prompt), len(prompt) - 1)
+                self._truncate(keep)
+                for begin in range(keep, len(prompt) - 1, _PREFETCH_CHUNK):
+                    if generation != self._generation:
+                        return
+                    self._extend(prompt[begin:min(begin + _PREFETCH_CHUNK, len(prompt) - 1)])
+                self.prefetch_error = None
+            except Exception as exc:  # the decision that follows meets the same problem and reports it
+                self.prefetch_error = f"{type(exc).__name__}: {exc}"
+
     def close(self) -> None:
+        self._generation += 1
         with self._lock:
             if self._llm is not None:
                 self._lc.llama_batch_free(self._batch)
@@ -202,6 +209,16 @@ class LocalBackend(Backend):
                 self._llm = None
 
     # -- prompt and KV cache ---------------------------------------------
+
+    def _layout(self, request: PlannerRequest):
+        """(choices, their scored token prefixes, system piece, message pieces, assistant header)."""
+        choices = tuple(dict.fromkeys(request.choices))
+        if self.method == "score":
+            seqs = decision_prefixes([self._tokens(c) for c in choices])
+            reserve = 2 + len({tuple(s[:d]) for s in seqs for d in range(1, len(s))})
+        else:
+            seqs, reserve = [], self._grammar_budget(choices)
+        return (choices, seqs, *self._chat_pieces(request, reserve))
 
     def _chat_pieces(self, request: PlannerRequest,
                      reserve: int) -> tuple[list[int], list[list[int]], list[int]]:
@@ -248,9 +265,35 @@ class LocalBackend(Backend):
         return int(diff[0]) if diff.size else n
 
     def _truncate(self, n: int) -> None:
-        if not self._lc.llama_memory_seq_rm(self._memory(), -1, n, -1):
+        """Keep the first ``n`` prompt tokens (sequence 0 only: a parked prompt stays)."""
+        if not self._lc.llama_memory_seq_rm(self._memory(), 0, n, -1):
             raise NudgebotError("llama.cpp could not roll back its KV cache for this model")
         self._llm.n_tokens = n
+
+    def _extend(self, tokens: Sequence[int]) -> None:
+        """Evaluate ``tokens`` after the cached prompt, into sequence 0 only (``Llama.eval`` would
+        clear every sequence past its end), in batches of n_batch."""
+        for begin in range(0, len(tokens), self._llm.n_batch):
+            part, at = tokens[begin:begin + self._llm.n_batch], self._llm.n_tokens
+            self._decode_rows([Row(t, at + j, (0,), None) for j, t in enumerate(part)])
+            self._llm.input_ids[at:at + len(part)] = part
+            self._llm.n_tokens = at + len(part)
+
+    @contextlib.contextmanager
+    def _parked(self):
+        """Score another prompt in sequence 0 and get the cached one back afterwards (a copy of its
+        cells under another sequence id costs llama.cpp no evaluation)."""
+        lc, mem, n = self._lc, self._memory(), self._llm.n_tokens
+        ids = self._llm.input_ids[:n].copy()
+        lc.llama_memory_seq_cp(mem, 0, _PARK, -1, -1)
+        try:
+            yield
+        finally:
+            lc.llama_memory_seq_rm(mem, 0, -1, -1)
+            lc.llama_memory_seq_cp(mem, _PARK, 0, -1, -1)
+            lc.llama_memory_seq_rm(mem, _PARK, -1, -1)
+            self._llm.input_ids[:n] = ids
+            self._llm.n_tokens = n
 
     def _memory(self) -> Any:
         return self._lc.llama_get_memory(self._llm.ctx)
@@ -262,12 +305,11 @@ class LocalBackend(Backend):
         """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
         history = head + [t for piece in body[:-1] for t in piece]
         prompt = history + body[-1] + tail
-        new = 0
-        if self.scoring == "pmi":        # first, so the real prompt stays cached for next time
-            neutral, n_new = self._logprobs(history + self._piece("user", _NEUTRAL) + tail, seqs)
+        real, new = self._logprobs(prompt, seqs)  # first: a prefetched prompt is used before anything moves
+        if self.scoring == "pmi":
+            with self._parked():  # the real prompt stays cached: the next chat extends it
+                neutral, n_new = self._logprobs(history + self._piece("user", _NEUTRAL) + tail, seqs)
             new += n_new
-        real, n_new = self._logprobs(prompt, seqs)
-        new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
             ranking = [t - weight * sum(lp) for t, lp in zip(totals, neutral)]
@@ -304,7 +346,7 @@ class LocalBackend(Backend):
         """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
 
         The prompt's new tokens and the choices' prefix tree go into one batch
-        (:func:`choice_batch`); more than ``_N_SEQ - 1`` choices take further batches
+        (:func:`choice_batch`); more than ``_N_SEQ - 2`` choices take further batches
         on the cached prompt, and a prompt too long for one batch is evaluated first.
         Afterwards only the prompt stays in the KV cache.
         Returns (log-probs, prompt tokens evaluated).
@@ -313,11 +355,11 @@ class LocalBackend(Backend):
         keep = min(self._cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
         self._truncate(keep)
         if n - keep + sum(map(len, seqs)) > self._llm.n_batch:   # too long for one batch: the prompt first
-            self._llm.eval(list(prompt[keep:n - 1]))   # batches by n_batch, keeps n_tokens/input_ids
+            self._extend(prompt[keep:n - 1])
         new_tokens, evaluated = prompt[self._llm.n_tokens:], n - keep
         rows_by_key: dict[tuple[int, ...], np.ndarray] = {}
-        for group in range(0, len(seqs), _N_SEQ - 1):
-            part = seqs[group:group + _N_SEQ - 1]
+        for group in range(0, len(seqs), _N_SEQ - 2):  # choice ids 1 … _N_SEQ − 2; _PARK is taken
+            part = seqs[group:group + _N_SEQ - 2]
             rows = choice_batch(n, new_tokens, part)
             if self._llm.n_tokens + len(rows) > self._n_ctx:
                 raise NudgebotError(f"the prompt and the choices exceed n_ctx={self._n_ctx}")
@@ -339,7 +381,7 @@ class LocalBackend(Backend):
         return logits - (top + np.log(np.exp(logits - top).sum()))
 
     def _grammar_budget(self, choices: Sequence[str]) -> int:
-        return _REASONING_CHARS + max(len(self._tokens(c)) for c in choices) + 8
+        return REASONING_CHARS + max(len(self._tokens(c)) for c in choices) + 8
 
     def _complete_grammar(self, prompt: list[int], choices: Sequence[str]) -> tuple[str, dict]:
         """Greedy generation of 'reasoning\\n# Verb ; item &' under a grammar."""
@@ -353,15 +395,3 @@ class LocalBackend(Backend):
             "completion_tokens": usage.get("completion_tokens"),
             "prompt_new_tokens": len(prompt) - min(reused, len(prompt) - 1),
             "finish_reason": out["choices"][0].get("finish_reason")}
-
-
-def _check_request(request: PlannerRequest) -> None:
-    if not request.choices:
-        raise NudgebotError("the local backend needs at least one choice (valid reply) to pick from")
-    if not request.messages or request.messages[-1].get("role") != "user":
-        raise NudgebotError("the chat must end with a user message")
-    for message in request.messages:
-        if message.get("role") not in _ROLES or not isinstance(message.get("content"), str):
-            raise NudgebotError("each message needs role 'user' or 'assistant' and string content; "
-                                f"got {message!r}")
-

@@ -1,0 +1,46 @@
+"""The planner's state now and after a running action: holdings, moved objects, useful actions."""
+
+from nudgebot.actions import ActionDictionary, SemanticAction, Verb
+from nudgebot.next_state import at_attractor, expected_state, scene_after, useful_actions
+from nudgebot.scene import kitchen
+
+PLACE_STOVE = SemanticAction(Verb.PLACE, "on the stove")
+PICK_POT = SemanticAction(Verb.PICK, "cooking pot")
+
+
+def test_scene_after_a_pick_holds_the_item_and_after_a_place_it_stands_there():
+    empty = kitchen()
+    picked = scene_after(empty, PICK_POT)
+    assert picked.robot_holding == "cooking pot"
+    assert picked["cooking pot"].position == empty["cooking pot"].position  # moves with the hand later
+    placed = scene_after(picked, PLACE_STOVE)
+    assert placed.robot_holding is None
+    assert placed["cooking pot"].position == empty["on the stove"].position
+    moved = scene_after(picked, SemanticAction(Verb.MOVE, "beans"))
+    assert moved.robot_holding == "cooking pot" and moved["cooking pot"].position == empty["cooking pot"].position
+
+
+def test_useful_actions_leave_out_the_one_the_arm_already_holds():
+    dictionary = ActionDictionary(kitchen().with_holdings(robot="cooking pot"))
+    there = dictionary.to_ds(PLACE_STOVE)
+    kept = useful_actions(dictionary, there.position, there.orientation, 0.02, 0.06)
+    assert PLACE_STOVE not in kept
+    assert set(kept) | {PLACE_STOVE} >= set(dictionary.semantic) - {PLACE_STOVE}
+    # 5 cm away the arm holds no attractor: every action is useful
+    assert useful_actions(dictionary, there.position + [0.05, 0.0, 0.0], there.orientation, 0.02, 0.06) \
+        == tuple(dictionary.semantic)
+    arrays = dictionary.arrays
+    done = at_attractor(arrays.position, arrays.orientation, there.position, there.orientation, 0.02, 0.06)
+    assert done.shape == (len(dictionary.semantic),) and done.dtype == bool and done.sum() >= 1
+
+
+def test_expected_state_after_placing_the_pot_on_the_stove():
+    scene = kitchen().with_holdings(robot="cooking pot")
+    attractor = ActionDictionary(scene).to_ds(PLACE_STOVE)
+    state = expected_state(scene, PLACE_STOVE, False, attractor, "beans", 0.02, 0.06)
+    assert (state.robot_holding, state.robot_approaching, state.human_approaching) == (None, "on the stove", "beans")
+    assert (state.last_action, state.last_outcome, state.correction, state.executed) == \
+        (PLACE_STOVE, "succeeded", None, None)
+    assert PICK_POT in state.valid_actions  # empty-handed again; the pot now stands on the stove
+    corrected = expected_state(scene, PLACE_STOVE, True, attractor, None, 0.02, 0.06)
+    assert corrected.correction == PLACE_STOVE and corrected.executed == PLACE_STOVE
