@@ -305,11 +305,16 @@ class LocalBackend(Backend):
         """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
         history = head + [t for piece in body[:-1] for t in piece]
         prompt = history + body[-1] + tail
-        real, new = self._logprobs(prompt, seqs)  # first: a prefetched prompt is used before anything moves
-        if self.scoring == "pmi":
-            with self._parked():  # the real prompt stays cached: the next chat extends it
-                neutral, n_new = self._logprobs(history + self._piece("user", _NEUTRAL) + tail, seqs)
-            new += n_new
+        new = 0
+        if self.scoring == "pmi":  # first, so the real prompt stays cached for next time
+            neutral_prompt = history + self._piece("user", _NEUTRAL) + tail
+            if self._cached_prefix(prompt) > len(history):  # a prefetched prompt: keep it aside meanwhile
+                with self._parked():
+                    neutral, new = self._logprobs(neutral_prompt, seqs)
+            else:
+                neutral, new = self._logprobs(neutral_prompt, seqs)
+        real, n_new = self._logprobs(prompt, seqs)
+        new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
             ranking = [t - weight * sum(lp) for t, lp in zip(totals, neutral)]
