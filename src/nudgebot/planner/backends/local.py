@@ -59,7 +59,6 @@ whenever another process shared the two cores.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 import threading
@@ -72,14 +71,13 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.backends.chat_format import REASONING_CHARS, check_request, choices_grammar
-from nudgebot.planner.backends.choice_batch import Row, choice_batch, decision_prefixes
+from nudgebot.planner.backends.choice_batch import choice_batch, decision_prefixes
 from nudgebot.planner.backends.llama_setup import default_params, find_smollm2_gguf, q8_0_copy
 
 METHODS = ("score", "grammar")
 SCORINGS = ("pmi", "mean", "total")
 WEIGHTS = ("q8_0", "original")
-_N_SEQ = 64                     # KV-cache sequences: the prompt, up to 62 choices per batch, the parked prompt
-_PARK = _N_SEQ - 1              # holds the real prompt while the content-free prompt of "pmi" is scored
+_N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choices per batch
 _PREFETCH_CHUNK = 32            # tokens per prefetch step: complete() waits at most one step for the lock
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
 PMI_WEIGHT = 1.0                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
@@ -152,6 +150,7 @@ class LocalBackend(Backend):
         self._batch = llama_cpp.llama_batch_init(self._batch_cap, 0, _N_SEQ)
         self._lock = threading.Lock()
         self._generation = 0            # bumped by complete() and prefetch(): an older prefetch stops
+        self._prefetched = False        # a prefetch has put a prompt in the KV cache since the last call
         self.prefetch_error: str | None = None  # why the last prefetch failed (the decision then says so too)
         self._pieces: dict[tuple[str, str], list[int]] = {}
         self._trim = 0                  # leading messages dropped to fit n_ctx (even number)
@@ -192,10 +191,11 @@ class LocalBackend(Backend):
                 prompt = head + [t for piece in body for t in piece] + tail
                 keep = min(self._cached_prefix(prompt), len(prompt) - 1)
                 self._truncate(keep)
+                self._prefetched = True
                 for begin in range(keep, len(prompt) - 1, _PREFETCH_CHUNK):
                     if generation != self._generation:
                         return
-                    self._extend(prompt[begin:min(begin + _PREFETCH_CHUNK, len(prompt) - 1)])
+                    self._llm.eval(prompt[begin:min(begin + _PREFETCH_CHUNK, len(prompt) - 1)])
                 self.prefetch_error = None
             except Exception as exc:  # the decision that follows meets the same problem and reports it
                 self.prefetch_error = f"{type(exc).__name__}: {exc}"
@@ -265,35 +265,9 @@ class LocalBackend(Backend):
         return int(diff[0]) if diff.size else n
 
     def _truncate(self, n: int) -> None:
-        """Keep the first ``n`` prompt tokens (sequence 0 only: a parked prompt stays)."""
-        if not self._lc.llama_memory_seq_rm(self._memory(), 0, n, -1):
+        if not self._lc.llama_memory_seq_rm(self._memory(), -1, n, -1):
             raise NudgebotError("llama.cpp could not roll back its KV cache for this model")
         self._llm.n_tokens = n
-
-    def _extend(self, tokens: Sequence[int]) -> None:
-        """Evaluate ``tokens`` after the cached prompt, into sequence 0 only (``Llama.eval`` would
-        clear every sequence past its end), in batches of n_batch."""
-        for begin in range(0, len(tokens), self._llm.n_batch):
-            part, at = tokens[begin:begin + self._llm.n_batch], self._llm.n_tokens
-            self._decode_rows([Row(t, at + j, (0,), None) for j, t in enumerate(part)])
-            self._llm.input_ids[at:at + len(part)] = part
-            self._llm.n_tokens = at + len(part)
-
-    @contextlib.contextmanager
-    def _parked(self):
-        """Score another prompt in sequence 0 and get the cached one back afterwards (a copy of its
-        cells under another sequence id costs llama.cpp no evaluation)."""
-        lc, mem, n = self._lc, self._memory(), self._llm.n_tokens
-        ids = self._llm.input_ids[:n].copy()
-        lc.llama_memory_seq_cp(mem, 0, _PARK, -1, -1)
-        try:
-            yield
-        finally:
-            lc.llama_memory_seq_rm(mem, 0, -1, -1)
-            lc.llama_memory_seq_cp(mem, _PARK, 0, -1, -1)
-            lc.llama_memory_seq_rm(mem, _PARK, -1, -1)
-            self._llm.input_ids[:n] = ids
-            self._llm.n_tokens = n
 
     def _memory(self) -> Any:
         return self._lc.llama_get_memory(self._llm.ctx)
@@ -305,16 +279,19 @@ class LocalBackend(Backend):
         """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
         history = head + [t for piece in body[:-1] for t in piece]
         prompt = history + body[-1] + tail
+        neutral_prompt = history + self._piece("user", _NEUTRAL) + tail
+        # the content-free prompt first, so the real one stays cached for the next, longer chat; but
+        # after the real one when a prefetch has cached it (scoring the other first would drop it)
+        prefetched, self._prefetched = self._prefetched, False
+        neutral_first = self.scoring == "pmi" and not (prefetched and self._cached_prefix(prompt) > len(history))
         new = 0
-        if self.scoring == "pmi":  # first, so the real prompt stays cached for next time
-            neutral_prompt = history + self._piece("user", _NEUTRAL) + tail
-            if self._cached_prefix(prompt) > len(history):  # a prefetched prompt: keep it aside meanwhile
-                with self._parked():
-                    neutral, new = self._logprobs(neutral_prompt, seqs)
-            else:
-                neutral, new = self._logprobs(neutral_prompt, seqs)
+        if neutral_first:
+            neutral, new = self._logprobs(neutral_prompt, seqs)
         real, n_new = self._logprobs(prompt, seqs)
         new += n_new
+        if self.scoring == "pmi" and not neutral_first:
+            neutral, n_new = self._logprobs(neutral_prompt, seqs)
+            new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
             ranking = [t - weight * sum(lp) for t, lp in zip(totals, neutral)]
@@ -351,7 +328,7 @@ class LocalBackend(Backend):
         """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
 
         The prompt's new tokens and the choices' prefix tree go into one batch
-        (:func:`choice_batch`); more than ``_N_SEQ - 2`` choices take further batches
+        (:func:`choice_batch`); more than ``_N_SEQ - 1`` choices take further batches
         on the cached prompt, and a prompt too long for one batch is evaluated first.
         Afterwards only the prompt stays in the KV cache.
         Returns (log-probs, prompt tokens evaluated).
@@ -360,11 +337,11 @@ class LocalBackend(Backend):
         keep = min(self._cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
         self._truncate(keep)
         if n - keep + sum(map(len, seqs)) > self._llm.n_batch:   # too long for one batch: the prompt first
-            self._extend(prompt[keep:n - 1])
+            self._llm.eval(list(prompt[keep:n - 1]))   # batches by n_batch, keeps n_tokens/input_ids
         new_tokens, evaluated = prompt[self._llm.n_tokens:], n - keep
         rows_by_key: dict[tuple[int, ...], np.ndarray] = {}
-        for group in range(0, len(seqs), _N_SEQ - 2):  # choice ids 1 … _N_SEQ − 2; _PARK is taken
-            part = seqs[group:group + _N_SEQ - 2]
+        for group in range(0, len(seqs), _N_SEQ - 1):
+            part = seqs[group:group + _N_SEQ - 1]
             rows = choice_batch(n, new_tokens, part)
             if self._llm.n_tokens + len(rows) > self._n_ctx:
                 raise NudgebotError(f"the prompt and the choices exceed n_ctx={self._n_ctx}")
