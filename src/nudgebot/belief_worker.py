@@ -5,7 +5,7 @@ its own rate and receives the DS estimate from the belief whenever it is ready. 
 :meth:`BeliefWorker.update` hands the observation to a child process that owns a
 :class:`~nudgebot.belief.BeliefFilter` and returns the estimate of the *previous*
 update, which the child computed while the control loop went on (on a second
-core). The control loop then spends ~20 µs per belief period on the filter instead
+core). The control loop then spends ~40 µs per belief period on the filter instead
 of the whole update; the estimate it tracks is one belief period (10 ms at 100 Hz)
 older than with an in-process filter.
 
