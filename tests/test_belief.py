@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
@@ -65,6 +65,7 @@ def test_extreme_but_plausible_observations_give_finite_weights(twist, position)
 
 @settings(max_examples=100, deadline=None)
 @given(st.lists(finite_or_not, min_size=6, max_size=6))
+@example([0.0, 0.0, 0.0, 0.0, 0.0, float("nan")])  # a NaN after numbers: max() of the magnitudes skips it
 def test_non_finite_observation_rejected_and_state_untouched(twist):
     if np.all(np.isfinite(twist)):
         return
@@ -80,7 +81,8 @@ def test_bad_pose_rejected_and_state_untouched():
     belief, dictionary = make_filter(particles=100)
     belief.reset_to(dictionary.ds[0])
     before = belief.particles.copy()
-    for position, quat in (([np.nan, 0, 0], DOWN), ([0.4, 0, 0.3], [0, 3.0, 0, 0]), ([0.4, 0, 0.3], [0, 0, 0, 0])):
+    for position, quat in (([np.nan, 0, 0], DOWN), ([0.4, 0, np.nan], DOWN), ([0.4, 0, 0.3], [0, 3.0, 0, 0]),
+                           ([0.4, 0, 0.3], [0, 0, 0, 0])):
         with pytest.raises(NudgebotError):
             belief.update(np.array(position), np.array(quat), np.zeros(6), 0.5)
     with pytest.raises(NudgebotError, match="confidence"):

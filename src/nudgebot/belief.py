@@ -123,10 +123,11 @@ def validate_observation(config: BeliefConfig, position, orientation, twist, con
     position = np.asarray(position, dtype=float)
     twist = np.asarray(twist, dtype=float)
     twist_size = 6 if config.observe_rotation else 3
-    if position.shape != (3,) or not max(map(abs, position.tolist())) <= MAX_ABS_POSITION_M:
+    # all(abs(v) <= bound): NaN fails it wherever it sits (max() would skip a NaN after a number)
+    if position.shape != (3,) or not all(abs(v) <= MAX_ABS_POSITION_M for v in position.tolist()):
         raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
                             f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
-    if twist.shape != (twist_size,) or not max(map(abs, twist.tolist())) <= MAX_ABS_VELOCITY:
+    if twist.shape != (twist_size,) or not all(abs(v) <= MAX_ABS_VELOCITY for v in twist.tolist()):
         raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
                             f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
     if config.observe_rotation:
