@@ -193,6 +193,8 @@ class BeliefWorker:
         self._process = subprocess.Popen([sys.executable, "-m", "nudgebot.belief_worker"], stdin=subprocess.PIPE,
                                          stdout=subprocess.PIPE, close_fds=True)
         self._conn = _Channel(os.dup(self._process.stdout.fileno()), os.dup(self._process.stdin.fileno()))
+        self._process.stdout.close()  # the channel holds its own descriptors
+        self._process.stdin.close()
         self._close = weakref.finalize(self, _shut_down, self._conn, self._process)
         self._conn.send_bytes(pickle.dumps((config, rng)))
         self._in_flight = False  # an update sent whose answer has not been read
