@@ -22,6 +22,7 @@ in flight: it was computed for the old action.
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import select
@@ -75,16 +76,22 @@ def _unpack_estimate(data: bytes) -> tuple[BeliefEstimate, np.ndarray | None]:
 
 def _serve(conn) -> None:
     """The child: a BeliefFilter driven by the main process's messages until it says stop or goes away."""
+    try:
+        _answer_messages(conn)
+    except (EOFError, OSError):  # the main process closed its end (after stop, or by exiting): done
+        return
+
+
+def _answer_messages(conn) -> None:
+    # the filter makes no reference cycles; a collector pass (milliseconds) would stall an answer
+    gc.disable()
     config, rng = pickle.loads(conn.recv_bytes())
     belief = BeliefFilter(config, rng)
     while True:
-        try:
-            # busy while updates come in fast (a session running faster than real time), asleep when
-            # they stop (a session paced to the wall clock, paused, or done)
-            conn.wait_readable(_SPIN_S)
-            data = conn.recv_bytes()
-        except (EOFError, OSError):  # the main process closed its end or died
-            return
+        # busy while updates come in fast (a session running faster than real time), asleep when
+        # they stop (a session paced to the wall clock, paused, or done)
+        conn.wait_readable(_SPIN_S)
+        data = conn.recv_bytes()
         if data[:1] == _UPDATE:
             _, want_sample, *values = _REQUEST.unpack(data)
             orientation = values[3:7] if config.observe_rotation else None
@@ -140,6 +147,7 @@ class _Channel:
 
     def __init__(self, read_fd: int, write_fd: int) -> None:
         self._read_fd, self._write_fd = read_fd, write_fd
+        os.set_blocking(read_fd, False)  # read what is there; select() only when nothing is
         self._buffer = b""
 
     def send_bytes(self, data: bytes) -> None:
@@ -156,9 +164,12 @@ class _Channel:
                 if len(buffer) >= end:
                     self._buffer = buffer[end:]
                     return buffer[_LENGTH.size:end]
-            if timeout_s is not None and not select.select([self._read_fd], [], [], timeout_s)[0]:
-                raise TimeoutError
-            chunk = os.read(self._read_fd, 1 << 16)
+            try:
+                chunk = os.read(self._read_fd, 1 << 16)
+            except BlockingIOError:  # nothing yet: wait for it
+                if not select.select([self._read_fd], [], [], timeout_s)[0]:
+                    raise TimeoutError from None
+                continue
             if not chunk:
                 raise EOFError
             self._buffer = buffer + chunk
