@@ -42,11 +42,11 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot import Applied, Robot, RobotState
 from nudgebot.sim.iiwa14 import (ACTUATOR_NAMES, EE_BODY, EE_SITE, HOME_Q, JOINT_NAMES, TORQUE_LIMITS_NM, iiwa14_spec,
                                  iiwa14_xml, load_model)
+from nudgebot.sim.posture import null_space_torque
 
 __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot",
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
-_MIN_MANIPULABILITY = 1e-4  # below this J is treated as singular: no null-space term
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
 
 
@@ -145,8 +145,6 @@ class MujocoRobot(Robot):
         self._near_limit = False
         self._aux_due = 0  # step count at which τ_null is refreshed next
         self._steps = 0
-        self._minor_cols = np.array([[j for j in range(7) if j != i] for i in range(7)])  # (7, 6)
-        self._minor_sign = [(-1.0) ** i for i in range(7)]  # (7,) floats
         self._home_list = self._home.tolist()
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
@@ -364,19 +362,9 @@ class MujocoRobot(Robot):
 
     def _refresh_null_space(self) -> None:
         self._refresh_jacobian()
-        # Signed 6×6 minors of J: a null vector of J whose norm is the
-        # manipulability sqrt(det(J Jᵀ)) (Cauchy–Binet). Plain floats on the 7-vectors after the
-        # one batched determinant: cheaper than ten numpy calls.
-        minors = np.linalg.det(self._jac[:, self._minor_cols].transpose(1, 0, 2)).tolist()  # (7,)
-        nvec = [m * s for m, s in zip(minors, self._minor_sign)]
-        w = math.hypot(*nvec)
-        if w < _MIN_MANIPULABILITY:
-            self._tau_null[:] = 0.0
-            return
-        kp, kd = self._kp, self._kd
-        tau0 = [-kp * (q - h) - kd * v for q, h, v in zip(self._qpos.tolist(), self._home_list, self._qvel.tolist())]
-        along = sum(n * t for n, t in zip(nvec, tau0)) / (w * w)  # (n̂·τ0) / |n| with n̂ = n / |n|
-        self._tau_null[:] = [n * along for n in nvec]
+        tau = null_space_torque(self._jac, self._qpos.tolist(), self._qvel.tolist(), self._home_list,
+                                self._kp, self._kd)
+        self._tau_null[:] = 0.0 if tau is None else tau
 
     def _refresh_jacobian(self) -> None:
         if not self._jac_fresh:
