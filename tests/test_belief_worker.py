@@ -123,3 +123,9 @@ def test_close_stops_the_child_and_may_be_repeated():
     assert not worker.alive
     with pytest.raises(NudgebotError, match="expected an explicit numpy.random.Generator"):
         BeliefWorker(CONFIG, 0)
+
+
+def test_a_child_that_cannot_start_is_one_clear_error(monkeypatch):
+    monkeypatch.setattr("sys.executable", "/nonexistent/python")
+    with pytest.raises(NudgebotError, match="cannot start a child process.*belief_worker=False"):
+        BeliefWorker(CONFIG, np.random.default_rng(0))

@@ -201,8 +201,12 @@ class BeliefWorker:
         self.config = config
         # A fresh interpreter running this module: no fork beside the planner's, llama.cpp's and the
         # viewer's threads, and no re-import of the user's main script (multiprocessing's spawn would).
-        self._process = subprocess.Popen([sys.executable, "-m", "nudgebot.belief_worker"], stdin=subprocess.PIPE,
-                                         stdout=subprocess.PIPE, close_fds=True)
+        try:
+            self._process = subprocess.Popen([sys.executable, "-m", "nudgebot.belief_worker"],
+                                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True)
+        except OSError as exc:
+            raise NudgebotError(f"belief worker: cannot start a child process ({exc}); "
+                                "SessionConfig(belief_worker=False) keeps the filter in the loop") from exc
         self._conn = _Channel(os.dup(self._process.stdout.fileno()), os.dup(self._process.stdin.fileno()))
         self._process.stdout.close()  # the channel holds its own descriptors
         self._process.stdin.close()
@@ -213,7 +217,12 @@ class BeliefWorker:
         self._want_sample = True
         self._sample = np.empty((0, 3))  # (M, 3) m world: particle positions of the last answer
         self._last: BeliefEstimate | None = None
-        self._call("cpu", None, timeout_s=_START_TIMEOUT_S)  # the child is up and answering
+        try:
+            self._call("cpu", None, timeout_s=_START_TIMEOUT_S)  # the child is up and answering
+        except NudgebotError as exc:
+            self.close()
+            raise NudgebotError(f"{exc} at start (its error, if any, is on stderr); "
+                                "SessionConfig(belief_worker=False) keeps the filter in the loop") from exc
 
     # -- the filter's interface ------------------------------------------------------------------------
     def set_candidates(self, candidates: DSActionSet) -> None:
