@@ -40,7 +40,7 @@ class HandIntent:
         speed = float(np.linalg.norm(velocity))
         if speed <= MOVING_M_S:
             # still: it stays at the object it reached (or at none). The filter's answer would not be
-            # used, so it does not run (a still hand costs the session nothing at 20 Hz).
+            # used, so it does not run (no filter update for a still hand).
             return False
         estimate = belief.update(position, None, velocity, self.confidence)
         best = int(np.argmax(estimate.mass))
