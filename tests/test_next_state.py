@@ -24,8 +24,7 @@ def test_useful_actions_leave_out_the_one_the_arm_already_holds():
     dictionary = ActionDictionary(kitchen().with_holdings(robot="cooking pot"))
     there = dictionary.to_ds(PLACE_STOVE)
     kept = useful_actions(dictionary, there.position, there.orientation, 0.02, 0.06)
-    assert PLACE_STOVE not in kept
-    assert set(kept) | {PLACE_STOVE} >= set(dictionary.semantic) - {PLACE_STOVE}
+    assert set(kept) == set(dictionary.semantic) - {PLACE_STOVE}
     # 5 cm away the arm holds no attractor: every action is useful
     assert useful_actions(dictionary, there.position + [0.05, 0.0, 0.0], there.orientation, 0.02, 0.06) \
         == tuple(dictionary.semantic)

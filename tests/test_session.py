@@ -12,9 +12,12 @@ from nudgebot.session_config import SessionConfig
 BELIEF_PLACES = pytest.mark.parametrize("belief_worker", [True, False], ids=["worker", "in-loop"])
 
 
+def build(mapping, **kwargs):
+    return build_session(scenario_from_mapping({"scene": "kitchen", **mapping}, name="test"), EventLog(None), **kwargs)
+
+
 def run(mapping, seconds, **kwargs):
-    scenario = scenario_from_mapping({"scene": "kitchen", **mapping}, name="test")
-    session = build_session(scenario, EventLog(None), **kwargs)
+    session = build(mapping, **kwargs)
     session.run(seconds, until_idle=True)
     return session
 
@@ -106,9 +109,7 @@ def _watch_planner(session):
 
 
 def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds():
-    scenario = scenario_from_mapping({"scene": "kitchen", "planner": {
-        "backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}}, name="test")
-    session = build_session(scenario, EventLog(None))
+    session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}})
     prefetched, asked = _watch_planner(session)
     session.run(40.0, until_idle=True)
     assert [a["outcome"] for a in session.actions] == ["succeeded", "succeeded"]
@@ -119,11 +120,10 @@ def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds
 
 
 def test_after_a_correction_the_prefetched_state_reports_it():
-    scenario = scenario_from_mapping({"scene": "kitchen", "robot": {"holding": "cooking pot"},
-                                      "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
-                                      "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove",
-                                                          "force_n": 15.0, "after_s": 0.5}]}}, name="test")
-    session = build_session(scenario, EventLog(None))
+    session = build({"robot": {"holding": "cooking pot"},
+                     "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
+                     "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
+                                         "after_s": 0.5}]}})
     prefetched, asked = _watch_planner(session)
     session.run(20.0, until_idle=True)
     assert len(session.corrections) == 1

@@ -237,8 +237,13 @@ class BeliefFilter:
         controller's soft-start factor on ẋ_d, so the observation model predicts what the
         robot is actually asked to do. Invalid input raises before any state changes.
         """
-        position, orientation, twist, c, velocity_scale = validate_observation(
-            self.config, position, orientation, twist, confidence, velocity_scale)
+        return self.update_validated(*validate_observation(self.config, position, orientation, twist, confidence,
+                                                           velocity_scale))
+
+    def update_validated(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
+                         c: float, velocity_scale: float) -> BeliefEstimate:
+        """:meth:`update` for an observation :func:`validate_observation` has already checked (a
+        :class:`~nudgebot.belief_worker.BeliefWorker` checks it before it leaves its process)."""
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
         cfg = self.config
@@ -271,6 +276,8 @@ class BeliefFilter:
         step = max(1, -(-self.config.particles // max(1, max_particles)))
         return self.state[POS, ::step].T.copy()
 
+    def close(self) -> None:
+        """Nothing to release; the same call stops a :class:`~nudgebot.belief_worker.BeliefWorker`'s process."""
 
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""

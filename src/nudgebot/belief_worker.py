@@ -94,11 +94,10 @@ def _answer_messages(conn) -> None:
         data = conn.recv_bytes()
         if data[:1] == _UPDATE:
             _, want_sample, *values = _REQUEST.unpack(data)
-            orientation = values[3:7] if config.observe_rotation else None
-            twist = values[7:13] if config.observe_rotation else values[7:10]
-            try:
-                estimate = belief.update(np.array(values[0:3]), orientation, np.array(twist), values[13],
-                                         values[14])
+            orientation = np.array(values[3:7]) if config.observe_rotation else None
+            twist = np.array(values[7:13] if config.observe_rotation else values[7:10])
+            try:  # checked in the main process before it was sent
+                estimate = belief.update_validated(np.array(values[0:3]), orientation, twist, values[13], values[14])
             except NudgebotError as exc:
                 conn.send_bytes(_FAILED + str(exc).encode())
                 continue
@@ -211,13 +210,13 @@ class BeliefWorker:
         self._process.stdout.close()  # the channel holds its own descriptors
         self._process.stdin.close()
         self._close = weakref.finalize(self, _shut_down, self._conn, self._process)
-        self._conn.send_bytes(pickle.dumps((config, rng)))
         self._in_flight = False  # an update sent whose answer has not been read
         self._ready: BeliefEstimate | None = None  # an answer read but not yet returned by update()
         self._want_sample = True
         self._sample = np.empty((0, 3))  # (M, 3) m world: particle positions of the last answer
         self._last: BeliefEstimate | None = None
         try:
+            self._send(pickle.dumps((config, rng)))
             self._call("cpu", None, timeout_s=_START_TIMEOUT_S)  # the child is up and answering
         except NudgebotError as exc:
             self.close()
@@ -227,15 +226,11 @@ class BeliefWorker:
     # -- the filter's interface ------------------------------------------------------------------------
     def set_candidates(self, candidates: DSActionSet) -> None:
         """As :meth:`BeliefFilter.set_candidates`; waits for the child. The update in flight is discarded."""
-        self._receive()
-        self._ready = None
-        self._call("candidates", candidates)
+        self._call("candidates", candidates, discard_in_flight=True)
 
     def reset_to(self, action: DSAction) -> None:
         """As :meth:`BeliefFilter.reset_to`; the update in flight (for the old action) is discarded."""
-        self._receive()
-        self._ready = None
-        self._sample = self._call("reset", action)
+        self._sample = self._call("reset", action, discard_in_flight=True)
         self._last = None
 
     def update(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
@@ -253,11 +248,7 @@ class BeliefWorker:
             self._last = previous
         q = orientation.tolist() if orientation is not None else [1.0, 0.0, 0.0, 0.0]
         v = twist.tolist() + [0.0] * (6 - twist.shape[0])
-        message = _REQUEST.pack(_UPDATE, self._want_sample, *position.tolist(), *q, *v, c, scale)
-        try:
-            self._conn.send_bytes(message)
-        except (OSError, ValueError) as exc:
-            raise NudgebotError(f"belief worker: cannot reach the child process ({exc})") from exc
+        self._send(_REQUEST.pack(_UPDATE, self._want_sample, *position.tolist(), *q, *v, c, scale))
         self._in_flight = True
         self._want_sample = False
         return previous
@@ -276,7 +267,6 @@ class BeliefWorker:
 
     def cpu_time_s(self) -> float:
         """CPU seconds the child process has used (for benchmarks)."""
-        self._receive()
         return float(self._call("cpu", None))
 
     def close(self) -> None:
@@ -308,11 +298,19 @@ class BeliefWorker:
         if sample is not None:
             self._sample = sample
 
-    def _call(self, command: str, argument, timeout_s: float = _ANSWER_TIMEOUT_S):
+    def _send(self, data: bytes) -> None:
         try:
-            self._conn.send_bytes(pickle.dumps((command, argument)))
+            self._conn.send_bytes(data)
         except (OSError, ValueError) as exc:
             raise NudgebotError(f"belief worker: cannot reach the child process ({exc})") from exc
+
+    def _call(self, command: str, argument, timeout_s: float = _ANSWER_TIMEOUT_S, discard_in_flight: bool = False):
+        """Send a command and wait for its answer; the update in flight is read first (kept for the
+        next :meth:`update`, or dropped with ``discard_in_flight``)."""
+        self._receive()
+        if discard_in_flight:
+            self._ready = None
+        self._send(pickle.dumps((command, argument)))
         status, answer = pickle.loads(self._answer(timeout_s))
         if status == "error":
             raise NudgebotError(answer)

@@ -183,8 +183,7 @@ class Session:
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
         self._executor.shutdown(wait=False, cancel_futures=True)
-        if isinstance(self.belief, BeliefWorker):
-            self.belief.close()
+        self.belief.close()
         self.robot.disconnect()
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
@@ -223,8 +222,8 @@ class Session:
         if self.user_force is not None:
             wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
         if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
-            self.robot.apply_external_wrench_unchecked(wrench)  # the person's, or the viewer's checked drag
-            self._force_applied = bool(wrench.any())
+            # the person's, or the viewer's checked drag
+            self._force_applied = self.robot.apply_external_wrench_unchecked(wrench)
         self.robot.send_wrench_unchecked(command)
         self.robot.step()
         self._steps += 1

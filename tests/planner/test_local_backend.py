@@ -265,11 +265,11 @@ def test_a_decision_overtakes_a_prefetch_and_a_stale_one_changes_nothing(scorer)
     scorer.prefetch(PlannerRequest(SYSTEM, chat, EMPTY))
     reply = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
     _join_prefetches()
-    assert reply.meta["scores"] == scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING)).meta["scores"]
     # whether the prefetch ran before the decision or gave up after it, the decision's prompt is
     # what the cache holds now: a prefetch that lost the race did not evaluate its chat afterwards
     prompt = (scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
               + scorer._special_tokens("<|im_start|>assistant\n"))
     assert scorer._cached_prefix(prompt) >= len(prompt) - 1
+    assert reply.meta["scores"] == scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING)).meta["scores"]
     with pytest.raises(NudgebotError, match="chat must end with a user message"):
         scorer.prefetch(PlannerRequest(SYSTEM, (FIRST, {"role": "assistant", "content": "x"}), HOLDING))

@@ -248,20 +248,18 @@ class MujocoRobot(Robot):
         """
         f = _vector(force_world, 3, "force_world (N)")
         t = np.zeros(3) if torque_world is None else _vector(torque_world, 3, "torque_world (N·m)")
-        self._ext[:3] = f
-        self._ext[3:] = t
-        self._ext_active = bool(np.any(self._ext))
-        if not self._ext_active:
-            self._xfrc[:] = 0.0
+        self.apply_external_wrench_unchecked(np.concatenate((f, t)))
 
-    def apply_external_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+    def apply_external_wrench_unchecked(self, wrench_world: np.ndarray) -> bool:
         """:meth:`apply_external_force` for a wrench (6,) [f N, m N·m] world, without validation: the
-        simulated person's force at 1 kHz (a non-finite one shows up as a diverged simulation)."""
+        simulated person's force at 1 kHz (a non-finite one shows up as a diverged simulation).
+        Returns whether any force or moment is now applied."""
         ext = self._ext
         ext[:] = wrench_world
         self._ext_active = any(ext.tolist())
         if not self._ext_active:
             self._xfrc[:] = 0.0
+        return self._ext_active
 
     def clear_external_force(self) -> None:
         self._ext[:] = 0.0
@@ -284,15 +282,11 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
-        if n == 1 and not self._ext_active:  # the control loop's case, without the loop
+        for _ in range(n):
+            if self._ext_active:
+                self._push_external()
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
-        else:
-            for _ in range(n):
-                if self._ext_active:
-                    self._push_external()
-                mujoco.mj_step2(m, d)
-                mujoco.mj_step1(m, d)
         self._steps += n
         self._jac_fresh = False
         if abs(d.time - t0 - n * self._dt) > 0.5 * self._dt or (

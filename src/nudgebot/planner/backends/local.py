@@ -150,7 +150,7 @@ class LocalBackend(Backend):
         self._batch = llama_cpp.llama_batch_init(self._batch_cap, 0, _N_SEQ)
         self._lock = threading.Lock()
         self._generation = 0            # bumped by complete() and prefetch(): an older prefetch stops
-        self._prefetched = False        # a prefetch has put a prompt in the KV cache since the last call
+        self._prefetched_chat: tuple | None = None  # (system, earlier messages) a prefetch cached a prompt for
         self.prefetch_error: str | None = None  # why the last prefetch failed (the decision then says so too)
         self._pieces: dict[tuple[str, str], list[int]] = {}
         self._trim = 0                  # leading messages dropped to fit n_ctx (even number)
@@ -164,11 +164,14 @@ class LocalBackend(Backend):
         with self._lock:
             if self._llm is None:
                 raise NudgebotError("this local backend is closed; create a new one")
+            # a prefetch for this chat (its history; the last prompt may differ from the predicted one)
+            prefetched = self._prefetched_chat == (request.system, request.messages[:-1])
+            self._prefetched_chat = None
             choices, seqs, head, body, tail = self._layout(request)
-            prompt = head + [t for piece in body for t in piece] + tail
+            prompt = _joined(head, body, tail)
             if self.method == "score":
                 weight = self.hint_pmi_weight if request.hinted else self.pmi_weight
-                text, meta = self._complete_score(head, body, tail, choices, seqs, weight)
+                text, meta = self._complete_score(head, body, tail, choices, seqs, weight, prefetched)
             else:
                 text, meta = self._complete_grammar(prompt, choices)
             meta.update(method=self.method, model=self.model_path.name,
@@ -187,11 +190,10 @@ class LocalBackend(Backend):
             if self._llm is None or generation != self._generation:
                 return
             try:
-                _, _, head, body, tail = self._layout(request)
-                prompt = head + [t for piece in body for t in piece] + tail
+                prompt = _joined(*self._layout(request)[2:])
                 keep = min(self._cached_prefix(prompt), len(prompt) - 1)
                 self._truncate(keep)
-                self._prefetched = True
+                self._prefetched_chat = (request.system, request.messages[:-1])
                 for begin in range(keep, len(prompt) - 1, _PREFETCH_CHUNK):
                     if generation != self._generation:
                         return
@@ -274,22 +276,23 @@ class LocalBackend(Backend):
 
     # -- the two methods -------------------------------------------------
 
-    def _complete_score(self, head: list[int], body: list[list[int]], tail: list[int],
-                        choices: tuple[str, ...], seqs: list[list[int]], weight: float) -> tuple[str, dict]:
+    def _complete_score(self, head: list[int], body: list[list[int]], tail: list[int], choices: tuple[str, ...],
+                        seqs: list[list[int]], weight: float, prefetched: bool) -> tuple[str, dict]:
         """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
-        history = head + [t for piece in body[:-1] for t in piece]
+        history = _joined(head, body[:-1], [])
         prompt = history + body[-1] + tail
         neutral_prompt = history + self._piece("user", _NEUTRAL) + tail
         # the content-free prompt first, so the real one stays cached for the next, longer chat; but
-        # after the real one when a prefetch has cached it (scoring the other first would drop it)
-        prefetched, self._prefetched = self._prefetched, False
-        neutral_first = self.scoring == "pmi" and not (prefetched and self._cached_prefix(prompt) > len(history))
+        # after the real one when a prefetch for this chat has cached part of it (scoring the other
+        # first would drop that part)
+        pmi = self.scoring == "pmi"
+        neutral_first = pmi and not (prefetched and self._cached_prefix(prompt) > len(history))
         new = 0
         if neutral_first:
             neutral, new = self._logprobs(neutral_prompt, seqs)
         real, n_new = self._logprobs(prompt, seqs)
         new += n_new
-        if self.scoring == "pmi" and not neutral_first:
+        if pmi and not neutral_first:
             neutral, n_new = self._logprobs(neutral_prompt, seqs)
             new += n_new
         totals = [sum(lp) for lp in real]
@@ -377,3 +380,8 @@ class LocalBackend(Backend):
             "completion_tokens": usage.get("completion_tokens"),
             "prompt_new_tokens": len(prompt) - min(reused, len(prompt) - 1),
             "finish_reason": out["choices"][0].get("finish_reason")}
+
+
+def _joined(head: list[int], body: list[list[int]], tail: list[int]) -> list[int]:
+    """The tokens of the system piece, the message pieces and the assistant header, in order."""
+    return head + [t for piece in body for t in piece] + tail
