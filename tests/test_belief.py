@@ -122,12 +122,16 @@ def test_replenishment_fraction_equals_one_minus_confidence():
         est = belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), c)
         assert est.replenished == round((1 - c) * 1000)
         assert est.resample_rate == pytest.approx(1 - c)
-    # at c = 0 every particle is a fresh uniform draw over the candidates
+    # at c = 0 every particle is fresh, spread evenly over the candidates: ⌊N/K⌋ or ⌈N/K⌉ each
+    candidates = belief._candidate_columns  # (9, K) as set_candidates stored them
+    k = candidates.shape[1]
     belief.reset_to(dictionary.ds[0])
     belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), 0.0)
-    drawn = {tuple(np.round(p, 9)) for p in belief.position}
-    assert drawn <= {tuple(np.round(p, 9)) for p in dictionary.arrays.position}
-    assert len(drawn) > 0.8 * len(set(map(tuple, dictionary.arrays.position)))
+    match = np.all(belief.state.T[:, None, :] == candidates.T[None, :, :], axis=2)  # (N, K)
+    assert np.all(match.sum(axis=1) >= 1)  # every particle is a candidate
+    per_candidate = match[:, np.unique(candidates, axis=1, return_index=True)[1]].sum(axis=0)
+    assert per_candidate.sum() == 1000
+    assert set(per_candidate.tolist()) <= {1000 // k, -(-1000 // k)}
 
 
 def test_all_particles_far_from_observation_recovers_through_replenishment():
@@ -240,7 +244,7 @@ def test_position_only_process_noise_leaves_orientation_and_rotation_gain_alone(
 
 
 def test_resampling_counts_follow_the_weights_and_replenishment_fills_round_rate_n():
-    """Systematic resampling: each particle is copied floor or ceil of N·wᵢ times."""
+    """Systematic resampling of N − m: each particle is copied floor or ceil of (N − m)·wᵢ times."""
     belief, dictionary = make_filter(particles=1000, seed=13)
     rng = np.random.default_rng(14)
     n = belief.config.particles
@@ -255,8 +259,6 @@ def test_resampling_counts_follow_the_weights_and_replenishment_fills_round_rate
         fresh = ~np.isin(tags, np.arange(n))
         assert fresh.sum() == replaced
         counts = np.bincount(tags[~fresh].astype(int), minlength=n)
-        if rate == 0.0:
-            assert counts.sum() == n
-            assert np.all(np.abs(counts - n * weights) < 1.0 + 1e-9)
-        else:  # every ancestor keeps about (1 − r) of its copies
-            assert np.all(np.abs(counts - (1 - rate) * n * weights) < 2.0 + 1e-9)
+        # every ancestor keeps ⌊(N − m) wᵢ⌋ or ⌈(N − m) wᵢ⌉ copies
+        assert counts.sum() == n - replaced
+        assert np.all(np.abs(counts - (n - replaced) * weights) < 1.0 + 1e-9)

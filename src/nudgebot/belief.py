@@ -10,8 +10,8 @@ current end-effector pose, the measured twist and the confidence ``c``:
    normalised in log space (no underflow, no NaN);
 3. estimate: weighted mean (Markley's quaternion average), posterior mass per
    dictionary action, effective sample size;
-4. systematic resampling, then a fraction ``r = 1 − c`` of the particles
-   replaced by draws uniform over the valid DS actions (the candidates).
+4. systematic resampling of a fraction ``c`` of the particles; the other ``r = 1 − c``
+   are fresh ones spread evenly over the valid DS actions (the candidates).
 
 Configured with ``observe_rotation=False`` the same filter estimates which
 object a person's hand approaches from hand velocities (3,).
@@ -32,7 +32,7 @@ from nudgebot.actions import DSActionSet
 from nudgebot.belief_math import A_O, A_P, POS, QUAT, noise_bank, noise_window, twist_log_likelihood
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import average_quat_columns, normalize_quat
+from nudgebot.geometry import normalize_quat, principal_quat
 
 
 @dataclass(frozen=True)
@@ -149,8 +149,8 @@ class BeliefFilter:
     """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world.
 
     ``state`` is C-contiguous: numpy runs about three times slower on a strided view
-    of the same shape. Resampling and replenishment are one gather from the
-    candidates (9, K) followed by the particles.
+    of the same shape. Resampling is one gather of the survivors; replenishment
+    appends a window of the candidates repeated in turn.
     """
 
     def __init__(self, config: BeliefConfig, rng: np.random.Generator) -> None:
@@ -161,12 +161,12 @@ class BeliefFilter:
         n = config.particles
         self.state = np.zeros((9, n))
         self._candidate_columns = np.zeros((9, 0))  # (9, K) the candidates as particle columns
+        self._candidate_cycle = np.zeros((9, 0))    # (9, N + K), see set_candidates
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
         self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
-        self._ancestors = np.arange(n)       # (N,) gather columns of the particles, for np.repeat
-        self._slot_base = np.arange(n, dtype=float)  # (N,) 0, 1, … for the replenishment slots
+        self._ancestors = np.arange(n)       # (N,) columns of the particles, for np.repeat
         self._running = np.zeros(n + 1)      # (N + 1,) 0, then the resampling's running sum
         self.candidates: DSActionSet | None = None
         self._last: BeliefEstimate | None = None
@@ -177,12 +177,12 @@ class BeliefFilter:
         pairs[QUAT] *= 0.5
         if not config.observe_rotation:  # position-only: noise on p* and A_p alone
             pairs = pairs[[0, 1, 2, A_P]]
-        self._noise_low = pairs[:, :1].copy()                 # (9, 1), or (4, 1) position-only
-        self._noise_span = pairs[:, 1:] - pairs[:, :1]        # (9, 1), or (4, 1)
+        # the scales as diagonal matrices (9, 9), or (4, 4) position-only: one BLAS product scales the
+        # window, where numpy's (9, 1) broadcast multiply runs at a third of its plain speed
+        self._noise_low = np.diag(pairs[:, 0])
+        self._noise_span = np.diag(pairs[:, 1] - pairs[:, 0])
         self._noise = np.empty((pairs.shape[0], n))           # (9, N), or (4, N): one update's noise
         self._noise_bank = noise_bank(rng, self._noise.size)  # (L,) standard normals
-        self._gain_low = np.array([[config.a_pos_range[0]], [config.a_rot_range[0]]])   # (2, 1)
-        self._gain_high = np.array([[config.a_pos_range[1]], [config.a_rot_range[1]]])  # (2, 1)
 
     @property
     def particles(self) -> np.ndarray:
@@ -214,7 +214,9 @@ class BeliefFilter:
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
         self._candidate_columns = columns
-        self._ancestors = np.arange(k, k + self.config.particles)
+        # (9, N + K): the candidates repeated in turn; any N consecutive columns from a start < K
+        # hold each candidate ⌊N/K⌋ or ⌈N/K⌉ times (the replenishment's source)
+        self._candidate_cycle = columns.take(np.arange(self.config.particles + k) % k, axis=1)
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
 
     def reset_to(self, action: DSAction) -> None:
@@ -250,17 +252,23 @@ class BeliefFilter:
         self._predict(c)
         log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
                                      cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
-        top = float(log_w.max())
-        if math.isfinite(top):
-            log_w -= top  # log-space normalisation: the best particle has weight exp(0)
-        else:
-            # every particle overflowed (an absurd but finite observation): no information
-            log_w[:] = 0.0
-        weights = np.exp(log_w, out=log_w)
-        weights /= weights.sum()
+        # rows: the weights, then (observing rotation) the weighted quaternions, for one moment product
+        basis = np.empty((5 if orientation is not None else 1, cfg.particles))
+        weights = basis[0]
+        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow, and while the best
+        # particle is within ~460 of 0 nothing that matters underflows, so no shift by the max is needed
+        total = float(np.exp(log_w, out=weights).sum())
+        if not total > 1e-200:  # every particle far from the observation: normalise in log space
+            top = float(log_w.max())
+            if math.isfinite(top):
+                np.exp(log_w - top, out=weights)  # the best particle has weight exp(0)
+            else:  # every particle overflowed (an absurd but finite observation): no information
+                weights[:] = 1.0
+            total = float(weights.sum())
+        weights /= total
         self.weights = weights
         weighed = self.state
-        estimate_action = self._weighted_mean(weights, orientation)
+        estimate_action = self._weighted_mean(basis, orientation)
         ess = float(1.0 / np.dot(weights, weights))
         replenished = self._resample(weights, 1.0 - c)  # a new pool; ``weighed`` stays as it was
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
@@ -281,30 +289,37 @@ class BeliefFilter:
 
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
-        state = self.state
-        scales = self._noise_low + (1.0 - c) * self._noise_span  # (9, 1), or (4, 1) position-only
+        state, cfg = self.state, self.config
+        scales = self._noise_low + (1.0 - c) * self._noise_span  # (9, 9) diagonal, or (4, 4) position-only
         noise = self._noise
         window = noise_window(self._noise_bank, self.rng.random(), noise.size)
-        np.multiply(window.reshape(noise.shape), scales, out=noise)
-        if self.config.observe_rotation:
+        np.matmul(scales, window.reshape(noise.shape), out=noise)
+        if cfg.observe_rotation:
             state += noise
-            quat = state[QUAT]
-            quat /= np.sqrt(_ONES4 @ (quat * quat))  # column norms
+            quat, squares = state[QUAT], noise[QUAT]  # the noise is spent: its rows are scratch
+            quat /= np.sqrt(_ONES4.dot(np.square(quat, out=squares)))  # column norms
         else:  # position-only: the orientation and A_o rows carry no information; leave them be
             state[POS] += noise[:3]
             state[A_P] += noise[3]
-        gains = state[A_P:]
-        np.maximum(gains, self._gain_low, out=gains)
-        np.minimum(gains, self._gain_high, out=gains)
+        # row by row with scalar bounds: a (2, 1) broadcast costs more than two calls
+        for row, (low, high) in ((state[A_P], cfg.a_pos_range), (state[A_O], cfg.a_rot_range)):
+            np.maximum(row, low, out=row)
+            np.minimum(row, high, out=row)
 
-    def _weighted_mean(self, weights: np.ndarray, orientation: np.ndarray | None) -> DSAction:
-        mean = (self.state @ weights).tolist()  # (9,); the quaternion part is replaced below
+    def _weighted_mean(self, basis: np.ndarray, orientation: np.ndarray | None) -> DSAction:
+        """The weighted-mean DS action; ``basis`` (5, N) or (1, N) holds the weights in its first row,
+        and its other rows (observing rotation) are filled here with the weighted quaternions."""
+        state, weights = self.state, basis[0]
         if orientation is not None:
+            np.multiply(state[QUAT], weights, out=basis[1:])
+            moments = state.dot(basis.T)  # (9, 5): the weighted mean, then (rows QUAT) the scatter M
+            mean = moments[:, 0].tolist()  # the quaternion part is replaced below
             # hemisphere of the end effector: the particles' rotations relative to it are short
-            quat = average_quat_columns(self.state[QUAT], weights, orientation)
+            quat = principal_quat(moments[QUAT, 1:], orientation)
             a_rot = mean[A_O]
         else:
-            quat, a_rot = self.state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
+            mean = state.dot(weights).tolist()
+            quat, a_rot = state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
         a_pos = mean[A_P]
         return DSAction._trusted(np.array(mean[POS]), quat, np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
@@ -318,36 +333,35 @@ class BeliefFilter:
         return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position))
 
     def _resample(self, weights: np.ndarray, rate: float) -> int:
-        """Systematic resampling, then round(rate·N) particles replaced by candidates.
+        """Systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
 
-        Resampling: one uniform offset u, pointers (u + j)/N; particle i receives the
-        pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form.
-        Replenishment: draws uniform over the candidates, into slots that are a
-        systematic sample of the ancestor-sorted set, so every ancestor loses
-        particles in proportion to its count. Both are one gather from
-        [candidates, particles] (9, K + N). Returns the number of particles replaced.
+        Resampling: one uniform offset u, pointers (u + j)/(N − m); particle i receives the
+        pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form, so every
+        particle keeps ⌊(N − m) wᵢ⌋ or ⌈(N − m) wᵢ⌉ copies: each ancestor loses particles in
+        proportion to its share. Replenishment: the m fresh particles are spread evenly over
+        the K candidates, a window of the candidates repeated in turn at a random start, so
+        each gets ⌊m/K⌋ or ⌈m/K⌉ (uniform over the candidates, stratified: no candidate is
+        left out by chance). Returns m.
         """
         n = self.config.particles
-        k = self._candidate_columns.shape[1]
         count = int(round(rate * n))
-        u = self.rng.random(count + 2)  # resampling offset, slot offset, one per draw
-        # pointers at or below each Cᵢ: floor(N Cᵢ + 1 − u) >= 1, at most N (Cᵢ <= 1 up to rounding);
-        # the constant rides on the first term of the running sum
+        kept = n - count
+        u_pointers, u_start = self.rng.random(2).tolist()
+        # pointers at or below each Cᵢ: floor((N − m) Cᵢ + 1 − u) >= 1, at most N − m (Cᵢ <= 1 up
+        # to rounding); the constant rides on the first term of the running sum
         running = self._running  # [0] stays 0, so the counts are one difference
-        np.multiply(weights, n, out=running[1:])
-        running[1] += 1.0 - u[0]
+        np.multiply(weights, kept, out=running[1:])
+        running[1] += 1.0 - u_pointers
         np.add.accumulate(running[1:], out=running[1:])
         reached = running.astype(np.intp)  # non-negative: truncation floors
-        np.minimum(reached, n, out=reached)
-        reached[-1] = n
+        np.minimum(reached, kept, out=reached)
+        reached[-1] = kept
         counts = reached[1:] - reached[:-1]  # (N,) pointers per particle
-        gather = self._ancestors.repeat(counts)  # (N,) ancestor-sorted
+        survivors = self.state.take(self._ancestors.repeat(counts), axis=1)  # (9, N − m) ancestor-sorted
         if count:
-            step = n / count
-            slots = self._slot_base[:count] * step
-            slots += u[1] * step
-            gather[slots.astype(np.intp)] = (u[2:] * k).astype(np.intp)
-        self.state = np.concatenate((self._candidate_columns, self.state), axis=1).take(gather, axis=1)
+            start = int(u_start * self._candidate_columns.shape[1])
+            survivors = np.concatenate((survivors, self._candidate_cycle[:, start:start + count]), axis=1)
+        self.state = survivors
         return count
 
     # -- read-outs -----------------------------------------------------------------------------------

@@ -103,7 +103,7 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
         ])
         work = product @ state
         np.square(work[:3], out=work[:3])
-        squares = _SUM_FOUR @ work[:4]  # (1, N) ‖p*‖² − 2 p·p*
+        squares = _SUM_FOUR.dot(work[:4])  # (1, N) ‖p*‖² − 2 p·p*
         gain, linear = work[4:5], work[5:6]
     else:
         qw, qx, qy, qz = orientation.tolist()
@@ -122,7 +122,7 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
             d * (ox * qz - oy * qw - oz * qx), d * (oy * qx - ox * qy - oz * qw)]
         work = product @ state
         np.square(work[:6], out=work[:6])
-        squares = _SUM_THREES @ work[:7]  # (2, N) ‖p*‖² − 2 p·p*, |u|²
+        squares = _SUM_THREES.dot(work[:7])  # (2, N) ‖p*‖² − 2 p·p*, |u|²
         norm = np.sqrt(squares[1])
         w = work[7]
         half = np.arctan2(norm, np.abs(w))  # θ/2 in [0, π/2]

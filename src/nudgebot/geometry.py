@@ -234,11 +234,17 @@ def average_quat_columns(quats: np.ndarray, weights: np.ndarray, reference: np.n
     """
     if reference is None:
         reference = quats[:, int(np.argmax(weights))]
-    scatter = (quats * weights) @ quats.T  # (4, 4) M, eigenvalues in [0, 1]
+    return principal_quat((quats * weights) @ quats.T, reference)
+
+
+def principal_quat(scatter: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The unit dominant eigenvector (4,) wxyz, w >= 0, of a quaternion scatter matrix
+    ``M = Σ wᵢ qᵢ qᵢᵀ`` (4, 4) (weights summing to 1), by power iteration from ``M r`` for a
+    reference rotation ``r`` (4,) near the cloud (see :func:`average_quat_columns`)."""
     power = scatter
-    for _ in range(POWER_SQUARINGS):  # M^(2^k) by squaring
-        power = power @ power
-    w, x, y, z = (power @ (scatter @ reference)).tolist()
+    for _ in range(POWER_SQUARINGS):  # M^(2^k) by squaring; .dot: half of @'s overhead on 4 × 4
+        power = power.dot(power)
+    w, x, y, z = power.dot(scatter.dot(reference)).tolist()
     scale = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
     scale = scale if w >= 0.0 else -scale  # unit, w >= 0
     return np.array([w * scale, x * scale, y * scale, z * scale])
