@@ -12,11 +12,11 @@ def random_quats(rng, n):
 
 
 def random_state(rng, n, spread_rad):
-    """(9, N) particles: positions around the origin, orientations within spread of a random centre."""
+    """(10, N) particles: positions around the origin, orientations within spread of a random centre."""
     center = random_quats(rng, 1)[0]
     quats = quat_multiply(rotvec_to_quat(rng.normal(0, spread_rad, (n, 3))), center)
     quats *= np.where(rng.random(n) < 0.5, -1.0, 1.0)[:, None]  # either sign of the same rotation
-    state = np.empty((9, n))
+    state = np.ones((10, n))  # the last row stays 1
     state[:3] = rng.normal(0, 0.3, (3, n))
     state[3:7] = quats.T
     state[7] = rng.uniform(-5, -0.1, n)

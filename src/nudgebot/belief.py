@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot.actions import DSActionSet
-from nudgebot.belief_math import A_O, A_P, POS, QUAT, noise_bank, noise_window, twist_log_likelihood
+from nudgebot.belief_math import A_O, A_P, ONE, POS, QUAT, STATE_ROWS, noise_bank, noise_window, twist_log_likelihood
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, DSAction
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import normalize_quat, principal_quat
@@ -84,7 +84,7 @@ class BeliefEstimate:
         self.ess = ess                      # effective sample size of the weights, in [1, N]
         self.resample_rate = resample_rate  # r = 1 − c used for replenishment
         self.replenished = replenished      # particles replaced this update
-        self._weighed = (weighed, weights)  # (9, N) particles as weighed, (N,) their weights
+        self._weighed = (weighed, weights)  # (10, N) particles as weighed, (N,) their weights
         self._mass: np.ndarray | None = None
         self._filter = belief
 
@@ -105,8 +105,8 @@ class BeliefEstimate:
         return self._mass
 
 
-# Rows of the particle state (9, N) (POS, QUAT, A_P, A_O from belief_math): attractor
-# position, attractor quaternion, A_p, A_o. Row-major by quantity keeps every
+# Rows of the particle state (10, N) (POS, QUAT, A_P, A_O, ONE from belief_math): attractor
+# position, attractor quaternion, A_p, A_o, and ones. Row-major by quantity keeps every
 # per-quantity operation on contiguous memory.
 MAX_ABS_POSITION_M = 1e3
 MAX_ABS_VELOCITY = 1e3
@@ -146,7 +146,9 @@ def validate_observation(config: BeliefConfig, position, orientation, twist, con
 
 
 class BeliefFilter:
-    """The particle filter. State: ``state`` (9, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s], world.
+    """The particle filter. State: ``state`` (10, N) = [p* (3) m, q* (4) wxyz, A_p, A_o 1/s, 1], world.
+
+    The last row is constant 1: the likelihood's affine terms ride in its one product.
 
     ``state`` is C-contiguous: numpy runs about three times slower on a strided view
     of the same shape. Resampling is one gather of the survivors; replenishment
@@ -159,9 +161,10 @@ class BeliefFilter:
         self.config = config
         self.rng = rng
         n = config.particles
-        self.state = np.zeros((9, n))
-        self._candidate_columns = np.zeros((9, 0))  # (9, K) the candidates as particle columns
-        self._candidate_cycle = np.zeros((9, 0))    # (9, N + K), see set_candidates
+        self.state = np.zeros((STATE_ROWS, n))
+        self._candidate_columns = np.zeros((STATE_ROWS, 0))  # (10, K) the candidates as particle columns
+        self._candidate_cycle = np.zeros((STATE_ROWS, 0))    # (10, N + K), see set_candidates
+        self.state[ONE] = 1.0
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
@@ -186,8 +189,8 @@ class BeliefFilter:
 
     @property
     def particles(self) -> np.ndarray:
-        """(N, 9) view of the particles, one row per particle."""
-        return self.state.T
+        """(N, 9) view of the particles, one row per particle (without the ones)."""
+        return self.state[:ONE].T
 
     @property
     def position(self) -> np.ndarray:
@@ -208,13 +211,14 @@ class BeliefFilter:
         orientation = normalize_quat(np.asarray(candidates.orientation, dtype=float).reshape(-1, 4),
                                      "candidate orientation")
         k = position.shape[0]
-        columns = np.empty((9, k))
+        columns = np.empty((STATE_ROWS, k))
+        columns[ONE] = 1.0
         columns[POS], columns[QUAT] = position.T, orientation.T
         columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
         self._candidate_columns = columns
-        # (9, N + K): the candidates repeated in turn; any N consecutive columns from a start < K
+        # (10, N + K): the candidates repeated in turn; any N consecutive columns from a start < K
         # hold each candidate ⌊N/K⌋ or ⌈N/K⌉ times (the replenishment's source)
         self._candidate_cycle = columns.take(np.arange(self.config.particles + k) % k, axis=1)
         self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
@@ -295,7 +299,7 @@ class BeliefFilter:
         window = noise_window(self._noise_bank, self.rng.random(), noise.size)
         np.matmul(scales, window.reshape(noise.shape), out=noise)
         if cfg.observe_rotation:
-            state += noise
+            state[:ONE] += noise  # the ones row stays
             quat, squares = state[QUAT], noise[QUAT]  # the noise is spent: its rows are scratch
             quat /= np.sqrt(_ONES4.dot(np.square(quat, out=squares)))  # column norms
         else:  # position-only: the orientation and A_o rows carry no information; leave them be
@@ -312,7 +316,7 @@ class BeliefFilter:
         state, weights = self.state, basis[0]
         if orientation is not None:
             np.multiply(state[QUAT], weights, out=basis[1:])
-            moments = state.dot(basis.T)  # (9, 5): the weighted mean, then (rows QUAT) the scatter M
+            moments = state.dot(basis.T)  # (10, 5): the weighted mean, then (rows QUAT) the scatter M
             mean = moments[:, 0].tolist()  # the quaternion part is replaced below
             # hemisphere of the end effector: the particles' rotations relative to it are short
             quat = principal_quat(moments[QUAT, 1:], orientation)
@@ -324,7 +328,7 @@ class BeliefFilter:
         return DSAction._trusted(np.array(mean[POS]), quat, np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
     def _mass(self, state: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Weight of the particles (state (9, N)) nearest to each candidate: (K,)."""
+        """Weight of the particles (state (10, N)) nearest to each candidate: (K,)."""
         cand = self.candidates
         score = self._candidate_norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
         if self.config.observe_rotation:
@@ -357,7 +361,7 @@ class BeliefFilter:
         np.minimum(reached, kept, out=reached)
         reached[-1] = kept
         counts = reached[1:] - reached[:-1]  # (N,) pointers per particle
-        survivors = self.state.take(self._ancestors.repeat(counts), axis=1)  # (9, N − m) ancestor-sorted
+        survivors = self.state.take(self._ancestors.repeat(counts), axis=1)  # (10, N − m) ancestor-sorted
         if count:
             start = int(u_start * self._candidate_columns.shape[1])
             survivors = np.concatenate((survivors, self._candidate_cycle[:, start:start + count]), axis=1)
