@@ -113,6 +113,14 @@ MAX_ABS_VELOCITY = 1e3
 _ONES4 = np.ones(4)
 
 
+def _within(values: list[float], bound: float) -> bool:
+    """Every value finite and within ±bound (a loop: cheaper than all() over a generator)."""
+    for v in values:
+        if not -bound <= v <= bound:
+            return False
+    return True
+
+
 def validate_observation(config: BeliefConfig, position, orientation, twist, confidence, velocity_scale):
     """The checked, float64 form of one observation for a filter with ``config`` (see
     :meth:`BeliefFilter.update`): (position (3,), unit orientation (4,) or None, twist, c, scale).
@@ -123,11 +131,11 @@ def validate_observation(config: BeliefConfig, position, orientation, twist, con
     position = np.asarray(position, dtype=float)
     twist = np.asarray(twist, dtype=float)
     twist_size = 6 if config.observe_rotation else 3
-    # all(abs(v) <= bound): NaN fails it wherever it sits (max() would skip a NaN after a number)
-    if position.shape != (3,) or not all(abs(v) <= MAX_ABS_POSITION_M for v in position.tolist()):
+    # abs(v) <= bound for each value: NaN fails it wherever it sits (max() would skip a NaN after a number)
+    if position.shape != (3,) or not _within(position.tolist(), MAX_ABS_POSITION_M):
         raise NudgebotError(f"BeliefFilter.update: expected a finite position (3,) within "
                             f"±{MAX_ABS_POSITION_M:g} m, got {position.tolist()}")
-    if twist.shape != (twist_size,) or not all(abs(v) <= MAX_ABS_VELOCITY for v in twist.tolist()):
+    if twist.shape != (twist_size,) or not _within(twist.tolist(), MAX_ABS_VELOCITY):
         raise NudgebotError(f"BeliefFilter.update: expected a finite observed velocity ({twist_size},) "
                             f"within ±{MAX_ABS_VELOCITY:g} m/s, rad/s, got {twist.tolist()}")
     if config.observe_rotation:
@@ -184,6 +192,7 @@ class BeliefFilter:
         # window, where numpy's (9, 1) broadcast multiply runs at a third of its plain speed
         self._noise_low = np.diag(pairs[:, 0])
         self._noise_span = np.diag(pairs[:, 1] - pairs[:, 0])
+        self._scales, self._scales_c = self._noise_low, 1.0  # the scales at confidence _scales_c
         self._noise = np.empty((pairs.shape[0], n))           # (9, N), or (4, N): one update's noise
         self._noise_bank = noise_bank(rng, self._noise.size)  # (L,) standard normals
 
@@ -294,7 +303,10 @@ class BeliefFilter:
     def _predict(self, c: float) -> None:
         """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
         state, cfg = self.state, self.config
-        scales = self._noise_low + (1.0 - c) * self._noise_span  # (9, 9) diagonal, or (4, 4) position-only
+        if c != self._scales_c:  # c often repeats (1 while nobody pushes)
+            self._scales = self._noise_low + (1.0 - c) * self._noise_span
+            self._scales_c = c
+        scales = self._scales  # (9, 9) diagonal, or (4, 4) position-only
         noise = self._noise
         window = noise_window(self._noise_bank, self.rng.random(), noise.size)
         np.matmul(scales, window.reshape(noise.shape), out=noise)

@@ -62,11 +62,13 @@ class DSAction:
         return action
 
     def _freeze(self, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> None:
-        for name, array in (("position", position), ("orientation", orientation), ("gains", gains)):
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+        position.setflags(write=False)
+        orientation.setflags(write=False)
+        gains.setflags(write=False)
+        fields = self.__dict__  # frozen dataclass: set the fields beneath its __setattr__
+        fields["position"], fields["orientation"], fields["gains"] = position, orientation, gains
         # the attractor position and gains as floats, for velocity_scalar at 1 kHz
-        object.__setattr__(self, "_scalars", (tuple(position.tolist()), tuple(gains.tolist())))
+        fields["_scalars"] = (tuple(position.tolist()), tuple(gains.tolist()))
 
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
