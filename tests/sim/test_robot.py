@@ -193,6 +193,7 @@ def test_unchecked_read_and_send_match_the_checked_ones():
     checked.connect()
     fast.connect()
     lo, hi = checked.joint_limits
+    clipped = 0
     for q in (rng.uniform(0.7 * lo, 0.7 * hi), np.where(rng.uniform(size=7) < 0.5, lo + 0.05, hi - 0.05)):
         qd = rng.normal(size=7) * 0.3
         checked.set_joint_positions(q, qd)
@@ -207,10 +208,16 @@ def test_unchecked_read_and_send_match_the_checked_ones():
             fast.apply_external_wrench_unchecked(person)
             applied = checked.send_wrench(wrench)
             fast.send_wrench_unchecked(wrench)
-            np.testing.assert_array_equal(fast.data.ctrl, checked.data.ctrl)
-            np.testing.assert_array_equal(fast.data.ctrl, applied.joint_torques)
+            # the fast path leaves the clipping to MuJoCo's ctrlrange: the same torques once clipped
+            np.testing.assert_array_equal(np.clip(fast.data.ctrl, -TORQUE_LIMITS_NM, TORQUE_LIMITS_NM),
+                                          checked.data.ctrl)
+            np.testing.assert_array_equal(checked.data.ctrl, applied.joint_torques)
             checked.step()
             fast.step()
+            np.testing.assert_array_equal(fast.data.actuator_force, checked.data.actuator_force)
+            np.testing.assert_array_equal(checked.data.actuator_force, applied.joint_torques)
+            clipped += applied.clipped
+    assert clipped > 0  # the torque limits were met, so MuJoCo's clipping was exercised
     # the unchecked state is a view: it follows the arm (read() is the one to keep)
     view = fast.read_unchecked()
     before = view.ee_position.copy()

@@ -172,8 +172,9 @@ class MujocoRobot(Robot):
         self._connected = False
 
     def read(self) -> RobotState:
-        state = self.read_unchecked()
-        return RobotState(*(array.copy() for array in state[:6]), float(state.time_s))
+        s = self.read_unchecked()
+        return RobotState(s.ee_position.copy(), s.ee_quat.copy(), s.ee_twist.copy(), s.jacobian.copy(), s.q.copy(),
+                          s.qd.copy(), float(s.time_s))
 
     def read_unchecked(self) -> RobotState:
         """:meth:`read` without the copies: views of MjData and of the robot's buffers, valid until
@@ -191,17 +192,18 @@ class MujocoRobot(Robot):
         if not self._connected:
             self._require_connected()
         w = _vector(wrench_world, 6, "wrench_world (f N, m N·m)")
-        extra = self._joint_torques(w)
+        extra = self._joint_torques(w, self._tau)
         return self._apply(self._tau, w, extra)
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
-        """:meth:`send_wrench` without validation or report: the same torques into ctrl."""
+        """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
+
+        MuJoCo clips them to the motors' ctrlrange, the torque limits, as it applies them
+        (``data.actuator_force``), so the arm moves exactly as under :meth:`send_wrench`.
+        """
         if not self._connected:
             self._require_connected()
-        self._joint_torques(wrench_world)
-        ctrl = self._ctrl
-        np.minimum(self._tau, self._tau_max, out=ctrl)
-        np.maximum(ctrl, self._tau_min, out=ctrl)
+        self._joint_torques(wrench_world, self._ctrl)
 
     def send_torques(self, tau: np.ndarray) -> Applied:
         """τ + τ_limit, clipped; no gravity compensation is added.
@@ -274,7 +276,7 @@ class MujocoRobot(Robot):
 
     def step(self, n: int = 1) -> None:
         """Advance physics by n × timestep (1 ms), holding the last command."""
-        if not isinstance(n, (int, np.integer)) or n < 1:
+        if n.__class__ is not int and not isinstance(n, np.integer) or n < 1:  # the exact type first: 1 kHz
             raise NudgebotError(f"step(n) needs an integer n ≥ 1, got {n!r}")
         m, d = self._m, self._d
         t0 = d.time
@@ -296,14 +298,13 @@ class MujocoRobot(Robot):
 
     # -- internals ----------------------------------------------------------
 
-    def _joint_torques(self, w: np.ndarray) -> np.ndarray:
-        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``_tau`` (7,) N·m, before clipping, for the
+    def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
         wrench w (6,) world; returns the part beyond Jᵀ w + qfrc_bias (7,) N·m."""
         if not self._jac_fresh:
             self._refresh_jacobian()
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=True)
-        tau = self._tau
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
         np.dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
