@@ -240,8 +240,13 @@ class BeliefWorker:
 
         Invalid input raises here, before anything is sent.
         """
-        position, orientation, twist, c, scale = validate_observation(
-            self.config, position, orientation, twist, confidence, velocity_scale)
+        return self.update_validated(*validate_observation(self.config, position, orientation, twist, confidence,
+                                                           velocity_scale))
+
+    def update_validated(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
+                         c: float, scale: float) -> BeliefEstimate | None:
+        """:meth:`update` for an observation known to be valid (:func:`validate_observation`'s form:
+        float64 arrays, finite, a unit quaternion): the session's own robot state at the belief rate."""
         self._receive()
         previous, self._ready = self._ready, None
         if previous is not None:

@@ -206,8 +206,10 @@ class Session:
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
             c = 1.0 if self.watch.held else self.monitor.confidence.value
-            # a worker answers with the previous update's estimate (None right after a reset)
-            estimate = self.belief.update(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
+            # a worker answers with the previous update's estimate (None right after a reset). The
+            # simulator's state is valid by construction (step() raises once MuJoCo diverges; its
+            # quaternion is unit), and c and the ramp are in [0, 1]: no second check at 100 Hz.
+            estimate = self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             if estimate is not None:
                 self._estimate_last = estimate
                 self._estimate = estimate.action
