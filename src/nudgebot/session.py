@@ -194,14 +194,15 @@ class Session:
         the scalar forms of the DS field, the confidence monitor and the impedance law, and the robot's
         unchecked read and send.
         """
-        step = self._steps
+        step, robot, running = self._steps, self.robot, self._running
         t = step * self.dt
         slow = step % self._belief_every == 0
         record = step % self._record_every == 0
-        if self._running is None:
+        if running is None:
             self._plan(t)
+            running = self._running
         # a copy where the state outlives the physics step (belief, completion, trace), else views
-        state = self.robot.read() if slow or record else self.robot.read_unchecked()
+        state = robot.read() if slow or record else robot.read_unchecked()
         # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
@@ -218,16 +219,18 @@ class Session:
             desired = tuple(v * ramp for v in desired)
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
         confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
+        # co-carry: the robot follows the person's lead with a fraction of its damping
+        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
         command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
-                                                          self.config.impedance, self._gain_scale)
+                                                          self.config.impedance, gain_scale)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
             wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
         if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
             # the person's, or the viewer's checked drag
-            self._force_applied = self.robot.apply_external_wrench_unchecked(wrench)
-        self.robot.send_wrench_unchecked(command)
-        self.robot.step()
+            self._force_applied = robot.apply_external_wrench_unchecked(wrench)
+        robot.send_wrench_unchecked(command)
+        robot.step()
         self._steps += 1
         if step % self._hand_every == 0:
             self._update_hand(t)
@@ -240,11 +243,6 @@ class Session:
                     self._check_completion(t, state)
         if record:
             self._record(t, state, desired, confidence, (g_trans, g_rot), wrench[:3])
-
-    @property
-    def _gain_scale(self) -> float:
-        running = self._running
-        return CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
 
     # -- planning ------------------------------------------------------------------------------------------
     def _planner_state(self) -> PlannerState:

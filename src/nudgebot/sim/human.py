@@ -172,7 +172,6 @@ class SimulatedHuman:
         push = self._active
         if push is None or t < push.t_armed + push.rule.after_s:
             return ZERO_WRENCH
-        robot_heading = np.asarray(robot_heading, dtype=float)
         rule, cfg = push.rule, self.config
         if push.record is None:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
@@ -181,6 +180,7 @@ class SimulatedHuman:
             push.direction = offset / max(_norm(offset), 1e-9)
         if push.record.t_end is not None:
             return ZERO_WRENCH
+        robot_heading = np.asarray(robot_heading, dtype=float)
         elapsed = t - push.record.t_start
         # plain floats on (3,) vectors: this runs at the control rate while a push is on
         tx, ty, tz = push.target_m.tolist()

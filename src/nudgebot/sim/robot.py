@@ -284,16 +284,16 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         for _ in range(n):
             if self._ext_active:
                 self._push_external()
-            mujoco.mj_step2(m, d)
-            mujoco.mj_step1(m, d)
+            step2(m, d)
+            step1(m, d)
         self._steps += n
         self._jac_fresh = False
-        if abs(d.time - t0 - n * self._dt) > 0.5 * self._dt or (
-            t0 == 0.0 and self._warn_qacc.number != qacc_warnings
-        ):
+        dt = self._dt
+        if abs(d.time - t0 - n * dt) > 0.5 * dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------
