@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefConfig, BeliefFilter
+from nudgebot.belief_math import twist_log_likelihood
 from nudgebot.ds import DSAction
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import integrate_quat, orientation_error
@@ -262,3 +263,18 @@ def test_resampling_counts_follow_the_weights_and_replenishment_fills_round_rate
         # every ancestor keeps ⌊(N − m) wᵢ⌋ or ⌈(N − m) wᵢ⌉ copies
         assert counts.sum() == n - replaced
         assert np.all(np.abs(counts - (n - replaced) * weights) < 1.0 + 1e-9)
+
+
+def test_weights_when_every_particle_is_far_are_the_normalised_likelihood():
+    """exp(log w) underflows for every particle: the weights come from the shifted log-likelihood."""
+    belief, dictionary = make_filter(particles=200)
+    belief.reset_to(DSAction.from_scalar_gains([5.0, 5.0, 5.0], DOWN))
+    position, twist = np.array([0.5, 0.0, 0.3]), np.array([0.5, -0.5, 0.2, 0.0, 0.0, 0.0])
+    est = belief.update(position, DOWN, twist, 1.0)
+    weighed, weights = est._weighed  # the particles as weighed (after the prediction), their weights
+    log_w = twist_log_likelihood(weighed, position, DOWN, twist, 1.0, belief.config.sigma_trans_m_s,
+                                 belief.config.sigma_rot_rad_s)
+    assert log_w.max() < -1000.0  # exp() of every one is 0
+    want = np.exp(log_w - log_w.max())
+    np.testing.assert_allclose(weights, want / want.sum(), rtol=1e-12)
+    assert weights.sum() == pytest.approx(1.0) and np.all(np.isfinite(est.action.position))

@@ -2,8 +2,9 @@
 
 Both filters track the same 6-DoF DS model (particles ``(p*, q*, A_p, A_o)``), the
 same observation (a measured twist), the same Gaussian weight, noise and
-replenishment (a fraction ``1 − c`` of particles redrawn uniformly over the
-dictionary's DS actions), and the same particle count. pfilter is configured as
+replenishment (a fraction ``1 − c`` of particles redrawn over the dictionary's DS
+actions: pfilter's prior draws them at random, nudgebot spreads them evenly), and
+the same particle count. pfilter is configured as
 its documentation shows: an ``observe_fn`` that hypothesises each particle's
 observation in turn (the paper's 20 Hz implementation was built on it). A second
 pfilter figure with a hand-vectorised ``observe_fn`` is reported too, for honesty.
