@@ -124,7 +124,7 @@ def test_replenishment_fraction_equals_one_minus_confidence():
         assert est.replenished == round((1 - c) * 1000)
         assert est.resample_rate == pytest.approx(1 - c)
     # at c = 0 every particle is fresh, spread evenly over the candidates: ⌊N/K⌋ or ⌈N/K⌉ each
-    candidates = belief._candidate_columns  # (9, K) as set_candidates stored them
+    candidates = belief._candidate_columns  # (10, K) as set_candidates stored them
     k = candidates.shape[1]
     belief.reset_to(dictionary.ds[0])
     belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), 0.0)

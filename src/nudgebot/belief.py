@@ -257,8 +257,9 @@ class BeliefFilter:
 
     def update_validated(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
                          c: float, velocity_scale: float) -> BeliefEstimate:
-        """:meth:`update` for an observation :func:`validate_observation` has already checked (a
-        :class:`~nudgebot.belief_worker.BeliefWorker` checks it before it leaves its process)."""
+        """:meth:`update` for an observation known to be valid: checked by :func:`validate_observation`
+        (a :class:`~nudgebot.belief_worker.BeliefWorker` checks it before it leaves its process), or
+        the session's own simulator state, valid by construction."""
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
         cfg = self.config
@@ -282,7 +283,7 @@ class BeliefFilter:
         self.weights = weights
         weighed = self.state
         estimate_action = self._weighted_mean(basis, orientation)
-        ess = float(1.0 / np.dot(weights, weights))
+        ess = self.effective_sample_size()
         replenished = self._resample(weights, 1.0 - c)  # a new pool; ``weighed`` stays as it was
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
         return self._last

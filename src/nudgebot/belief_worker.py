@@ -96,7 +96,7 @@ def _answer_messages(conn) -> None:
             _, want_sample, *values = _REQUEST.unpack(data)
             orientation = np.array(values[3:7]) if config.observe_rotation else None
             twist = np.array(values[7:13] if config.observe_rotation else values[7:10])
-            try:  # checked in the main process before it was sent
+            try:  # valid when sent: checked in the main process, or the session's own simulator state
                 estimate = belief.update_validated(np.array(values[0:3]), orientation, twist, values[13], values[14])
             except NudgebotError as exc:
                 conn.send_bytes(_FAILED + str(exc).encode())

@@ -242,7 +242,7 @@ class Session:
                 if self._running is not None:
                     self._check_completion(t, state)
         if record:
-            self._record(t, state, desired, confidence, (g_trans, g_rot), wrench[:3])
+            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), wrench[:3])
 
     # -- planning ------------------------------------------------------------------------------------------
     def _planner_state(self) -> PlannerState:
@@ -400,9 +400,9 @@ class Session:
             self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
             self._prefetch_next()  # the next prompt names what the person approaches
 
-    def _record(self, t, state, desired, confidence, gains, force) -> None:
-        """desired: 6 floats, world; gains: (g_trans, g_rot) effective damping; force (3,) N world."""
-        twist = state.ee_twist.tolist()
+    def _record(self, t, state, twist, desired, confidence, gains, force) -> None:
+        """twist, desired: 6 floats each, world (measured, commanded); gains: (g_trans, g_rot) effective
+        damping; force (3,) N world."""
         self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - confidence.value,
                         math.hypot(*force.tolist()), *state.ee_position.tolist()), self._object_mass())

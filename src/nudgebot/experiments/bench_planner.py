@@ -108,13 +108,18 @@ def run_session(backend: Backend, queries: list[Query], scene: Scene | None = No
             # a correction in the upcoming situation is in memory before the robot gets there
             planner.memory.remember(upcoming.state, upcoming.corrected_from, upcoming.expected)
             if action_s > 0.0:
-                seen_s = min(action_s, action_s / 2 if approach_seen_s is None else approach_seen_s)
+                seen_s = _seen_s(action_s, approach_seen_s)
                 planner.prefetch(replace(upcoming.state, human_approaching=query.state.human_approaching))
                 time.sleep(seen_s)
                 if seen_s < action_s and upcoming.state.human_approaching != query.state.human_approaching:
                     planner.prefetch(upcoming.state)  # the new approach is seen: prefetch again
                 time.sleep(action_s - seen_s)
     return records
+
+
+def _seen_s(action_s: float, approach_seen_s: float | None) -> float:
+    """When, into an action of ``action_s`` s, the person's next approach is seen: half-way by default."""
+    return min(action_s, action_s / 2 if approach_seen_s is None else approach_seen_s)
 
 
 def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[str, Any] | None = None,
@@ -170,8 +175,7 @@ def bench_planner(backend_name: str = "local", queries: int = 6, options: dict[s
         "appended_median_s": round(statistics.median(later), 4) if later else None,
         "appended_max_s": round(max(later), 4) if later else None,
         "action_s": float(action_s),
-        "approach_seen_s": (action_s / 2 if approach_seen_s is None else min(approach_seen_s, action_s))
-        if action_s else None,
+        "approach_seen_s": _seen_s(action_s, approach_seen_s) if action_s else None,
         "accuracy": round(sum(r["correct"] for r in records) / len(records), 3),
         "queries": records,
     }
