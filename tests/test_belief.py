@@ -278,3 +278,17 @@ def test_weights_when_every_particle_is_far_are_the_normalised_likelihood():
     want = np.exp(log_w - log_w.max())
     np.testing.assert_allclose(weights, want / want.sum(), rtol=1e-12)
     assert weights.sum() == pytest.approx(1.0) and np.all(np.isfinite(est.action.position))
+
+
+def test_resampling_keeps_n_minus_m_when_rounding_lifts_a_cumulative_weight_above_one():
+    """Cᵢ > 1 before the last particle (rounding, with a tiny offset u) would give a negative count:
+    the guarded path clamps and still keeps exactly N − m survivors, none from after the overshoot."""
+    belief, dictionary = make_filter(particles=100, seed=15)
+    n = belief.config.particles
+    belief.state[0] = np.arange(n)  # tag each particle by its x
+    weights = np.zeros(n)
+    weights[:2] = 0.75  # C₁ = 1.5: far past any rounding, so the guard runs whatever u is drawn
+    replaced = belief._resample(weights, 0.2)
+    tags = belief.state[0, :n - replaced]
+    assert belief.state.shape == (10, n) and replaced == round(0.2 * n)
+    assert set(np.unique(tags)) <= {0.0, 1.0}

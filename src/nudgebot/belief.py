@@ -194,6 +194,9 @@ class BeliefFilter:
         self._noise_span = np.diag(pairs[:, 1] - pairs[:, 0])
         self._scales, self._scales_c = self._noise_low, 1.0  # the scales at confidence _scales_c
         self._noise = np.empty((pairs.shape[0], n))           # (9, N), or (4, N): one update's noise
+        # (2, N) the gain rows' bounds: A_p, A_o, each repeated per particle
+        self._gain_low = np.repeat([[config.a_pos_range[0]], [config.a_rot_range[0]]], n, axis=1)
+        self._gain_high = np.repeat([[config.a_pos_range[1]], [config.a_rot_range[1]]], n, axis=1)
         self._noise_bank = noise_bank(rng, self._noise.size)  # (L,) standard normals
 
     @property
@@ -314,21 +317,21 @@ class BeliefFilter:
         if cfg.observe_rotation:
             state[:ONE] += noise  # the ones row stays
             quat, squares = state[QUAT], noise[QUAT]  # the noise is spent: its rows are scratch
-            quat /= np.sqrt(_ONES4.dot(np.square(quat, out=squares)))  # column norms
+            norms = _ONES4.dot(np.square(quat, out=squares))  # (N,) squared column norms
+            quat /= np.sqrt(norms, out=norms)[None, :]  # (1, N): a faster broadcast than (N,)
         else:  # position-only: the orientation and A_o rows carry no information; leave them be
             state[POS] += noise[:3]
             state[A_P] += noise[3]
-        # row by row with scalar bounds: a (2, 1) broadcast costs more than two calls
-        for row, (low, high) in ((state[A_P], cfg.a_pos_range), (state[A_O], cfg.a_rot_range)):
-            np.maximum(row, low, out=row)
-            np.minimum(row, high, out=row)
+        gains = state[A_P:A_O + 1]  # (2, N): against same-shape bounds, a third of the cost of row-wise calls
+        np.maximum(gains, self._gain_low, out=gains)
+        np.minimum(gains, self._gain_high, out=gains)
 
     def _weighted_mean(self, basis: np.ndarray, orientation: np.ndarray | None) -> DSAction:
         """The weighted-mean DS action; ``basis`` (5, N) or (1, N) holds the weights in its first row,
         and its other rows (observing rotation) are filled here with the weighted quaternions."""
         state, weights = self.state, basis[0]
         if orientation is not None:
-            np.multiply(state[QUAT], weights, out=basis[1:])
+            np.multiply(state[QUAT], weights[None, :], out=basis[1:])  # (1, N): a faster broadcast than (N,)
             moments = state.dot(basis.T)  # (10, 5): the weighted mean, then (rows QUAT) the scatter M
             mean = moments[:, 0].tolist()  # the quaternion part is replaced below
             # hemisphere of the end effector: the particles' rotations relative to it are short
@@ -371,10 +374,14 @@ class BeliefFilter:
         running[1] += 1.0 - u_pointers
         np.add.accumulate(running[1:], out=running[1:])
         reached = running.astype(np.intp)  # non-negative: truncation floors
-        np.minimum(reached, kept, out=reached)
-        reached[-1] = kept
+        reached[-1] = kept  # C_N = 1 up to rounding: the last pointer is always reached
         counts = reached[1:] - reached[:-1]  # (N,) pointers per particle
-        survivors = self.state.take(self._ancestors.repeat(counts), axis=1)  # (10, N − m) ancestor-sorted
+        try:
+            ancestors = self._ancestors.repeat(counts)  # (N − m,) sorted: the counts sum to N − m
+        except ValueError:  # a negative count: rounding put an earlier Cᵢ above 1 (needs u < ~1e-13)
+            np.minimum(reached, kept, out=reached)
+            ancestors = self._ancestors.repeat(reached[1:] - reached[:-1])
+        survivors = self.state.take(ancestors, axis=1)  # (10, N − m) ancestor-sorted
         if count:
             start = int(u_start * self._candidate_columns.shape[1])
             survivors = np.concatenate((survivors, self._candidate_cycle[:, start:start + count]), axis=1)

@@ -25,6 +25,9 @@ NOISE_BANK_WINDOWS = 8  # the bank holds at least this many windows
 # |u| gets a floor of 1e-150 from a constant row squared into |u|², so (θ/2)/|u| needs no guard call:
 # at u = 0 exactly it is the limit 1/|w|, elsewhere |u| changes by < 1e-300/|u|
 _TINY_ROOT = 1e-150
+# w gets an offset of 1e-300 from the ones row, so |u|/w is finite at w = 0 exactly (a half turn,
+# where atan gives π/2 as it should); any |w| that matters is unchanged
+_TINY_W = 1e-300
 
 
 def _product_template(rows: int, constant: list[tuple[int, int, float]], slots: list[tuple[int, int]]):
@@ -39,7 +42,7 @@ def _product_template(rows: int, constant: list[tuple[int, int, float]], slots: 
 # e = p* − p (3), u (3), the floor, −const, w, the linear terms over κ (2). The rows the sums read
 # come first; the slots are filled in the order they are listed here.
 _PRODUCT, _PRODUCT_SLOTS = _product_template(
-    11, [(0, 0, 1.0), (1, 1, 1.0), (2, 2, 1.0), (6, ONE, _TINY_ROOT)],
+    11, [(0, 0, 1.0), (1, 1, 1.0), (2, 2, 1.0), (6, ONE, _TINY_ROOT), (8, ONE, _TINY_W)],
     [(row, ONE) for row in (0, 1, 2)] + [(row, col) for row in (3, 4, 5) for col in (3, 4, 5, 6)]
     + [(7, ONE)] + [(8, col) for col in (3, 4, 5, 6)] + [(9, col) for col in (0, 1, 2, ONE)]
     + [(10, col) for col in (3, 4, 5, 6)])
@@ -103,8 +106,9 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
     u·θ/|u|·sign(w) with θ = 2 atan2(|u|, |w|), ``‖ω − A_o s rotvec‖²/σ_ω² = ‖ω‖²/σ_ω² +
     κ'² A_o (A_o (θ/2)² − 2 (θ/2)/|u| sign(w) ω·u/(σ_ω κ'))``, κ' = 2s/σ_ω: the gains are the
     state's own rows, and κ rides on the product's coefficients and the final sum. |u| comes
-    from u itself, not from 1 − w² (small-angle precision); θ/|u| → 2/|w| as |u| → 0, and
-    |u| = 0 gives a zero rotation vector exactly.
+    from u itself, not from 1 − w² (small-angle precision), and sign(w)·θ/2 = atan(|u|/w) in
+    one call (atan is odd); θ/|u| → 2/|w| as |u| → 0, and |u| = 0 gives a zero rotation
+    vector exactly.
     """
     px, py, pz = position.tolist()
     vx, vy, vz, *omega = twist.tolist()
@@ -141,11 +145,10 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
         np.square(work[:7], out=work[:7])
         sums = _SUMS.dot(work[:8])  # (3, N) ‖e‖², |u|² (floored), −const
         norm = np.sqrt(sums[1])
-        w = work[8]
-        half = np.arctan2(norm, np.abs(w))  # θ/2 in [0, π/2]
-        np.square(half, out=sums[1])
-        np.copysign(norm, w, out=norm)
-        ratio = np.divide(half, norm, out=norm)  # (θ/2)/|u| · sign(w)
+        # atan is odd: atan(|u|/w) = sign(w)·atan2(|u|, |w|) = sign(w)·θ/2, θ/2 in [0, π/2] the short way
+        signed_half = np.arctan(np.divide(norm, work[8], out=work[8]), out=work[8])
+        np.square(signed_half, out=sums[1])
+        ratio = np.divide(signed_half, norm, out=norm)  # (θ/2)/|u| · sign(w)
         gain, linear, terms = gains, work[9:11], sums[:2]  # (2, N) each
         np.multiply(ratio, linear[1], out=linear[1])
         combine = np.array([-kappa_sq, -(2.0 * scale / sigma_w) ** 2, 1.0])

@@ -8,6 +8,7 @@ velocity field drives the end effector exponentially to the attractor.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -67,8 +68,12 @@ class DSAction:
         gains.setflags(write=False)
         fields = self.__dict__  # frozen dataclass: set the fields beneath its __setattr__
         fields["position"], fields["orientation"], fields["gains"] = position, orientation, gains
-        # the attractor position and gains as floats, for velocity_scalar at 1 kHz
-        fields["_scalars"] = (tuple(position.tolist()), tuple(gains.tolist()))
+
+    @cached_property
+    def _scalars(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The attractor position and gains as floats, for velocity_scalar at 1 kHz (made on first
+        use: the filter's estimates, one per update, seldom drive the arm)."""
+        return tuple(self.position.tolist()), tuple(self.gains.tolist())
 
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
