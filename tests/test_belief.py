@@ -271,7 +271,7 @@ def test_weights_when_every_particle_is_far_are_the_normalised_likelihood():
     belief.reset_to(DSAction.from_scalar_gains([5.0, 5.0, 5.0], DOWN))
     position, twist = np.array([0.5, 0.0, 0.3]), np.array([0.5, -0.5, 0.2, 0.0, 0.0, 0.0])
     est = belief.update(position, DOWN, twist, 1.0)
-    weighed, weights = est._weighed  # the particles as weighed (after the prediction), their weights
+    weighed, weights = est._weighed[0], belief.weights  # the particles as weighed (after the prediction)
     log_w = twist_log_likelihood(weighed, position, DOWN, twist, 1.0, belief.config.sigma_trans_m_s,
                                  belief.config.sigma_rot_rad_s)
     assert log_w.max() < -1000.0  # exp() of every one is 0

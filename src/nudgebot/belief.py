@@ -79,12 +79,12 @@ class BeliefEstimate:
     __slots__ = ("action", "ess", "resample_rate", "replenished", "_weighed", "_mass", "_filter")
 
     def __init__(self, action: DSAction, ess: float, resample_rate: float, replenished: int,
-                 weighed: np.ndarray, weights: np.ndarray, belief: "BeliefFilter") -> None:
+                 weighed: np.ndarray, weights: np.ndarray, total: float, belief: "BeliefFilter") -> None:
         self.action = action                # weighted-mean DS action (x̂*, Â)
         self.ess = ess                      # effective sample size of the weights, in [1, N]
         self.resample_rate = resample_rate  # r = 1 − c used for replenishment
         self.replenished = replenished      # particles replaced this update
-        self._weighed = (weighed, weights)  # (10, N) particles as weighed, (N,) their weights
+        self._weighed = (weighed, weights, total)  # (10, N) particles as weighed, (N,) weights, their sum
         self._mass: np.ndarray | None = None
         self._filter = belief
 
@@ -176,7 +176,8 @@ class BeliefFilter:
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
-        self.weights = np.full(n, 1.0 / n)   # (N,) of the last weighing
+        # the last weighing: (N,) weights summing to _total, and their normalised form once read
+        self._raw_weights, self._total, self._weights = np.full(n, 1.0 / n), 1.0, None
         self._ancestors = np.arange(n)       # (N,) columns of the particles, for np.repeat
         self._running = np.zeros(n + 1)      # (N + 1,) 0, then the resampling's running sum
         self.candidates: DSActionSet | None = None
@@ -241,7 +242,7 @@ class BeliefFilter:
         self.state[QUAT] = action.orientation[:, None]
         self.state[A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
         self.state[A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
-        self.weights = np.full(self.config.particles, 1.0 / self.config.particles)
+        self._raw_weights, self._total, self._weights = np.full(self.config.particles, 1.0 / self.config.particles), 1.0, None
         self._last = None
 
     # -- the update ----------------------------------------------------------------------------------
@@ -270,26 +271,38 @@ class BeliefFilter:
         log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
                                      cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
         # rows: the weights, then (observing rotation) the weighted quaternions, for one moment product
+        # rows: the weights (not yet normalised), then (observing rotation) the weighted quaternions: one
+        # moment product gives the weighted sums, the scatter M, and through the ones row the weights' total
         basis = np.empty((5 if orientation is not None else 1, cfg.particles))
-        weights = basis[0]
+        raw = basis[0]
         # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow, and while the best
         # particle is within ~460 of 0 nothing that matters underflows, so no shift by the max is needed
-        total = float(np.exp(log_w, out=weights).sum())
-        if not total > 1e-200:  # every particle far from the observation: normalise in log space
+        np.exp(log_w, out=raw)
+        moments = self._moments(basis)
+        sums = moments[:, 0].tolist()  # (10,) Σ w̃ᵢ xᵢ over the state rows
+        if not sums[ONE] > 1e-200:  # every particle far from the observation: normalise in log space
             top = float(log_w.max())
             if math.isfinite(top):
-                np.exp(log_w - top, out=weights)  # the best particle has weight exp(0)
+                np.exp(log_w - top, out=raw)  # the best particle has weight exp(0)
             else:  # every particle overflowed (an absurd but finite observation): no information
-                weights[:] = 1.0
-            total = float(weights.sum())
-        weights /= total
-        self.weights = weights
+                raw[:] = 1.0
+            moments = self._moments(basis)
+            sums = moments[:, 0].tolist()
+        total = sums[ONE]
+        self._raw_weights, self._total, self._weights = raw, total, None
         weighed = self.state
-        estimate_action = self._weighted_mean(basis, orientation)
+        estimate_action = self._mean_action(sums, moments, total, orientation)
         ess = self.effective_sample_size()
-        replenished = self._resample(weights, 1.0 - c)  # a new pool; ``weighed`` stays as it was
-        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, weights, self)
+        replenished = self._resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
+        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, raw, total, self)
         return self._last
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(N,) the normalised weights of the last weighing (sum 1; made on first read)."""
+        if self._weights is None:
+            self._weights = self._raw_weights / self._total
+        return self._weights
 
     @property
     def last(self) -> BeliefEstimate | None:
@@ -326,33 +339,39 @@ class BeliefFilter:
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)
 
-    def _weighted_mean(self, basis: np.ndarray, orientation: np.ndarray | None) -> DSAction:
-        """The weighted-mean DS action; ``basis`` (5, N) or (1, N) holds the weights in its first row,
-        and its other rows (observing rotation) are filled here with the weighted quaternions."""
-        state, weights = self.state, basis[0]
-        if orientation is not None:
-            np.multiply(state[QUAT], weights[None, :], out=basis[1:])  # (1, N): a faster broadcast than (N,)
-            moments = state.dot(basis.T)  # (10, 5): the weighted mean, then (rows QUAT) the scatter M
-            mean = moments[:, 0].tolist()  # the quaternion part is replaced below
-            # hemisphere of the end effector: the particles' rotations relative to it are short
-            quat = principal_quat(moments[QUAT, 1:], orientation)
-            a_rot = mean[A_O]
-        else:
-            mean = state.dot(weights).tolist()
-            quat, a_rot = state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
-        a_pos = mean[A_P]
-        return DSAction._trusted(np.array(mean[POS]), quat, np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
+    def _moments(self, basis: np.ndarray) -> np.ndarray:
+        """(10, 5) or (10, 1) weighted moments of the state. ``basis`` (5, N) or (1, N) holds the weights
+        in its first row; observing rotation, its other rows are filled here with the weighted
+        quaternions, so the product's rows QUAT, columns 1–4 are the scatter M = Σ wᵢ qᵢ qᵢᵀ."""
+        if basis.shape[0] > 1:
+            np.multiply(self.state[QUAT], basis[:1], out=basis[1:])  # (1, N): a faster broadcast than (N,)
+        return self.state.dot(basis.T)
 
-    def _mass(self, state: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        """Weight of the particles (state (10, N)) nearest to each candidate: (K,)."""
+    def _mean_action(self, sums: list[float], moments: np.ndarray, total: float,
+                     orientation: np.ndarray | None) -> DSAction:
+        """The weighted-mean DS action from the weighted sums (10,), the moments and the weights' total."""
+        scale = 1.0 / total
+        if orientation is not None:
+            # M's dominant eigenvector, started in the end effector's hemisphere: the particles' rotations
+            # relative to it are short (M normalised: its powers would underflow for a tiny total)
+            quat, a_rot = principal_quat(moments[QUAT, 1:] * scale, orientation), sums[A_O] * scale
+        else:
+            quat, a_rot = self.state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
+        a_pos = sums[A_P] * scale
+        return DSAction._trusted(np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale]), quat,
+                                 np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
+
+    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float) -> np.ndarray:
+        """Weight of the particles (state (10, N), weights (N,) summing to ``total``) nearest to each
+        candidate, normalised: (K,)."""
         cand = self.candidates
         score = self._candidate_norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
         if self.config.observe_rotation:
             # the argmin of pose_distance_sq: terms constant per particle drop out
             score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(cand.orientation @ state[QUAT])
-        return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position))
+        return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position)) / total
 
-    def _resample(self, weights: np.ndarray, rate: float) -> int:
+    def _resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
         """Systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
 
         Resampling: one uniform offset u, pointers (u + j)/(N − m); particle i receives the
@@ -361,7 +380,7 @@ class BeliefFilter:
         proportion to its share. Replenishment: the m fresh particles are spread evenly over
         the K candidates, a window of the candidates repeated in turn at a random start, so
         each gets ⌊m/K⌋ or ⌈m/K⌉ (uniform over the candidates, stratified: no candidate is
-        left out by chance). Returns m.
+        left out by chance). ``weights`` (N,) sum to ``total``. Returns m.
         """
         n = self.config.particles
         count = int(round(rate * n))
@@ -370,7 +389,7 @@ class BeliefFilter:
         # pointers at or below each Cᵢ: floor((N − m) Cᵢ + 1 − u) >= 1, at most N − m (Cᵢ <= 1 up
         # to rounding); the constant rides on the first term of the running sum
         running = self._running  # [0] stays 0, so the counts are one difference
-        np.multiply(weights, kept, out=running[1:])
+        np.multiply(weights, kept / total, out=running[1:])
         running[1] += 1.0 - u_pointers
         np.add.accumulate(running[1:], out=running[1:])
         reached = running.astype(np.intp)  # non-negative: truncation floors
@@ -390,5 +409,6 @@ class BeliefFilter:
 
     # -- read-outs -----------------------------------------------------------------------------------
     def effective_sample_size(self) -> float:
-        """1 / Σ wᵢ² of the last weighing, in [1, N]."""
-        return float(1.0 / np.dot(self.weights, self.weights))
+        """1 / Σ wᵢ² of the last weighing (normalised weights), in [1, N]."""
+        raw = self._raw_weights
+        return self._total * self._total / float(raw.dot(raw))
