@@ -130,3 +130,14 @@ def test_after_a_correction_the_prefetched_state_reports_it():
     assert prefetched[-1] == asked[-1]
     assert asked[-1].correction is not None and asked[-1].correction.text == "place 'on the stove'"
     assert prefetched[0].correction is None  # before the push, success as planned was expected
+
+
+def test_prefetches_when_the_person_approaches_something_keep_the_next_state_and_name_the_approach():
+    session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
+                     "human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}})
+    prefetched, asked = _watch_planner(session)
+    session.run(40.0, until_idle=True)
+    assert [a["outcome"] for a in session.actions] == ["succeeded"]
+    assert len(prefetched) >= 2  # the action's start, then the approach seen
+    assert {p.valid_actions for p in prefetched} == {asked[1].valid_actions}
+    assert prefetched[-1].human_approaching == "beans" and prefetched[-1] == asked[1]
