@@ -1,7 +1,11 @@
 """The planner's state now and after a running action: holdings, moved objects, useful actions."""
 
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from nudgebot.actions import ActionDictionary, SemanticAction, Verb
-from nudgebot.next_state import at_attractor, expected_state, scene_after, useful_actions
+from nudgebot.next_state import at_attractor, at_attractor_one, expected_state, scene_after, useful_actions
 from nudgebot.scene import kitchen
 
 PLACE_STOVE = SemanticAction(Verb.PLACE, "on the stove")
@@ -43,3 +47,18 @@ def test_expected_state_after_placing_the_pot_on_the_stove():
     assert PICK_POT in state.valid_actions  # empty-handed again; the pot now stands on the stove
     corrected = expected_state(scene, PLACE_STOVE, True, attractor, None, 0.02, 0.06)
     assert corrected.correction == PLACE_STOVE and corrected.executed == PLACE_STOVE
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.2), st.floats(0.0, 1.0))
+def test_the_scalar_attractor_check_agrees_with_the_batched_one(seed, position_m, angle_rad):
+    rng = np.random.default_rng(seed)
+    position, ee_position = rng.normal(0, 0.1, 3), rng.normal(0, 0.1, 3)
+    orientation = rng.normal(size=4)
+    orientation /= np.linalg.norm(orientation)
+    # near the attractor's orientation, either hemisphere, often within the tolerance
+    ee_quat = orientation * rng.choice([-1.0, 1.0]) + rng.normal(0, 0.2, 4)
+    ee_quat /= np.linalg.norm(ee_quat)
+    want = bool(at_attractor(position, orientation, ee_position, ee_quat, position_m, angle_rad))
+    assert at_attractor_one(position, orientation, ee_position, ee_quat, position_m, angle_rad) is want
+    assert at_attractor_one(position, orientation, position, orientation, 1e-9, 1e-6)  # there (acos: ~1e-8 rad)

@@ -10,6 +10,8 @@ now. The prediction only saves time: the decision is made for the real state.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from nudgebot.actions import ActionDictionary, SemanticAction, Verb, holding_after
@@ -25,6 +27,17 @@ def at_attractor(position: np.ndarray, orientation: np.ndarray, ee_position: np.
     ``angle_rad`` of attractor(s) ``position`` (..., 3), ``orientation`` (..., 4), world: (...) bool."""
     return ((np.linalg.norm(position - ee_position, axis=-1) < position_m)
             & (quat_angle(orientation, ee_quat) < angle_rad))
+
+
+def at_attractor_one(position: np.ndarray, orientation: np.ndarray, ee_position: np.ndarray, ee_quat: np.ndarray,
+                     position_m: float, angle_rad: float) -> bool:
+    """:func:`at_attractor` for one attractor, position (3,) m and orientation (4,) unit wxyz, in scalar
+    arithmetic: the session asks at the belief rate, where numpy's per-call overhead would dominate."""
+    if not math.dist(position.tolist(), ee_position.tolist()) < position_m:
+        return False
+    (w, x, y, z), (ew, ex, ey, ez) = orientation.tolist(), ee_quat.tolist()
+    dot = abs(w * ew + x * ex + y * ey + z * ez)
+    return 2.0 * math.acos(dot if dot < 1.0 else 1.0) < angle_rad
 
 
 def useful_actions(dictionary: ActionDictionary, ee_position: np.ndarray, ee_quat: np.ndarray,

@@ -35,7 +35,7 @@ from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
 from nudgebot.hand_intent import HandIntent
-from nudgebot.next_state import at_attractor, expected_state, planner_state, scene_after
+from nudgebot.next_state import at_attractor_one, expected_state, planner_state, scene_after
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
@@ -337,8 +337,8 @@ class Session:
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state)
         if (math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s  # cheapest first: fails in motion
-                and at_attractor(run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat,
-                                 cfg.complete_position_m, cfg.complete_angle_rad)):
+                and at_attractor_one(run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat,
+                                     cfg.complete_position_m, cfg.complete_angle_rad)):
             self._finish(t, "succeeded", state)
 
     def _finish(self, t: float, outcome: str, state) -> None:

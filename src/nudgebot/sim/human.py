@@ -180,7 +180,8 @@ class SimulatedHuman:
             push.direction = offset / max(_norm(offset), 1e-9)
         if push.record.t_end is not None:
             return ZERO_WRENCH
-        robot_heading = np.asarray(robot_heading, dtype=float)
+        heading = robot_heading if robot_heading.__class__ is tuple else tuple(
+            np.asarray(robot_heading, dtype=float).tolist())  # the session's is a tuple of floats already
         elapsed = t - push.record.t_start
         # plain floats on (3,) vectors: this runs at the control rate while a push is on
         tx, ty, tz = push.target_m.tolist()
@@ -204,7 +205,7 @@ class SimulatedHuman:
             needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
             effortless = _norm3(*needed) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
-                                                            robot_heading.tolist(), effortless):
+                                                            heading, effortless):
                 push.released_at = t
             if push.released_at is not None:
                 fade *= 1.0 - (t - push.released_at) / cfg.release_s
