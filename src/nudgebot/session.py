@@ -30,7 +30,7 @@ import numpy as np
 from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefFilter
 from nudgebot.belief_worker import BeliefWorker
-from nudgebot.control import ConfidenceMonitor, damping_gains, impedance_wrench_scalar
+from nudgebot.control import ConfidenceMonitor, impedance_wrench_scalar
 from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
@@ -40,6 +40,7 @@ from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
 from nudgebot.session_config import SessionConfig
+from nudgebot.session_snapshot import session_snapshot
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.trace import Trace
@@ -156,30 +157,7 @@ class Session:
 
     def snapshot(self, max_particles: int = 200) -> dict:
         """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
-        state = self.robot.read()
-        c = self.monitor.confidence
-        mass = self._object_mass()
-        gains = c.trans * float(damping_gains(c.trans, c.rot, self.config.impedance)[0])  # c·D(c), N·s/m
-        return {
-            "t": round(self.time_s, 3),
-            "ee_position": state.ee_position.round(4).tolist(), "ee_quat": state.ee_quat.round(4).tolist(),
-            "link_positions": self.robot.data.xpos[self._arm_bodies].round(4).tolist(),
-            "confidence": round(c.value, 3), "confidence_trans": round(c.trans, 3), "confidence_rot": round(c.rot, 3),
-            "gain_trans": round(gains, 2), "resample_rate": round(1.0 - c.value, 3),
-            "action": self._running.executing.text if self._running else None,
-            "planned": self._running.planned.text if self._running else None,
-            "thinking": self._pending is not None,
-            "correcting": self.watch.interaction is not None,
-            "estimate": self._estimate.position.round(4).tolist(),
-            "mass": {k: round(v, 3) for k, v in mass.items()},
-            "particles": self.belief.particle_sample(max_particles).round(3).tolist(),
-            "objects": {name: {"position": pos.round(4).tolist(), "category": self.scenario.scene[name].category}
-                        for name, pos in self.world.positions.items()},
-            "robot_holding": self.world.robot_holding, "human_holding": self.world.human_holding,
-            "human_approaching": self.human_approaching,
-            "human_force": self.robot.external_wrench[:3].round(2).tolist(),
-            "corrections": len(self.corrections),
-        }
+        return session_snapshot(self, max_particles)
 
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
