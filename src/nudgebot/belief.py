@@ -242,7 +242,8 @@ class BeliefFilter:
         self.state[QUAT] = action.orientation[:, None]
         self.state[A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
         self.state[A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
-        self._raw_weights, self._total, self._weights = np.full(self.config.particles, 1.0 / self.config.particles), 1.0, None
+        n = self.config.particles
+        self._raw_weights, self._total, self._weights = np.full(n, 1.0 / n), 1.0, None
         self._last = None
 
     # -- the update ----------------------------------------------------------------------------------
@@ -270,7 +271,6 @@ class BeliefFilter:
         self._predict(c)
         log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
                                      cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
-        # rows: the weights, then (observing rotation) the weighted quaternions, for one moment product
         # rows: the weights (not yet normalised), then (observing rotation) the weighted quaternions: one
         # moment product gives the weighted sums, the scatter M, and through the ones row the weights' total
         basis = np.empty((5 if orientation is not None else 1, cfg.particles))
