@@ -292,3 +292,18 @@ def test_resampling_keeps_n_minus_m_when_rounding_lifts_a_cumulative_weight_abov
     tags = belief.state[0, :n - replaced]
     assert belief.state.shape == (10, n) and replaced == round(0.2 * n)
     assert set(np.unique(tags)) <= {0.0, 1.0}
+
+
+def test_an_estimates_mass_is_binned_on_its_own_updates_candidates():
+    """The mass is made when first read; new candidates set before that do not change its bins."""
+    early, dictionary = make_filter(particles=300, seed=16)
+    late, _ = make_filter(particles=300, seed=16)
+    observation = (np.array([0.5, 0.0, 0.3]), DOWN, np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]), 0.5)
+    for belief in (early, late):
+        belief.reset_to(dictionary.ds[0])
+    read_at_once = early.update(*observation).mass
+    read_later = late.update(*observation)
+    arrays = dictionary.arrays
+    late.set_candidates(DSActionSet(arrays.position[:2], arrays.orientation[:2], arrays.a_pos[:2], arrays.a_rot[:2]))
+    assert len(read_at_once) == len(dictionary.ds) > 2
+    np.testing.assert_array_equal(read_later.mass, read_at_once)

@@ -54,3 +54,6 @@ def test_bench_belief_prints_one_json_object():
 def test_usage_errors_exit_2():
     assert nudgebot("bench", "belief", "--particles", "1", "--json").returncode == 2
     assert nudgebot("frobnicate").returncode == 2
+    bad_action_time = nudgebot("bench", "planner", "--action-s", "-1")  # refused before any model loads
+    assert bad_action_time.returncode == 2 and "action_s: expected 0 to 600 s" in bad_action_time.stderr
+    assert len(bad_action_time.stderr.strip().splitlines()) == 1

@@ -79,12 +79,12 @@ class BeliefEstimate:
     __slots__ = ("action", "ess", "resample_rate", "replenished", "_weighed", "_mass", "_filter")
 
     def __init__(self, action: DSAction, ess: float, resample_rate: float, replenished: int,
-                 weighed: np.ndarray, weights: np.ndarray, total: float, belief: "BeliefFilter") -> None:
+                 weighed: tuple, belief: "BeliefFilter") -> None:
         self.action = action                # weighted-mean DS action (x̂*, Â)
         self.ess = ess                      # effective sample size of the weights, in [1, N]
         self.resample_rate = resample_rate  # r = 1 − c used for replenishment
         self.replenished = replenished      # particles replaced this update
-        self._weighed = (weighed, weights, total)  # (10, N) particles as weighed, (N,) weights, their sum
+        self._weighed = weighed  # the arguments of BeliefFilter._mass, as they were at this update
         self._mass: np.ndarray | None = None
         self._filter = belief
 
@@ -176,8 +176,7 @@ class BeliefFilter:
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
         self.state[A_P] = np.mean(config.a_pos_range)
         self.state[A_O] = np.mean(config.a_rot_range)
-        # the last weighing: (N,) weights summing to _total, and their normalised form once read
-        self._raw_weights, self._total, self._weights = np.full(n, 1.0 / n), 1.0, None
+        self._forget_weights()
         self._ancestors = np.arange(n)       # (N,) columns of the particles, for np.repeat
         self._running = np.zeros(n + 1)      # (N + 1,) 0, then the resampling's running sum
         self.candidates: DSActionSet | None = None
@@ -242,9 +241,14 @@ class BeliefFilter:
         self.state[QUAT] = action.orientation[:, None]
         self.state[A_P] = np.clip(action.a_pos, *self.config.a_pos_range)
         self.state[A_O] = np.clip(action.a_rot, *self.config.a_rot_range)
+        self._forget_weights()
+        self._last = None
+
+    def _forget_weights(self) -> None:
+        """Equal weights. The last weighing is kept as (N,) weights summing to ``_total``, and their
+        normalised form once read (:attr:`weights`)."""
         n = self.config.particles
         self._raw_weights, self._total, self._weights = np.full(n, 1.0 / n), 1.0, None
-        self._last = None
 
     # -- the update ----------------------------------------------------------------------------------
     def update(self, position: np.ndarray, orientation: np.ndarray | None, twist: np.ndarray,
@@ -294,7 +298,9 @@ class BeliefFilter:
         estimate_action = self._mean_action(sums, moments, total, orientation)
         ess = self.effective_sample_size()
         replenished = self._resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
-        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished, weighed, raw, total, self)
+        # the candidates too: the mass bins are this update's, whatever set_candidates does before it is read
+        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished,
+                                    (weighed, raw, total, self.candidates, self._candidate_norm_sq), self)
         return self._last
 
     @property
@@ -361,11 +367,11 @@ class BeliefFilter:
         return DSAction._trusted(np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale]), quat,
                                  np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
-    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float) -> np.ndarray:
+    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float, cand: DSActionSet,
+              norm_sq: np.ndarray) -> np.ndarray:
         """Weight of the particles (state (10, N), weights (N,) summing to ``total``) nearest to each
-        candidate, normalised: (K,)."""
-        cand = self.candidates
-        score = self._candidate_norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
+        candidate of ``cand`` (K, its positions' squared norms ``norm_sq`` (K,)), normalised: (K,)."""
+        score = norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
         if self.config.observe_rotation:
             # the argmin of pose_distance_sq: terms constant per particle drop out
             score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(cand.orientation @ state[QUAT])

@@ -74,14 +74,10 @@ def scene_after(scene: Scene, action: SemanticAction) -> Scene:
 
 
 def expected_state(scene: Scene, action: SemanticAction, corrected: bool, attractor: DSAction,
-                   human_approaching: str | None, position_m: float, angle_rad: float,
-                   after_dictionary: ActionDictionary | None = None) -> PlannerState:
+                   human_approaching: str | None, position_m: float, angle_rad: float) -> PlannerState:
     """The planner state after ``action`` (executing now in ``scene``, its DS ``attractor``) succeeds;
-    ``corrected``: the person corrected the robot to it. Tolerances as :func:`useful_actions`.
-    ``after_dictionary``: ``ActionDictionary(scene_after(scene, action))`` if the caller has it (it
-    takes milliseconds to build, and only the person's approach changes between prefetches)."""
+    ``corrected``: the person corrected the robot to it. Tolerances as :func:`useful_actions`."""
     after = scene_after(scene, action)
     last = {"action": action, "outcome": "succeeded", "executed": action, "correction": action if corrected else None}
-    dictionary = after_dictionary if after_dictionary is not None else ActionDictionary(after)
-    return planner_state(after, last, human_approaching, dictionary, attractor.position,
+    return planner_state(after, last, human_approaching, ActionDictionary(after), attractor.position,
                          attractor.orientation, position_m, angle_rad)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -35,7 +35,7 @@ from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
 from nudgebot.hand_intent import HandIntent
-from nudgebot.next_state import at_attractor_one, expected_state, planner_state, scene_after
+from nudgebot.next_state import at_attractor_one, expected_state, planner_state
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
@@ -92,7 +92,7 @@ class Session:
         self._running: _Running | None = None
         self.watch = CorrectionWatch(config.correction)
         self._pending: Future | None = None
-        self._expected: tuple | None = None  # (scene, action, the dictionary after it), for prefetches
+        self._expected: tuple | None = None  # ((scene, action, corrected), the state it ends in), for prefetches
         self._pending_state: PlannerState | None = None
         self._pending_since_wall = 0.0
         self._pending_since_sim = 0.0
@@ -233,14 +233,15 @@ class Session:
         """While an action runs, let the planner prepare the decision it is expected to need next."""
         run, cfg = self._running, self.config
         if cfg.prefetch_planner and run is not None:
-            scene, cached = self.world.scene, self._expected
-            if cached is None or cached[1] != run.executing or cached[0] != scene:
-                # a new action or scene: the next state's dictionary (the person's approach alone, which
-                # changes more often, does not alter it)
-                cached = self._expected = (scene, run.executing, ActionDictionary(scene_after(scene, run.executing)))
-            self.planner.prefetch(expected_state(scene, run.executing, run.corrected_from is not None,
-                                                 run.ds, self.human_approaching, cfg.complete_position_m,
-                                                 cfg.complete_angle_rad, after_dictionary=cached[2]))
+            scene, corrected = self.world.scene, run.corrected_from is not None
+            key, expected = self._expected if self._expected is not None else (None, None)
+            if key != (scene, run.executing, corrected):
+                # a new action, correction or scene; the person's approach alone, which changes more often,
+                # changes only that field (building the next state's dictionary takes milliseconds)
+                expected = expected_state(scene, run.executing, corrected, run.ds, self.human_approaching,
+                                          cfg.complete_position_m, cfg.complete_angle_rad)
+                self._expected = ((scene, run.executing, corrected), expected)
+            self.planner.prefetch(replace(expected, human_approaching=self.human_approaching))
 
     def _plan(self, t: float) -> None:
         if self._pending is None:

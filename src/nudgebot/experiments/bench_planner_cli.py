@@ -62,10 +62,6 @@ def run(args: argparse.Namespace) -> int:
             options["model"] = args.model
     elif args.base_url or args.model:
         raise NudgebotError("--base-url and --model apply to --backend openai only")
-    if not 0.0 <= args.action_s <= 600.0:
-        raise NudgebotError(f"--action-s must be between 0 and 600 s; got {args.action_s}")
-    if args.approach_seen_s is not None and not 0.0 <= args.approach_seen_s <= 600.0:
-        raise NudgebotError(f"--approach-seen-s must be between 0 and 600 s; got {args.approach_seen_s}")
     result = bench_planner(args.backend, args.queries, options=options, action_s=args.action_s,
                            approach_seen_s=args.approach_seen_s)
     if args.json:

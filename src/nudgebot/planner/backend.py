@@ -38,7 +38,9 @@ class Backend(ABC):
 
     def prefetch(self, request: PlannerRequest) -> None:
         """Optionally start, in the background, on a request expected next, so that ``complete`` of
-        the same (or a similar) request returns sooner. Must not block or raise. Default: nothing."""
+        the same (or a similar) request returns sooner. Must not block; a request that ``complete``
+        would refuse as malformed raises the same NudgebotError here, anything that goes wrong in the
+        background is only noted. Default: nothing."""
 
     def close(self) -> None:
         """Release resources (a loaded model, an HTTP client). Idempotent."""

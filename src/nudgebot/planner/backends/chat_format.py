@@ -42,4 +42,3 @@ def check_request(request: PlannerRequest) -> None:
         if message.get("role") not in _ROLES or not isinstance(message.get("content"), str):
             raise NudgebotError("each message needs role 'user' or 'assistant' and string content; "
                                 f"got {message!r}")
-
