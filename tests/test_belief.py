@@ -3,7 +3,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
+from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb, pose_distance_sq
 from nudgebot.belief import BeliefConfig, BeliefFilter
 from nudgebot.belief_math import twist_log_likelihood
 from nudgebot.ds import DSAction
@@ -307,3 +307,46 @@ def test_an_estimates_mass_is_binned_on_its_own_updates_candidates():
     late.set_candidates(DSActionSet(arrays.position[:2], arrays.orientation[:2], arrays.a_pos[:2], arrays.a_rot[:2]))
     assert len(read_at_once) == len(dictionary.ds) > 2
     np.testing.assert_array_equal(read_later.mass, read_at_once)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), observe_rotation=st.booleans(), c=st.floats(0.0, 1.0))
+def test_mass_sums_the_weights_of_the_particles_nearest_each_candidate(seed, observe_rotation, c):
+    """The mass read-out against the plain argmin of pose_distance_sq over particles × candidates."""
+    belief, dictionary = make_filter(particles=150, seed=seed % 1000, observe_rotation=observe_rotation)
+    rng = np.random.default_rng(seed)
+    belief.reset_to(dictionary.ds[int(rng.integers(len(dictionary.ds)))])
+    position = rng.uniform(0.2, 0.6, 3)
+    twist = rng.normal(0.0, 0.2, 6 if observe_rotation else 3)
+    est = belief.update(position, DOWN if observe_rotation else None, twist, c)
+    weighed, weights = est._weighed[0], belief.weights
+    cand = belief.candidates
+    weight = belief.config.rotation_weight_m_per_rad if observe_rotation else 0.0
+    distance = pose_distance_sq(weighed[0:3].T[:, None], weighed[3:7].T[:, None], cand.position[None],
+                                cand.orientation[None], weight)  # (N, K)
+    want = np.bincount(distance.argmin(axis=1), weights=weights, minlength=len(cand.position))
+    np.testing.assert_allclose(est.mass, want, rtol=1e-12, atol=1e-15)
+    assert est.mass.sum() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("observe_rotation", [False, True])
+def test_weights_too_small_to_square_still_give_a_finite_ess(observe_rotation):
+    """The best weight near e^-400 ≈ 2e-174: the total is a normal float but every w̃ᵢ² underflows to 0,
+    so the ESS total² / Σ w̃ᵢ² needs the log-space normalisation too."""
+    belief, dictionary = make_filter(particles=200, seed=3, observe_rotation=observe_rotation)
+    belief.reset_to(dictionary.ds[0])
+    position = np.array([0.5, 0.0, 0.3])
+    orientation = DOWN if observe_rotation else None
+    direction = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0][:6 if observe_rotation else 3])
+
+    def best_log_w(speed):
+        return twist_log_likelihood(belief.state, position, orientation, speed * direction, 1.0,
+                                    belief.config.sigma_trans_m_s, belief.config.sigma_rot_rad_s).max()
+
+    low, high = 0.0, 100.0  # m/s: bisect the speed at which the best particle's log w is -400
+    for _ in range(60):
+        low, high = ((low + high) / 2, high) if best_log_w((low + high) / 2) > -400.0 else (low, (low + high) / 2)
+    assert -410.0 < best_log_w(low) < -390.0
+    est = belief.update(position, orientation, low * direction, 1.0)
+    assert 1.0 <= est.ess <= 200.0
+    assert belief.weights.sum() == pytest.approx(1.0) and np.all(np.isfinite(est.mass))

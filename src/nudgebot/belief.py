@@ -233,7 +233,15 @@ class BeliefFilter:
         # (10, N + K): the candidates repeated in turn; any N consecutive columns from a start < K
         # hold each candidate ⌊N/K⌋ or ⌈N/K⌉ times (the replenishment's source)
         self._candidate_cycle = columns.take(np.arange(self.config.particles + k) % k, axis=1)
-        self._candidate_norm_sq = np.einsum("ij,ij->i", position, position)  # (K,) for the argmin
+        # (10, K), or (10, 2K) observing rotation: the particles' state times these columns gives, per
+        # particle and candidate, |c|² − 2 c·p* (the squared distance less the particle's own |p*|², which
+        # the argmin over candidates ignores), then the quaternion products q_c·q*: one product for the bins
+        rows = np.zeros((2 * k if self.config.observe_rotation else k, STATE_ROWS))
+        rows[:k, POS] = -2.0 * position
+        rows[:k, ONE] = np.einsum("ij,ij->i", position, position)
+        if self.config.observe_rotation:
+            rows[k:, QUAT] = orientation
+        self._mass_columns = rows.T.copy()  # C-contiguous: state.T @ it is (N, ·) C-contiguous, for argmin
 
     def reset_to(self, action: DSAction) -> None:
         """A new planner action replaces every particle (paper §II-C)."""
@@ -279,12 +287,14 @@ class BeliefFilter:
         # moment product gives the weighted sums, the scatter M, and through the ones row the weights' total
         basis = np.empty((5 if orientation is not None else 1, cfg.particles))
         raw = basis[0]
-        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow, and while the best
-        # particle is within ~460 of 0 nothing that matters underflows, so no shift by the max is needed
+        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow, and while the total is
+        # above the threshold below nothing that matters underflows, so no shift by the max is needed
         np.exp(log_w, out=raw)
         moments = self._moments(basis)
         sums = moments[:, 0].tolist()  # (10,) Σ w̃ᵢ xᵢ over the state rows
-        if not sums[ONE] > 1e-200:  # every particle far from the observation: normalise in log space
+        # every particle far from the observation: normalise in log space. Above 1e-100 the largest weight
+        # (≥ total / N) squares to a normal float, so the ESS's Σ w̃ᵢ² cannot underflow to 0
+        if not sums[ONE] > 1e-100:
             top = float(log_w.max())
             if math.isfinite(top):
                 np.exp(log_w - top, out=raw)  # the best particle has weight exp(0)
@@ -300,7 +310,7 @@ class BeliefFilter:
         replenished = self._resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
         # the candidates too: the mass bins are this update's, whatever set_candidates does before it is read
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished,
-                                    (weighed, raw, total, self.candidates, self._candidate_norm_sq), self)
+                                    (weighed, raw, total, self._mass_columns), self)
         return self._last
 
     @property
@@ -367,15 +377,19 @@ class BeliefFilter:
         return DSAction._trusted(np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale]), quat,
                                  np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
-    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float, cand: DSActionSet,
-              norm_sq: np.ndarray) -> np.ndarray:
+    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float, columns: np.ndarray) -> np.ndarray:
         """Weight of the particles (state (10, N), weights (N,) summing to ``total``) nearest to each
-        candidate of ``cand`` (K, its positions' squared norms ``norm_sq`` (K,)), normalised: (K,)."""
-        score = norm_sq[:, None] - 2.0 * (cand.position @ state[POS])  # (K, N)
+        candidate (:func:`~nudgebot.actions.pose_distance_sq`; ``columns`` as set_candidates makes them),
+        normalised: (K,)."""
+        product = state.T.dot(columns)  # (N, K) or (N, 2K)
         if self.config.observe_rotation:
+            k = columns.shape[1] // 2
             # the argmin of pose_distance_sq: terms constant per particle drop out
-            score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(cand.orientation @ state[QUAT])
-        return np.bincount(np.argmin(score, axis=0), weights=weights, minlength=len(cand.position)) / total
+            score = product[:, :k]
+            score -= (8.0 * self.config.rotation_weight_m_per_rad**2) * np.abs(product[:, k:])
+        else:
+            k, score = columns.shape[1], product
+        return np.bincount(score.argmin(axis=1), weights=weights, minlength=k) / total
 
     def _resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
         """Systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.

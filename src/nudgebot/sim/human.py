@@ -47,6 +47,17 @@ def _bounded3(vector: tuple[float, float, float], limit: float) -> tuple[float, 
     return vector[0] * scale, vector[1] * scale, vector[2] * scale
 
 
+_TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
+
+
+def _aligned(commanded, wanted, wanted_size: float, done: float, min_speed: float, cos_limit: float) -> bool:
+    """The commanded motion (3 floats) points along ``wanted`` (3 floats, norm ``wanted_size``) within
+    the angle whose cosine is ``cos_limit`` at more than ``min_speed``, or nothing is wanted any more."""
+    speed = _norm3(*commanded)
+    along = commanded[0] * wanted[0] + commanded[1] * wanted[1] + commanded[2] * wanted[2]
+    return wanted_size < done or (speed > min_speed and along >= cos_limit * speed * wanted_size)
+
+
 @dataclass(frozen=True)
 class HumanConfig:
     """guide_speed_m_s: the speed the person tries to move the robot at, slowing down near the target
@@ -115,9 +126,11 @@ class SimulatedHuman:
         self.config = config
         self.records: list[PushRecord] = []
         self._reported: list[int] = []   # per record: 0 nothing, 1 its start, 2 its end told
+        self._news = False               # a push started or ended since push_events last looked
         self._active: _ActivePush | None = None
-        self._hand = np.array(config.hand_rest_m, dtype=float)       # (3,) m world
-        self._hand_velocity = np.zeros(3)                            # (3,) m/s world
+        self._hand = tuple(float(v) for v in config.hand_rest_m)    # 3 floats, m world
+        self._hand_velocity = (0.0, 0.0, 0.0)                        # 3 floats, m/s world
+        self._cos_satisfied = math.cos(math.radians(config.satisfied_angle_deg))
 
     # -- pushes ---------------------------------------------------------------------------------------
     def on_action_started(self, action: SemanticAction, t: float, aim_of) -> None:
@@ -143,6 +156,9 @@ class SimulatedHuman:
 
     def push_events(self) -> list[tuple[str, float, dict]]:
         """Starts and ends of pushes not reported before, as (event name, sim time s, fields)."""
+        if not self._news:  # the common case, at the belief rate
+            return []
+        self._news = False
         self._reported += [0] * (len(self.records) - len(self._reported))
         out = []
         for index, record in enumerate(self.records):
@@ -176,6 +192,7 @@ class SimulatedHuman:
         if push.record is None:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
             self.records.append(push.record)
+            self._news = True
             offset = push.target_m - ee_position
             push.direction = offset / max(_norm(offset), 1e-9)
         if push.record.t_end is not None:
@@ -231,20 +248,13 @@ class SimulatedHuman:
         away would leave as soon as the person let go. to_target, turn: 3 floats (m, rad) world;
         heading: 6 floats, the robot's commanded twist.
         """
-        cfg = self.config
-        cos_limit = math.cos(math.radians(cfg.satisfied_angle_deg))
-
-        def aligned(commanded, wanted, wanted_size: float, done: float) -> bool:
-            speed = _norm3(*commanded)
-            along = commanded[0] * wanted[0] + commanded[1] * wanted[1] + commanded[2] * wanted[2]
-            return wanted_size < done or (speed > cfg.satisfied_speed_m_s and along >= cos_limit * speed * wanted_size)
-
+        cfg, cos_limit = self.config, self._cos_satisfied
         if distance < cfg.arrived_m:
             ok = _norm3(*heading[:3]) <= cfg.satisfied_speed_m_s  # the robot means to stay
         else:
-            ok = effortless and aligned(heading[:3], to_target, distance, 0.0)
+            ok = effortless and _aligned(heading[:3], to_target, distance, 0.0, cfg.satisfied_speed_m_s, cos_limit)
         if turn is not None:
-            ok = ok and aligned(heading[3:], turn, _norm3(*turn), math.radians(5.0))
+            ok = ok and _aligned(heading[3:], turn, _norm3(*turn), _TURN_DONE_RAD, cfg.satisfied_speed_m_s, cos_limit)
         if ok:
             if push.satisfied_since is None:
                 push.satisfied_since = t
@@ -255,6 +265,7 @@ class SimulatedHuman:
     def _end(self, t: float) -> np.ndarray:
         if self._active is not None and self._active.record is not None and self._active.record.t_end is None:
             self._active.record.t_end = t
+            self._news = True
         return ZERO_WRENCH
 
     def _finish(self, t: float) -> None:
@@ -272,12 +283,20 @@ class SimulatedHuman:
 
     def step_hand(self, t: float, dt: float, position_of) -> tuple[np.ndarray, np.ndarray]:
         """Advance the hand; returns position (3,) m and velocity (3,) m/s, world."""
-        goal = self.hand_goal(t)
-        target = np.array(self.config.hand_rest_m) if goal is None else (
-            np.asarray(position_of(goal), dtype=float) + np.array([0.0, 0.0, self.config.hand_height_m]))
-        offset = target - self._hand
-        distance = float(np.linalg.norm(offset))
-        step = min(distance, self.config.hand_speed_m_s * dt)
-        self._hand_velocity = offset / distance * (step / dt) if distance > 1e-9 else np.zeros(3)
-        self._hand = self._hand + self._hand_velocity * dt
-        return self._hand.copy(), self._hand_velocity.copy()
+        cfg, goal = self.config, self.hand_goal(t)
+        if goal is None:
+            gx, gy, gz = cfg.hand_rest_m
+        else:
+            gx, gy, gz = np.asarray(position_of(goal), dtype=float).tolist()
+            gz += cfg.hand_height_m
+        x, y, z = self._hand
+        ox, oy, oz = gx - x, gy - y, gz - z  # m world, to the goal
+        distance = _norm3(ox, oy, oz)
+        if distance > 1e-9:
+            speed = min(distance, cfg.hand_speed_m_s * dt) / dt  # m/s
+            vx, vy, vz = ox / distance * speed, oy / distance * speed, oz / distance * speed
+        else:
+            vx = vy = vz = 0.0
+        self._hand = (x + vx * dt, y + vy * dt, z + vz * dt)
+        self._hand_velocity = (vx, vy, vz)
+        return np.array(self._hand), np.array(self._hand_velocity)

@@ -56,6 +56,9 @@ class KitchenWorld:
         self.human_holding = scene.human_holding
         self._mocap = {o.name: int(self.model.body_mocapid[self.model.body(marker_name(o.name)).id])
                        for o in scene.objects}
+        self._mocap_pos = self.robot.data.mocap_pos  # (n_mocap, 3) m world, a view into MjData
+        self._held_offset = np.array([0.0, 0.0, -geometry.pick_height_m])  # (3,) m world: a held object from the EE
+        self._held_offset.setflags(write=False)
         self._sync_markers()
 
     @property
@@ -69,15 +72,12 @@ class KitchenWorld:
         self._scene = scene
         return scene.with_holdings(robot=self.robot_holding, human=self.human_holding)
 
-    def held_offset(self) -> np.ndarray:
-        """(3,) m world: where a held object sits relative to the end effector."""
-        return np.array([0.0, 0.0, -self.geometry.pick_height_m])
-
     def follow_hand(self, ee_position: np.ndarray) -> None:
         """Move the held object with the end effector (call at any rate; markers are visual)."""
-        if self.robot_holding is not None:
-            self.positions[self.robot_holding] = ee_position + self.held_offset()
-            self._sync_markers(self.robot_holding)
+        name = self.robot_holding
+        if name is not None:
+            position = self.positions[name] = ee_position + self._held_offset
+            self._mocap_pos[self._mocap[name]] = position
 
     def apply_effect(self, action: SemanticAction, ee_position: np.ndarray) -> str | None:
         """Attach on pick, release on place; returns "attached"/"released"/None."""
@@ -100,4 +100,4 @@ class KitchenWorld:
     def _sync_markers(self, only: str | None = None) -> None:
         names = self.positions if only is None else (only,)
         for name in names:
-            self.robot.data.mocap_pos[self._mocap[name]] = self.positions[name]
+            self._mocap_pos[self._mocap[name]] = self.positions[name]

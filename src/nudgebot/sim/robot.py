@@ -48,6 +48,8 @@ __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot"
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
+# module globals: one attribute lookup less per call at 1 kHz
+_step1, _step2, _jac_site, _mat2quat, _dot = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat, np.dot
 
 
 def _vector(x: object, n: int, name: str) -> np.ndarray:
@@ -86,6 +88,7 @@ class MujocoRobot(Robot):
         m = self._m = load_model() if model is None else model
         self._d = mujoco.MjData(m)
         self._dt = float(m.opt.timestep)  # s; cached, m.opt is slow to reach from Python
+        self._half_dt = 0.5 * self._dt  # s: the divergence check's tolerance on the clock
         self._connected = False
         self._joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
         self._qsl, self._dsl, self._asl = self._arm_slices()
@@ -181,10 +184,11 @@ class MujocoRobot(Robot):
         the next step (the Jacobian and twist until the next read)."""
         if not self._connected:
             self._require_connected()
-        if not self._jac_fresh:
-            self._refresh_jacobian()
-        np.dot(self._jac, self._qvel, out=self._twist)
-        mujoco.mju_mat2Quat(self._quat, self._ee_mat)
+        if not self._jac_fresh:  # _refresh_jacobian, inlined: this runs at 1 kHz
+            _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
+            self._jac_fresh = True
+        _dot(self._jac, self._qvel, out=self._twist)
+        _mat2quat(self._quat, self._ee_mat)
         return RobotState(self._ee_pos, self._quat, self._twist, self._jac, self._qpos, self._qvel, self._d.time)
 
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:
@@ -284,16 +288,20 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        for _ in range(n):
+        if n == 1:  # the control loop's case, without a loop
             if self._ext_active:
                 self._push_external()
-            step2(m, d)
-            step1(m, d)
+            _step2(m, d)
+            _step1(m, d)
+        else:
+            for _ in range(n):
+                if self._ext_active:
+                    self._push_external()
+                _step2(m, d)
+                _step1(m, d)
         self._steps += n
         self._jac_fresh = False
-        dt = self._dt
-        if abs(d.time - t0 - n * dt) > 0.5 * dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
+        if abs(d.time - t0 - n * self._dt) > self._half_dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------
@@ -307,7 +315,7 @@ class MujocoRobot(Robot):
             self._refresh_aux(with_null_space=True)
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
-        np.dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
+        _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
         if not self._near_limit:
             return self._tau_null
         lim = self._limit_torque()
