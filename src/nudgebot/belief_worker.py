@@ -47,6 +47,7 @@ _ESTIMATE = b"R" + bytes(7)
 _FAILED = b"E" + bytes(7)
 _REQUEST = struct.Struct("<cB6x15d")  # tag, want particles, pad; p (3), q (4), twist (6), c, velocity scale
 _LENGTH = struct.Struct("<I")  # the length prefix of every message
+_HEAD = struct.Struct("<17d")  # an estimate's head: p (3), q (4), gains (6), ess, rate, replenished, K
 _SPIN_S = 0.002  # the child polls this long after each answer before it sleeps
 _START_TIMEOUT_S = 60.0
 _ANSWER_TIMEOUT_S = 30.0
@@ -65,11 +66,11 @@ def _pack_estimate(estimate: BeliefEstimate, sample: np.ndarray | None) -> bytes
 
 def _unpack_estimate(data: bytes) -> tuple[BeliefEstimate, np.ndarray | None]:
     values = np.frombuffer(data, dtype=np.float64, offset=len(_ESTIMATE))  # read-only: frozen views below
-    k = int(values[16])
+    head = _HEAD.unpack_from(data, len(_ESTIMATE))  # the same as floats: the DS's 1 kHz scalars, the counts
+    k = int(head[16])
     m = int(values[17 + k])
-    action = DSAction._trusted(values[0:3], values[3:7], values[7:13])
-    estimate = BeliefEstimate.computed(action, float(values[13]), float(values[14]), int(values[15]),
-                                       values[17:17 + k])
+    action = DSAction._trusted(values[0:3], values[3:7], values[7:13], (head[0:3], head[7:13], head[3:7]))
+    estimate = BeliefEstimate.computed(action, head[13], head[14], int(head[15]), values[17:17 + k])
     sample = values[18 + k:18 + k + 3 * m].reshape(m, 3) if m else None
     return estimate, sample
 

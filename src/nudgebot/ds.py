@@ -13,7 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import normalize_quat, orientation_error_one, pose_error
+from nudgebot.geometry import normalize_quat, orientation_error_floats, pose_error
 
 # The paper's hyperparameter table: dynamics range, low/high, 1/s.
 A_POS_RANGE = (-0.6, -0.4)
@@ -56,10 +56,14 @@ class DSAction:
         self._freeze(position, orientation, gains)
 
     @classmethod
-    def _trusted(cls, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> "DSAction":
-        """Construct without validation, for arrays the filter has already made valid."""
+    def _trusted(cls, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray,
+                 scalars: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None) -> "DSAction":
+        """Construct without validation, for arrays the filter has already made valid; ``scalars``, if
+        given, are the same values as floats (see ``_scalars``), from a caller that has them."""
         action = object.__new__(cls)
         action._freeze(position, orientation, gains)
+        if scalars is not None:
+            action.__dict__["_scalars"] = scalars  # where cached_property keeps its value
         return action
 
     def _freeze(self, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> None:
@@ -70,10 +74,10 @@ class DSAction:
         fields["position"], fields["orientation"], fields["gains"] = position, orientation, gains
 
     @cached_property
-    def _scalars(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """The attractor position and gains as floats, for velocity_scalar at 1 kHz (made on first
-        use: the filter's estimates, one per update, seldom drive the arm)."""
-        return tuple(self.position.tolist()), tuple(self.gains.tolist())
+    def _scalars(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """The attractor position (3), gains (6) and orientation (4, wxyz) as floats, for velocity_scalar
+        at 1 kHz (made on first use: the filter's estimates, one per update, seldom drive the arm)."""
+        return tuple(self.position.tolist()), tuple(self.gains.tolist()), tuple(self.orientation.tolist())
 
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
@@ -107,8 +111,8 @@ class DSAction:
     def velocity_scalar(self, position: np.ndarray, orientation: np.ndarray) -> tuple[float, ...]:
         """:meth:`velocity_unchecked` as a tuple of 6 floats [m/s, rad/s] world (no array built)."""
         px, py, pz = position.tolist()
-        ex, ey, ez = orientation_error_one(orientation, self.orientation)
-        (tx, ty, tz), g = self._scalars
+        (tx, ty, tz), g, q_star = self._scalars
+        ex, ey, ez = orientation_error_floats(orientation.tolist(), q_star)
         return (g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz), g[3] * ex, g[4] * ey, g[5] * ez)
 
     def __eq__(self, other: object) -> bool:

@@ -12,6 +12,7 @@ hemisphere of ``q``. It is exactly zero at ``q = q*`` and finite everywhere.
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -178,8 +179,13 @@ def orientation_error_one(q: np.ndarray, q_star: np.ndarray) -> tuple[float, flo
     For the 1 kHz control path, where numpy's per-call overhead dominates; exactly zero
     at ``q = ±q*``. Returns the rotation vector (rad, world) as a tuple.
     """
-    w, x, y, z = q.tolist()
-    sw, sx, sy, sz = q_star.tolist()
+    return orientation_error_floats(q.tolist(), q_star.tolist())
+
+
+def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tuple[float, float, float]:
+    """:func:`orientation_error_one` on 4 floats each (wxyz, unit): a fixed attractor's own floats."""
+    w, x, y, z = q
+    sw, sx, sy, sz = q_star
     rw = w * sw + x * sx + y * sy + z * sz
     if rw < 0.0:  # hemisphere of q
         sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
