@@ -84,3 +84,13 @@ def test_scalar_velocity_matches_the_validated_one():
         np.testing.assert_allclose(ds.velocity_scalar(position, quat), reference, rtol=0, atol=1e-12)
         np.testing.assert_allclose(trusted.velocity_scalar(position, quat), reference, rtol=0, atol=1e-12)
         assert ds.velocity_scalar(ds.position, ds.orientation) == (0.0,) * 6
+
+
+def test_an_action_owns_its_arrays():
+    """The action freezes copies: the caller's arrays stay writable and later writes do not move it."""
+    position, orientation = np.array([0.4, 0.1, 0.3]), np.array([0.0, 1.0, 0.0, 0.0])
+    action = DSAction(position, orientation)
+    position[0] = 9.0
+    orientation[:] = (1.0, 0.0, 0.0, 0.0)
+    assert action.position[0] == 0.4 and action.orientation[1] == 1.0
+    assert position.flags.writeable and orientation.flags.writeable

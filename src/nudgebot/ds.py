@@ -23,7 +23,7 @@ A_ROT_DEFAULT = -0.75
 
 
 def _finite_vector(value, size: int, what: str) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
+    array = np.array(value, dtype=float)  # a copy: the action freezes its arrays, not the caller's
     if array.shape != (size,):
         raise NudgebotError(f"{what}: expected shape ({size},), got {array.shape}")
     if not np.all(np.isfinite(array)):

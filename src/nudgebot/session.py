@@ -180,8 +180,8 @@ class Session:
         if running is None:
             self._plan(t)
             running = self._running
-        # a copy where the state outlives the physics step (belief, completion, trace), else views
-        state = robot.read() if slow or record else robot.read_unchecked()
+        # views of the simulator's state: everything that reads them runs before the physics step
+        state = robot.read_unchecked()
         # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
@@ -208,9 +208,7 @@ class Session:
         if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
             # the person's, or the viewer's checked drag
             self._force_applied = robot.apply_external_wrench_unchecked(wrench)
-        robot.send_wrench_unchecked(command)
-        robot.step()
-        self._steps += 1
+        # the checks act on this tick's state and take effect from the next command on (this one is made)
         if step % self._hand_every == 0:
             self._update_hand(t)
         if slow:
@@ -222,6 +220,9 @@ class Session:
                     self._check_completion(t, state)
         if record:
             self._record(t, state, twist, desired, confidence, (g_trans, g_rot), wrench[:3])
+        robot.send_wrench_unchecked(command)
+        robot.step()
+        self._steps += 1
 
     # -- planning ------------------------------------------------------------------------------------------
     def _planner_state(self) -> PlannerState:
