@@ -1,9 +1,12 @@
 """Headless scenario runs with short simulated times: the loop's behaviour end to end."""
 
+import time
+
 import numpy as np
 import pytest
 
 from nudgebot.events import EventLog
+from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session_build import build_session
 from nudgebot.session_config import SessionConfig
@@ -141,3 +144,23 @@ def test_prefetches_when_the_person_approaches_something_keep_the_next_state_and
     assert len(prefetched) >= 2  # the action's start, then the approach seen
     assert {p.valid_actions for p in prefetched} == {asked[1].valid_actions}
     assert prefetched[-1].human_approaching == "beans" and prefetched[-1] == asked[1]
+
+
+def test_a_scripted_run_is_the_same_every_time():
+    """The scripted backend answers inside the loop, in sim time: runs with one seed agree exactly, however
+    long its replies take on the wall clock (here 30 ms each, which a planner thread would let pass)."""
+    class SlowScripted(ScriptedBackend):
+        def complete(self, request):
+            time.sleep(0.03)
+            return super().complete(request)
+
+    scenario = {"robot": {"holding": "cooking pot"},
+                "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
+                                    "after_s": 0.5}]}}
+    first, second = (run(scenario, 5.0, seed=3, backend=SlowScripted(["# Place ; on the counter &"]))
+                     for _ in range(2))
+    assert first.corrections and first.corrections == second.corrections
+    assert first.actions == second.actions
+    assert np.array_equal(first.robot.read().ee_position, second.robot.read().ee_position)
+    started = [e for e in first.events.events if e["type"] == "action_started"]
+    assert started[0]["t"] == 0.0

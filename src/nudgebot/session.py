@@ -6,7 +6,9 @@ the planner and the event log. Control runs at 1 kHz, the belief at
 ``belief_hz`` (≥ 100 Hz), the hand-intent filter at ``hand_hz``; the planner
 runs in a worker thread, and while it thinks the robot holds its pose,
 compliant (the sim advances no faster than the wall clock then, so a slow
-model costs the robot real waiting time, as it would on hardware).
+model costs the robot real waiting time, as it would on hardware). A backend
+that answers at once (``Backend.immediate``: the scripted one) is asked inside
+the loop instead, in zero sim time, so its runs do not depend on thread timing.
 
 Action lifecycle: start (particles reset to the action) → tracked → completed
 at its attractor (pick attaches, place releases) → next planner query.
@@ -251,7 +253,14 @@ class Session:
             self._pending_state = self._planner_state()
             self.events.emit("planner_query", t, valid=len(self._pending_state.valid_actions))
             self.planner.set_scene(self.world.scene)
-            self._pending = self._executor.submit(self.planner.decide, self._pending_state)
+            if getattr(self.planner.backend, "immediate", False):  # decided now, in sim time: reproducible
+                self._pending = Future()
+                try:
+                    self._pending.set_result(self.planner.decide(self._pending_state))
+                except Exception as exc:  # as the thread's future would hold it, for result() below
+                    self._pending.set_exception(exc)
+            else:
+                self._pending = self._executor.submit(self.planner.decide, self._pending_state)
             self._pending_since_wall, self._pending_since_sim = time.perf_counter(), t
             self._replan_at = None
         if not self._pending.done():

@@ -31,6 +31,9 @@ class Backend(ABC):
     """A planner backend. ``complete`` may raise NudgebotError (unreachable server, missing model)."""
 
     name: str = "backend"
+    # answers at once from within the process (no model, no server): a session asks it inside the
+    # control loop instead of in the planner's thread, so a run does not depend on thread timing
+    immediate: bool = False
 
     @abstractmethod
     def complete(self, request: PlannerRequest) -> BackendReply:

@@ -26,6 +26,7 @@ class ScriptedBackend(Backend):
     """
 
     name = "scripted"
+    immediate = True  # the session asks it in the loop: a scripted run is the same every time
 
     def __init__(self, replies: Sequence[str], repeat_last: bool = False) -> None:
         if isinstance(replies, (str, bytes)) or not hasattr(replies, "__iter__"):
