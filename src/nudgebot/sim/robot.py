@@ -11,14 +11,15 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   in the arm's one-dimensional self-motion (elbow) null space, so the elbow
   does not drift after pushes. ``n`` is J's unit null vector (signed 6×6
   minors; ``n nᵀ = I − J⁺J``), so ``J⁺ᵀ τ_null = 0``: no wrench at the EE.
-  Refreshed every ``null_space_period_steps`` (20 ms) and held in between —
-  the minors cost more than the rest of the loop and the elbow is slow; zero
-  near singularities (manipulability < 1e-4).
+  Refreshed every ``null_space_period_steps`` (40 ms) and held in between —
+  one refresh (seven 6×6 determinants, on cold caches) costs as much as a
+  dozen control ticks, and the elbow is slow; zero near singularities
+  (manipulability < 1e-4).
 - ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
   the last ``limit_margin_rad`` before each limit (K_lim: half the joint's
   torque limit per margin), computed only while a joint is near its margin
-  (checked at the null-space rate with a band no joint under 4 rad/s crosses
-  between checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
+  (checked every 20 ms with a band no joint under 4 rad/s crosses between
+  checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
   MuJoCo's joint limits (stiffened in the MJCF) back it up.
 
 ``send_torques(τ)`` applies τ + τ_limit, clipped, with no compensation added.
@@ -48,6 +49,7 @@ __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot"
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
+_LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
 # module globals: one attribute lookup less per call at 1 kHz
 _step1, _step2, _jac_site, _mat2quat, _dot = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat, np.dot
 
@@ -80,7 +82,7 @@ class MujocoRobot(Robot):
         home_q: np.ndarray = HOME_Q,
         posture_stiffness: float = 10.0,  # N·m/rad, null space only
         posture_damping: float = 2.0,  # N·m·s/rad, null space only
-        null_space_period_steps: int = 20,
+        null_space_period_steps: int = 40,
         limit_margin_rad: float = 0.15,
     ) -> None:
         if model is not None and not isinstance(model, mujoco.MjModel):
@@ -115,7 +117,7 @@ class MujocoRobot(Robot):
         self._k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
         # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the refresh period, so no
         # joint can enter the margin unseen between two checks.
-        band = limit_margin_rad + _BAND_SPEED_RAD_S * self._ns_period * self._dt
+        band = limit_margin_rad + _BAND_SPEED_RAD_S * _LIMIT_CHECK_STEPS * self._dt
         self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
 
         d = self._d
@@ -146,7 +148,8 @@ class MujocoRobot(Robot):
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._tau_lim = np.zeros(7)  # (7,) N·m
         self._near_limit = False
-        self._aux_due = 0  # step count at which τ_null is refreshed next
+        self._aux_due = 0  # step count of the next near-limit check
+        self._null_due = 0  # ... and of the next τ_null refresh
         self._steps = 0
         self._home_list = self._home.tolist()
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
@@ -231,7 +234,7 @@ class MujocoRobot(Robot):
         """Time 0, at rest at ``q`` (default home), no command, no external force."""
         mujoco.mj_resetData(self._m, self._d)
         self._steps = 0
-        self._aux_due = 0
+        self._aux_due = self._null_due = 0
         self._tau_null[:] = 0.0
         self.clear_external_force()
         self.set_joint_positions(self._home if q is None else q)
@@ -245,7 +248,7 @@ class MujocoRobot(Robot):
         self._qvel[:] = v
         mujoco.mj_forward(self._m, self._d)
         self._jac_fresh = False
-        self._aux_due = self._steps  # posture/limit terms recomputed at the new q
+        self._aux_due = self._null_due = self._steps  # posture/limit terms recomputed at the new q
 
     def apply_external_force(self, force_world: np.ndarray, torque_world: np.ndarray | None = None) -> None:
         """Set the human's force (3,) N and moment (3,) N·m, world, acting at the EE point.
@@ -346,12 +349,13 @@ class MujocoRobot(Robot):
         return Applied(wrench, ctrl.copy(), clipped)
 
     def _refresh_aux(self, *, with_null_space: bool) -> None:
-        """The 100 Hz part: near-limit check and (optionally) τ_null."""
-        self._aux_due = self._steps + self._ns_period
+        """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
+        self._aux_due = self._steps + _LIMIT_CHECK_STEPS
         # plain floats: on 7 joints the comparisons cost less than four numpy calls
         self._near_limit = not all(lo < q < hi for q, lo, hi in zip(self._qpos.tolist(), self._lo_band_list,
                                                                     self._hi_band_list))
-        if with_null_space:
+        if with_null_space and self._steps >= self._null_due:
+            self._null_due = self._steps + self._ns_period
             self._refresh_null_space()
 
     def _limit_torque(self) -> np.ndarray:
