@@ -385,6 +385,23 @@ def test_soft_limit_torque_pushes_out_of_the_margin(robot: MujocoRobot):
     assert np.allclose(robot.send_torques(np.zeros(7)).joint_torques, 0.0)
 
 
+def test_limit_torque_is_the_clipped_spring_on_every_joint(robot: MujocoRobot):
+    """Random poses with joints inside, near and far from their margins: the torque equals
+    K_lim (clip(q, lo + margin, hi − margin) − q) on all seven joints (computed per joint, for the
+    joints the near-limit band flags, in the robot)."""
+    rng = np.random.default_rng(11)
+    lo, hi = robot.joint_limits
+    k = 0.5 * TORQUE_LIMITS_NM / 0.15  # N·m/rad, the default 0.15 rad margin
+    for _ in range(30):
+        q = rng.uniform(lo, hi)
+        edge = rng.uniform(size=7) < 0.4
+        q[edge] = np.where(rng.uniform(size=edge.sum()) < 0.5, lo[edge] + rng.uniform(0.0, 0.3, edge.sum()),
+                           hi[edge] - rng.uniform(0.0, 0.3, edge.sum()))
+        robot.set_joint_positions(q)
+        want = np.clip(k * (np.clip(q, lo + 0.15, hi - 0.15) - q), -TORQUE_LIMITS_NM, TORQUE_LIMITS_NM)
+        np.testing.assert_allclose(robot.send_torques(np.zeros(7)).joint_torques, want, rtol=1e-12, atol=1e-12)
+
+
 # -- bad input ------------------------------------------------------------------
 
 

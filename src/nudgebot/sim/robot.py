@@ -112,9 +112,10 @@ class MujocoRobot(Robot):
         self._ns_period = int(null_space_period_steps)
         self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
         self._tau_min = -self._tau_max
-        self._lo_soft = self._lo + limit_margin_rad  # (7,) rad
-        self._hi_soft = self._hi - limit_margin_rad
-        self._k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
+        lo_soft, hi_soft = self._lo + limit_margin_rad, self._hi - limit_margin_rad  # (7,) rad
+        k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
+        # as floats: the limit torque is computed per joint, for the joints near a limit
+        self._soft_lists = (lo_soft.tolist(), hi_soft.tolist(), k_lim.tolist())
         # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the refresh period, so no
         # joint can enter the margin unseen between two checks.
         band = limit_margin_rad + _BAND_SPEED_RAD_S * _LIMIT_CHECK_STEPS * self._dt
@@ -148,6 +149,7 @@ class MujocoRobot(Robot):
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._tau_lim = np.zeros(7)  # (7,) N·m
         self._near_limit = False
+        self._near_joints: list[int] = []  # joints in the near-limit band at the last check
         self._aux_due = 0  # step count of the next near-limit check
         self._null_due = 0  # ... and of the next τ_null refresh
         self._steps = 0
@@ -199,8 +201,8 @@ class MujocoRobot(Robot):
         if not self._connected:
             self._require_connected()
         w = _vector(wrench_world, 6, "wrench_world (f N, m N·m)")
-        extra = self._joint_torques(w, self._tau)
-        return self._apply(self._tau, w, extra)
+        self._joint_torques(w, self._tau)
+        return self._apply(self._tau, w, self._tau_null + self._tau_lim if self._near_limit else self._tau_null)
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
         """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
@@ -309,9 +311,9 @@ class MujocoRobot(Robot):
 
     # -- internals ----------------------------------------------------------
 
-    def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
-        wrench w (6,) world; returns the part beyond Jᵀ w + qfrc_bias (7,) N·m."""
+        wrench w (6,) world (τ_limit also in ``_tau_lim`` while near a limit)."""
         if not self._jac_fresh:
             self._refresh_jacobian()
         if self._steps >= self._aux_due:
@@ -319,11 +321,8 @@ class MujocoRobot(Robot):
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
-        if not self._near_limit:
-            return self._tau_null
-        lim = self._limit_torque()
-        tau += lim
-        return self._tau_null + lim
+        if self._near_limit:
+            tau += self._limit_torque()
 
     def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
         """Clip ``tau`` (7,) into ctrl and report what was applied.
@@ -352,19 +351,25 @@ class MujocoRobot(Robot):
         """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
         self._aux_due = self._steps + _LIMIT_CHECK_STEPS
         # plain floats: on 7 joints the comparisons cost less than four numpy calls
-        self._near_limit = not all(lo < q < hi for q, lo, hi in zip(self._qpos.tolist(), self._lo_band_list,
-                                                                    self._hi_band_list))
+        self._near_joints = [j for j, (q, lo, hi) in enumerate(zip(self._qpos.tolist(), self._lo_band_list,
+                                                                     self._hi_band_list)) if not lo < q < hi]
+        self._near_limit = bool(self._near_joints)
         if with_null_space and self._steps >= self._null_due:
             self._null_due = self._steps + self._ns_period
             self._refresh_null_space()
 
     def _limit_torque(self) -> np.ndarray:
-        """τ_limit (7,) N·m = K_lim (clip(q, lo_soft, hi_soft) − q)."""
-        lim = self._tau_lim
-        np.minimum(self._qpos, self._hi_soft, out=lim)
-        np.maximum(lim, self._lo_soft, out=lim)
-        lim -= self._qpos
-        lim *= self._k_lim
+        """τ_limit (7,) N·m = K_lim (clip(q, lo_soft, hi_soft) − q), into ``_tau_lim``. Computed for the
+        joints in the band at the last check only: the band keeps every other joint out of its margin."""
+        lim, q = self._tau_lim, self._qpos
+        lim.fill(0.0)
+        lo_soft, hi_soft, k_lim = self._soft_lists
+        for j in self._near_joints:  # plain floats: usually one joint, where four numpy calls cost more
+            qj = q.item(j)
+            if qj < lo_soft[j]:
+                lim[j] = (lo_soft[j] - qj) * k_lim[j]
+            elif qj > hi_soft[j]:
+                lim[j] = (hi_soft[j] - qj) * k_lim[j]
         return lim
 
     def _refresh_null_space(self) -> None:
