@@ -4,7 +4,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import (average_quat, integrate_quat, normalize_quat, orientation_error, pose_error,
+from nudgebot.geometry import (average_quat, integrate_quat, normalize_quat, orientation_error,
+                               orientation_error_floats, pose_error,
                                quat_conjugate, quat_from_matrix, quat_multiply, quat_to_matrix,
                                quat_to_rotvec, rotvec_to_quat)
 
@@ -46,6 +47,15 @@ def test_orientation_error_sign_and_hemisphere_invariant(q, q_star):
     for a, b in ((-q, q_star), (q, -q_star), (-q, -q_star)):
         np.testing.assert_allclose(orientation_error(a, b), base, atol=1e-9)
     assert np.linalg.norm(base) <= np.pi + 1e-9  # always the short way round
+
+
+@given(quat_strategy, quat_strategy)
+def test_the_scalar_orientation_error_matches_the_batched_one(q, q_star):
+    """The 1 kHz form on floats against the array form, including exact zeros at q = ±q*."""
+    np.testing.assert_allclose(orientation_error_floats(q.tolist(), q_star.tolist()), orientation_error(q, q_star),
+                               rtol=1e-9, atol=1e-12)
+    assert orientation_error_floats(q.tolist(), q.tolist()) == (0.0, 0.0, 0.0)
+    assert orientation_error_floats(q.tolist(), (-q).tolist()) == (0.0, 0.0, 0.0)
 
 
 @given(rotvec_strategy)

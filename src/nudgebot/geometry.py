@@ -173,17 +173,12 @@ def orientation_error(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
     return quat_to_rotvec(quat_multiply_conjugate(q, q_star))
 
 
-def orientation_error_one(q: np.ndarray, q_star: np.ndarray) -> tuple[float, float, float]:
-    """:func:`orientation_error` for one pair of unit quaternions (4,), in scalar arithmetic.
+def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tuple[float, float, float]:
+    """:func:`orientation_error` for one pair of unit quaternions, 4 floats each (wxyz), in scalar arithmetic.
 
     For the 1 kHz control path, where numpy's per-call overhead dominates; exactly zero
     at ``q = ±q*``. Returns the rotation vector (rad, world) as a tuple.
     """
-    return orientation_error_floats(q.tolist(), q_star.tolist())
-
-
-def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tuple[float, float, float]:
-    """:func:`orientation_error_one` on 4 floats each (wxyz, unit): a fixed attractor's own floats."""
     w, x, y, z = q
     sw, sx, sy, sz = q_star
     rw = w * sw + x * sx + y * sy + z * sz

@@ -197,7 +197,8 @@ class Session:
                 self._estimate = estimate.action
         desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
-            desired = tuple(v * ramp for v in desired)
+            vx, vy, vz, wx, wy, wz = desired
+            desired = (vx * ramp, vy * ramp, vz * ramp, wx * ramp, wy * ramp, wz * ramp)
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
         confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
         # co-carry: the robot follows the person's lead with a fraction of its damping

@@ -21,7 +21,7 @@ import numpy as np
 
 from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import orientation_error_one
+from nudgebot.geometry import orientation_error_floats
 from nudgebot.scenario import HandWaypoint, PushRule
 
 ZERO_WRENCH = np.zeros(6)  # (6,) what force() returns while nobody pushes (the loop skips the force path)
@@ -115,6 +115,12 @@ class _ActivePush:
     limit_n: float = 0.0
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bumps keep one direction
 
+    def __post_init__(self) -> None:
+        # the aim as floats and the push's start time: force() reads them at the control rate
+        self.target_xyz = tuple(self.target_m.tolist())
+        self.target_wxyz = None if self.target_q is None else tuple(self.target_q.tolist())
+        self.t_begin = self.t_armed + self.rule.after_s
+
 
 class SimulatedHuman:
     """Stateful: which push is active, what it has done; where the hand is."""
@@ -186,7 +192,7 @@ class SimulatedHuman:
         6 floats: converted only while a push is on).
         """
         push = self._active
-        if push is None or t < push.t_armed + push.rule.after_s:
+        if push is None or t < push.t_begin:
             return ZERO_WRENCH
         rule, cfg = push.rule, self.config
         if push.record is None:
@@ -201,7 +207,7 @@ class SimulatedHuman:
             np.asarray(robot_heading, dtype=float).tolist())  # the session's is a tuple of floats already
         elapsed = t - push.record.t_start
         # plain floats on (3,) vectors: this runs at the control rate while a push is on
-        tx, ty, tz = push.target_m.tolist()
+        tx, ty, tz = push.target_xyz
         px, py, pz = ee_position.tolist()
         vx, vy, vz, wx, wy, wz = ee_twist.tolist()
         to_target = (tx - px, ty - py, tz - pz)  # m world
@@ -215,7 +221,7 @@ class SimulatedHuman:
             force = tuple(d * rule.force_n * scale for d in push.direction.tolist())
         else:
             fade = min(1.0, elapsed / rule.ramp_s)
-            turn = None if push.target_q is None else orientation_error_one(push.target_q, ee_quat)
+            turn = None if push.target_wxyz is None else orientation_error_floats(push.target_wxyz, ee_quat.tolist())
             inv, speed = max(distance, 1e-9), min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
             wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
             gain = cfg.guide_gain_n_s_m

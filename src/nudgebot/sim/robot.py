@@ -51,7 +51,8 @@ __all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot"
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
 _LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
 # module globals: one attribute lookup less per call at 1 kHz
-_step1, _step2, _jac_site, _mat2quat, _dot = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat, np.dot
+_step1, _step2, _jac_site, _mat2quat = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat
+_dot = np.dot
 
 
 def _vector(x: object, n: int, name: str) -> np.ndarray:
