@@ -402,6 +402,27 @@ def test_limit_torque_is_the_clipped_spring_on_every_joint(robot: MujocoRobot):
         np.testing.assert_allclose(robot.send_torques(np.zeros(7)).joint_torques, want, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("site_quat", [None, (0.9, 0.1, -0.3, 0.3)], ids=["unrotated site", "rotated site"])
+def test_the_ee_quaternion_is_the_sites(site_quat):
+    """An unrotated EE site reads its body's quaternion, a rotated one converts its own matrix: either
+    way the same rotation as the site's frame, at random poses."""
+    spec = iiwa14_spec()
+    if site_quat is not None:
+        spec.site(EE_SITE).quat = np.array(site_quat) / np.linalg.norm(site_quat)
+    robot = MujocoRobot(spec.compile())
+    robot.connect()
+    assert robot._quat_is_body == (site_quat is None)  # both ways are exercised
+    rng = np.random.default_rng(5)
+    lo, hi = robot.joint_limits
+    site = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
+    for _ in range(10):
+        robot.set_joint_positions(rng.uniform(0.8 * lo, 0.8 * hi))
+        want = np.empty(4)
+        mujoco.mju_mat2Quat(want, robot.data.site_xmat[site])
+        got = robot.read().ee_quat
+        assert abs(abs(float(got @ want)) - 1.0) < 1e-12 and abs(np.linalg.norm(got) - 1.0) < 1e-12
+
+
 # -- bad input ------------------------------------------------------------------
 
 

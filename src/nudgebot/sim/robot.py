@@ -142,7 +142,11 @@ class MujocoRobot(Robot):
         self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
         self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
         self._jac_fresh = False
-        self._quat = np.zeros(4)  # (4,) wxyz world
+        # (4,) wxyz world: a site fixed unrotated on its body turns with it, so the body's quaternion
+        # (a view) is the site's; otherwise it is converted from the site's matrix on every read
+        self._quat_is_body = bool(m.site_bodyid[self._site] == self._body and
+                                  np.array_equal(m.site_quat[self._site], (1.0, 0.0, 0.0, 0.0)))
+        self._quat = d.xquat[self._body] if self._quat_is_body else np.zeros(4)
         self._twist = np.zeros(6)  # (6,) world
         self._tau = np.zeros(7)  # (7,) N·m, before clipping
         self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
@@ -194,7 +198,8 @@ class MujocoRobot(Robot):
             _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
             self._jac_fresh = True
         _dot(self._jac, self._qvel, out=self._twist)
-        _mat2quat(self._quat, self._ee_mat)
+        if not self._quat_is_body:
+            _mat2quat(self._quat, self._ee_mat)
         return RobotState(self._ee_pos, self._quat, self._twist, self._jac, self._qpos, self._qvel, self._d.time)
 
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:
