@@ -114,9 +114,12 @@ class _ActivePush:
     released_at: float | None = None
     limit_n: float = 0.0
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bumps keep one direction
+    # the aim as floats and the push's start time (s): force() reads them at the control rate
+    target_xyz: tuple[float, ...] = field(init=False)
+    target_wxyz: tuple[float, ...] | None = field(init=False)
+    t_begin: float = field(init=False)
 
     def __post_init__(self) -> None:
-        # the aim as floats and the push's start time: force() reads them at the control rate
         self.target_xyz = tuple(self.target_m.tolist())
         self.target_wxyz = None if self.target_q is None else tuple(self.target_q.tolist())
         self.t_begin = self.t_armed + self.rule.after_s

@@ -117,7 +117,7 @@ class MujocoRobot(Robot):
         k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
         # as floats: the limit torque is computed per joint, for the joints near a limit
         self._soft_lists = (lo_soft.tolist(), hi_soft.tolist(), k_lim.tolist())
-        # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the refresh period, so no
+        # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the check period, so no
         # joint can enter the margin unseen between two checks.
         band = limit_margin_rad + _BAND_SPEED_RAD_S * _LIMIT_CHECK_STEPS * self._dt
         self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
