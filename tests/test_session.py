@@ -101,6 +101,13 @@ def test_an_action_already_done_is_not_offered_again():
     assert [a["action"] for a in session.actions] == ["move 'in the sink'", "move 'on the stove'"]
 
 
+class _Prefetching(ScriptedBackend):
+    """The scripted backend with a prefetch that does nothing: a session prefetches for it."""
+
+    def prefetch(self, request):
+        pass
+
+
 def _watch_planner(session):
     """The states the session prefetches for, and the states it then asks about."""
     prefetched, asked = [], []
@@ -112,7 +119,7 @@ def _watch_planner(session):
 
 
 def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds():
-    session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &", "# Place ; on the stove &"]}})
+    session = build({}, backend=_Prefetching(["# Pick ; cooking pot &", "# Place ; on the stove &"]))
     prefetched, asked = _watch_planner(session)
     session.run(40.0, until_idle=True)
     assert [a["outcome"] for a in session.actions] == ["succeeded", "succeeded"]
@@ -124,9 +131,8 @@ def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds
 
 def test_after_a_correction_the_prefetched_state_reports_it():
     session = build({"robot": {"holding": "cooking pot"},
-                     "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
                      "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
-                                         "after_s": 0.5}]}})
+                                         "after_s": 0.5}]}}, backend=_Prefetching(["# Place ; on the counter &"]))
     prefetched, asked = _watch_planner(session)
     session.run(20.0, until_idle=True)
     assert len(session.corrections) == 1
@@ -136,14 +142,23 @@ def test_after_a_correction_the_prefetched_state_reports_it():
 
 
 def test_prefetches_when_the_person_approaches_something_keep_the_next_state_and_name_the_approach():
-    session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
-                     "human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}})
+    session = build({"human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}},
+                    backend=_Prefetching(["# Pick ; cooking pot &"]))
     prefetched, asked = _watch_planner(session)
     session.run(40.0, until_idle=True)
     assert [a["outcome"] for a in session.actions] == ["succeeded"]
     assert len(prefetched) >= 2  # the action's start, then the approach seen
     assert {p.valid_actions for p in prefetched} == {asked[1].valid_actions}
     assert prefetched[-1].human_approaching == "beans" and prefetched[-1] == asked[1]
+
+
+def test_no_prefetch_for_a_backend_that_does_nothing_with_it():
+    session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
+                     "human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}})
+    prefetched, asked = _watch_planner(session)
+    session.run(40.0, until_idle=True)
+    assert [a["outcome"] for a in session.actions] == ["succeeded"] and len(asked) == 2
+    assert prefetched == [] and session._expected is None
 
 
 def test_a_scripted_run_is_the_same_every_time():

@@ -236,7 +236,7 @@ class Session:
     def _prefetch_next(self) -> None:
         """While an action runs, let the planner prepare the decision it is expected to need next."""
         run, cfg = self._running, self.config
-        if cfg.prefetch_planner and run is not None:
+        if cfg.prefetch_planner and run is not None and self.planner.prefetches:
             scene, corrected = self.world.scene, run.corrected_from is not None
             key, expected = self._expected if self._expected is not None else (None, None)
             if key != (scene, run.executing, corrected):

@@ -221,6 +221,12 @@ class Planner:
         self._push(messages)
         return self._finish(state, prompt, messages, action, reply, attempts, error, "llm", meta, start)
 
+    @property
+    def prefetches(self) -> bool:
+        """Whether the backend does anything with :meth:`prefetch` (one that keeps the default no-op
+        does not: a session then skips working out the states it would prefetch)."""
+        return type(self.backend).prefetch is not Backend.prefetch
+
     def prefetch(self, state: PlannerState) -> None:
         """Let the backend start on the request ``decide(state)`` would send — e.g. for the state the
         running action is expected to end in, while the robot executes it. Never raises, changes no
