@@ -35,7 +35,8 @@ import weakref
 import numpy as np
 
 from nudgebot.actions import DSActionSet
-from nudgebot.belief import BeliefConfig, BeliefEstimate, BeliefFilter, validate_observation
+from nudgebot.belief import BeliefConfig, BeliefFilter, validate_observation
+from nudgebot.belief_estimate import BeliefEstimate
 from nudgebot.ds import DSAction
 from nudgebot.errors import NudgebotError
 

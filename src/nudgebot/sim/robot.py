@@ -299,17 +299,11 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
-        if n == 1:  # the control loop's case, without a loop
+        for _ in range(n):
             if self._ext_active:
                 self._push_external()
             _step2(m, d)
             _step1(m, d)
-        else:
-            for _ in range(n):
-                if self._ext_active:
-                    self._push_external()
-                _step2(m, d)
-                _step1(m, d)
         self._steps += n
         self._jac_fresh = False
         if abs(d.time - t0 - n * self._dt) > self._half_dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
