@@ -132,3 +132,16 @@ def test_a_child_that_cannot_start_is_one_clear_error(monkeypatch):
     monkeypatch.setattr("sys.executable", "/nonexistent/python")
     with pytest.raises(NudgebotError, match="cannot start a child process.*belief_worker=False"):
         BeliefWorker(CONFIG, np.random.default_rng(0))
+
+
+def test_the_time_spent_waiting_for_the_child_is_counted(dictionary, worker):
+    """Two updates back to back: the second waits for the first's answer, which takes the child a
+    whole update to compute; the wait is counted, and only then."""
+    planned, seen = observations(dictionary, 3)
+    worker.set_candidates(dictionary.arrays)
+    worker.reset_to(planned)
+    before = worker.wait_s
+    worker.update(*seen[0])
+    assert worker.wait_s == before  # nothing to wait for yet
+    worker.update(*seen[1])
+    assert worker.wait_s > before

@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def nudgebot(*args, timeout=300):
     return subprocess.run([sys.executable, "-m", "nudgebot", *args], capture_output=True, text=True, timeout=timeout)
@@ -49,6 +51,17 @@ def test_bench_belief_prints_one_json_object():
     ours, theirs = figures["nudgebot_hz"], figures["pfilter_hz"]
     slack = 0.05 + 1.01 * (ours / theirs) * (0.05 / ours + 0.005 / theirs)
     assert abs(figures["ratio"] - ours / theirs) <= slack
+
+
+def test_bench_sim_prints_its_figures():
+    result = nudgebot("bench", "sim", "--seconds", "0.5", "--json")
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout)
+    assert figures["sim_time_s"] == 0.5 and figures["control_hz"] == 1000 and figures["belief"] == "worker process"
+    assert figures["real_time_factor"] == pytest.approx(0.5 / figures["wall_time_s"], rel=0.05)  # both rounded
+    # the loop's own CPU time and its waits for the worker fit inside its wall time
+    assert figures["cpu_time_s"] <= figures["wall_time_s"] + 0.01
+    assert 0.0 <= figures["belief_wait_s"] <= figures["wall_time_s"]
 
 
 def test_usage_errors_exit_2():

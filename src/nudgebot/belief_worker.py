@@ -150,6 +150,7 @@ class _Channel:
         self._read_fd, self._write_fd = read_fd, write_fd
         os.set_blocking(read_fd, False)  # read what is there; select() only when nothing is
         self._buffer = b""
+        self.waited_s = 0.0  # wall seconds spent blocked in recv_bytes for a message not yet there
 
     def send_bytes(self, data: bytes) -> None:
         message = memoryview(_LENGTH.pack(len(data)) + data)
@@ -168,7 +169,10 @@ class _Channel:
             try:
                 chunk = os.read(self._read_fd, 1 << 16)
             except BlockingIOError:  # nothing yet: wait for it
-                if not select.select([self._read_fd], [], [], timeout_s)[0]:
+                start = time.perf_counter()
+                ready = select.select([self._read_fd], [], [], timeout_s)[0]
+                self.waited_s += time.perf_counter() - start
+                if not ready:
                     raise TimeoutError from None
                 continue
             if not chunk:
@@ -271,6 +275,12 @@ class BeliefWorker:
         self._want_sample = True
         step = max(1, -(-len(self._sample) // max(1, max_particles)))
         return self._sample[::step]
+
+    @property
+    def wait_s(self) -> float:
+        """Wall seconds this process has spent waiting for the child's answers (for benchmarks: the
+        part of a loop's wall time that the child's lateness, or its preemption by the host, cost)."""
+        return self._conn.waited_s
 
     def cpu_time_s(self) -> float:
         """CPU seconds the child process has used (for benchmarks)."""
