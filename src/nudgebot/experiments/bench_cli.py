@@ -34,8 +34,21 @@ def _sim(args: argparse.Namespace) -> int:
 
     if not args.json:
         print(f"running the closed loop for {args.seconds} s of sim time …", file=sys.stderr)
-    return _print(bench_sim(args.seconds, particles=args.particles, belief_hz=args.belief_hz, seed=args.seed,
-                            belief_worker=not args.in_process), args.json)
+    result = bench_sim(args.seconds, particles=args.particles, belief_hz=args.belief_hz, seed=args.seed,
+                       belief_worker=not args.in_process)
+    note = wait_note(result)
+    if note:  # on stderr: the JSON stays one object
+        print(note, file=sys.stderr)
+    return _print(result, args.json)
+
+
+def wait_note(result: dict) -> str | None:
+    """A line for a ``bench sim`` result whose wall time went largely (over 10 %) to waiting for the
+    belief worker, else None."""
+    if result["belief_wait_s"] <= 0.1 * result["wall_time_s"]:
+        return None
+    return (f"note: the loop spent {result['belief_wait_s']:.3f} s of its {result['wall_time_s']:.3f} s waiting for "
+            "the belief worker, which the machine paused; cpu_real_time_factor is the steadier figure")
 
 
 def register(subparsers) -> None:
