@@ -134,14 +134,18 @@ def test_a_child_that_cannot_start_is_one_clear_error(monkeypatch):
         BeliefWorker(CONFIG, np.random.default_rng(0))
 
 
-def test_the_time_spent_waiting_for_the_child_is_counted(dictionary, worker):
+def test_the_time_spent_waiting_for_the_child_is_counted(dictionary):
     """Two updates back to back: the second waits for the first's answer, which takes the child a
-    whole update to compute; the wait is counted, and only then."""
-    planned, seen = observations(dictionary, 3)
-    worker.set_candidates(dictionary.arrays)
-    worker.reset_to(planned)
-    before = worker.wait_s
-    worker.update(*seen[0])
-    assert worker.wait_s == before  # nothing to wait for yet
-    worker.update(*seen[1])
-    assert worker.wait_s > before
+    whole update to compute (milliseconds at 20,000 particles); the wait is counted, and only then."""
+    worker = BeliefWorker(BeliefConfig(particles=20_000), np.random.default_rng(3))
+    try:
+        planned, seen = observations(dictionary, 3)
+        worker.set_candidates(dictionary.arrays)
+        worker.reset_to(planned)
+        before = worker.wait_s
+        worker.update(*seen[0])
+        assert worker.wait_s == before  # nothing to wait for yet
+        worker.update(*seen[1])
+        assert worker.wait_s > before
+    finally:
+        worker.close()
