@@ -66,6 +66,22 @@ class _Running:
     correction: dict | None = None
 
 
+class _InlineExecutor:
+    """The planner's executor for a backend that answers at once: ``submit`` makes the call now, in
+    zero sim time, so a run does not depend on a thread's timing; its future is done on return."""
+
+    def submit(self, fn, *args) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args))
+        except Exception as exc:  # held for result(), as a thread's future would hold it
+            future.set_exception(exc)
+        return future
+
+    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        """Nothing runs in the background."""
+
+
 class Session:
     """One run of the loop in the simulated kitchen."""
 
@@ -100,7 +116,8 @@ class Session:
         self._pending_since_sim = 0.0
         self._replan_at: float | None = config.first_query_s
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
-        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
+        self._executor = (_InlineExecutor() if getattr(planner.backend, "immediate", False)
+                          else ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner"))
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
         self._estimate_last = None
@@ -254,14 +271,7 @@ class Session:
             self._pending_state = self._planner_state()
             self.events.emit("planner_query", t, valid=len(self._pending_state.valid_actions))
             self.planner.set_scene(self.world.scene)
-            if getattr(self.planner.backend, "immediate", False):  # decided now, in sim time: reproducible
-                self._pending = Future()
-                try:
-                    self._pending.set_result(self.planner.decide(self._pending_state))
-                except Exception as exc:  # as the thread's future would hold it, for result() below
-                    self._pending.set_exception(exc)
-            else:
-                self._pending = self._executor.submit(self.planner.decide, self._pending_state)
+            self._pending = self._executor.submit(self.planner.decide, self._pending_state)
             self._pending_since_wall, self._pending_since_sim = time.perf_counter(), t
             self._replan_at = None
         if not self._pending.done():

@@ -112,7 +112,6 @@ class _ActivePush:
     record: PushRecord | None = None
     satisfied_since: float | None = None
     released_at: float | None = None
-    limit_n: float = 0.0
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bumps keep one direction
     # the aim as floats and the push's start time (s): force() reads them at the control rate
     target_xyz: tuple[float, ...] = field(init=False)
@@ -138,7 +137,6 @@ class SimulatedHuman:
         self._news = False               # a push started or ended since push_events last looked
         self._active: _ActivePush | None = None
         self._hand = tuple(float(v) for v in config.hand_rest_m)    # 3 floats, m world
-        self._hand_velocity = (0.0, 0.0, 0.0)                        # 3 floats, m/s world
         self._cos_satisfied = math.cos(math.radians(config.satisfied_angle_deg))
 
     # -- pushes ---------------------------------------------------------------------------------------
@@ -307,5 +305,4 @@ class SimulatedHuman:
         else:
             vx = vy = vz = 0.0
         self._hand = (x + vx * dt, y + vy * dt, z + vz * dt)
-        self._hand_velocity = (vx, vy, vz)
-        return np.array(self._hand), np.array(self._hand_velocity)
+        return np.array(self._hand), np.array((vx, vy, vz))

@@ -153,8 +153,7 @@ class MujocoRobot(Robot):
         self._zeros7 = np.zeros(7)
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._tau_lim = np.zeros(7)  # (7,) N·m
-        self._near_limit = False
-        self._near_joints: list[int] = []  # joints in the near-limit band at the last check
+        self._near_joints: list[int] = []  # joints in the near-limit band at the last check (none: skip τ_limit)
         self._aux_due = 0  # step count of the next near-limit check
         self._null_due = 0  # ... and of the next τ_null refresh
         self._steps = 0
@@ -194,9 +193,7 @@ class MujocoRobot(Robot):
         the next step (the Jacobian and twist until the next read)."""
         if not self._connected:
             self._require_connected()
-        if not self._jac_fresh:  # _refresh_jacobian, inlined: this runs at 1 kHz
-            _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
-            self._jac_fresh = True
+        self._refresh_jacobian()
         _dot(self._jac, self._qvel, out=self._twist)
         if not self._quat_is_body:
             _mat2quat(self._quat, self._ee_mat)
@@ -208,7 +205,7 @@ class MujocoRobot(Robot):
             self._require_connected()
         w = _vector(wrench_world, 6, "wrench_world (f N, m N·m)")
         self._joint_torques(w, self._tau)
-        return self._apply(self._tau, w, self._tau_null + self._tau_lim if self._near_limit else self._tau_null)
+        return self._apply(self._tau, w, self._tau_null + self._tau_lim if self._near_joints else self._tau_null)
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
         """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
@@ -232,7 +229,7 @@ class MujocoRobot(Robot):
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=False)
         self._tau[:] = t
-        extra = self._limit_torque() if self._near_limit else self._zeros7
+        extra = self._limit_torque() if self._near_joints else self._zeros7
         self._tau += extra
         return self._apply(self._tau, None, extra)
 
@@ -321,7 +318,7 @@ class MujocoRobot(Robot):
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
-        if self._near_limit:
+        if self._near_joints:
             tau += self._limit_torque()
 
     def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
@@ -353,7 +350,6 @@ class MujocoRobot(Robot):
         # plain floats: on 7 joints the comparisons cost less than four numpy calls
         self._near_joints = [j for j, (q, lo, hi) in enumerate(zip(self._qpos.tolist(), self._lo_band_list,
                                                                      self._hi_band_list)) if not lo < q < hi]
-        self._near_limit = bool(self._near_joints)
         if with_null_space and self._steps >= self._null_due:
             self._null_due = self._steps + self._ns_period
             self._refresh_null_space()
@@ -380,7 +376,7 @@ class MujocoRobot(Robot):
 
     def _refresh_jacobian(self) -> None:
         if not self._jac_fresh:
-            mujoco.mj_jacSite(self._m, self._d, self._jacp, self._jacr, self._site)
+            _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
             self._jac_fresh = True
 
     def _push_external(self) -> None:
