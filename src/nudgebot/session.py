@@ -37,6 +37,7 @@ from nudgebot.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
 from nudgebot.hand_intent import HandIntent
+from nudgebot.inline_executor import InlineExecutor
 from nudgebot.next_state import at_attractor_one, expected_state, planner_state
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
@@ -64,22 +65,6 @@ class _Running:
     state: PlannerState                   # the planner state it was chosen in
     corrected_from: SemanticAction | None = None
     correction: dict | None = None
-
-
-class _InlineExecutor:
-    """The planner's executor for a backend that answers at once: ``submit`` makes the call now, in
-    zero sim time, so a run does not depend on a thread's timing; its future is done on return."""
-
-    def submit(self, fn, *args) -> Future:
-        future: Future = Future()
-        try:
-            future.set_result(fn(*args))
-        except Exception as exc:  # held for result(), as a thread's future would hold it
-            future.set_exception(exc)
-        return future
-
-    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
-        """Nothing runs in the background."""
 
 
 class Session:
@@ -116,7 +101,7 @@ class Session:
         self._pending_since_sim = 0.0
         self._replan_at: float | None = config.first_query_s
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
-        self._executor = (_InlineExecutor() if getattr(planner.backend, "immediate", False)
+        self._executor = (InlineExecutor() if getattr(planner.backend, "immediate", False)
                           else ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner"))
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
