@@ -159,7 +159,8 @@ def test_a_failed_switch_is_reported_and_the_old_session_runs_on(carry_pot):
         error = wait_for(lambda: [e for e in runner.events_since(0) if e["type"] == "viewer_error"],
                          what="the switch to fail")[0]
         assert error["message"] == "could not switch to the local backend: model file not found: /nowhere.gguf"
-        _, state = runner.wait_state(0, 5.0)
+        seen, _ = runner.wait_state(0, 5.0)
+        _, state = runner.wait_state(seen, 5.0)  # a state published after the error was seen
         assert state["viewer"]["backend"] == "scripted" and state["viewer"]["switching"] is None
         t0 = state["snapshot"]["t"]
         wait_for(lambda: runner.wait_state(0, 1.0)[1]["snapshot"]["t"] > t0, what="the old session to run on")

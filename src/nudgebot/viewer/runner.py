@@ -151,9 +151,9 @@ class SimRunner:
             session, session_id = self._new_session(name)
         except Exception as error:  # noqa: BLE001 - any failure is shown on the page; the old session runs on
             message = str(error) if isinstance(error, NudgebotError) else f"{type(error).__name__}: {error}"
-            self._note("viewer_error", message=f"could not switch to the {name} backend: {message}")
-            with self._published:
+            with self._published:  # first: a state published after the error's event shows the switch over
                 self._switching = None
+            self._note("viewer_error", message=f"could not switch to the {name} backend: {message}")
             return
         self.drag.set(None)
         with self._session_lock:
