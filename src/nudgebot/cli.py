@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "nudgebot.viewer.view_cli",
     "nudgebot.experiments.recall_cli",
     "nudgebot.experiments.bench_cli",
+    "nudgebot.planner.serve_cli",
 )
 
 

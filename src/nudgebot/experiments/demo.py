@@ -32,6 +32,7 @@ class Episode:
     completed: bool = False
     steps_done: int = 0
     ended_because: str = ""
+    planner_failed: bool = False      # ended by MAX_PLANNER_FAILURES: later episodes would fail the same way
     wall_time_s: float = 0.0
     trace_path: str = ""
 
@@ -75,6 +76,8 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
 
     if episodes < 1:
         raise NudgebotError(f"--episodes expected >= 1, got {episodes}")
+    if not episode_time_s > 0:
+        raise NudgebotError(f"--episode-time expected > 0 s, got {episode_time_s}")
     task: tuple[TaskStep, ...] = COOKING_BEANS if steps is None else COOKING_BEANS[:steps]
     if not task:
         raise NudgebotError(f"--steps expected 1–{len(COOKING_BEANS)}, got {steps}")
@@ -102,6 +105,9 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
             results.append(episode)
             interrupted = _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session)
             if interrupted:
+                break
+            if episode.planner_failed and number < episodes:
+                stream.write(f"nudgebot demo: stopping after episode {number}: {episode.ended_because}\n")
                 break
     finally:
         backend.close()
@@ -135,6 +141,7 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
             failures["error"] = event.get("error")
             if failures["n"] >= MAX_PLANNER_FAILURES:
                 episode.ended_because = f"the planner failed {failures['n']} times in a row: {event.get('error')}"
+                episode.planner_failed = True
                 session.stop_requested = True
         elif event["type"] == "planner_reply":
             failures["n"] = 0

@@ -18,11 +18,14 @@ def _demo(args) -> int:
         options = {"replies": args.reply, "repeat_last": args.repeat_last}
     elif args.backend == "openai":
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
+        options["timeout_s"] = args.timeout
+        options["max_tokens"] = args.max_tokens
     elif args.backend == "local" and args.model:
         options["model_path"] = args.model
     try:
         summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
-                           steps=args.steps, seed=args.seed, backend_options=options, plots=not args.no_plots)
+                           steps=args.steps, seed=args.seed, episode_time_s=args.episode_time,
+                           backend_options=options, plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"nudgebot: interrupted; the history and a partial report are in {args.out}", file=sys.stderr)
         return 130
@@ -43,8 +46,15 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default="demo-out", help="folder for the report (default: demo-out)")
     parser.add_argument("--steps", type=int, default=None, help="only the first N steps of the task")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episode-time", type=float, default=240.0,
+                        help="sim seconds an episode may take, the planner's thinking included (default 240)")
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
+    parser.add_argument("--timeout", type=float, default=120.0,
+                        help="seconds per planner request (openai backend; a CPU server needs more than a cloud one)")
+    parser.add_argument("--max-tokens", type=int, default=200,
+                        help="reply length bound (openai backend); a reasoning cut off here is followed by "
+                             "a request for the action alone")
     add_ranking_flags(parser)
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")

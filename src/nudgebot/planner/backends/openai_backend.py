@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 from typing import Any
 from urllib.parse import urlsplit, urlunsplit
@@ -51,7 +52,8 @@ class OpenAIBackend(Backend):
         max_retries: the client's own retries on connection errors and 429/5xx.
         structured: one of ``STRUCTURED_MODES`` (see the module docstring).
         temperature: sampling temperature; 0 for repeatable decisions.
-        max_tokens: reply length bound (small local models can ramble).
+        max_tokens: reply length bound (small local models can ramble). A JSON reply cut off
+            in its reasoning is followed by one request for the action alone.
     """
 
     name = "openai"
@@ -59,7 +61,7 @@ class OpenAIBackend(Backend):
     def __init__(self, model: str = "gpt-4o", base_url: str | None = None,
                  api_key_env: str = "OPENAI_API_KEY", timeout_s: float = 30.0,
                  max_retries: int = 2, structured: str = "auto",
-                 temperature: float = 0.0, max_tokens: int = 400) -> None:
+                 temperature: float = 0.0, max_tokens: int = 200) -> None:
         if structured not in STRUCTURED_MODES:
             raise NudgebotError(f"structured must be one of {', '.join(STRUCTURED_MODES)}; "
                                 f"got {structured!r}")
@@ -90,7 +92,9 @@ class OpenAIBackend(Backend):
         self.structured = structured
         self.temperature = float(temperature)
         self.max_tokens = int(max_tokens)
+        self.timeout_s = float(timeout_s)
         self._working_mode: str | None = None if structured == "auto" else structured
+        self.replies = 0       # answers received: a connection error after one means the server went away
         self._client = openai.OpenAI(base_url=base_url, api_key=key,
                                      timeout=float(timeout_s), max_retries=int(max_retries))
 
@@ -106,22 +110,27 @@ class OpenAIBackend(Backend):
         tried: list[str] = []
         for mode in modes:
             try:
-                response = self._create(request, mode)
+                response = self._call(request, mode)
             except self._openai.APIStatusError as error:
                 if (self.structured == "auto" and self._working_mode is None
                         and _rejects_format(error) and mode != "none"):
                     tried.append(f"{mode}: HTTP {error.status_code}")
                     continue
                 raise self._status_error(error) from None
-            except self._openai.APIConnectionError as error:   # includes timeouts
-                raise NudgebotError(f"cannot reach the planner server at {self.url}: "
-                                    f"{self._redact(_describe(error))}") from None
-            except self._openai.OpenAIError as error:
-                raise NudgebotError(f"the planner server at {self.url} failed: "
-                                    f"{self._redact(_describe(error))}") from None
             if request.choices and self.structured == "auto":
                 self._working_mode = mode           # remember what the server accepts
-            return self._reply(response, mode, tried, time.perf_counter() - start)
+            self.replies += 1
+            cut = None
+            if mode != "none" and _finish_reason(response) == "length" \
+                    and not _json_to_reply(_content(response))[1]:
+                # max_tokens ended the reasoning before the action: ask for the action alone
+                cut = _content(response)
+                try:
+                    response = self._call(request, mode, action_only=True)
+                except self._openai.APIStatusError as error:
+                    raise self._status_error(error) from None
+                self.replies += 1
+            return self._reply(response, mode, tried, time.perf_counter() - start, cut)
         raise NudgebotError(f"the planner server at {self.url} accepted no request format "
                             f"({'; '.join(tried)})")
 
@@ -132,7 +141,19 @@ class OpenAIBackend(Backend):
 
     # -- helpers -----------------------------------------------------------
 
-    def _create(self, request: PlannerRequest, mode: str) -> Any:
+    def _call(self, request: PlannerRequest, mode: str, action_only: bool = False) -> Any:
+        """One request; transport and server failures become NudgebotError, HTTP statuses pass through."""
+        try:
+            return self._create(request, mode, action_only)
+        except self._openai.APIStatusError:
+            raise
+        except self._openai.APIConnectionError as error:   # includes timeouts
+            raise self._connection_error(error) from None
+        except self._openai.OpenAIError as error:
+            raise NudgebotError(f"the planner server at {self.url} failed: "
+                                f"{self._redact(_describe(error))}") from None
+
+    def _create(self, request: PlannerRequest, mode: str, action_only: bool) -> Any:
         system = request.system + (_JSON_HINT if mode != "none" else "")
         kwargs: dict[str, Any] = {
             "model": self.model,
@@ -141,19 +162,22 @@ class OpenAIBackend(Backend):
         }
         # OpenAI's newer models reject max_tokens; local servers only know max_tokens.
         kwargs["max_tokens" if self.base_url else "max_completion_tokens"] = self.max_tokens
+        schema = action_schema(request.choices, reasoning=not action_only)
         if mode == "json_schema":
             kwargs["response_format"] = {"type": "json_schema", "json_schema": {
-                "name": "semantic_action", "strict": True,
-                "schema": _action_schema(request.choices, max_reasoning=None)}}
+                "name": "semantic_action", "strict": True, "schema": schema}}
         elif mode == "json_object":
-            kwargs["response_format"] = {"type": "json_object",
-                                         "schema": _action_schema(request.choices, 400)}
+            kwargs["response_format"] = {"type": "json_object", "schema": schema}
         return self._client.chat.completions.create(**kwargs)
 
-    def _reply(self, response: Any, mode: str, tried: list[str], latency_s: float) -> BackendReply:
+    def _reply(self, response: Any, mode: str, tried: list[str], latency_s: float,
+               cut: str | None) -> BackendReply:
         choice = response.choices[0] if response.choices else None
-        content = (choice.message.content if choice is not None else None) or ""
+        content = _content(response)
         text, parsed = (_json_to_reply(content) if mode != "none" else (content, False))
+        if cut is not None and parsed:
+            reasoning = _partial_reasoning(cut)
+            text = f"{reasoning}\n{text}" if reasoning else text
         usage = getattr(response, "usage", None)
         meta: dict[str, Any] = {
             "model": getattr(response, "model", None) or self.model,
@@ -164,9 +188,21 @@ class OpenAIBackend(Backend):
             "prompt_tokens": getattr(usage, "prompt_tokens", None),
             "completion_tokens": getattr(usage, "completion_tokens", None),
         }
+        if cut is not None:
+            meta["reasoning_cut_at_max_tokens"] = True
         if tried:
             meta["fallbacks"] = tried
         return BackendReply(text=text, latency_s=latency_s, meta=meta)
+
+    def _connection_error(self, error: Any) -> NudgebotError:
+        if isinstance(error, self._openai.APITimeoutError):
+            return NudgebotError(f"the planner server at {self.url} did not answer within "
+                                 f"{self.timeout_s:g} s (pass a longer timeout for a slow server)")
+        cause = self._redact(_describe(error))
+        if self.replies:
+            return NudgebotError(f"the planner server at {self.url} went away after {self.replies} "
+                                 f"answer(s) (it may have crashed or been stopped): {cause}")
+        return NudgebotError(f"cannot reach the planner server at {self.url}: {cause}")
 
     def _status_error(self, error: Any) -> NudgebotError:
         status = error.status_code
@@ -186,16 +222,41 @@ class OpenAIBackend(Backend):
                 f"structured={self.structured!r})")
 
 
-def _action_schema(choices: tuple[str, ...], max_reasoning: int | None) -> dict[str, Any]:
-    """JSON schema of ``{"reasoning": str, "action": one of choices}``, reasoning first."""
-    reasoning: dict[str, Any] = {"type": "string"}
-    if max_reasoning is not None:     # honoured by grammar-based servers; bounds rambling
-        reasoning["maxLength"] = max_reasoning
-    return {"type": "object",
-            "properties": {"reasoning": reasoning,
-                           "action": {"type": "string", "enum": list(dict.fromkeys(choices))}},
-            "required": ["reasoning", "action"],
+def action_schema(choices: tuple[str, ...], reasoning: bool = True) -> dict[str, Any]:
+    """JSON schema of ``{"reasoning": str, "action": one of choices}``, reasoning first
+    (or of ``{"action": ...}`` alone with ``reasoning=False``).
+
+    Only flat constructs: grammar-based servers (llama.cpp) expand a string's
+    ``maxLength`` into that many nested optional characters and refuse deep
+    grammars, so the reasoning is bounded by ``max_tokens`` instead. The enum of
+    valid actions is one flat alternation however long the list.
+    """
+    properties: dict[str, Any] = {"reasoning": {"type": "string"}} if reasoning else {}
+    properties["action"] = {"type": "string", "enum": list(dict.fromkeys(choices))}
+    return {"type": "object", "properties": properties, "required": list(properties),
             "additionalProperties": False}
+
+
+def _content(response: Any) -> str:
+    choice = response.choices[0] if response.choices else None
+    return (choice.message.content if choice is not None else None) or ""
+
+
+def _finish_reason(response: Any) -> str | None:
+    choice = response.choices[0] if response.choices else None
+    return getattr(choice, "finish_reason", None)
+
+
+def _partial_reasoning(cut: str) -> str:
+    """The reasoning text of a JSON reply cut off inside its reasoning string ("" if none is there)."""
+    match = re.search(r'"reasoning"\s*:\s*"((?:[^"\\]|\\.)*)', cut)
+    if match is None:
+        return ""
+    try:
+        text = json.loads(f'"{match.group(1).rstrip(chr(92))}"')
+    except ValueError:
+        text = match.group(1)
+    return " ".join(text.split())
 
 
 def _json_to_reply(content: str) -> tuple[str, bool]:
