@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import socket
 import time
-import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -17,8 +16,8 @@ from nudgebot.errors import NudgebotError
 from nudgebot.viewer import drag as drag_module
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force, parse_target
 from nudgebot.viewer.runner import SimRunner
-from nudgebot.viewer.server import ViewerServer
 from viewer_browser import chromium
+from viewer_http import request
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 STOVE = (0.36, 0.42)       # m, world x–y (the kitchen scene)
@@ -44,17 +43,6 @@ def event_log(runner: SimRunner) -> str:
     """The server's events, one short line each (for failure messages)."""
     keys = ("t", "action", "from", "to", "pushed_s", "peak_force_n", "reason", "message")
     return "\n".join(e["type"] + " " + json.dumps({k: e[k] for k in keys if k in e}) for e in runner.events_since(0))
-
-
-def request(server: ViewerServer, path: str, body: dict | None = None) -> tuple[int, dict | list]:
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(server.url.rstrip("/") + path, data=data, method="GET" if body is None else "POST",
-                                 headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=5) as response:
-            return response.status, json.loads(response.read())
-    except urllib.error.HTTPError as error:
-        return error.code, json.loads(error.read())
 
 
 def event_types(runner: SimRunner) -> list[str]:

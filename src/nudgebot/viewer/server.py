@@ -1,4 +1,4 @@
-"""The viewer's HTTP server (stdlib only), on 127.0.0.1.
+"""The viewer's HTTP server (stdlib only), on 127.0.0.1 unless told otherwise.
 
 Endpoints:
 
@@ -11,7 +11,11 @@ Endpoints:
   toward it (see :mod:`nudgebot.viewer.drag`); ``POST /release``: no more force;
 - ``POST /backend`` ``{"backend": "local" | "openai" | "scripted"}``: rebuild the session with it.
 
-Errors are JSON ``{"error": message}`` with status 400 (bad request) or 404.
+Every request is checked first (:mod:`nudgebot.viewer.guard`): a ``Host`` that does not name
+this server, or a POST that is not from the viewer's own page with the run's token, gets 403 and
+changes nothing. The page carries the token in ``<meta name="nudgebot-token">``.
+
+Errors are JSON ``{"error": message}`` with status 400 (bad request), 403 (refused), 404 or 405.
 """
 
 from __future__ import annotations
@@ -27,16 +31,21 @@ from urllib.parse import parse_qs, urlsplit
 
 from nudgebot.errors import NudgebotError
 from nudgebot.viewer.drag import parse_target
+from nudgebot.viewer.guard import LOOPBACK, MAX_BODY, Guard, body_length, listen_address, parse_json_object
 from nudgebot.viewer.runner import SimRunner
 
-HOST = "127.0.0.1"
+HOST = LOOPBACK
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/index.html": ("index.html", "text/html; charset=utf-8"),
            "/app.js": ("app.js", "text/javascript; charset=utf-8"),
            "/views.js": ("views.js", "text/javascript; charset=utf-8"),
            "/drag.js": ("drag.js", "text/javascript; charset=utf-8"),
            "/style.css": ("style.css", "text/css; charset=utf-8")}
-_MAX_BODY = 16 * 1024          # bytes; a drag is ~40
+_TOKEN_SLOT = b"{{NUDGEBOT_TOKEN}}"   # in index.html, replaced by the run's token when the page is served
+# On every response: no other site may frame the page (a framed page would send the token for a
+# click it tricked out of the operator), and no file is sniffed into another type.
+_SECURITY_HEADERS = (("X-Content-Type-Options", "nosniff"), ("X-Frame-Options", "DENY"),
+                     ("Content-Security-Policy", "frame-ancestors 'none'"))
 _REPLAY_EVENTS = 500           # events a newly connected page gets from the past
 _KEEPALIVE_S = 1.0             # an SSE message at least this often, so a closed tab is noticed
 
@@ -50,6 +59,8 @@ class _Server(ThreadingHTTPServer):
     block_on_close = False
     runner: SimRunner
     stopping: threading.Event
+    guard: Guard
+    page: bytes                # index.html with the token in it
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -60,11 +71,16 @@ class _Handler(BaseHTTPRequestHandler):
         pass  # a drag is tens of requests a second: keep the terminal for errors
 
     # -- helpers ------------------------------------------------------------------------------------------
-    def _send(self, status: int, body: bytes, content_type: str) -> None:
+    def _start(self, status: int, content_type: str) -> None:
         self.send_response(status)
         self.send_header("Content-Type", content_type)
-        self.send_header("Content-Length", str(len(body)))
         self.send_header("Cache-Control", "no-store")
+        for name, value in _SECURITY_HEADERS:
+            self.send_header(name, value)
+
+    def _send(self, status: int, body: bytes, content_type: str) -> None:
+        self._start(status, content_type)
+        self.send_header("Content-Length", str(len(body)))
         self.end_headers()
         self.wfile.write(body)
 
@@ -74,25 +90,27 @@ class _Handler(BaseHTTPRequestHandler):
     def _error(self, status: int, message: str) -> None:
         self._json({"error": message}, status)
 
-    def _body(self) -> dict:
-        length = int(self.headers.get("Content-Length") or 0)
-        if length > _MAX_BODY:
-            raise NudgebotError(f"request body too large ({length} bytes; at most {_MAX_BODY})")
-        raw = self.rfile.read(length) if length else b"{}"
-        try:
-            body = json.loads(raw or b"{}")
-        except ValueError:
-            raise NudgebotError("request body: expected JSON") from None
-        if not isinstance(body, dict):
-            raise NudgebotError("request body: expected a JSON object")
-        return body
+    def _read_body(self) -> bytes:
+        """The body, read whole (NudgebotError if its length is unusable or over the limit, then unread)."""
+        length = body_length(self.headers, MAX_BODY)
+        return self.rfile.read(length) if length else b""
+
+    def _not_allowed(self) -> None:
+        self._error(HTTPStatus.METHOD_NOT_ALLOWED, f"method {self.command} not allowed; expected GET or POST")
+
+    # an answered preflight could let another site's page send JSON: none is answered
+    do_OPTIONS = do_PUT = do_PATCH = do_DELETE = _not_allowed  # noqa: N815 - http.server's naming
 
     # -- GET ------------------------------------------------------------------------------------------------
     def do_GET(self) -> None:  # noqa: N802 - http.server's naming
+        refusal = self.server.guard.refuse_read(self.headers)
+        if refusal is not None:
+            return self._error(HTTPStatus.FORBIDDEN, refusal)
         url = urlsplit(self.path)
         if url.path in _STATIC:
             name, content_type = _STATIC[url.path]
-            return self._send(HTTPStatus.OK, _static(name), content_type)
+            return self._send(HTTPStatus.OK, self.server.page if name == "index.html" else _static(name),
+                              content_type)
         if url.path == "/state":
             return self._stream(url.query)
         if url.path == "/events":
@@ -111,9 +129,7 @@ class _Handler(BaseHTTPRequestHandler):
             last = -1
         if last > runner.last_seq:  # the page remembers a previous server process: start from scratch
             last = -1
-        self.send_response(HTTPStatus.OK)
-        self.send_header("Content-Type", "text/event-stream")
-        self.send_header("Cache-Control", "no-store")
+        self._start(HTTPStatus.OK, "text/event-stream")
         self.end_headers()
         version, first = 0, last < 0
         try:
@@ -134,8 +150,15 @@ class _Handler(BaseHTTPRequestHandler):
     def do_POST(self) -> None:  # noqa: N802
         runner = self.server.runner
         path = urlsplit(self.path).path
+        refusal = self.server.guard.refuse_write(self.headers)   # before the path: every POST is checked
         try:
-            body = self._body()
+            raw = self._read_body()   # read even when refused: a socket closed unread resets the reply
+        except NudgebotError as error:
+            return self._error(HTTPStatus.FORBIDDEN if refusal else HTTPStatus.BAD_REQUEST, refusal or str(error))
+        if refusal is not None:
+            return self._error(HTTPStatus.FORBIDDEN, refusal)
+        try:
+            body = parse_json_object(raw)
             if path == "/drag":
                 runner.drag.set(parse_target(body.get("target")))
             elif path == "/release":
@@ -151,20 +174,31 @@ class _Handler(BaseHTTPRequestHandler):
 
 
 class ViewerServer:
-    """Binds 127.0.0.1:``port`` at construction (0 = any free port); ``serve_forever`` / ``start`` serve."""
+    """Binds ``host:port`` at construction (0 = any free port); ``serve_forever`` / ``start`` serve.
+
+    ``host`` is an IPv4 address or a name of one (not a wildcard); each server makes its own token.
+    """
 
     def __init__(self, runner: SimRunner, port: int = 8765, host: str = HOST) -> None:
         if not 0 <= port <= 65535:
             raise NudgebotError(f"port: expected 0…65535, got {port}")
+        address = listen_address(host)
         try:
-            self._httpd = _Server((host, port), _Handler)
+            self._httpd = _Server((address, port), _Handler)
         except OSError as error:
             if error.errno == errno.EADDRINUSE:
                 raise NudgebotError(f"port {port} is already in use on {host}; pass --port N") from None
             raise NudgebotError(f"cannot listen on {host}:{port}: {error.strerror or error}") from None
         self._httpd.runner = runner
         self._httpd.stopping = threading.Event()
+        self._httpd.guard = guard = Guard.for_address(address, self.port)
+        self._httpd.page = _static("index.html").replace(_TOKEN_SLOT, guard.token.encode())
         self._thread: threading.Thread | None = None
+
+    @property
+    def address(self) -> str:
+        """The IPv4 address listened on."""
+        return str(self._httpd.server_address[0])
 
     @property
     def port(self) -> int:

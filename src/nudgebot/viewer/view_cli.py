@@ -1,8 +1,9 @@
 """`nudgebot view [SCENARIO]`: the browser view — push the robot with the mouse.
 
-Serves the page on 127.0.0.1 only (the sim has no authentication: it is not
-meant to be reachable from the network), prints the URL, opens a browser
-unless ``--no-browser``, and runs until Ctrl-C.
+Serves the page on 127.0.0.1 unless ``--host ADDR`` says otherwise (then with a
+warning: whoever can reach that address can open the page and move the robot),
+prints the URL, opens a browser unless ``--no-browser``, and runs until Ctrl-C.
+Only the page it served can command it (:mod:`nudgebot.viewer.guard`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import sys
 
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.planner.planner import MEMORY_MODES
+from nudgebot.viewer.guard import LOOPBACK, exposure_warning  # stdlib only: `nudgebot --help` stays fast
 
 DEFAULT_SCENARIO = "push_to_stove"
 DEFAULT_PORT = 8765
@@ -25,8 +27,12 @@ def _view(args: argparse.Namespace) -> int:
 
     scenario = resolve_scenario(args.scenario)
     runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed)
-    server = ViewerServer(runner, port=args.port)   # bind first: a taken port fails before the sim is built
+    # bind first: a taken port or a bad --host fails before the sim is built
+    server = ViewerServer(runner, port=args.port, host=args.host)
     try:
+        warning = exposure_warning(server.address)
+        if warning is not None:
+            print(f"nudgebot view: warning: {warning}", file=sys.stderr, flush=True)
         runner.start()
         print(f"nudgebot view: {scenario.name} with the {args.backend or scenario.planner.backend} planner "
               f"at {server.url}  (Ctrl-C to stop)", flush=True)
@@ -48,13 +54,16 @@ def _view(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "view", help="browser view: push the robot with the mouse, see the belief and the LLM",
-        description="Run a scenario in real time and serve a page (127.0.0.1 only) showing the arm from "
+        description="Run a scenario in real time and serve a page (on 127.0.0.1 unless --host) showing the arm from "
                     "above and from the side, the belief particles, confidence, gains and the planner's "
                     "prompts and replies. Drag the end effector with the mouse to correct the robot.")
     parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
                         help=f"a scenario .toml file or a built-in name (default: {DEFAULT_SCENARIO})")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT,
-                        help=f"TCP port on 127.0.0.1 (default: {DEFAULT_PORT}; 0 = any free port)")
+                        help=f"TCP port (default: {DEFAULT_PORT}; 0 = any free port)")
+    parser.add_argument("--host", default=LOOPBACK, metavar="ADDR",
+                        help=f"IPv4 address to listen on (default: {LOOPBACK}, this machine only); another "
+                             "interface lets anyone who can reach it move the robot, so it prints a warning")
     parser.add_argument("--backend", choices=BACKEND_NAMES, default=None,
                         help="planner backend (default: the scenario's); switchable on the page")
     parser.add_argument("--memory", choices=MEMORY_MODES, default=None,

@@ -27,8 +27,12 @@ const views = {
 const snapshot = () => (app.state ? app.state.snapshot : null);
 const drags = Object.values(views).map((v) => new DragController(v, snapshot, post));
 
+// The server refuses a POST without the token it put in the page (other sites' pages cannot read it).
+const TOKEN = document.querySelector('meta[name="nudgebot-token"]').content;
+
 function post(path, body) {
-  return fetch(path, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body), keepalive: true })
+  const headers = { "Content-Type": "application/json", "X-Nudgebot-Token": TOKEN };
+  return fetch(path, { method: "POST", headers, body: JSON.stringify(body), keepalive: true })
     .then((r) => r.json())
     .then((reply) => { if (reply.error) showError(reply.error); return reply; })
     .catch(() => showError("the viewer server does not answer"));
