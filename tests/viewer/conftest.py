@@ -29,10 +29,15 @@ particles = 500
 
 
 @pytest.fixture
-def carry_pot(tmp_path: Path):
+def carry_pot_file(tmp_path: Path) -> Path:
     path = tmp_path / "carry_pot.toml"
     path.write_text(CARRY_POT, encoding="utf-8")
-    return resolve_scenario(str(path))
+    return path
+
+
+@pytest.fixture
+def carry_pot(carry_pot_file: Path):
+    return resolve_scenario(str(carry_pot_file))
 
 
 @pytest.fixture

@@ -36,8 +36,8 @@ def skip_reason() -> str | None:
 
 
 @contextmanager
-def chromium() -> Iterator["object"]:
-    """A headless Chromium WebDriver with a throwaway profile; skips the test if there is none."""
+def chromium(*flags: str) -> Iterator["object"]:
+    """A headless Chromium WebDriver with a throwaway profile and ``flags`` added; skips the test if there is none."""
     reason = skip_reason()
     if reason is not None:
         pytest.skip(reason)
@@ -48,7 +48,7 @@ def chromium() -> Iterator["object"]:
     profile = tempfile.mkdtemp(prefix="nudgebot-chromium-")
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
-    for flag in FLAGS:
+    for flag in (*FLAGS, *flags):
         options.add_argument(flag)
     options.add_argument(f"--user-data-dir={profile}")
     options.add_argument(f"--window-size={WINDOW[0]},{WINDOW[1]}")

@@ -2,6 +2,7 @@
 
 - :mod:`nudgebot.viewer.drag`: the mouse as a bounded, damped spring on the end effector;
 - :mod:`nudgebot.viewer.runner`: the sim thread, real time, rebuilt on a backend switch;
+- :mod:`nudgebot.viewer.guard`: which requests it takes (Host, Origin, JSON, the run's token);
 - :mod:`nudgebot.viewer.server`: the stdlib HTTP server (page, Server-Sent Events, drag endpoints);
 - :mod:`nudgebot.viewer.view_cli`: ``nudgebot view``.
 """
