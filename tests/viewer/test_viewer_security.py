@@ -29,6 +29,11 @@ def without(headers: dict[str, str], name: str) -> dict[str, str]:
     return {k: v for k, v in headers.items() if k != name}
 
 
+def other_token(token: str) -> str:
+    """``token`` with its last character changed: as close to it as a wrong token gets."""
+    return token[:-1] + ("B" if token.endswith("A") else "A")
+
+
 def assert_untouched(runner: SimRunner) -> None:
     """No drag, no switch, and the session pushed by nothing, in a state published after the requests."""
     assert runner.drag.target() is None
@@ -62,7 +67,7 @@ def test_requests_not_from_the_page_are_refused_and_the_arm_is_untouched(viewer)
         "text/plain": ("/drag", {**own, "Content-Type": "text/plain"}),
         "form": ("/drag", {**own, "Content-Type": "application/x-www-form-urlencoded"}),
         "no token": ("/drag", without(own, TOKEN_HEADER)),
-        "wrong token": ("/drag", {**own, TOKEN_HEADER: own[TOKEN_HEADER][:-2] + "xx"}),
+        "wrong token": ("/drag", {**own, TOKEN_HEADER: other_token(own[TOKEN_HEADER])}),
         "no token, /backend": ("/backend", without(own, TOKEN_HEADER)),
         "no token, unknown path": ("/nowhere", without(own, TOKEN_HEADER)),
     }
@@ -81,7 +86,7 @@ def test_requests_not_from_the_page_are_refused_and_the_arm_is_untouched(viewer)
 
 
 def test_reads_check_the_host_too(viewer):
-    runner, server = viewer
+    _, server = viewer
     for path in ("/", "/index.html", "/app.js", "/style.css", "/events", "/state"):
         status, headers, reply = send(server, "GET", path, {"Host": f"rebound.evil.example:{server.port}"})
         assert status == 403, (path, status)
@@ -248,9 +253,12 @@ def other_site() -> Iterator[str]:
         thread.join(timeout=5.0)
 
 
-def test_other_pages_in_the_browser_cannot_command_the_viewer(viewer):
-    from selenium.webdriver.common.by import By
+def page_text(driver) -> str:
+    """The shown document's text, read in one script (a navigation cannot come between finding and reading)."""
+    return driver.execute_script("return document.body ? document.body.innerText : '';")
 
+
+def test_other_pages_in_the_browser_cannot_command_the_viewer(viewer):
     runner, server = viewer
     wait_for(lambda: "action_started" in event_types(runner), what="the first action")
     with other_site() as elsewhere, chromium(f"--host-resolver-rules=MAP {REBOUND} 127.0.0.1") as driver:
@@ -267,12 +275,12 @@ def test_other_pages_in_the_browser_cannot_command_the_viewer(viewer):
             form.appendChild(Object.assign(document.createElement("input"), {name: '{"target": [0.3, 0.3, 0.3]}'}));
             document.body.appendChild(form);
             form.submit();""", server.url)
-        wait_for(lambda: "not the viewer's own page" in driver.find_element(By.TAG_NAME, "body").text,
+        wait_for(lambda: "not the viewer's own page" in page_text(driver),
                  what="the viewer's refusal of the form, shown in the browser")
 
         # DNS rebinding: the viewer under another name is refused, the page itself (and its token) too
         driver.get(f"http://{REBOUND}:{server.port}/")
-        assert "is not this viewer's address" in driver.find_element(By.TAG_NAME, "body").text
+        assert "is not this viewer's address" in page_text(driver)
         status, error = driver.execute_async_script(SAME_ORIGIN_POST)
         assert status == 403 and REBOUND in error
     assert_untouched(runner)

@@ -91,7 +91,7 @@ class _Handler(BaseHTTPRequestHandler):
         self._json({"error": message}, status)
 
     def _read_body(self) -> bytes:
-        """The body, read whole (NudgebotError if its length is unusable or over the limit, then unread)."""
+        """The body, read whole; NudgebotError, the body left unread, if its length is unusable or over the limit."""
         length = body_length(self.headers, MAX_BODY)
         return self.rfile.read(length) if length else b""
 
