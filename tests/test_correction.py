@@ -31,10 +31,10 @@ def outcomes(verdicts):
 def test_quiet_and_confident_nothing_happens():
     watch = CorrectionWatch()
     _, verdicts = drive(watch, 0.0, 2.0, 1.0, 0.0)
-    assert outcomes(verdicts) == [] and watch.interaction is None and not watch.held
+    assert outcomes(verdicts) == [] and watch.interaction is None and not watch.person_present
 
 
-def test_a_short_bump_is_dismissed_and_holds_the_belief_until_c_recovers():
+def test_a_short_bump_is_dismissed_and_nothing_follows_while_c_recovers():
     watch = CorrectionWatch()
     t, v1 = drive(watch, 0.0, 0.1, 1.0, 10.0)        # 0.1 s of contact < min_push_s
     assert outcomes(v1) == [Outcome.STARTED]
@@ -44,19 +44,19 @@ def test_a_short_bump_is_dismissed_and_holds_the_belief_until_c_recovers():
     assert bump.interaction.pushed_s < watch.config.min_push_s
     # the bump ended after release_s of quiet, not later
     assert bump.interaction.quiet_s == pytest.approx(watch.config.release_s, abs=DT / 2)
-    assert watch.interaction is None and watch.held
-    # the belief stays held while c < high (above low: no new interaction), released once c ≥ high
+    assert watch.interaction is None and not watch.person_present
+    # while c climbs back (below high) nothing starts, and nothing once it is back
     _, v3 = drive(watch, t, 0.2, 0.95, 0.0)
-    assert not watch.held and outcomes(v3) == []
+    assert not watch.person_present and outcomes(v3) == []
 
 
 def test_after_a_bump_low_confidence_alone_starts_nothing_but_a_new_touch_does():
     watch = CorrectionWatch()
     t, _ = drive(watch, 0.0, 0.1, 1.0, 10.0)
-    t, v1 = drive(watch, t, 0.3, 0.3, 0.0)           # bump dismissed; c far below low, still recovering
-    assert outcomes(v1) == [Outcome.BUMP] and watch.held
+    t, v1 = drive(watch, t, 0.3, 0.3, 0.0)           # bump dismissed; c far below high, still recovering
+    assert outcomes(v1) == [Outcome.BUMP] and not watch.person_present
     t, v2 = drive(watch, t, 1.0, 0.3, 0.0)           # no train of empty interactions while c climbs back
-    assert outcomes(v2) == [] and watch.interaction is None and watch.held
+    assert outcomes(v2) == [] and watch.interaction is None
     _, v3 = drive(watch, t, 0.1, 0.3, 10.0)          # but the person touching again is heard at once
     assert outcomes(v3) == [Outcome.STARTED]
 
@@ -73,7 +73,7 @@ def test_a_sustained_push_is_over_once_c_has_stayed_high_for_hold_s():
     assert outcomes(recovered) == [Outcome.OVER]
     steps = next(i for i, v in enumerate(recovered) if v.outcome is Outcome.OVER) + 1
     assert steps * DT == pytest.approx(cfg.hold_s, abs=DT / 2)
-    assert watch.interaction is None and not watch.held
+    assert watch.interaction is None and not watch.person_present
 
 
 def test_contact_resets_the_recovery_clock():
@@ -87,10 +87,21 @@ def test_contact_resets_the_recovery_clock():
     assert outcomes(third) == [Outcome.OVER]
 
 
-def test_low_confidence_alone_starts_an_interaction():
+def test_low_confidence_alone_is_no_person_and_starts_nothing():
+    # the arm's own lag lowers c with nobody there (issue 21): only contact is evidence of a person
     watch = CorrectionWatch()
-    _, verdicts = drive(watch, 0.0, 0.02, 0.5, 0.0)
-    assert outcomes(verdicts) == [Outcome.STARTED]
+    _, verdicts = drive(watch, 0.0, 2.0, 0.0, 0.0)
+    assert outcomes(verdicts) == [] and not watch.person_present
+    _, verdicts = drive(watch, 2.0, 0.02, 1.0, 10.0)  # a touch starts one, whatever c is
+    assert outcomes(verdicts) == [Outcome.STARTED] and watch.person_present
+
+
+def test_without_a_force_estimate_tracking_error_beyond_the_push_error_is_the_person():
+    watch = CorrectionWatch()
+    for error, present in ((0.05, False), (0.1, True)):
+        contact = watch.in_contact(None, error)
+        watch.update(0.0, DT, 0.0, contact)
+        assert watch.person_present is present
 
 
 def test_contact_hysteresis_starts_above_the_force_and_ends_below_the_release():
@@ -112,12 +123,11 @@ def test_without_a_force_estimate_the_tracking_error_decides():
     assert not watch.in_contact(None, 0.05)
 
 
-def test_reset_clears_the_interaction_and_the_hold_but_not_contact():
+def test_reset_clears_the_interaction_but_not_contact():
     watch = CorrectionWatch()
     drive(watch, 0.0, 0.1, 0.5, 10.0)
-    watch.held = True
     watch.reset()
-    assert watch.interaction is None and not watch.held and watch.touching
+    assert watch.interaction is None and not watch.person_present and watch.touching
 
 
 def test_correction_record_uses_the_push_when_known():
@@ -143,7 +153,7 @@ def test_without_an_overlapping_push_the_effort_is_the_force_estimates():
     assert correction_record(1.0, inter, ongoing, "a", "b")["peak_force_n"] == 15.0
 
 
-@pytest.mark.parametrize("kwargs", [{"low": 0.9, "high": 0.8}, {"high": 1.2}, {"low": 0.0},
+@pytest.mark.parametrize("kwargs", [{"high": 0.0}, {"high": 1.2},
                                     {"contact_release_n": 3.0}, {"contact_release_n": 0.0}, {"hold_s": -1.0}])
 def test_bad_config_raises(kwargs):
     with pytest.raises(NudgebotError):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -139,19 +139,26 @@ def holding_after(action: SemanticAction, held: str | None) -> str | None:
     return held
 
 
-def attractor_for(action: SemanticAction, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
-                  a_pos: float | None = None, a_rot: float | None = None) -> DSAction:
-    """The DS action that executes ``action`` in ``scene``."""
-    obj = scene[action.item]
-    position = obj.position_array.copy()
+def attractor_pose(verb: Verb, object_position, geometry: ActionGeometry = ActionGeometry()
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Where ``verb`` on an object at ``object_position`` (3,) m puts the hand: position (3,) m and
+    orientation (4,) wxyz, world (no reachability check)."""
+    position = np.array(object_position, dtype=float)
     orientation = DOWN_QUAT
     height = {Verb.PICK: geometry.pick_height_m, Verb.PLACE: geometry.place_height_m,
               Verb.TILT: geometry.pour_height_m, Verb.UNTILT: geometry.pour_height_m}.get(
-        action.verb, geometry.move_height_m)
+        verb, geometry.move_height_m)
     position[2] += height
-    if action.verb is Verb.TILT:
+    if verb is Verb.TILT:
         orientation = quat_multiply(quat_from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(geometry.tilt_deg)),
                                     DOWN_QUAT)
+    return position, orientation
+
+
+def attractor_for(action: SemanticAction, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
+                  a_pos: float | None = None, a_rot: float | None = None) -> DSAction:
+    """The DS action that executes ``action`` in ``scene``."""
+    position, orientation = attractor_pose(action.verb, scene[action.item].position, geometry)
     check_reachable(position, f"attractor of {action.text}")
     kwargs = {k: v for k, v in (("a_pos", a_pos), ("a_rot", a_rot)) if v is not None}
     return DSAction.from_scalar_gains(position, orientation, **kwargs)
@@ -188,16 +195,24 @@ class ActionDictionary:
     """The paper's interface manager: valid semantic actions ⇄ DS actions for one scene state.
 
     ``nearest`` maps an estimated attractor back to the closest dictionary entry under
-    :func:`pose_distance_sq` (paper: argmin ‖x*_i − x̂*‖).
+    :func:`pose_distance_sq` (paper: argmin ‖x*_i − x̂*‖). ``reachable(position (3,), orientation (4,))
+    -> bool``, if given, keeps only the actions whose attractor the arm can reach (the simulated iiwa's:
+    :func:`nudgebot.sim.reach.reachable`); :attr:`unreachable` lists the others.
     """
 
     def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
-                 rotation_weight_m_per_rad: float = 0.1) -> None:
+                 rotation_weight_m_per_rad: float = 0.1,
+                 reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
         self.scene = scene
         self.geometry = geometry
         self.rotation_weight_m_per_rad = float(rotation_weight_m_per_rad)
-        self.semantic: tuple[SemanticAction, ...] = tuple(valid_actions(scene))
-        self.ds: tuple[DSAction, ...] = tuple(attractor_for(a, scene, geometry) for a in self.semantic)
+        pairs = [(a, attractor_for(a, scene, geometry)) for a in valid_actions(scene)]
+        self.unreachable: tuple[SemanticAction, ...] = ()
+        if reachable is not None:
+            self.unreachable = tuple(a for a, ds in pairs if not reachable(ds.position, ds.orientation))
+            pairs = [(a, ds) for a, ds in pairs if a not in self.unreachable]
+        self.semantic: tuple[SemanticAction, ...] = tuple(a for a, _ in pairs)
+        self.ds: tuple[DSAction, ...] = tuple(ds for _, ds in pairs)
         self._index = {a: i for i, a in enumerate(self.semantic)}
         self.arrays = DSActionSet(
             np.array([d.position for d in self.ds]).reshape(-1, 3),

@@ -25,8 +25,12 @@ The scalar confidence ``c = min(c_p, c_o)`` drives the belief (resample rate
 Control law (damping only)::
 
     D(c) = D_low + c (D_high − D_low)          (paper table: 1…85, 1…13)
-    wrench = −c D(c) (ẋ − ẋ_d),   saturated to force / torque limits
+    wrench = −c D(c) (ẋ − ẋ_d) [+ c Λ ẍ_d],   saturated to force / torque limits
     τ = Jᵀ wrench
+
+The bracketed term is an optional feed-forward of the DS's own acceleration
+(:mod:`nudgebot.feedforward`), which the session adds when the arm reports its
+inertia: with it free motion tracks ẋ_d instead of lagging behind it.
 """
 
 from __future__ import annotations
@@ -242,11 +246,13 @@ def _saturate(vector: np.ndarray, limit: float) -> tuple[np.ndarray, bool]:
 
 
 def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: Confidence,
-                     config: ImpedanceConfig, gain_scale: float = 1.0) -> WrenchCommand:
-    """wrench = −c D(c) (ẋ − ẋ_d) − (1 − c) D_rest ẋ, saturated.
+                     config: ImpedanceConfig, gain_scale: float = 1.0,
+                     feedforward: np.ndarray | None = None) -> WrenchCommand:
+    """wrench = −c D(c) (ẋ − ẋ_d) − (1 − c) D_rest ẋ + feedforward, saturated.
 
     twist, twist_desired: (6,) [m/s, rad/s] world. The first term is the paper's law; the
-    second is a faint viscosity that only matters when c is low (see ImpedanceConfig).
+    second is a faint viscosity that only matters when c is low (see ImpedanceConfig);
+    feedforward: (6,) [N, N·m] world, added before saturation (nudgebot.feedforward).
     """
     c_trans, c_rot = confidence.trans, confidence.rot
     g_trans = gain_scale * c_trans * (config.damping_trans_low
@@ -255,6 +261,8 @@ def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: C
     gains = np.array((g_trans, g_trans, g_trans, g_rot, g_rot, g_rot))
     r_trans, r_rot = (1.0 - c_trans) * config.rest_damping_trans, (1.0 - c_rot) * config.rest_damping_rot
     raw = gains * (twist_desired - twist) - np.array((r_trans, r_trans, r_trans, r_rot, r_rot, r_rot)) * twist
+    if feedforward is not None:
+        raw = raw + np.asarray(feedforward, dtype=float)
     force, force_clipped = _saturate(raw[:3], config.max_force_n)
     torque, torque_clipped = _saturate(raw[3:], config.max_torque_nm)
     wrench = raw if not (force_clipped or torque_clipped) else np.concatenate((force, torque))
@@ -262,9 +270,11 @@ def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: C
 
 
 def impedance_wrench_scalar(twist: Sequence[float], twist_desired: Sequence[float], c_trans: float, c_rot: float,
-                            config: ImpedanceConfig, gain_scale: float = 1.0) -> tuple[tuple[float, ...], float, float]:
+                            config: ImpedanceConfig, gain_scale: float = 1.0,
+                            feedforward: Sequence[float] | None = None) -> tuple[tuple[float, ...], float, float]:
     """:func:`impedance_wrench` on plain floats: the 1 kHz path, where numpy's per-call overhead on
-    6-vectors would dominate. twist, twist_desired: 6 floats [m/s, rad/s] world.
+    6-vectors would dominate. twist, twist_desired: 6 floats [m/s, rad/s] world; feedforward: 6 floats
+    [N, N·m] world or None.
 
     Returns (wrench: 6 floats [N, N·m] world, saturated; g_trans N·s/m; g_rot N·m·s/rad), the
     effective damping c·D(c) of each block. Tests check it against :func:`impedance_wrench`.
@@ -278,6 +288,9 @@ def impedance_wrench_scalar(twist: Sequence[float], twist_desired: Sequence[floa
     fx, fy, fz = (g_trans * (dvx - vx) - r_trans * vx, g_trans * (dvy - vy) - r_trans * vy,
                   g_trans * (dvz - vz) - r_trans * vz)
     mx, my, mz = g_rot * (dwx - wx) - r_rot * wx, g_rot * (dwy - wy) - r_rot * wy, g_rot * (dwz - wz) - r_rot * wz
+    if feedforward is not None:
+        ffx, ffy, ffz, ffmx, ffmy, ffmz = feedforward
+        fx, fy, fz, mx, my, mz = fx + ffx, fy + ffy, fz + ffz, mx + ffmx, my + ffmy, mz + ffmz
     norm = math.sqrt(fx * fx + fy * fy + fz * fz)
     if norm > config.max_force_n:
         scale = config.max_force_n / norm

@@ -1,20 +1,24 @@
-"""Correction detection (DESIGN.md): is the person correcting the robot, and when is it over?
+"""Correction detection (DESIGN.md; docs/design.md "No correction without a person").
 
 :class:`CorrectionWatch` is the state machine the session steps at the belief
-rate while an action runs. Confidence below ``low`` (or contact) starts an
-*interaction*; one whose active push lasted less than ``min_push_s`` before the
-person let go for ``release_s`` is a *bump* and is dismissed (the caller
-returns the belief to the planned action, and the watch holds it there —
-``held`` — until confidence has recovered above ``high``; meanwhile only
-contact starts a new interaction); otherwise, once
-confidence has stayed above ``high`` with no contact for ``hold_s``, the
-interaction is *over* and the caller maps the belief's estimate to the nearest
-dictionary action: a different one is a correction.
+rate while an action runs. Only evidence of a person starts an *interaction*:
+contact in the arm's external-force estimate, or, for an arm without one,
+tracking error above ``push_error_m_s`` (which a feed-forward controller in free
+motion does not reach). Low confidence alone starts nothing: the arm's own lag
+is not a person (the paper replenishes on confidence alone; issue 21 is what
+that does in a dense scene). While an interaction runs, and only then, the
+session lets the belief leave the planned action.
+
+One whose active push lasted less than ``min_push_s`` before the person let go
+for ``release_s`` is a *bump* and is dismissed (the caller returns the belief
+to the planned action); otherwise, once confidence has stayed above ``high``
+with no contact for ``hold_s``, the interaction is *over* and the caller maps
+the belief's estimate to the nearest dictionary action: a different one is a
+correction, and either way the arm then tracks that action's own attractor.
 
 Contact comes from the arm's external-force estimate with hysteresis (holding a
 compliant arm in place takes little force, so a touch in progress ends only
-below ``contact_release_n``); an arm without an estimate falls back on the
-tracking error.
+below ``contact_release_n``).
 """
 
 from __future__ import annotations
@@ -31,12 +35,11 @@ from nudgebot.errors import NudgebotError
 
 @dataclass(frozen=True)
 class CorrectionConfig:
-    """low, high: confidence thresholds (start, recovered); hold_s: how long c must stay above ``high``;
+    """high: confidence at which an interaction has recovered; hold_s: how long c must stay above it;
     min_push_s: shorter active contact is a bump; release_s: no contact for this long, the person has
     let go; contact_force_n / contact_release_n: external force (N) that starts / ends a touch;
     push_error_m_s: without a force estimate, tracking error (m/s) that counts as a push."""
 
-    low: float = 0.7
     high: float = 0.9
     hold_s: float = 0.3
     min_push_s: float = 0.3
@@ -46,9 +49,8 @@ class CorrectionConfig:
     push_error_m_s: float = 0.08
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.low < self.high <= 1.0:
-            raise NudgebotError(f"CorrectionConfig: expected 0 < low (correction_low) < high (correction_high) "
-                                f"<= 1, got {self.low} and {self.high}")
+        if not 0.0 < self.high <= 1.0:
+            raise NudgebotError(f"CorrectionConfig.high (correction_high): expected 0 < high <= 1, got {self.high!r}")
         if not 0.0 < self.contact_release_n <= self.contact_force_n:
             raise NudgebotError(f"CorrectionConfig: expected 0 < contact_release_n <= contact_force_n, got "
                                 f"{self.contact_release_n} and {self.contact_force_n} N")
@@ -60,7 +62,7 @@ class CorrectionConfig:
 
 @dataclass
 class Interaction:
-    """A stretch of low confidence or contact: the person may be correcting. Times in s."""
+    """A stretch that began with contact: the person may be correcting. Times in s."""
 
     t_start: float
     pushed_s: float = 0.0      # contact time so far
@@ -72,7 +74,7 @@ class Interaction:
 
 class Outcome(enum.Enum):
     NONE = "none"          # nothing new
-    STARTED = "started"    # an interaction began
+    STARTED = "started"    # an interaction began (someone touched the robot)
     BUMP = "bump"          # it was a bump: dismiss it, return the belief to the planned action
     OVER = "over"          # it is over: map the estimate to an action (a different one is a correction)
 
@@ -83,19 +85,28 @@ class Verdict(NamedTuple):
 
 
 class CorrectionWatch:
-    """State: the interaction in progress, contact (with hysteresis), the held belief."""
+    """State: the interaction in progress, contact (with hysteresis)."""
 
     def __init__(self, config: CorrectionConfig = CorrectionConfig()) -> None:
         self.config = config
         self.interaction: Interaction | None = None
         self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
-        self.held = False       # after a bump: the belief stays on the planned action until c has recovered
         self.force_n = 0.0      # the last estimated external force (N), 0 when the arm cannot tell
 
     def reset(self) -> None:
-        """A new action: no interaction, belief not held (contact is physical and carries over)."""
+        """A new action: no interaction (contact is physical and carries over)."""
         self.interaction = None
-        self.held = False
+
+    @property
+    def person_present(self) -> bool:
+        """An interaction is in progress: there was evidence of a person, and it is not over yet."""
+        return self.interaction is not None
+
+    @property
+    def person_guiding(self) -> bool:
+        """In contact now, or let go less than ``release_s`` ago: the person's hand is on the arm."""
+        inter = self.interaction
+        return inter is not None and inter.quiet_s < self.config.release_s
 
     def in_contact(self, wrench_estimate: np.ndarray | None, tracking_error_m_s: float) -> bool:
         """Is someone pushing the robot? ``wrench_estimate`` (6,) [N, N·m] world, or None if the arm
@@ -114,15 +125,10 @@ class CorrectionWatch:
         whose force estimate the interaction's effort accumulates)."""
         cfg, inter = self.config, self.interaction
         if inter is None:
-            outcome = Outcome.NONE
-            # while held after a bump, c is still climbing back at the ascent rate: only a new touch
-            # starts an interaction, or every release_s would bring another empty one
-            if contact or (confidence < cfg.low and not self.held):
-                inter = self.interaction = Interaction(t, peak_force_n=self.force_n)
-                outcome = Outcome.STARTED
-            if self.held and confidence >= cfg.high:
-                self.held = False
-            return Verdict(outcome, inter)
+            if not contact:  # low confidence alone is no person: the arm's own lag, or c climbing back
+                return Verdict(Outcome.NONE, None)
+            inter = self.interaction = Interaction(t, peak_force_n=self.force_n)
+            return Verdict(Outcome.STARTED, inter)
         inter.peak_force_n = max(inter.peak_force_n, self.force_n)
         inter.impulse_ns += self.force_n * dt
         if contact:
@@ -131,10 +137,8 @@ class CorrectionWatch:
         else:
             inter.quiet_s += dt
         if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
-            # a bump: too short to mean anything; while the gains recover at the ascent rate the
-            # belief stays on the planned action
+            # a bump: too short to mean anything; the belief returns to the planned action
             self.interaction = None
-            self.held = True
             return Verdict(Outcome.BUMP, inter)
         inter.recovered_s = inter.recovered_s + dt if (confidence >= cfg.high and not contact) else 0.0
         if inter.recovered_s < cfg.hold_s:

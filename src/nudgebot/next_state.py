@@ -74,10 +74,12 @@ def scene_after(scene: Scene, action: SemanticAction) -> Scene:
 
 
 def expected_state(scene: Scene, action: SemanticAction, corrected: bool, attractor: DSAction,
-                   human_approaching: str | None, position_m: float, angle_rad: float) -> PlannerState:
+                   human_approaching: str | None, position_m: float, angle_rad: float,
+                   reachable=None) -> PlannerState:
     """The planner state after ``action`` (executing now in ``scene``, its DS ``attractor``) succeeds;
-    ``corrected``: the person corrected the robot to it. Tolerances as :func:`useful_actions`."""
+    ``corrected``: the person corrected the robot to it. Tolerances as :func:`useful_actions`;
+    ``reachable`` as :class:`~nudgebot.actions.ActionDictionary` takes it."""
     after = scene_after(scene, action)
     last = {"action": action, "outcome": "succeeded", "executed": action, "correction": action if corrected else None}
-    return planner_state(after, last, human_approaching, ActionDictionary(after), attractor.position,
+    return planner_state(after, last, human_approaching, ActionDictionary(after, reachable=reachable), attractor.position,
                          attractor.orientation, position_m, angle_rad)

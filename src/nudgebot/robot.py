@@ -113,6 +113,16 @@ class Robot(abc.ABC):
         """
         return None
 
+    def task_inertia(self) -> np.ndarray | None:
+        """Λ (6, 6) [kg, kg·m, kg·m²] world: the end effector's operational-space inertia
+        (J M⁻¹ Jᵀ)⁻¹ at the current joints, if the arm can tell.
+
+        A real iiwa or FR3 gives its joint-space mass matrix M (FRI, libfranka). The session
+        uses Λ to feed the DS's own acceleration forward (nudgebot.feedforward); None means
+        unknown, and the controller is then the paper's damping-only law.
+        """
+        return None
+
     def __enter__(self) -> "Robot":
         self.connect()
         return self

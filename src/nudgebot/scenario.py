@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from nudgebot.actions import ActionDictionary, SemanticAction, attractor_for, Verb
+from nudgebot.actions import ActionDictionary, SemanticAction
 from nudgebot.errors import NudgebotError
 from nudgebot.scene import Scene, load_toml, scene_from_mapping
 
@@ -121,12 +121,7 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
             raise NudgebotError(f"{where}: expected a table with when, to, force_n")
         _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s"}, where)
         when = _parse_action(table.get("when"), f"{where}.when", scene)
-        to = _object_name(table.get("to"), f"{where}.to", scene)
-        # the person pushes the hand over the object: that point must be reachable
-        try:
-            attractor_for(SemanticAction(Verb.MOVE, to), scene)
-        except NudgebotError as error:
-            raise NudgebotError(f"{where}.to: {error}") from None
+        to = _object_name(table.get("to"), f"{where}.to", scene)  # its attractors: check_scene_reachable
         duration = None
         if "duration_s" in table:
             duration = _number(table, "duration_s", where, positive=True)

@@ -72,7 +72,8 @@ def check_reachable(position, what: str) -> None:
         WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]
     ):
         raise NudgebotError(
-            f"{what} {list(position)} is outside the reachable workspace: expected horizontal distance "
+            f"{what} {[round(float(v), 4) for v in position]} is outside the reachable workspace: expected "
+            f"horizontal distance "
             f"{WORKSPACE_MIN_RADIUS_M}–{WORKSPACE_MAX_RADIUS_M} m from the base and z in "
             f"{WORKSPACE_Z_RANGE_M[0]}–{WORKSPACE_Z_RANGE_M[1]} m")
 

@@ -12,11 +12,16 @@ the loop instead, in zero sim time, so its runs do not depend on thread timing.
 
 Action lifecycle: start (particles reset to the action) → tracked → completed
 at its attractor (pick attaches, place releases) → next planner query.
-Corrections (DESIGN.md) are detected by :class:`nudgebot.correction.CorrectionWatch`;
-the session acts on its verdicts: a bump returns the belief to the planned
-action; an interaction that is over maps the estimate to the nearest dictionary
-action, and if that differs from the executing action it is a correction:
-recorded, executed, and told to the planner.
+Corrections (DESIGN.md, docs/design.md) are detected by
+:class:`nudgebot.correction.CorrectionWatch`. Only while it sees a person (an
+interaction, begun by contact) does the arm track the belief's estimate and the
+belief replenish; otherwise the arm tracks the executing action's own DS and the
+filter runs at c = 1. A bump returns the belief to the planned action; an
+interaction that is over maps the estimate to the nearest dictionary action and
+the arm goes to that action's attractor; if it differs from the executing action
+it is a correction: recorded, executed, and told to the planner. An action that
+stops getting closer to its attractor (:class:`nudgebot.stall.StallWatch`) fails
+early with an ``action_stalled`` event, and the planner is asked again.
 """
 
 from __future__ import annotations
@@ -33,9 +38,10 @@ from nudgebot.actions import ActionDictionary, DSActionSet, SemanticAction, Verb
 from nudgebot.belief import BeliefFilter
 from nudgebot.belief_worker import BeliefWorker
 from nudgebot.control import ConfidenceMonitor, impedance_wrench_scalar
-from nudgebot.correction import CorrectionWatch, Outcome, correction_record
+from nudgebot.correction import CorrectionWatch
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
+from nudgebot.feedforward import desired_acceleration, feedforward_wrench
 from nudgebot.hand_intent import HandIntent
 from nudgebot.inline_executor import InlineExecutor
 from nudgebot.next_state import at_attractor_one, expected_state, planner_state
@@ -43,9 +49,12 @@ from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
 from nudgebot.session_config import SessionConfig
+from nudgebot.session_corrections import watch_correction
 from nudgebot.session_snapshot import session_snapshot
+from nudgebot.stall import StallConfig, StallWatch
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
+from nudgebot.sim.reach import reachable
 from nudgebot.trace import Trace
 
 __all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
@@ -91,9 +100,12 @@ class Session:
         self.actions: list[dict] = []
         self.corrections: list[dict] = []
         self.rejected_replies = 0
-        self._dictionary = ActionDictionary(self.world.scene)
+        self._reachable = reachable if config.reach_check else None  # actions the arm cannot reach: not offered
+        self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._running: _Running | None = None
         self.watch = CorrectionWatch(config.correction)
+        self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
+                                            tolerance_rad=config.complete_angle_rad))
         self._pending: Future | None = None
         self._expected: tuple | None = None  # ((scene, action, corrected), the state it ends in), for prefetches
         self._pending_state: PlannerState | None = None
@@ -114,6 +126,8 @@ class Session:
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._force_applied = False
+        self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
+        self._inertia: np.ndarray | None = None  # Λ (6, 6) world of the last belief tick, if fed forward
         self._ramp_until = 0.0
         model = self.world.model
         self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
@@ -139,7 +153,8 @@ class Session:
         report_every = max(1, int(progress_every_s / self.dt))
         if self._steps == 0:
             self.events.emit("session_started", 0.0, scenario=self.scenario.name,
-                             backend=getattr(self.planner.backend, "name", "?"))
+                             backend=getattr(self.planner.backend, "name", "?"),
+                             unreachable=[a.text for a in self._dictionary.unreachable])
         try:
             while self._steps < end_step and not self.stop_requested:
                 self._tick()
@@ -189,15 +204,21 @@ class Session:
         # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
-            c = 1.0 if self.watch.held else self.monitor.confidence.value
+            # without a person the belief stays on the executing action: no replenishment, the least
+            # noise, and the arm keeps tracking that action's own DS (docs/design.md)
+            person = self.watch.person_present
+            c = self._belief_c = self.monitor.confidence.value if self.watch.person_guiding else 1.0
             # a worker answers with the previous update's estimate (None right after a reset). The
             # simulator's state is valid by construction (step() raises once MuJoCo diverges; its
             # quaternion is unit), and c and the ramp are in [0, 1]: no second check at 100 Hz.
             estimate = self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             if estimate is not None:
                 self._estimate_last = estimate
-                self._estimate = estimate.action
-        desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
+                if person:
+                    self._estimate = estimate.action
+            if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
+                self._inertia = robot.task_inertia()
+        unramped = desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
         if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
             vx, vy, vz, wx, wy, wz = desired
             desired = (vx * ramp, vy * ramp, vz * ramp, wx * ramp, wy * ramp, wz * ramp)
@@ -205,8 +226,14 @@ class Session:
         confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
         # co-carry: the robot follows the person's lead with a fraction of its damping
         gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
+        feedforward = None
+        if self._inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.feedforward)
+            accel = desired_acceleration(twist, unramped, self._estimate.gains.tolist(), ramp,
+                                         0.0 if ramp >= 1.0 else 1.0 / self.config.start_ramp_s)
+            feedforward = feedforward_wrench(self._inertia, accel, gain_scale * confidence.trans,
+                                             gain_scale * confidence.rot)
         command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
-                                                          self.config.impedance, gain_scale)
+                                                          self.config.impedance, gain_scale, feedforward)
         wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
         if self.user_force is not None:
             wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
@@ -219,7 +246,7 @@ class Session:
         if slow:
             self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
             if self._running is not None:
-                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
+                watch_correction(self, t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
                 self.world.follow_hand(state.ee_position)
                 if self._running is not None:
                     self._check_completion(t, state)
@@ -245,7 +272,7 @@ class Session:
                 # a new action, correction or scene; the person's approach alone, which changes more often,
                 # changes only that field (building the next state's dictionary takes milliseconds)
                 expected = expected_state(scene, run.executing, corrected, run.ds, self.human_approaching,
-                                          cfg.complete_position_m, cfg.complete_angle_rad)
+                                          cfg.complete_position_m, cfg.complete_angle_rad, self._reachable)
                 self._expected = ((scene, run.executing, corrected), expected)
             self.planner.prefetch(replace(expected, human_approaching=self.human_approaching))
 
@@ -300,6 +327,7 @@ class Session:
         self.monitor.reset()
         self._ramp_until = t + self.config.start_ramp_s
         self.watch.reset()
+        self.stall.reset()
         self._running = _Running(action, action, ds, t, state)
         self.human.on_action_started(action, t, self._aim)
         self._prefetch_next()
@@ -318,15 +346,21 @@ class Session:
     def _check_completion(self, t: float, state) -> None:
         run, cfg = self._running, self.config
         if self.watch.interaction is not None:
+            self.stall.reset()  # a person is guiding the arm: progress counts from when they let go
             return
         if t - run.t_start > cfg.action_timeout_s:
-            return self._finish(t, "failed", state)
+            return self._finish(t, "failed", state, "timeout")
         if (math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s  # cheapest first: fails in motion
                 and at_attractor_one(run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat,
                                      cfg.complete_position_m, cfg.complete_angle_rad)):
-            self._finish(t, "succeeded", state)
+            return self._finish(t, "succeeded", state)
+        stall = self.stall.check(t, run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat)
+        if stall is not None:
+            self.events.emit("action_stalled", t, action=run.executing, distance_m=round(stall.distance_m, 4),
+                             angle_rad=round(stall.angle_rad, 4), still_s=round(stall.still_s, 3))
+            self._finish(t, "failed", state, "stalled")
 
-    def _finish(self, t: float, outcome: str, state) -> None:
+    def _finish(self, t: float, outcome: str, state, reason: str | None = None) -> None:
         run = self._running
         held = self.world.robot_holding
         effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
@@ -336,8 +370,9 @@ class Session:
             self.events.emit("object_released", t, object=held, at=run.executing.item)
         if outcome == "succeeded":  # first, so that a listener of the event sees the person's view of it
             self.human.on_action_completed(run.executing, t)
+        fields = {} if reason is None else {"reason": reason}
         self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
-                         action=run.executing, planned=run.planned, outcome=outcome)
+                         action=run.executing, planned=run.planned, outcome=outcome, **fields)
         self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
                              "outcome": outcome,
                              "corrected_from": run.corrected_from.text if run.corrected_from else None})
@@ -345,43 +380,9 @@ class Session:
         self._last = {"action": run.executing, "outcome": outcome, "executed": run.executing,
                       "correction": run.executing if run.corrected_from is not None else None}
         self._running = None
-        self._dictionary = ActionDictionary(self.world.scene)
+        self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._hold(DSAction(state.ee_position, state.ee_quat))
         self._replan_at = t
-
-    # -- corrections ---------------------------------------------------------------------------------------
-    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
-        """Called every ``dt`` s while an action runs: step the watch and act on its verdict."""
-        run = self._running
-        contact = self.watch.in_contact(self.robot.external_wrench_estimate(), tracking_error)
-        outcome, inter = self.watch.update(t, dt, c, contact)
-        if outcome is Outcome.STARTED:
-            self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
-                             contact=contact)
-            return
-        if outcome is Outcome.NONE:
-            return
-        target = run.executing if outcome is Outcome.BUMP else self._dictionary.correction_target(
-            self._estimate.position, self._estimate.orientation, run.executing)
-        if target == run.executing:
-            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
-            if outcome is Outcome.BUMP:  # too short to mean anything: back to what the planner asked for
-                self.belief.reset_to(run.ds)
-                self._estimate = run.ds
-            return
-        push = self.human.records[-1] if self.human.records else None
-        correction = correction_record(t, inter, push, run.executing.text, target.text)
-        self.corrections.append(correction)
-        self.events.emit("correction_detected", t, **correction)
-        self.planner.record_correction(run.state, run.executing, target)
-        run.corrected_from, run.executing = run.planned, target
-        run.ds = self._dictionary.to_ds(target)
-        self.belief.reset_to(run.ds)
-        self._estimate = run.ds
-        # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
-        # so gains barely change), with no soft start since the robot is already moving
-        self.monitor.reset(1.0)
-        self._prefetch_next()  # the next prompt now reports the correction
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:
@@ -395,7 +396,7 @@ class Session:
         """twist, desired: 6 floats each, world (measured, commanded); gains: (g_trans, g_rot) effective
         damping; force (3,) N world."""
         self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
-                        confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - confidence.value,
+                        confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - self._belief_c,
                         math.hypot(*force.tolist()), *state.ee_position.tolist()), self._object_mass())
 
     def _object_mass(self) -> dict[str, float]:

@@ -23,7 +23,6 @@ class SessionConfig:
     particles: int = 300
     hand_particles: int = 200
     hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
-    correction_low: float = 0.7           # c below this: the person may be correcting
     correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
     correction_hold_s: float = 0.3
     min_push_s: float = 0.3               # shorter contacts are bumps
@@ -38,6 +37,9 @@ class SessionConfig:
     action_timeout_s: float = 40.0
     replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
     start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
+    reach_check: bool = True              # offer only actions the arm can reach from rest (nudgebot.sim.reach)
+    feedforward: bool = True              # feed the DS's acceleration forward through the arm's inertia
+                                          # (nudgebot.feedforward); False: the paper's damping-only law
     first_query_s: float = 0.0            # sim time of the first planner query
     pace_planner: bool = True
     prefetch_planner: bool = True         # while an action runs, the planner prepares the next prompt
@@ -54,7 +56,7 @@ class SessionConfig:
     @property
     def correction(self) -> CorrectionConfig:
         """The correction thresholds as the watch's configuration."""
-        return CorrectionConfig(low=self.correction_low, high=self.correction_high, hold_s=self.correction_hold_s,
+        return CorrectionConfig(high=self.correction_high, hold_s=self.correction_hold_s,
                                 min_push_s=self.min_push_s, release_s=self.release_s,
                                 contact_force_n=self.contact_force_n, contact_release_n=self.contact_release_n,
                                 push_error_m_s=self.push_error_m_s)

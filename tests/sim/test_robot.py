@@ -467,3 +467,15 @@ def test_other_bad_input_raises_nudgebot_error(robot: MujocoRobot, tmp_path, mon
     robot.disconnect()
     with pytest.raises(NudgebotError, match="connect"):
         robot.read()
+
+
+def test_a_wrench_of_task_inertia_times_a_gives_the_end_effector_acceleration_a(robot: MujocoRobot):
+    # from rest (J̇q̇ = 0), τ = Jᵀ Λ a + compensation accelerates the EE at a (up to the regularisation)
+    accel = np.array([0.3, -0.2, 0.1, 0.0, 0.5, -0.4])  # (6,) m/s², rad/s² world
+    inertia = robot.task_inertia()
+    np.testing.assert_allclose(inertia, inertia.T)
+    assert np.all(np.linalg.eigvalsh(inertia) > 0)
+    robot.send_wrench(inertia @ accel)
+    robot.step()
+    measured = robot.read().ee_twist / robot.timestep_s
+    np.testing.assert_allclose(measured, accel, rtol=0.05, atol=0.02)

@@ -51,7 +51,8 @@ def _transcript(events_path: Path) -> list[str]:
         elif kind == "action_completed":
             lines.append(f"  - {event['t']:.1f} s: completed {event.get('action')}")
         elif kind == "action_failed":
-            lines.append(f"  - {event['t']:.1f} s: failed {event.get('action')}")
+            why = f" ({event['reason']})" if event.get("reason") else ""
+            lines.append(f"  - {event['t']:.1f} s: failed {event.get('action')}{why}")
     return lines
 
 

@@ -40,6 +40,7 @@ import mujoco
 import numpy as np
 
 from nudgebot.errors import NudgebotError
+from nudgebot.feedforward import regularised_inertia
 from nudgebot.robot import Applied, Robot, RobotState
 from nudgebot.sim.iiwa14 import (ACTUATOR_NAMES, EE_BODY, EE_SITE, HOME_Q, JOINT_NAMES, TORQUE_LIMITS_NM, iiwa14_spec,
                                  iiwa14_xml, load_model)
@@ -142,6 +143,7 @@ class MujocoRobot(Robot):
         self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
         self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
         self._jac_fresh = False
+        self._minv_jt = np.zeros((6, m.nv))  # (6, nv): (M⁻¹ Jᵀ)ᵀ, for task_inertia
         # (4,) wxyz world: a site fixed unrotated on its body turns with it, so the body's quaternion
         # (a view) is the site's; otherwise it is converted from the site's matrix on every read
         self._quat_is_body = bool(m.site_bodyid[self._site] == self._body and
@@ -281,6 +283,15 @@ class MujocoRobot(Robot):
         self._xfrc[:] = 0.0
 
     external_wrench = property(lambda self: self._ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
+
+    def task_inertia(self) -> np.ndarray:
+        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.feedforward), from
+        MuJoCo's factorised mass matrix of the current state (``mj_solveM``: no inverse of M formed)."""
+        self._require_connected()
+        self._refresh_jacobian()
+        jac = self._jac_full[:6]  # (6, nv) world
+        mujoco.mj_solveM(self._m, self._d, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
+        return regularised_inertia(jac @ self._minv_jt.T)
 
     def external_wrench_estimate(self) -> np.ndarray:
         """In simulation the estimate is exact: the applied external wrench (6,) world."""

@@ -1,0 +1,178 @@
+"""Can the simulated iiwa14 follow a DS action from its rest pose to an attractor? (issue 21, item 4)
+
+The scene's band check (radius and height from the base) accepts points the arm
+cannot reach, or reaches only by a path it cannot follow: straight over the base,
+or with the elbow folded past its limit. A linear DS moves the end effector along
+the straight line to its attractor (the orientation turning along the short
+way), so this check walks that line from the rest pose (``HOME_Q``) as the
+controller would ask it to, by resolved rates — damped least squares for the
+path, the same posture pull toward ``HOME_Q`` in the null space as the
+simulator's, each joint held where the robot's limit spring holds it (``CLIP_RAD``
+inside its limit) — and refuses the attractor when the walk ends farther than
+the tolerance from it: out of reach, typically with the elbow folded to its
+limit (an attractor too close to the shoulder for a hand pointing down), or
+stretched out.
+
+It is a kinematic walk of 1 cm steps on the bare arm model, a few milliseconds per
+attractor; results are cached. tests/sim/test_reach.py checks, over a grid of the
+band, that what it accepts the closed loop reaches in a time bounded by the distance.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import mujoco
+import numpy as np
+
+from nudgebot.sim.iiwa14 import EE_SITE, HOME_Q, JOINT_NAMES, load_model
+
+CLIP_RAD = 0.12                    # the robot's limit spring starts 0.15 rad inside a limit and holds ~0.03 in
+STEP_M = 0.01                      # path step
+TOLERANCE_M = 0.005
+TOLERANCE_RAD = 0.02
+_DAMPING = 1e-4                    # damped least squares, λ²
+_POSTURE_GAIN = 0.05               # share of the posture error removed per step, in the null space
+_ROT_RATIO = 1.5                   # A_o / A_p of the default DS: the turn runs ahead of the path
+
+
+class _Arm:
+    """The bare iiwa14 model, its data and limits: one per process (a kinematic scratchpad)."""
+
+    def __init__(self) -> None:
+        self.model = load_model()
+        self.data = mujoco.MjData(self.model)
+        ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+        self.lo = self.model.jnt_range[ids, 0] + CLIP_RAD  # (7,) rad
+        self.hi = self.model.jnt_range[ids, 1] - CLIP_RAD
+        self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
+        self.jac = np.zeros((6, self.model.nv))
+
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position (3,) m, quaternion (4,) wxyz, Jacobian (6, 7) [lin; ang]) of the EE site, world."""
+        d = self.data
+        d.qpos[:7] = q
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)  # the Jacobian reads cdof and subtree_com
+        mujoco.mj_jacSite(self.model, d, self.jac[:3], self.jac[3:], self.site)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, d.site_xmat[self.site])
+        return d.site_xpos[self.site].copy(), quat, self.jac[:, :7].copy()
+
+
+@functools.lru_cache(maxsize=1)
+def _arm() -> _Arm:
+    return _Arm()
+
+
+def rest_pose() -> tuple[np.ndarray, np.ndarray]:
+    """The end effector's pose at ``HOME_Q``: position (3,) m, quaternion (4,) wxyz, world."""
+    position, quat, _ = _arm().pose(HOME_Q)
+    return position, quat
+
+
+def _rotvec(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) rad of q_star ⊗ q⁻¹ (from q to q_star), world, short way round."""
+    inverse = np.array([q[0], -q[1], -q[2], -q[3]])
+    rel = np.zeros(4)
+    mujoco.mju_mulQuat(rel, q_star, inverse)
+    if rel[0] < 0.0:
+        rel = -rel
+    norm = float(np.linalg.norm(rel[1:]))
+    return np.zeros(3) if norm < 1e-12 else rel[1:] * (2.0 * math.atan2(norm, rel[0]) / norm)
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, fraction: float) -> np.ndarray:
+    out = np.zeros(4)
+    vec = _rotvec(q0, q1) * fraction
+    angle = float(np.linalg.norm(vec))
+    delta = np.array([1.0, 0.0, 0.0, 0.0]) if angle < 1e-12 else np.concatenate(
+        ([math.cos(angle / 2)], math.sin(angle / 2) * vec / angle))
+    mujoco.mju_mulQuat(out, delta, q0)
+    return out
+
+
+@functools.lru_cache(maxsize=4096)
+def _why_not(position: tuple[float, float, float], quat: tuple[float, float, float, float]) -> str | None:
+    arm, target_p, target_q = _arm(), np.array(position), np.array(quat)
+    q = HOME_Q.copy()
+    p0, q0, _ = arm.pose(q)
+    length = float(np.linalg.norm(target_p - p0))
+    steps = max(1, int(math.ceil(length / STEP_M)))
+    for k in range(1, steps + 11):  # the path, then ten steps to settle on the attractor
+        fraction = min(1.0, k / steps)
+        way_p = p0 + fraction * (target_p - p0)
+        way_q = _slerp(q0, target_q, 1.0 - (1.0 - fraction) ** _ROT_RATIO)
+        p, quat_now, jac = arm.pose(q)
+        error = np.concatenate((way_p - p, _rotvec(quat_now, way_q)))  # (6,) m, rad
+        pinv = jac.T @ np.linalg.inv(jac @ jac.T + _DAMPING * np.eye(6))  # (7, 6)
+        null = np.eye(7) - pinv @ jac
+        dq = pinv @ error + null @ (_POSTURE_GAIN * (HOME_Q - q))
+        q = np.clip(q + dq, arm.lo, arm.hi)
+    p, quat_now, _ = arm.pose(q)
+    miss, turn = float(np.linalg.norm(target_p - p)), float(np.linalg.norm(_rotvec(quat_now, target_q)))
+    if miss > TOLERANCE_M or turn > TOLERANCE_RAD:
+        held = [j + 1 for j in range(7) if not arm.lo[j] + 1e-6 < q[j] < arm.hi[j] - 1e-6]
+        limits = f", with joint(s) {held} at their limits" if held else ""
+        return (f"out of the arm's reach from its rest pose: the hand gets no closer than {miss:.3f} m and "
+                f"{turn:.2f} rad{limits}")
+    return None
+
+
+def _plain(values) -> list[float]:
+    """Plain rounded floats for messages (no numpy reprs)."""
+    return [round(float(v), 3) for v in values]
+
+
+def reachable(position, orientation) -> bool:
+    """Whether the arm can follow a linear DS from its rest pose to the attractor (:func:`why_unreachable`)."""
+    return why_unreachable(position, orientation) is None
+
+
+def why_unreachable(position, orientation) -> str | None:
+    """Why the arm cannot follow a linear DS from its rest pose to the attractor ``position`` (3,) m,
+    ``orientation`` (4,) wxyz, world — a sentence — or None if it can."""
+    key_p = tuple(round(float(v), 4) for v in position)
+    key_q = tuple(round(float(v), 4) for v in orientation)
+    return _why_not(key_p, key_q)
+
+
+def _hand_poses(scene):
+    """Per object (index, object): the (verb words, verb, position) of every attractor it can host in
+    some state — its own actions, and for a category-B place those on an item put down there."""
+    from nudgebot.actions import Verb
+
+    own = {"A": (Verb.PICK, Verb.MOVE, Verb.TILT, Verb.UNTILT), "B": (Verb.PLACE, Verb.MOVE), "C": (Verb.MOVE,)}
+    for index, obj in enumerate(scene.objects):
+        verbs = [(f"{verb.value} {obj.name!r}", verb) for verb in own[obj.category]]
+        if obj.category == "B":
+            verbs += [(f"{verb.value} an item put down there", verb) for verb in (Verb.PICK, Verb.TILT, Verb.UNTILT)]
+        yield index, obj, verbs
+
+
+def check_scene_reachable(scene, geometry=None) -> None:
+    """Raise NudgebotError unless the arm can follow a DS from its rest pose to every attractor any
+    object of ``scene`` can host (:func:`why_unreachable`). The message names the object and its position
+    as written, the action, and where that action would put the hand, in plain numbers."""
+    from nudgebot.actions import ActionGeometry, attractor_pose
+    from nudgebot.errors import NudgebotError
+    from nudgebot.scene import WORKSPACE_MAX_RADIUS_M, WORKSPACE_MIN_RADIUS_M, WORKSPACE_Z_RANGE_M
+
+    geometry = ActionGeometry() if geometry is None else geometry
+    for index, obj, verbs in _hand_poses(scene):
+        for words, verb in verbs:
+            position, orientation = attractor_pose(verb, obj.position, geometry)
+            x, y, z = position.tolist()
+            if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
+                    and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
+                why = (f"outside the reachable band (horizontal distance {WORKSPACE_MIN_RADIUS_M}–"
+                       f"{WORKSPACE_MAX_RADIUS_M} m from the base, z {WORKSPACE_Z_RANGE_M[0]}–"
+                       f"{WORKSPACE_Z_RANGE_M[1]} m)")
+            else:
+                why = why_unreachable(position, orientation)
+            if why is not None:
+                raise NudgebotError(
+                    f"objects[{index}] {obj.name!r}: position {_plain(obj.position)}: {words} would put the hand "
+                    f"at {_plain(position)}, {why}; expected an object the arm can reach from its rest pose "
+                    f"(see docs/design.md, \"What the workspace check accepts, the arm reaches\")")
