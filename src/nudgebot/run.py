@@ -30,6 +30,7 @@ def summarize(session) -> dict:
                     "peak_force_n": round(r.peak_force_n, 2), "impulse_ns": round(r.impulse_ns, 3)}
                    for r in session.human.records],
         "rejected_replies": session.rejected_replies,
+        "unreachable": [a.text for a in session._dictionary.unreachable],
         "holdings": {"robot": world.robot_holding, "human": world.human_holding},
         "ee_position": np.round(session.robot.read().ee_position, 4).tolist(),
         "object_positions": {k: np.round(v, 4).tolist() for k, v in world.positions.items()},
@@ -108,6 +109,8 @@ def _run(args) -> int:
     print(f"{summary['scenario']}: {done}/{len(summary['actions'])} actions completed, "
           f"{len(summary['corrections'])} correction(s), {summary['sim_time_s']:.1f} s simulated in "
           f"{summary['wall_time_s']:.1f} s ({summary['real_time_factor']:.1f}× real time) → {args.out}")
+    if summary["unreachable"]:
+        print(f"  not offered, out of the arm's reach from its rest pose: {', '.join(summary['unreachable'])}")
     for c in summary["corrections"]:
         print(f"  corrected {c['from']} → {c['to']}: detected {c['t_detected'] - c['t_push_start']:.2f} s after "
               f"the push began; peak {c['peak_force_n']:.1f} N, impulse {c['impulse_ns']:.2f} N·s")

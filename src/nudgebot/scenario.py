@@ -11,9 +11,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from nudgebot.actions import ActionDictionary, SemanticAction
+from nudgebot.actions import ActionDictionary, SemanticAction, Verb, attractor_pose
 from nudgebot.errors import NudgebotError
-from nudgebot.scene import Scene, load_toml, scene_from_mapping
+from nudgebot.scene import (WORKSPACE_MAX_RADIUS_M, WORKSPACE_MIN_RADIUS_M, WORKSPACE_Z_RANGE_M, Scene, load_toml,
+                            scene_from_mapping)
+from nudgebot.sim.reach import why_unreachable
 
 MEMORY_MODES = ("off", "hint", "override")
 MAX_HUMAN_FORCE_N = 100.0
@@ -121,7 +123,8 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
             raise NudgebotError(f"{where}: expected a table with when, to, force_n")
         _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s"}, where)
         when = _parse_action(table.get("when"), f"{where}.when", scene)
-        to = _object_name(table.get("to"), f"{where}.to", scene)  # its attractors: check_scene_reachable
+        to = _object_name(table.get("to"), f"{where}.to", scene)
+        _check_push_aim(when, to, scene, f"{where}.to")
         duration = None
         if "duration_s" in table:
             duration = _number(table, "duration_s", where, positive=True)
@@ -132,6 +135,28 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
             duration_s=duration,
             ramp_s=_number(table, "ramp_s", where, 0.3, positive=True)))
     return tuple(rules)
+
+
+def _check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> None:
+    """The person pushes the hand to ``when``'s verb on ``to``, or over it: one of them must be reachable."""
+    reasons = []
+    for verb in dict.fromkeys((when.verb, Verb.MOVE)):
+        position, orientation = attractor_pose(verb, scene[to].position)
+        x, y, z = position.tolist()
+        if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
+                and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
+            reasons.append(f"{verb.value} at {_plain(position)} is outside the reachable band")
+            continue
+        why = why_unreachable(position, orientation)
+        if why is None:
+            return
+        reasons.append(f"{verb.value} at {_plain(position)} is {why}")
+    raise NudgebotError(f"{where}: {to!r} at {_plain(scene[to].position)}: the person would push the hand where "
+                        f"the arm cannot go ({'; '.join(reasons)}); expected an object the arm can reach")
+
+
+def _plain(values) -> list[float]:
+    return [round(float(v), 3) for v in values]
 
 
 def _hand(raw: Any, scene: Scene) -> tuple[HandWaypoint, ...]:

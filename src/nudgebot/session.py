@@ -13,10 +13,10 @@ the loop instead, in zero sim time, so its runs do not depend on thread timing.
 Action lifecycle: start (particles reset to the action) → tracked → completed
 at its attractor (pick attaches, place releases) → next planner query.
 Corrections (DESIGN.md, docs/design.md) are detected by
-:class:`nudgebot.correction.CorrectionWatch`. Only while it sees a person (an
-interaction, begun by contact) does the arm track the belief's estimate and the
-belief replenish; otherwise the arm tracks the executing action's own DS and the
-filter runs at c = 1. A bump returns the belief to the planned action; an
+:class:`nudgebot.correction.CorrectionWatch`. Only during an interaction (begun
+by contact) does the arm track the belief's estimate, and only while the
+person's hand is on the arm does the belief replenish; otherwise the arm tracks
+the executing action's own DS and the filter runs at c = 1. A bump returns the belief to the planned action; an
 interaction that is over maps the estimate to the nearest dictionary action and
 the arm goes to that action's attractor; if it differs from the executing action
 it is a correction: recorded, executed, and told to the planner. An action that
@@ -51,10 +51,10 @@ from nudgebot.scenario import Scenario
 from nudgebot.session_config import SessionConfig
 from nudgebot.session_corrections import watch_correction
 from nudgebot.session_snapshot import session_snapshot
-from nudgebot.stall import StallConfig, StallWatch
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.sim.reach import reachable
+from nudgebot.stall import StallConfig, StallWatch
 from nudgebot.trace import Trace
 
 __all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
@@ -204,8 +204,9 @@ class Session:
         # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
         ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
         if slow:
-            # without a person the belief stays on the executing action: no replenishment, the least
-            # noise, and the arm keeps tracking that action's own DS (docs/design.md)
+            # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
+            # raised; only during an interaction does the arm track its estimate, else the executing
+            # action's own DS (docs/design.md: the arm's own lag is not a person)
             person = self.watch.person_present
             c = self._belief_c = self.monitor.confidence.value if self.watch.person_guiding else 1.0
             # a worker answers with the previous update's estimate (None right after a reset). The

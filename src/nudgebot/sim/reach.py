@@ -29,7 +29,8 @@ import numpy as np
 from nudgebot.sim.iiwa14 import EE_SITE, HOME_Q, JOINT_NAMES, load_model
 
 CLIP_RAD = 0.12                    # the robot's limit spring starts 0.15 rad inside a limit and holds ~0.03 in
-STEP_M = 0.01                      # path step
+STEP_M = 0.02                      # path step
+SETTLE_STEPS = 8                   # steps at the attractor once the path is walked
 TOLERANCE_M = 0.005
 TOLERANCE_RAD = 0.02
 _DAMPING = 1e-4                    # damped least squares, λ²
@@ -83,10 +84,11 @@ def _rotvec(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
     return np.zeros(3) if norm < 1e-12 else rel[1:] * (2.0 * math.atan2(norm, rel[0]) / norm)
 
 
-def _slerp(q0: np.ndarray, q1: np.ndarray, fraction: float) -> np.ndarray:
+def _turned(q0: np.ndarray, turn: np.ndarray, fraction: float) -> np.ndarray:
+    """q0 (4,) turned by ``fraction`` of the rotation vector ``turn`` (3,) rad, world."""
     out = np.zeros(4)
-    vec = _rotvec(q0, q1) * fraction
-    angle = float(np.linalg.norm(vec))
+    vec = turn * fraction
+    angle = math.sqrt(float(vec.dot(vec)))
     delta = np.array([1.0, 0.0, 0.0, 0.0]) if angle < 1e-12 else np.concatenate(
         ([math.cos(angle / 2)], math.sin(angle / 2) * vec / angle))
     mujoco.mju_mulQuat(out, delta, q0)
@@ -98,17 +100,19 @@ def _why_not(position: tuple[float, float, float], quat: tuple[float, float, flo
     arm, target_p, target_q = _arm(), np.array(position), np.array(quat)
     q = HOME_Q.copy()
     p0, q0, _ = arm.pose(q)
+    turn = _rotvec(q0, target_q)  # (3,) rad, the whole turn
     length = float(np.linalg.norm(target_p - p0))
     steps = max(1, int(math.ceil(length / STEP_M)))
-    for k in range(1, steps + 11):  # the path, then ten steps to settle on the attractor
+    damping = _DAMPING * np.eye(6)
+    for k in range(1, steps + SETTLE_STEPS + 1):  # the path, then a few steps to settle on the attractor
         fraction = min(1.0, k / steps)
         way_p = p0 + fraction * (target_p - p0)
-        way_q = _slerp(q0, target_q, 1.0 - (1.0 - fraction) ** _ROT_RATIO)
+        way_q = _turned(q0, turn, 1.0 - (1.0 - fraction) ** _ROT_RATIO)
         p, quat_now, jac = arm.pose(q)
         error = np.concatenate((way_p - p, _rotvec(quat_now, way_q)))  # (6,) m, rad
-        pinv = jac.T @ np.linalg.inv(jac @ jac.T + _DAMPING * np.eye(6))  # (7, 6)
-        null = np.eye(7) - pinv @ jac
-        dq = pinv @ error + null @ (_POSTURE_GAIN * (HOME_Q - q))
+        pinv = np.linalg.solve(jac @ jac.T + damping, jac).T  # (7, 6) damped J⁺ (J Jᵀ symmetric)
+        posture = _POSTURE_GAIN * (HOME_Q - q)
+        dq = pinv @ (error - jac @ posture) + posture  # J⁺ e + (I − J⁺J) posture
         q = np.clip(q + dq, arm.lo, arm.hi)
     p, quat_now, _ = arm.pose(q)
     miss, turn = float(np.linalg.norm(target_p - p)), float(np.linalg.norm(_rotvec(quat_now, target_q)))
@@ -137,42 +141,3 @@ def why_unreachable(position, orientation) -> str | None:
     key_q = tuple(round(float(v), 4) for v in orientation)
     return _why_not(key_p, key_q)
 
-
-def _hand_poses(scene):
-    """Per object (index, object): the (verb words, verb, position) of every attractor it can host in
-    some state — its own actions, and for a category-B place those on an item put down there."""
-    from nudgebot.actions import Verb
-
-    own = {"A": (Verb.PICK, Verb.MOVE, Verb.TILT, Verb.UNTILT), "B": (Verb.PLACE, Verb.MOVE), "C": (Verb.MOVE,)}
-    for index, obj in enumerate(scene.objects):
-        verbs = [(f"{verb.value} {obj.name!r}", verb) for verb in own[obj.category]]
-        if obj.category == "B":
-            verbs += [(f"{verb.value} an item put down there", verb) for verb in (Verb.PICK, Verb.TILT, Verb.UNTILT)]
-        yield index, obj, verbs
-
-
-def check_scene_reachable(scene, geometry=None) -> None:
-    """Raise NudgebotError unless the arm can follow a DS from its rest pose to every attractor any
-    object of ``scene`` can host (:func:`why_unreachable`). The message names the object and its position
-    as written, the action, and where that action would put the hand, in plain numbers."""
-    from nudgebot.actions import ActionGeometry, attractor_pose
-    from nudgebot.errors import NudgebotError
-    from nudgebot.scene import WORKSPACE_MAX_RADIUS_M, WORKSPACE_MIN_RADIUS_M, WORKSPACE_Z_RANGE_M
-
-    geometry = ActionGeometry() if geometry is None else geometry
-    for index, obj, verbs in _hand_poses(scene):
-        for words, verb in verbs:
-            position, orientation = attractor_pose(verb, obj.position, geometry)
-            x, y, z = position.tolist()
-            if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
-                    and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
-                why = (f"outside the reachable band (horizontal distance {WORKSPACE_MIN_RADIUS_M}–"
-                       f"{WORKSPACE_MAX_RADIUS_M} m from the base, z {WORKSPACE_Z_RANGE_M[0]}–"
-                       f"{WORKSPACE_Z_RANGE_M[1]} m)")
-            else:
-                why = why_unreachable(position, orientation)
-            if why is not None:
-                raise NudgebotError(
-                    f"objects[{index}] {obj.name!r}: position {_plain(obj.position)}: {words} would put the hand "
-                    f"at {_plain(position)}, {why}; expected an object the arm can reach from its rest pose "
-                    f"(see docs/design.md, \"What the workspace check accepts, the arm reaches\")")
