@@ -156,6 +156,7 @@ def _check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> 
 
 
 def _plain(values) -> list[float]:
+    """Plain rounded floats for messages (no numpy reprs)."""
     return [round(float(v), 3) for v in values]
 
 

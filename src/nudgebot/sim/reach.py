@@ -11,11 +11,14 @@ simulator's, each joint held where the robot's limit spring holds it (``CLIP_RAD
 inside its limit) — and refuses the attractor when the walk ends farther than
 the tolerance from it: out of reach, typically with the elbow folded to its
 limit (an attractor too close to the shoulder for a hand pointing down), or
-stretched out.
+stretched out. A path that crosses the base axis (within ``AXIS_CLEARANCE_M``) is
+refused outright: there joint 1 is undetermined; over the grid the arm stalled on
+such a path (directly behind the base at 0.5 m height), or took twice as long.
 
 It is a kinematic walk of 1 cm steps on the bare arm model, a few milliseconds per
-attractor; results are cached. tests/sim/test_reach.py checks, over a grid of the
-band, that what it accepts the closed loop reaches in a time bounded by the distance.
+attractor; results are cached. tests/sim/test_reach.py checks, at points behind the
+base and at the height limits, that what it accepts the closed loop reaches in a
+time bounded by the distance (docs/tools/reach_grid.py: the whole grid).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from nudgebot.sim.iiwa14 import EE_SITE, HOME_Q, JOINT_NAMES, load_model
 CLIP_RAD = 0.12                    # the robot's limit spring starts 0.15 rad inside a limit and holds ~0.03 in
 STEP_M = 0.02                      # path step
 SETTLE_STEPS = 8                   # steps at the attractor once the path is walked
+AXIS_CLEARANCE_M = 0.05           # the straight path may not cross the base axis closer than this
 TOLERANCE_M = 0.005
 TOLERANCE_RAD = 0.02
 _DAMPING = 1e-4                    # damped least squares, λ²
@@ -95,11 +99,22 @@ def _turned(q0: np.ndarray, turn: np.ndarray, fraction: float) -> np.ndarray:
     return out
 
 
+def _axis_distance(start_xy: np.ndarray, end_xy: np.ndarray) -> float:
+    """Distance (m) from the base axis (x = y = 0) to the segment between two points (2,) m, seen from above."""
+    span = end_xy - start_xy
+    along = 0.0 if not span.any() else float(np.clip(-start_xy.dot(span) / span.dot(span), 0.0, 1.0))
+    return float(np.linalg.norm(start_xy + along * span))
+
+
 @functools.lru_cache(maxsize=4096)
 def _why_not(position: tuple[float, float, float], quat: tuple[float, float, float, float]) -> str | None:
     arm, target_p, target_q = _arm(), np.array(position), np.array(quat)
     q = HOME_Q.copy()
     p0, q0, _ = arm.pose(q)
+    axis_gap = _axis_distance(p0[:2], target_p[:2])
+    if axis_gap < AXIS_CLEARANCE_M:
+        return (f"the straight path there from the rest pose crosses the base axis ({axis_gap:.3f} m from it), "
+                f"where joint 1 is undetermined and the arm stalls")
     turn = _rotvec(q0, target_q)  # (3,) rad, the whole turn
     length = float(np.linalg.norm(target_p - p0))
     steps = max(1, int(math.ceil(length / STEP_M)))
@@ -122,11 +137,6 @@ def _why_not(position: tuple[float, float, float], quat: tuple[float, float, flo
         return (f"out of the arm's reach from its rest pose: the hand gets no closer than {miss:.3f} m and "
                 f"{turn:.2f} rad{limits}")
     return None
-
-
-def _plain(values) -> list[float]:
-    """Plain rounded floats for messages (no numpy reprs)."""
-    return [round(float(v), 3) for v in values]
 
 
 def reachable(position, orientation) -> bool:
