@@ -30,7 +30,7 @@ def summarize(session) -> dict:
                     "peak_force_n": round(r.peak_force_n, 2), "impulse_ns": round(r.impulse_ns, 3)}
                    for r in session.human.records],
         "rejected_replies": session.rejected_replies,
-        "unreachable": [a.text for a in session._dictionary.unreachable],
+        "unreachable": [a.text for a in session.unreachable_actions],
         "holdings": {"robot": world.robot_holding, "human": world.human_holding},
         "ee_position": np.round(session.robot.read().ee_position, 4).tolist(),
         "object_positions": {k: np.round(v, 4).tolist() for k, v in world.positions.items()},

@@ -49,7 +49,7 @@ from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
 from nudgebot.session_config import SessionConfig
-from nudgebot.session_corrections import watch_correction
+from nudgebot.session_corrections import CorrectionResponse
 from nudgebot.session_snapshot import session_snapshot
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
@@ -76,7 +76,7 @@ class _Running:
     correction: dict | None = None
 
 
-class Session:
+class Session(CorrectionResponse):
     """One run of the loop in the simulated kitchen."""
 
     def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
@@ -138,6 +138,11 @@ class Session:
     def human_approaching(self) -> str | None:
         """The object the person's hand is approaching (hand-intent filter), or None."""
         return self.hand_intent.approaching
+
+    @property
+    def unreachable_actions(self) -> tuple:
+        """The scene's actions the arm cannot reach from rest, so never offered to the planner."""
+        return tuple(self._dictionary.unreachable)
 
     @property
     def time_s(self) -> float:
@@ -247,7 +252,7 @@ class Session:
         if slow:
             self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
             if self._running is not None:
-                watch_correction(self, t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
+                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
                 self.world.follow_hand(state.ee_position)
                 if self._running is not None:
                     self._check_completion(t, state)
