@@ -27,7 +27,9 @@ def _interactions(out: Path) -> list[dict]:
 
 
 def test_an_episode_completes_with_every_decision_from_the_server(model_server, tmp_path):
-    result = subprocess.run(_demo(model_server.url, tmp_path, "--episodes", "1"),
+    # the task's first two steps (pick the pot, put it on the stove): the server path, not the whole task,
+    # is under test, and a generating CPU model takes tens of seconds per decision on a loaded machine
+    result = subprocess.run(_demo(model_server.url, tmp_path, "--episodes", "1", "--steps", "2"),
                             capture_output=True, text=True, timeout=2400)
     assert result.returncode == 0, result.stderr[-2000:]
     summary = json.loads((tmp_path / "summary.json").read_text())

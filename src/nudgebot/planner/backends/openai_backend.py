@@ -161,7 +161,9 @@ class OpenAIBackend(Backend):
             "temperature": self.temperature,
         }
         # OpenAI's newer models reject max_tokens; local servers only know max_tokens.
-        kwargs["max_tokens" if self.base_url else "max_completion_tokens"] = self.max_tokens
+        # the action alone must fit whatever bound cut the reasoning: a token is at least one character
+        tokens = max(self.max_tokens, 32 + max(map(len, request.choices))) if action_only else self.max_tokens
+        kwargs["max_tokens" if self.base_url else "max_completion_tokens"] = tokens
         schema = action_schema(request.choices, reasoning=not action_only)
         if mode == "json_schema":
             kwargs["response_format"] = {"type": "json_schema", "json_schema": {
