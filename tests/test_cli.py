@@ -45,12 +45,18 @@ def test_bench_belief_prints_one_json_object():
     assert result.returncode == 0, result.stderr
     figures = json.loads(result.stdout)
     assert figures["particles"] == 200
-    assert figures["nudgebot_hz"] > 0 and figures["pfilter_hz"] > 0
-    # the ratio of the unrounded rates, rounded to 0.1: it differs from the ratio of the printed
-    # rates (rounded to 0.1 and 0.01 Hz) by at most its own rounding plus theirs, propagated
-    ours, theirs = figures["nudgebot_hz"], figures["pfilter_hz"]
-    slack = 0.05 + 1.01 * (ours / theirs) * (0.05 / ours + 0.005 / theirs)
-    assert abs(figures["ratio"] - ours / theirs) <= slack
+    assert figures["nudgebot_hz"] > 0 and figures["pfilter_hz"] > 0 and figures["pfilter_per_particle_hz"] > 0
+    # the headline is pfilter with whole-array callbacks: far faster than building a DSAction per
+    # particle (about 30x at 200 particles), so this holds even on a loaded machine
+    assert figures["pfilter_hz"] > figures["pfilter_per_particle_hz"]
+    # each ratio is of the unrounded rates, rounded (to 0.01 and 0.1): it differs from the ratio of the
+    # printed rates (rounded to 0.1 Hz, and 0.01 Hz per particle) by at most its own rounding plus theirs
+    ours = figures["nudgebot_hz"]
+    for ratio, theirs, ratio_rounding, rate_rounding in (
+            (figures["ratio"], figures["pfilter_hz"], 0.005, 0.05),
+            (figures["ratio_vs_per_particle"], figures["pfilter_per_particle_hz"], 0.05, 0.005)):
+        slack = ratio_rounding + 1.01 * (ours / theirs) * (0.05 / ours + rate_rounding / theirs)
+        assert abs(ratio - ours / theirs) <= slack
 
 
 def test_bench_sim_prints_its_figures():

@@ -4,10 +4,11 @@ Both filters track the same 6-DoF DS model (particles ``(p*, q*, A_p, A_o)``), t
 same observation (a measured twist), the same Gaussian weight, noise and
 replenishment (a fraction ``1 − c`` of particles redrawn over the dictionary's DS
 actions: pfilter's prior draws them at random, nudgebot spreads them evenly), and
-the same particle count. pfilter is configured as
-its documentation shows: an ``observe_fn`` that hypothesises each particle's
-observation in turn (the paper's 20 Hz implementation was built on it). A second
-pfilter figure with a hand-vectorised ``observe_fn`` is reported too, for honesty.
+the same particle count. pfilter is configured as its documentation intends:
+callbacks that take and return whole ``(N, ·)`` arrays. That vectorised pfilter is
+the headline (``pfilter_hz``, ``ratio``). A second pfilter whose ``observe_fn``
+builds a validated ``DSAction`` per particle per update is reported beside it as
+``pfilter_per_particle_hz``: it times the Python loop, not the filter.
 """
 
 from __future__ import annotations
@@ -55,6 +56,18 @@ def nudgebot_rate(particles: int, min_updates: int = 500, min_seconds: float = 1
     return _rate(lambda: belief.update(pose_p, pose_q, twist, CONFIDENCE), min_updates, min_seconds)
 
 
+def observe_twists(rows: np.ndarray, pose_p: np.ndarray, pose_q: np.ndarray, vectorised: bool) -> np.ndarray:
+    """Each particle's predicted twist at the pose ``(pose_p (3,), pose_q (4,) wxyz)``, world frame.
+
+    ``rows`` (N, 9): ``p* (3), q* (4), A_p, A_o``; returns (N, 6). ``vectorised`` computes all rows in one
+    array call (pfilter's intended use); otherwise one validated ``DSAction`` per row (the slow reference).
+    """
+    if vectorised:
+        return ds_velocity(pose_p, pose_q, rows[:, :3], rows[:, 3:7], rows[:, 7], rows[:, 8])
+    return np.array([DSAction.from_scalar_gains(row[:3], row[3:7], row[7], row[8]).velocity(pose_p, pose_q)
+                     for row in rows])
+
+
 def make_pfilter(particles: int, vectorised: bool, seed: int = 0):
     """A pfilter.ParticleFilter with nudgebot's model; returns (filter, observation)."""
     try:
@@ -82,12 +95,8 @@ def make_pfilter(particles: int, vectorised: bool, seed: int = 0):
         x[:, 8] = np.clip(x[:, 8], *config.a_rot_range)
         return x
 
-    def observe_each(x, **_):
-        return np.array([DSAction.from_scalar_gains(row[:3], row[3:7], row[7], row[8]).velocity(pose_p, pose_q)
-                         for row in x])
-
-    def observe_vectorised(x, **_):
-        return ds_velocity(pose_p, pose_q, x[:, :3], x[:, 3:7], x[:, 7], x[:, 8])
+    def observe(x, **_):
+        return observe_twists(x, pose_p, pose_q, vectorised)
 
     sigma = np.array([config.sigma_trans_m_s] * 3 + [config.sigma_rot_rad_s] * 3)
 
@@ -95,31 +104,36 @@ def make_pfilter(particles: int, vectorised: bool, seed: int = 0):
         return np.exp(-np.sum(((hypotheses - observed) / sigma) ** 2, axis=1))
 
     pf = pfilter.ParticleFilter(
-        prior_fn=prior, observe_fn=observe_vectorised if vectorised else observe_each,
+        prior_fn=prior, observe_fn=observe,
         n_particles=particles, dynamics_fn=lambda x, **_: x, noise_fn=noise, weight_fn=weight,
         resample_proportion=s)
     return pf, twist
 
 
-def pfilter_rate(particles: int, vectorised: bool = False, min_updates: int = 20, min_seconds: float = 1.0,
+def pfilter_rate(particles: int, vectorised: bool = True, min_updates: int = 20, min_seconds: float = 1.0,
                  seed: int = 0) -> float:
     pf, twist = make_pfilter(particles, vectorised, seed)
     return _rate(lambda: pf.update(twist), min_updates, min_seconds)
 
 
 def bench_belief(particles: int = 1000, seconds: float = 1.0, seed: int = 0) -> dict:
-    """One run timing both filters; figures in updates per second."""
+    """One run timing both filters; figures in updates per second.
+
+    ``pfilter_hz`` and ``ratio`` are against pfilter with whole-array callbacks;
+    ``pfilter_per_particle_hz`` and ``ratio_vs_per_particle`` against one ``DSAction`` per particle.
+    """
     if particles < 2:
         raise NudgebotError(f"bench belief: --particles expected >= 2, got {particles}")
     ours = nudgebot_rate(particles, min_seconds=seconds, seed=seed)
-    theirs = pfilter_rate(particles, vectorised=False, min_seconds=seconds, seed=seed)
-    theirs_vectorised = pfilter_rate(particles, vectorised=True, min_seconds=seconds, seed=seed)
+    theirs = pfilter_rate(particles, vectorised=True, min_seconds=seconds, seed=seed)
+    theirs_per_particle = pfilter_rate(particles, vectorised=False, min_seconds=seconds, seed=seed)
     return {
         "particles": particles,
         "nudgebot_hz": round(ours, 1),
-        "pfilter_hz": round(theirs, 2),
-        "ratio": round(ours / theirs, 1),
-        "pfilter_vectorised_hz": round(theirs_vectorised, 1),
-        "ratio_vs_vectorised": round(ours / theirs_vectorised, 2),
+        "pfilter_hz": round(theirs, 1),
+        "ratio": round(ours / theirs, 2),
+        "pfilter_per_particle_hz": round(theirs_per_particle, 2),
+        "ratio_vs_per_particle": round(ours / theirs_per_particle, 1),
         "model": "6-DoF DS (p*, q*, A_p, A_o), twist observation, replenishment 1 - c = 0.5",
+        "pfilter_callbacks": "whole-array (N, 9) -> (N, 6); per_particle: one DSAction per particle",
     }

@@ -54,7 +54,7 @@ def wait_note(result: dict) -> str | None:
 def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="benchmarks (belief update, closed loop, planner)")
     bench_sub = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
-    belief = bench_sub.add_parser("belief", help="belief update rate, nudgebot vs pfilter")
+    belief = bench_sub.add_parser("belief", help="belief update rate, nudgebot vs pfilter (whole-array callbacks)")
     belief.add_argument("--particles", type=int, default=1000)
     belief.add_argument("--seconds", type=float, default=1.0, help="minimum timing per filter (s)")
     belief.add_argument("--seed", type=int, default=0)
