@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from nudgebot.actions import SemanticAction
+from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
+from nudgebot.experiments.cooking import COOKING_BEANS
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scene import kitchen
@@ -23,10 +24,39 @@ def test_lookup_in_the_same_situation():
     assert memory.lookup(STATE) == STOVE
     assert memory.lookup(STATE, proposed=COUNTER) == STOVE
     assert memory.lookup(STATE, proposed=SINK) is None  # that planner action was never corrected
-    # robot_approaching and the previous-step fields are not part of the situation
-    again = PlannerState.from_scene(POT, human_approaching="beans", robot_approaching="on the counter",
-                                    correction=STOVE)
+    # robot_approaching is not part of the situation
+    again = PlannerState.from_scene(POT, human_approaching="beans", robot_approaching="on the counter")
     assert memory.lookup(again) == STOVE
+
+
+def test_what_just_happened_is_part_of_the_situation():
+    memory = CorrectionMemory()
+    memory.remember(STATE, COUNTER, STOVE)  # at the start: no last action
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    for fields in ({"last_action": picked, "last_outcome": "succeeded"},
+                   {"last_action": picked, "last_outcome": "failed"}):
+        assert memory.lookup(PlannerState.from_scene(POT, human_approaching="beans", **fields)) is None
+    after_pick = PlannerState.from_scene(POT, human_approaching="beans", last_action=picked, last_outcome="succeeded")
+    memory.remember(after_pick, SINK, COUNTER)
+    assert memory.lookup(after_pick) == COUNTER and memory.lookup(STATE) == STOVE
+    # reached through a correction or not, the step just done is the same: so is the situation
+    assert memory.lookup(PlannerState.from_scene(POT, human_approaching="beans", last_action=picked,
+                                                 last_outcome="succeeded", correction=picked)) == COUNTER
+
+
+def test_a_correction_under_way_is_the_corrected_steps_situation():
+    # the paper's Interaction 4: pushed over the stove with the pot still in hand, nothing reported done
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    corrected_step = PlannerState.from_scene(POT, human_approaching="beans", last_action=picked,
+                                             last_outcome="succeeded")
+    memory = CorrectionMemory()
+    memory.remember(corrected_step, COUNTER, STOVE)
+    pushed = SemanticAction.parse_text("move 'on the stove'")
+    under_way = PlannerState.from_scene(POT, human_approaching="beans", correction=STOVE, executed=pushed)
+    assert memory.lookup(under_way) == STOVE
+    # a correction to elsewhere, or other holdings, are not it
+    assert memory.lookup(PlannerState.from_scene(POT, human_approaching="beans", correction=SINK)) is None
+    assert memory.lookup(PlannerState.from_scene(POT, human_approaching="lettuce", correction=STOVE)) is None
 
 
 @pytest.mark.parametrize("change", [
@@ -69,9 +99,9 @@ def test_the_same_holdings_at_two_steps_are_told_apart_by_the_previous_action():
     memory.remember(first, COUNTER, STOVE)
     memory.remember(later, COUNTER, SINK)
     assert memory.lookup(first) == STOVE and memory.lookup(later) == SINK
-    # after some other action: the newest correction of the situation
+    # after some other action it is another situation: no correction from either step is hinted
     other = PlannerState.from_scene(POT, human_approaching="beans")
-    assert memory.lookup(other) == SINK
+    assert memory.lookup(other) is None
     # and the step survives the history round trip
     replayed = CorrectionMemory()
     for correction in (memory.entry(first), memory.entry(later)):
@@ -113,10 +143,10 @@ def test_records_round_trip_and_replay():
     rebuilt = CorrectionMemory()
     rebuilt.apply_record(record)
     assert rebuilt.lookup(STATE) == STOVE
-    rebuilt.apply_record({"type": "outcome", "situation": dict(Situation.of(STATE)._asdict()),
+    rebuilt.apply_record({"type": "outcome", "situation": Situation.of(STATE).to_record(),
                           "action": STOVE.text, "outcome": "succeeded"})
     assert rebuilt.lookup(STATE) == STOVE
-    rebuilt.apply_record({"type": "outcome", "situation": dict(Situation.of(STATE)._asdict()),
+    rebuilt.apply_record({"type": "outcome", "situation": Situation.of(STATE).to_record(),
                           "action": STOVE.text, "outcome": "failed"})
     assert rebuilt.lookup(STATE) is None
     rebuilt.apply_record({"type": "interaction"})  # other record types are not memory's business
@@ -127,7 +157,64 @@ def test_records_round_trip_and_replay():
     {"type": "correction", "situation": {"robot_holding": 3}, "corrected_to": "place 'on the stove'"},
     {"type": "correction", "situation": {}, "corrected_to": None},
     {"type": "correction", "situation": {}, "corrected_to": "fly"},
+    {"type": "correction", "situation": {"last_action": None, "last_outcome": "succeeded"},
+     "corrected_to": "place 'on the stove'"},
+    {"type": "correction", "situation": {"last_action": "pick 'cooking pot'", "last_outcome": "maybe"},
+     "corrected_to": "place 'on the stove'"},
 ])
 def test_malformed_records_raise_nudgebot_error(record):
     with pytest.raises(NudgebotError):
         CorrectionMemory().apply_record(record)
+
+
+def test_an_action_corrected_away_in_a_situation_is_never_returned_for_it():
+    memory = CorrectionMemory()
+    memory.remember(STATE, COUNTER, STOVE)  # the person wanted the stove ...
+    memory.remember(STATE, STOVE, SINK)     # ... then, at the same step, pushed it from the stove to the sink
+    restricted = PlannerState(robot_holding="cooking pot", human_approaching="beans", valid_actions=(STOVE, COUNTER))
+    assert memory.lookup(restricted) is None  # the sink is not possible here; the stove was corrected away
+    assert memory.lookup(STATE) == SINK
+
+
+def _task_states(steps):
+    """The planner states of an episode of ``steps`` (wanted action, hand) done in order, each succeeding."""
+    scene, last, states = kitchen(), None, []
+    for action, hand in steps:
+        fields = {} if last is None else {"last_action": last, "last_outcome": "succeeded"}
+        states.append(PlannerState.from_scene(scene, human_approaching=hand, **fields))
+        scene, last = scene.with_holdings(robot=holding_after(action, scene.robot_holding)), action
+    return states
+
+
+def test_a_task_holding_the_same_things_at_several_steps_gets_each_steps_own_correction():
+    steps = [(s.wanted, None) for s in COOKING_BEANS]  # the hand at rest throughout: the holdings repeat
+    states = _task_states(steps)
+    # steps 4, 5 and 6 (tilt, untilt, place) all hold the gallon, the person's hand empty, approaching nothing
+    assert len({Situation.of(s).holdings for s in states[3:]}) == 1
+    memory = CorrectionMemory()
+    tilt, untilt, counter = (s.wanted for s in COOKING_BEANS[3:])
+    memory.remember(states[3], SemanticAction.parse_text("move 'on the stove'"), tilt)
+    assert [memory.lookup(s) for s in states] == [None, None, None, tilt, None, None]  # step 6: no tilt
+    memory.remember(states[5], tilt, counter)  # at step 6 the planner followed the wrong hint and was corrected
+    # the next episode: each step gets its own correction; tilt is hinted only where it was wanted
+    assert [memory.lookup(s) for s in _task_states(steps)] == [None, None, None, tilt, None, counter]
+
+
+def test_records_of_the_older_form_are_read():
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    after_pick = PlannerState.from_scene(POT, human_approaching="beans", last_action=picked, last_outcome="succeeded")
+    old = {"type": "correction",
+           "situation": {"robot_holding": "cooking pot", "human_holding": None, "human_approaching": "beans"},
+           "corrected_from": COUNTER.text, "corrected_to": STOVE.text, "after": picked.text,
+           "state": after_pick.to_dict()}
+    memory = CorrectionMemory()
+    memory.apply_record(old)
+    assert memory.lookup(after_pick) == STOVE and memory.lookup(STATE) is None
+    # an older outcome record names no last action: its failure forgets the action at any
+    memory.apply_record({"type": "outcome", "situation": old["situation"], "action": STOVE.text, "outcome": "failed"})
+    assert len(memory) == 0
+    # the newer form round-trips with what just happened
+    correction = memory.remember(after_pick, COUNTER, STOVE)
+    record = {"type": "correction", **correction.to_record()}
+    assert record["situation"]["last_action"] == picked.text and record["situation"]["last_outcome"] == "succeeded"
+    assert Correction.from_record(record) == correction

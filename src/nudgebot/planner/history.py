@@ -4,8 +4,11 @@ Record types written by the planner (every record has ``"type"``):
 
 - ``interaction``: state, prompt, the chat messages the interaction added, reply,
   parsed action or rejection, attempts, error, source;
-- ``correction``: situation, corrected_from, corrected_to (the correction memory);
+- ``correction``: situation, corrected_from, corrected_to (the correction memory), the state;
 - ``outcome``: the action, its situation and ``succeeded`` / ``failed``.
+
+A situation is holdings, approach, and the last action and its outcome (docs/history.md; the
+older form without the last two is read too).
 
 :meth:`History.append` writes, flushes and fsyncs before it returns, so a record
 the robot acted on survives a crash. :meth:`History.resume` rebuilds the chat

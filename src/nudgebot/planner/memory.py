@@ -2,17 +2,26 @@
 
 The paper keeps corrections only as interaction history and names retrieval as
 future work (§V). This memory is that retrieval: a correction is stored under
-the semantic situation it happened in — what the robot holds, what the human
-holds, what the human approaches — and the planner action that was corrected,
-and maps to the action the person pushed the robot to. The action done just
-before (``after``) is kept too: a task can come back to the same holdings at
-two different steps, and a correction made after the same previous action is
-preferred. The newest correction of a key wins. A remembered action that then
-fails in its situation is forgotten, so a planner that follows memory cannot
-loop on it.
+the situation the planner saw when it proposed the corrected action — what the
+robot holds, what the human holds, what the human approaches, and what just
+happened (the last action and its outcome) — and the planner action that was
+corrected, and maps to the action the person pushed the robot to. A task that
+comes back to the same holdings at two steps (holding the gallon to pour, then to
+put it back) has two situations, told apart by the action just done: a
+correction at one step is never hinted at the other. The newest correction of a
+situation wins, and an action the person corrected away in a situation is never
+returned for it. A remembered action that then fails in its situation is
+forgotten, so a planner that follows memory cannot loop on it.
+
+A state that reports a correction still under way (a correction and no outcome:
+the paper's Interaction 4, pushed over the new place with the item still in hand)
+is the corrected step asked again: its entry is the remembered correction of its
+holdings to the place it reports.
 
 The memory persists as records in the session history (``"correction"`` and
 ``"outcome"`` lines) and is rebuilt from them with :meth:`CorrectionMemory.apply_record`.
+Records written before the situation held the last action and outcome are read
+too (docs/history.md).
 """
 
 from __future__ import annotations
@@ -23,25 +32,41 @@ from typing import Any, Iterator, Mapping, NamedTuple
 
 from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.prompts import PlannerState, situation_text
+from nudgebot.planner.prompts import OUTCOMES, PlannerState, situation_text
+
+_HOLDINGS = ("robot_holding", "human_holding", "human_approaching")
 
 
 class Situation(NamedTuple):
-    """The part of a state a correction is remembered under (names or None)."""
+    """The part of a state a correction is remembered under: holdings and approach (names or None),
+    the last action (None at a task's start) and its outcome ("succeeded", "failed" or None)."""
 
     robot_holding: str | None
     human_holding: str | None
     human_approaching: str | None
+    last_action: SemanticAction | None = None
+    last_outcome: str | None = None
 
     @classmethod
     def of(cls, state: PlannerState) -> "Situation":
         if not isinstance(state, PlannerState):
             raise NudgebotError(f"correction memory: expected a PlannerState, got {type(state).__name__}")
-        return cls(state.robot_holding, state.human_holding, state.human_approaching)
+        return cls(state.robot_holding, state.human_holding, state.human_approaching, state.last_action,
+                   state.last_outcome)
 
     @property
     def text(self) -> str:
-        return situation_text(*self)
+        return situation_text(self.robot_holding, self.human_holding, self.human_approaching)
+
+    @property
+    def holdings(self) -> tuple[str | None, str | None, str | None]:
+        return self.robot_holding, self.human_holding, self.human_approaching
+
+    def to_record(self) -> dict[str, Any]:
+        return {"robot_holding": self.robot_holding, "human_holding": self.human_holding,
+                "human_approaching": self.human_approaching,
+                "last_action": None if self.last_action is None else self.last_action.text,
+                "last_outcome": self.last_outcome}
 
 
 @dataclass(frozen=True)
@@ -51,34 +76,50 @@ class Correction:
     situation: Situation
     corrected_from: SemanticAction | None
     corrected_to: SemanticAction
-    after: SemanticAction | None = None   # the state's last action when it happened
 
     def to_record(self) -> dict[str, Any]:
-        return {"situation": dict(self.situation._asdict()),
+        return {"situation": self.situation.to_record(),
                 "corrected_from": None if self.corrected_from is None else self.corrected_from.text,
-                "corrected_to": self.corrected_to.text,
-                "after": None if self.after is None else self.after.text}
+                "corrected_to": self.corrected_to.text}
 
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> "Correction":
-        situation = _situation_from(record.get("situation"))
+        situation = _situation_from(record.get("situation"), record)
         to = _action_from(record.get("corrected_to"), "corrected_to")
         if to is None:
             raise NudgebotError("correction record: corrected_to expected an action, got null")
-        return cls(situation, _action_from(record.get("corrected_from"), "corrected_from"), to,
-                   _action_from(record.get("after"), "after"))
+        return cls(situation, _action_from(record.get("corrected_from"), "corrected_from"), to)
 
 
-def _situation_from(raw: Any) -> Situation:
+def _situation_from(raw: Any, record: Mapping[str, Any]) -> Situation:
+    """A record's situation. One written before it held the last action and outcome has them from the
+    record's ``after`` (the last action) and ``state`` (its outcome; "succeeded" if the state is absent),
+    or, an outcome record, none (its :func:`_partial` matches any last action)."""
     if not isinstance(raw, Mapping):
-        raise NudgebotError("record: situation expected an object with robot_holding, human_holding, human_approaching")
-    values = []
-    for name in Situation._fields:
+        raise NudgebotError("record: situation expected an object with robot_holding, human_holding, "
+                            "human_approaching, last_action, last_outcome")
+    values: list[Any] = []
+    for name in _HOLDINGS:
         value = raw.get(name)
         if value is not None and not isinstance(value, str):
             raise NudgebotError(f"record: situation.{name} expected a name or null, got {value!r}")
         values.append(value)
-    return Situation(*values)
+    if "last_action" in raw:
+        last, outcome = _action_from(raw.get("last_action"), "situation.last_action"), raw.get("last_outcome")
+    else:  # the older form
+        last = _action_from(record.get("after"), "after")
+        state = record.get("state")
+        outcome = state.get("last_outcome") if isinstance(state, Mapping) else ("succeeded" if last else None)
+    if outcome not in (None, *OUTCOMES) or (outcome is not None and last is None):
+        raise NudgebotError(f"record: situation.last_outcome expected succeeded, failed or null (null without "
+                            f"a last action), got {outcome!r}")
+    return Situation(*values, last, outcome)
+
+
+def _partial(record: Mapping[str, Any]) -> bool:
+    """Whether an outcome record is of the older form, whose situation has no last action."""
+    raw = record.get("situation")
+    return isinstance(raw, Mapping) and "last_action" not in raw
 
 
 def _action_from(raw: Any, what: str) -> SemanticAction | None:
@@ -98,14 +139,14 @@ class CorrectionMemory:
     def __init__(self, corrections: tuple[Correction, ...] | list[Correction] = ()) -> None:
         self._lock = threading.RLock()
         # Insertion order is recency order: remembering again moves a key to the end.
-        self._entries: dict[tuple[Situation, SemanticAction | None, SemanticAction | None], Correction] = {}
+        self._entries: dict[tuple[Situation, SemanticAction | None], Correction] = {}
         for correction in corrections:
             self._put(correction)
 
     def _put(self, correction: Correction) -> None:
         if not isinstance(correction, Correction):
             raise NudgebotError(f"correction memory: expected a Correction, got {type(correction).__name__}")
-        key = (correction.situation, correction.corrected_from, correction.after)
+        key = (correction.situation, correction.corrected_from)
         with self._lock:
             self._entries.pop(key, None)
             self._entries[key] = correction
@@ -122,37 +163,50 @@ class CorrectionMemory:
         if corrected_from == corrected_to:
             raise NudgebotError(f"correction memory: {corrected_to.text} was corrected to itself; "
                                 "expected a different action")
-        correction = Correction(Situation.of(state), corrected_from, corrected_to, state.last_action)
+        correction = Correction(Situation.of(state), corrected_from, corrected_to)
         self._put(correction)
         return correction
 
     def forget(self, state: PlannerState, action: SemanticAction) -> int:
         """Drop the corrections to ``action`` in ``state``'s situation; returns how many."""
-        return self._drop(Situation.of(state), action)
+        situation = Situation.of(state)
+        return self._drop(lambda c: c.situation == situation, action)
 
-    def _drop(self, situation: Situation, action: SemanticAction) -> int:
+    def _drop(self, in_situation, action: SemanticAction) -> int:
         with self._lock:
-            keys = [k for k, c in self._entries.items() if c.situation == situation and c.corrected_to == action]
+            keys = [k for k, c in self._entries.items() if in_situation(c) and c.corrected_to == action]
             for key in keys:
                 del self._entries[key]
         return len(keys)
 
     def entry(self, state: PlannerState, proposed: SemanticAction | None = None) -> Correction | None:
-        """The newest correction for ``state``'s situation whose action is valid in ``state``,
-        preferring one made after the same previous action as ``state``'s.
+        """The newest correction in ``state``'s situation whose action is valid in ``state`` and was not
+        corrected away in that situation since (a later correction from it), or None.
 
-        With ``proposed``, only a correction of exactly that planner action counts.
+        With ``proposed``, only a correction of exactly that planner action counts. A state reporting a
+        correction under way (see the module docstring) is the corrected step's situation, whatever its
+        last action: the newest correction of its holdings to the reported place.
         """
         situation = Situation.of(state)
+        if state.correction is not None and state.last_outcome is None:
+            item = state.correction.item
+
+            def matches(c: Correction) -> bool:
+                return c.situation.holdings == situation.holdings and c.corrected_to.item == item
+        else:
+            def matches(c: Correction) -> bool:
+                return c.situation == situation
         valid = set(state.valid_actions)
+        corrected_away: set[SemanticAction] = set()
         with self._lock:
-            candidates = [c for c in reversed(self._entries.values())
-                          if c.situation == situation and c.corrected_to in valid
-                          and (proposed is None or c.corrected_from == proposed)]
-        for correction in candidates:
-            if correction.after == state.last_action:
+            newest_first = [c for c in reversed(self._entries.values()) if matches(c)]
+        for correction in newest_first:
+            if (correction.corrected_to in valid and correction.corrected_to not in corrected_away
+                    and (proposed is None or correction.corrected_from == proposed)):
                 return correction
-        return candidates[0] if candidates else None
+            if correction.corrected_from is not None:
+                corrected_away.add(correction.corrected_from)
+        return None
 
     def lookup(self, state: PlannerState, proposed: SemanticAction | None = None) -> SemanticAction | None:
         """The remembered action for ``state`` (see :meth:`entry`), or None."""
@@ -171,7 +225,11 @@ class CorrectionMemory:
             action = _action_from(record.get("action"), "action")
             if action is None:
                 return
-            self._drop(_situation_from(record.get("situation")), action)
+            situation = _situation_from(record.get("situation"), record)
+            if _partial(record):  # the older form: any last action
+                self._drop(lambda c: c.situation.holdings == situation.holdings, action)
+            else:
+                self._drop(lambda c: c.situation == situation, action)
 
     def __len__(self) -> int:
         return len(self._entries)

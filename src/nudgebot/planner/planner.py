@@ -283,7 +283,7 @@ class Planner:
         situation = Situation.of(state)
         if outcome == "failed":
             self.memory.forget(state, action)
-        self._log({"type": "outcome", "situation": dict(situation._asdict()), "action": action.text,
+        self._log({"type": "outcome", "situation": situation.to_record(), "action": action.text,
                    "outcome": outcome})
 
     def record_correction(self, state: PlannerState, corrected_from: SemanticAction | None,
