@@ -272,7 +272,7 @@ class Session:
                 self.rejected_replies += 1
                 self.events.emit("reply_rejected", t, reply=reply[:500], reason=reason)
         if decision.action is None:
-            self.events.emit("planner_error", t, error=decision.error)
+            self.events.emit("planner_error", t, error=decision.error, finished=self._planner_exhausted(decision))
             self.events.emit("hold", t, reason=decision.error)
             self._replan_at = None if self._planner_exhausted(decision) else t + self.config.replan_after_hold_s
             return

@@ -35,6 +35,18 @@ COOKING_BEANS = (
 )
 
 
+def cooking_session(scenario: Scenario, events, steps: tuple[TaskStep, ...] = COOKING_BEANS, **build_options):
+    """A session of ``scenario`` whose person wants ``steps`` done (a :class:`TaskPerson` aimed through
+    the session's own dictionary); ``events`` and ``build_options`` as for
+    :func:`~nudgebot.session_build.build_session`. The viewer's default run."""
+    from nudgebot.session_build import build_session  # on use: a session loads MuJoCo
+
+    person = TaskPerson(steps)
+    session = build_session(scenario, events, human=person, **build_options)
+    person.attractor_of = session.attractor
+    return session
+
+
 def cooking_scenario(duration_s: float = 240.0, seed: int = 0) -> Scenario:
     """The kitchen with nothing held; the person's behaviour comes from :class:`TaskPerson`."""
     return Scenario(scene=kitchen(), planner=PlannerSettings(backend="local", memory="hint"), pushes=(), hand=(),

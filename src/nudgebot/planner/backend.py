@@ -39,6 +39,12 @@ class Backend(ABC):
     def complete(self, request: PlannerRequest) -> BackendReply:
         """Return one reply for the chat in ``request``."""
 
+    @property
+    def finished(self) -> str | None:
+        """Why this backend will answer no more although nothing failed (a script whose replies are all
+        used), as a sentence; None while it answers. The planner then holds without asking it."""
+        return None
+
     def prefetch(self, request: PlannerRequest) -> None:
         """Optionally start, in the background, on a request expected next, so that ``complete`` of
         the same (or a similar) request returns sooner. Must not block; a request that ``complete``

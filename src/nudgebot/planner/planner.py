@@ -6,7 +6,9 @@ reuses the cached prefix), asks the backend with the valid replies as
 follow-up saying what was wrong; after ``max_retries`` follow-ups the planner
 gives up with ``action=None`` and ``error`` set — the session then holds the
 robot. A backend that raises (unreachable server, missing model, anything)
-gives the same: an error decision, never an exception.
+gives the same: an error decision, never an exception. A backend that has
+finished (``Backend.finished``: a script whose replies are all used) is not
+asked; the decision's error is its sentence ("the script finished: …").
 
 Correction memory modes:
 
@@ -189,16 +191,20 @@ class Planner:
         error: str | None = None
         reply = ""
         meta: Any = {}
+        finished = getattr(self.backend, "finished", None)
         if not state.valid_actions:
             error, messages = "no valid actions in this state; holding", []
+        elif finished:  # a script that ran out: nothing failed, there is nothing more to ask
+            error, messages = f"{finished}; holding", []
         calls = self.max_retries + 1 if error is None else 0
         for attempt in range(calls):
             try:
                 answer = self.backend.complete(self._request(messages, state, hint is not None))
             except Exception as exc:  # any backend failure (network, model, bug) means hold, not crash
+                finished = getattr(self.backend, "finished", None)  # a script that ran out during retries
                 # scrub: a client's message may quote a key, and the error is shown and logged
-                error = scrub(f"backend {getattr(self.backend, 'name', 'backend')!r} failed: "
-                              f"{type(exc).__name__}: {exc}")
+                error = f"{finished} before a valid reply; holding" if finished else scrub(
+                    f"backend {getattr(self.backend, 'name', 'backend')!r} failed: {type(exc).__name__}: {exc}")
                 messages.pop()  # the unanswered user message: keep the chat alternating
                 break
             reply = getattr(answer, "text", None)

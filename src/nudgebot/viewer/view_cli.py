@@ -1,5 +1,9 @@
 """`nudgebot view [SCENARIO]`: the browser view — push the robot with the mouse.
 
+Without a scenario it runs the cooking task with the embedded model and its
+simulated person, who corrects the robot toward each step; the mouse can push
+the robot at any time.
+
 Serves the page on 127.0.0.1 unless ``--host ADDR`` says otherwise (then with a
 warning: whoever can reach that address can open the page and move the robot),
 prints the URL, opens a browser unless ``--no-browser``, and runs until Ctrl-C.
@@ -15,18 +19,24 @@ from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.planner.planner import MEMORY_MODES
 from nudgebot.viewer.guard import LOOPBACK, exposure_warning  # stdlib only: `nudgebot --help` stays fast
 
-DEFAULT_SCENARIO = "push_to_stove"
+DEFAULT_RUN = "the cooking task with the embedded model and its simulated person"
 DEFAULT_PORT = 8765
 
 
 def _view(args: argparse.Namespace) -> int:
     # heavy imports (MuJoCo, numpy) only when the command runs, so `nudgebot --help` stays fast
     from nudgebot.scenario import resolve_scenario
+    from nudgebot.session_build import build_session
     from nudgebot.viewer.runner import SimRunner
     from nudgebot.viewer.server import ViewerServer
 
-    scenario = resolve_scenario(args.scenario)
-    runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed)
+    if args.scenario is None:
+        from nudgebot.experiments.cooking import cooking_scenario, cooking_session
+
+        scenario, build = cooking_scenario(), cooking_session
+    else:
+        scenario, build = resolve_scenario(args.scenario), build_session
+    runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build)
     # bind first: a taken port or a bad --host fails before the sim is built
     server = ViewerServer(runner, port=args.port, host=args.host)
     try:
@@ -57,8 +67,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run a scenario in real time and serve a page (on 127.0.0.1 unless --host) showing the arm from "
                     "above and from the side, the belief particles, confidence, gains and the planner's "
                     "prompts and replies. Drag the end effector with the mouse to correct the robot.")
-    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
-                        help=f"a scenario .toml file or a built-in name (default: {DEFAULT_SCENARIO})")
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help=f"a scenario .toml file or a built-in name such as push_to_stove (default: {DEFAULT_RUN})")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT,
                         help=f"TCP port (default: {DEFAULT_PORT}; 0 = any free port)")
     parser.add_argument("--host", default=LOOPBACK, metavar="ADDR",

@@ -22,7 +22,8 @@ class ScriptedBackend(Backend):
         replies: the reply texts, used in order.
         repeat_last: when the list is used up, keep returning the last reply instead of raising.
 
-    Raises NudgebotError from ``complete`` when no reply is left (and not ``repeat_last``).
+    When no reply is left (and not ``repeat_last``) the script has finished: :attr:`finished` says so,
+    and ``complete`` raises NudgebotError.
     """
 
     name = "scripted"
@@ -49,6 +50,16 @@ class ScriptedBackend(Backend):
         """Replies not yet used (ignores ``repeat_last``)."""
         return len(self.replies) - self._next
 
+    @property
+    def finished(self) -> str | None:
+        """The sentence "the script finished: …" once every reply is used (never with ``repeat_last``),
+        else None."""
+        n = len(self.replies)
+        if self.repeat_last or self._next < n:
+            return None
+        used = "it is empty" if n == 0 else "its one reply used" if n == 1 else f"all {n} replies used"
+        return f"the script finished: {used}, no replies left"
+
     def complete(self, request: PlannerRequest) -> BackendReply:
         start = time.perf_counter()
         self.requests.append(request)
@@ -58,8 +69,7 @@ class ScriptedBackend(Backend):
         elif self.repeat_last:
             index = len(self.replies) - 1
         else:
-            raise NudgebotError(f"scripted backend: no replies left (all {len(self.replies)} used); "
-                                "give more replies or repeat_last=True")
+            raise NudgebotError(f"scripted backend: {self.finished}; give more replies or repeat_last=True")
         return BackendReply(self.replies[index], time.perf_counter() - start, {"index": index})
 
     def __repr__(self) -> str:

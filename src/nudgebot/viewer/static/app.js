@@ -215,10 +215,12 @@ function renderPlanner() {
     $("reply-meta").textContent = "";
     return;
   }
-  $("reply").textContent = r.type === "planner_error" ? `(no valid reply) ${r.error || ""}` : r.reply;
-  $("reply").classList.toggle("failed", r.type === "planner_error");
-  $("reply-meta").textContent = r.type === "planner_error" ? "error" :
-    `→ ${r.action} · ${r.source} · ${r.latency_s.toFixed(2)} s`;
+  // a script that ran out has finished: nothing failed, so it is not shown as an error
+  const failed = r.type === "planner_error" && !r.finished;
+  $("reply").textContent = r.type !== "planner_error" ? r.reply : failed ? `(no valid reply) ${r.error || ""}` : r.error;
+  $("reply").classList.toggle("failed", failed);
+  $("reply-meta").textContent = r.type !== "planner_error" ? `→ ${r.action} · ${r.source} · ${r.latency_s.toFixed(2)} s` :
+    failed ? "error" : "script finished";
 }
 
 // -- history -------------------------------------------------------------------------------------------------
@@ -229,7 +231,7 @@ function describe(e) {
     case "planner_query": return `planner asked (${e.valid} valid actions)`;
     case "planner_reply": return `planner: ${e.action} (${e.latency_s.toFixed(2)} s)`;
     case "reply_rejected": return `reply rejected: ${e.reason}`;
-    case "planner_error": return `planner error: ${e.error}`;
+    case "planner_error": return e.finished ? e.error : `planner error: ${e.error}`;
     case "hold": return "robot holds still (no action from the planner)";
     case "action_started": return `started ${e.action}`;
     case "action_completed": return `completed ${e.action}`;
@@ -241,7 +243,7 @@ function describe(e) {
     case "push_ended": return `push ended (${e.peak_force_n} N peak)`;
     case "object_attached": return `picked up ${e.object}`;
     case "object_released": return `put down ${e.object} ${e.at}`;
-    case "human_intent": return e.approaching ? `person reaches for ${e.approaching}` : "person's hand at rest";
+    case "human_intent": return e.approaching ? `person reaches for ${e.approaching}` : "person's hand reaches for nothing";
     case "drag_started": return "mouse grabbed the hand";
     case "drag_ended": return "mouse let go";
     case "backend_switched": return `switched to the ${e.backend} planner`;
@@ -254,7 +256,8 @@ function addHistory(event) {
   const list = $("history");
   const item = document.createElement("li");
   item.dataset.type = event.type;
-  item.className = event.type.startsWith("correction") ? "correction " + event.type : event.type;
+  item.className = event.type.startsWith("correction") ? "correction " + event.type
+    : event.type === "planner_error" && event.finished ? "script_finished" : event.type;
   if (event.type === "human_intent" || event.type === "planner_query") item.classList.add("minor");
   item.innerHTML = `<span class="t">${event.t.toFixed(2)}</span><span class="what"></span>`;
   item.lastChild.textContent = describe(event);
