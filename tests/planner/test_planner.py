@@ -105,7 +105,18 @@ def test_backend_exception_during_retry_keeps_chat_alternating():
     p, backend = planner(["nonsense"])  # the retry finds the script exhausted
     decision = p.decide(STATE)
     assert decision.action is None and "no replies left" in decision.error
+    assert decision.error == "the script finished: its one reply used, no replies left before a valid reply; holding"
     assert [m["role"] for m in p.messages] == ["user", "assistant"]
+
+
+def test_a_finished_script_is_not_asked_and_says_it_finished():
+    p, backend = planner(["# Place ; on the stove &"])
+    assert p.decide(STATE).action == STOVE
+    decision = p.decide(STATE)
+    assert decision.action is None and len(backend.requests) == 1  # not asked again
+    assert decision.error == "the script finished: its one reply used, no replies left; holding"
+    assert "failed" not in decision.error
+    assert [m["role"] for m in p.messages] == ["user", "assistant"]  # no unanswered prompt in the chat
 
 
 def test_non_text_reply_is_rejected_not_raised():
@@ -157,7 +168,10 @@ def test_memory_override_chooses_without_the_backend(tmp_path):
     assert records[-1]["type"] == "interaction" and records[-1]["source"] == "memory"
     # A different situation is not overridden.
     other = PlannerState.from_scene(SCENE.with_holdings(human="cutting board"))
-    assert p.decide(other).error is not None and len(backend.requests) == 1
+    # (it goes to the backend, whose empty script has finished: no action, and nothing asked of it)
+    decision = p.decide(other)
+    assert decision.source == "llm" and decision.action is None
+    assert decision.error.startswith("the script finished") and backend.requests == []
 
 
 def test_override_falls_back_to_the_backend_when_the_remembered_action_is_not_valid():
@@ -285,11 +299,15 @@ def test_create_scripted_and_unknown_names():
 def test_scripted_backend_order_exhaustion_and_repeat():
     backend = ScriptedBackend(["a", "b"])
     request = PlannerRequest("s", ({"role": "user", "content": "u"},), ())
+    assert backend.finished is None
     assert [backend.complete(request).text for _ in range(2)] == ["a", "b"]
+    assert backend.finished == "the script finished: all 2 replies used, no replies left"
     with pytest.raises(NudgebotError, match="no replies left"):
         backend.complete(request)
     repeating = ScriptedBackend(["a", "b"], repeat_last=True)
     assert [repeating.complete(request).text for _ in range(4)] == ["a", "b", "b", "b"]
+    assert repeating.finished is None
+    assert ScriptedBackend([]).finished == "the script finished: it is empty, no replies left"
     with pytest.raises(NudgebotError, match="at least one reply"):
         ScriptedBackend([], repeat_last=True)
     with pytest.raises(NudgebotError, match="list of strings"):
