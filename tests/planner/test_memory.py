@@ -7,7 +7,9 @@ import pytest
 from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.cooking import COOKING_BEANS
+from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
+from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scene import kitchen
 
@@ -218,3 +220,17 @@ def test_records_of_the_older_form_are_read():
     record = {"type": "correction", **correction.to_record()}
     assert record["situation"]["last_action"] == picked.text and record["situation"]["last_outcome"] == "succeeded"
     assert Correction.from_record(record) == correction
+
+
+def test_in_the_cooking_task_the_planner_hints_a_correction_only_at_its_own_step():
+    steps = [(s.wanted, None) for s in COOKING_BEANS]
+    wanted = [s.wanted for s in COOKING_BEANS]
+    planner = Planner(ScriptedBackend([a.reply for a in wanted] * 2), memory_mode="hint", scene=kitchen())
+    hinted = []
+    for episode in range(2):
+        for k, state in enumerate(_task_states(steps)):
+            decision = planner.decide(state)
+            hinted.append("Choose that action" in decision.prompt)
+            if episode == 0 and k == 3:  # step 4: the person pushed the robot from the stove to the tilt
+                planner.record_correction(state, SemanticAction.parse_text("move 'on the stove'"), wanted[3])
+    assert hinted == [False] * 6 + [False, False, False, True, False, False]
