@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
@@ -234,3 +236,32 @@ def test_in_the_cooking_task_the_planner_hints_a_correction_only_at_its_own_step
             if episode == 0 and k == 3:  # step 4: the person pushed the robot from the stove to the tilt
                 planner.record_correction(state, SemanticAction.parse_text("move 'on the stove'"), wanted[3])
     assert hinted == [False] * 6 + [False, False, False, True, False, False]
+
+
+POOL = _task_states([(s.wanted, None) for s in COOKING_BEANS]) + _task_states(
+    [(s.wanted, "beans") for s in COOKING_BEANS])  # 12 states; holdings repeat across steps and hands
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, len(POOL) - 1), st.integers(0, 40), st.integers(0, 40)), max_size=25))
+def test_a_hint_is_the_newest_valid_correction_of_its_own_situation_never_one_corrected_away(draws):
+    memory, log = CorrectionMemory(), []  # log: (situation, from, to), oldest first
+    for index, a, b in draws:
+        state = POOL[index]
+        actions = state.valid_actions
+        corrected_from, corrected_to = actions[a % len(actions)], actions[b % len(actions)]
+        if corrected_from == corrected_to:
+            continue
+        memory.remember(state, corrected_from, corrected_to)
+        log.append((Situation.of(state), corrected_from, corrected_to))
+    for state in POOL:
+        found = memory.entry(state)
+        mine = [(f, t) for s, f, t in log if s == Situation.of(state)]
+        if found is None:
+            assert not mine or mine[-1][1] not in state.valid_actions
+            continue
+        assert found.situation == Situation.of(state) and found.corrected_to in state.valid_actions
+        last = max(i for i, (f, t) in enumerate(mine) if t == found.corrected_to and f == found.corrected_from)
+        assert all(f != found.corrected_to for f, _ in mine[last + 1:])  # not corrected away since
+        if mine[-1][1] in state.valid_actions:
+            assert found.corrected_to == mine[-1][1]  # the newest correction wins
