@@ -50,7 +50,8 @@ class LiveView:
         text = {
             "planner_reply": lambda e: f"LLM → {e.get('action')}   ({e.get('source')}, {e.get('latency_s', 0):.2f} s)",
             "reply_rejected": lambda e: f"reply rejected: {e.get('reason')}",
-            "planner_error": lambda e: f"planner failed: {e.get('error')}; the robot holds",
+            "planner_error": lambda e: (f"{e.get('error')}; the robot holds" if e.get("finished")
+                                        else f"planner failed: {e.get('error')}; the robot holds"),
             "action_completed": lambda e: f"done: {e.get('action')}",
             "push_started": lambda e: f"the person pushes toward '{e.get('to')}'",
             "correction_detected": lambda e: f"CORRECTION: {e.get('from')} → {e.get('to')}",
