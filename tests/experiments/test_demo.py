@@ -86,3 +86,18 @@ def test_local_ranking_flags_are_refused_for_other_backends(tmp_path, flag, valu
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.strip() == f"nudgebot: error: {flag} is only for --backend local, not scripted"
+
+
+def test_ctrl_c_while_an_episode_is_being_set_up_is_reported_as_interrupted(tmp_path, monkeypatch):
+    import nudgebot.session_build
+
+    def interrupted_build(*args, **kwargs):
+        raise KeyboardInterrupt   # as Ctrl-C lands while MuJoCo compiles the kitchen
+
+    monkeypatch.setattr(nudgebot.session_build, "build_session", interrupted_build)
+    with pytest.raises(KeyboardInterrupt):
+        run_demo(tmp_path, episodes=2, backend_name="scripted", memory="off",
+                 backend_options={"replies": ["# Move ; in the sink &"], "repeat_last": True}, plots=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    assert [e["ended_because"] for e in summary["episodes"]] == ["interrupted (Ctrl-C)"]

@@ -104,7 +104,11 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
         for number in range(1, episodes + 1):
             episode = Episode(number)
             results.append(episode)
-            interrupted = _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session)
+            try:
+                interrupted = _run_episode(episode, scenario, planner, task, out, config, seed, stream,
+                                           build_session)
+            except KeyboardInterrupt:   # while the episode's session was being built
+                episode.ended_because, interrupted = "interrupted (Ctrl-C)", True
             if interrupted:
                 break
             if episode.planner_failed and number < episodes:

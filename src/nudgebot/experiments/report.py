@@ -69,7 +69,7 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
         effort = e["human_effort"]
         lines.append(f"| {e['episode']} | {'yes' if e['completed'] else 'no — ' + e['ended_because']} | "
                      f"{e['steps_done']}/{len(task)} | {len(e['corrections'])} | {effort['pushes']} | "
-                     f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {e['sim_time_s']:.1f} | "
+                     f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {_seconds(e['sim_time_s'])} | "
                      f"{e['wall_time_s']:.1f} |")
     lines.append("")
     for i, repeated in enumerate(summary.get("repeated_corrections", []), start=2):
@@ -99,3 +99,8 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _seconds(value: float | None) -> str:
+    """A time for the table; "—" for an episode interrupted before its session ran."""
+    return "—" if value is None else f"{value:.1f}"
