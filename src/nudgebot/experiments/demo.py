@@ -68,7 +68,7 @@ class LiveView:
 
 
 def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
-             steps: int | None = None, seed: int = 0, episode_time_s: float = 240.0, backend_options=None,
+             steps: int | None = None, seed: int = 0, episode_time_s: float = 600.0, backend_options=None,
              stream=sys.stdout, plots: bool = True) -> dict:
     """Run the episodes; writes history, events, summary.json and report.md into ``out_dir``."""
     from nudgebot.planner.backends import create

@@ -46,8 +46,8 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default="demo-out", help="folder for the report (default: demo-out)")
     parser.add_argument("--steps", type=int, default=None, help="only the first N steps of the task")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episode-time", type=float, default=240.0,
-                        help="sim seconds an episode may take, the planner's thinking included (default 240)")
+    parser.add_argument("--episode-time", type=float, default=600.0,
+                        help="sim seconds an episode may take, the planner's thinking included (default 600)")
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
     parser.add_argument("--timeout", type=float, default=120.0,
