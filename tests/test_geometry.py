@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import (average_quat, integrate_quat, normalize_quat, orientation_error,
-                               orientation_error_floats, pose_error,
+                               orientation_error_floats, pose_error, pose_error_norms,
                                quat_conjugate, quat_from_matrix, quat_multiply, quat_to_matrix,
                                quat_to_rotvec, rotvec_to_quat)
 
@@ -146,3 +146,23 @@ def test_average_quat_matches_the_eigenvector_of_the_scatter_matrix():
         weights /= weights.sum()
         reference = np.linalg.eigh((quats * weights[:, None]).T @ quats)[1][:, -1]
         assert abs(abs(np.dot(average_quat(quats, weights), reference)) - 1.0) < 1e-9
+
+
+def test_pose_error_norms_are_distance_and_shortest_angle():
+    half = np.sqrt(0.5)
+    d, a = pose_error_norms(np.zeros(3), np.array([1.0, 0, 0, 0]), np.array([0.3, 0.4, 0.0]),
+                            np.array([half, 0.0, 0.0, half]))
+    assert d == pytest.approx(0.5) and a == pytest.approx(np.pi / 2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=14, max_size=14))
+def test_pose_error_norms_match_the_batched_pose_error(values):
+    p, p_star = np.array(values[0:3]), np.array(values[3:6])
+    q, q_star = np.array(values[6:10]), np.array(values[10:14])
+    assume(np.linalg.norm(q) > 0.1 and np.linalg.norm(q_star) > 0.1)
+    q, q_star = q / np.linalg.norm(q), q_star / np.linalg.norm(q_star)
+    d, a = pose_error_norms(p_star, q_star, p, q)
+    error = pose_error(p, q, p_star, q_star)
+    assert d == pytest.approx(np.linalg.norm(error[:3]), abs=1e-12)
+    assert a == pytest.approx(np.linalg.norm(error[3:]), abs=1e-6)

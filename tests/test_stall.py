@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from nudgebot.errors import NudgebotError
-from nudgebot.stall import StallConfig, StallWatch, pose_error_norms
+from nudgebot.stall import StallConfig, StallWatch
 
 DT = 0.01  # s, the rate the session checks at
 
@@ -47,13 +47,6 @@ def test_a_turn_that_stops_short_is_a_stall_too():
     watch = StallWatch()
     reports = [watch.update(i * DT, 0.0, 0.3) for i in range(1000)]
     assert any(r is not None and r.angle_rad == 0.3 for r in reports)
-
-
-def test_pose_error_norms_are_distance_and_shortest_angle():
-    half = np.sqrt(0.5)
-    d, a = pose_error_norms(np.zeros(3), np.array([1.0, 0, 0, 0]), np.array([0.3, 0.4, 0.0]),
-                            np.array([half, 0.0, 0.0, half]))
-    assert d == pytest.approx(0.5) and a == pytest.approx(np.pi / 2)
 
 
 @pytest.mark.parametrize("kwargs", [{"base_s": 0.0}, {"speed_m_s": -1.0}, {"progress_fraction": 1.0}])

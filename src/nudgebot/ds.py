@@ -79,6 +79,11 @@ class DSAction:
         at 1 kHz (made on first use: the filter's estimates, one per update, seldom drive the arm)."""
         return tuple(self.position.tolist()), tuple(self.gains.tolist()), tuple(self.orientation.tolist())
 
+    @property
+    def gain_floats(self) -> tuple[float, ...]:
+        """The diagonal of A as 6 floats, 1/s (the 1 kHz path's copy, made once)."""
+        return self._scalars[1]
+
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
                           a_rot: float = A_ROT_DEFAULT) -> "DSAction":

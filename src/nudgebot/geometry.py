@@ -173,6 +173,16 @@ def orientation_error(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
     return quat_to_rotvec(quat_multiply_conjugate(q, q_star))
 
 
+def pose_error_norms(position: np.ndarray, orientation: np.ndarray, ee_position: np.ndarray,
+                     ee_quat: np.ndarray) -> tuple[float, float]:
+    """(m, rad): distance and shortest rotation angle from the pose ``ee_position`` (3,), ``ee_quat`` (4,)
+    unit wxyz to ``position`` (3,), ``orientation`` (4,) unit wxyz, world. Scalar arithmetic: the session
+    asks at the belief rate, where numpy's per-call overhead on small arrays would dominate."""
+    (w, x, y, z), (ew, ex, ey, ez) = orientation.tolist(), ee_quat.tolist()
+    dot = abs(w * ew + x * ex + y * ey + z * ez)
+    return math.dist(position.tolist(), ee_position.tolist()), 2.0 * math.acos(dot if dot < 1.0 else 1.0)
+
+
 def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tuple[float, float, float]:
     """:func:`orientation_error` for one pair of unit quaternions, 4 floats each (wxyz), in scalar arithmetic.
 

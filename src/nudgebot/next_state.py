@@ -10,13 +10,11 @@ now. The prediction only saves time: the decision is made for the real state.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from nudgebot.actions import ActionDictionary, SemanticAction, Verb, holding_after
 from nudgebot.ds import DSAction
-from nudgebot.geometry import quat_angle
+from nudgebot.geometry import pose_error_norms, quat_angle
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scene import Scene
 
@@ -32,12 +30,9 @@ def at_attractor(position: np.ndarray, orientation: np.ndarray, ee_position: np.
 def at_attractor_one(position: np.ndarray, orientation: np.ndarray, ee_position: np.ndarray, ee_quat: np.ndarray,
                      position_m: float, angle_rad: float) -> bool:
     """:func:`at_attractor` for one attractor, position (3,) m and orientation (4,) unit wxyz, in scalar
-    arithmetic: the session asks at the belief rate, where numpy's per-call overhead would dominate."""
-    if not math.dist(position.tolist(), ee_position.tolist()) < position_m:
-        return False
-    (w, x, y, z), (ew, ex, ey, ez) = orientation.tolist(), ee_quat.tolist()
-    dot = abs(w * ew + x * ex + y * ey + z * ez)
-    return 2.0 * math.acos(dot if dot < 1.0 else 1.0) < angle_rad
+    arithmetic (:func:`nudgebot.geometry.pose_error_norms`)."""
+    distance_m, angle = pose_error_norms(position, orientation, ee_position, ee_quat)
+    return distance_m < position_m and angle < angle_rad
 
 
 def useful_actions(dictionary: ActionDictionary, ee_position: np.ndarray, ee_quat: np.ndarray,

@@ -42,9 +42,10 @@ from nudgebot.correction import CorrectionWatch
 from nudgebot.ds import DSAction
 from nudgebot.events import EventLog
 from nudgebot.feedforward import desired_acceleration, feedforward_wrench
+from nudgebot.geometry import pose_error_norms
 from nudgebot.hand_intent import HandIntent
 from nudgebot.inline_executor import InlineExecutor
-from nudgebot.next_state import at_attractor_one, expected_state, planner_state
+from nudgebot.next_state import expected_state, planner_state
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.scenario import Scenario
@@ -234,7 +235,7 @@ class Session(CorrectionResponse):
         gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
         feedforward = None
         if self._inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.feedforward)
-            accel = desired_acceleration(twist, unramped, self._estimate.gains.tolist(), ramp,
+            accel = desired_acceleration(twist, unramped, self._estimate.gain_floats, ramp,
                                          0.0 if ramp >= 1.0 else 1.0 / self.config.start_ramp_s)
             feedforward = feedforward_wrench(self._inertia, accel, gain_scale * confidence.trans,
                                              gain_scale * confidence.rot)
@@ -356,11 +357,12 @@ class Session(CorrectionResponse):
             return
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state, "timeout")
-        if (math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s  # cheapest first: fails in motion
-                and at_attractor_one(run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat,
-                                     cfg.complete_position_m, cfg.complete_angle_rad)):
+        distance_m, angle_rad = pose_error_norms(run.ds.position, run.ds.orientation, state.ee_position,
+                                                 state.ee_quat)
+        if (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
+                and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s):
             return self._finish(t, "succeeded", state)
-        stall = self.stall.check(t, run.ds.position, run.ds.orientation, state.ee_position, state.ee_quat)
+        stall = self.stall.update(t, distance_m, angle_rad)
         if stall is not None:
             self.events.emit("action_stalled", t, action=run.executing, distance_m=round(stall.distance_m, 4),
                              angle_rad=round(stall.angle_rad, 4), still_s=round(stall.still_s, 3))

@@ -19,18 +19,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numpy as np
-
 from nudgebot.errors import NudgebotError
-
-
-def pose_error_norms(position: np.ndarray, orientation: np.ndarray, ee_position: np.ndarray,
-                     ee_quat: np.ndarray) -> tuple[float, float]:
-    """(m, rad): distance and shortest rotation angle from the pose ``ee_position`` (3,), ``ee_quat`` (4,)
-    unit wxyz to ``position`` (3,), ``orientation`` (4,), world. Scalar arithmetic: checked at 100 Hz."""
-    (w, x, y, z), (ew, ex, ey, ez) = orientation.tolist(), ee_quat.tolist()
-    dot = abs(w * ew + x * ex + y * ey + z * ez)
-    return math.dist(position.tolist(), ee_position.tolist()), 2.0 * math.acos(dot if dot < 1.0 else 1.0)
 
 
 @dataclass(frozen=True)
@@ -80,12 +69,6 @@ class StallWatch:
         """How long no progress is tolerated this far (``distance_m``, ``angle_rad``) from the attractor."""
         cfg = self.config
         return cfg.base_s + distance_m / cfg.speed_m_s + angle_rad / cfg.rate_rad_s
-
-    def check(self, t: float, attractor_position: np.ndarray, attractor_quat: np.ndarray,
-              ee_position: np.ndarray, ee_quat: np.ndarray) -> Stall | None:
-        """:meth:`update` with the pose error of the end effector (``ee_position`` (3,) m, ``ee_quat`` (4,)
-        unit wxyz, world) to the attractor (``attractor_position`` (3,), ``attractor_quat`` (4,))."""
-        return self.update(t, *pose_error_norms(attractor_position, attractor_quat, ee_position, ee_quat))
 
     def update(self, t: float, distance_m: float, angle_rad: float) -> Stall | None:
         """One check at sim time ``t`` (s) with the pose error to the attractor (m, rad): a Stall, or None."""

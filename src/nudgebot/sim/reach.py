@@ -29,6 +29,7 @@ import math
 import mujoco
 import numpy as np
 
+from nudgebot.geometry import orientation_error, quat_multiply, rotvec_to_quat
 from nudgebot.sim.iiwa14 import EE_SITE, HOME_Q, JOINT_NAMES, load_model
 
 CLIP_RAD = 0.12                    # the robot's limit spring starts 0.15 rad inside a limit and holds ~0.03 in
@@ -77,28 +78,6 @@ def rest_pose() -> tuple[np.ndarray, np.ndarray]:
     return position, quat
 
 
-def _rotvec(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) rad of q_star ⊗ q⁻¹ (from q to q_star), world, short way round."""
-    inverse = np.array([q[0], -q[1], -q[2], -q[3]])
-    rel = np.zeros(4)
-    mujoco.mju_mulQuat(rel, q_star, inverse)
-    if rel[0] < 0.0:
-        rel = -rel
-    norm = float(np.linalg.norm(rel[1:]))
-    return np.zeros(3) if norm < 1e-12 else rel[1:] * (2.0 * math.atan2(norm, rel[0]) / norm)
-
-
-def _turned(q0: np.ndarray, turn: np.ndarray, fraction: float) -> np.ndarray:
-    """q0 (4,) turned by ``fraction`` of the rotation vector ``turn`` (3,) rad, world."""
-    out = np.zeros(4)
-    vec = turn * fraction
-    angle = math.sqrt(float(vec.dot(vec)))
-    delta = np.array([1.0, 0.0, 0.0, 0.0]) if angle < 1e-12 else np.concatenate(
-        ([math.cos(angle / 2)], math.sin(angle / 2) * vec / angle))
-    mujoco.mju_mulQuat(out, delta, q0)
-    return out
-
-
 def _axis_distance(start_xy: np.ndarray, end_xy: np.ndarray) -> float:
     """Distance (m) from the base axis (x = y = 0) to the segment between two points (2,) m, seen from above."""
     span = end_xy - start_xy
@@ -115,22 +94,22 @@ def _why_not(position: tuple[float, float, float], quat: tuple[float, float, flo
     if axis_gap < AXIS_CLEARANCE_M:
         return (f"the straight path there from the rest pose crosses the base axis ({axis_gap:.3f} m from it), "
                 f"where joint 1 is undetermined and the arm stalls")
-    turn = _rotvec(q0, target_q)  # (3,) rad, the whole turn
+    turn = orientation_error(target_q, q0)  # (3,) rad, the whole turn
     length = float(np.linalg.norm(target_p - p0))
     steps = max(1, int(math.ceil(length / STEP_M)))
     damping = _DAMPING * np.eye(6)
     for k in range(1, steps + SETTLE_STEPS + 1):  # the path, then a few steps to settle on the attractor
         fraction = min(1.0, k / steps)
         way_p = p0 + fraction * (target_p - p0)
-        way_q = _turned(q0, turn, 1.0 - (1.0 - fraction) ** _ROT_RATIO)
+        way_q = quat_multiply(rotvec_to_quat(turn * (1.0 - (1.0 - fraction) ** _ROT_RATIO)), q0)
         p, quat_now, jac = arm.pose(q)
-        error = np.concatenate((way_p - p, _rotvec(quat_now, way_q)))  # (6,) m, rad
+        error = np.concatenate((way_p - p, orientation_error(way_q, quat_now)))  # (6,) m, rad
         pinv = np.linalg.solve(jac @ jac.T + damping, jac).T  # (7, 6) damped J⁺ (J Jᵀ symmetric)
         posture = _POSTURE_GAIN * (HOME_Q - q)
         dq = pinv @ (error - jac @ posture) + posture  # J⁺ e + (I − J⁺J) posture
         q = np.clip(q + dq, arm.lo, arm.hi)
     p, quat_now, _ = arm.pose(q)
-    miss, turn = float(np.linalg.norm(target_p - p)), float(np.linalg.norm(_rotvec(quat_now, target_q)))
+    miss, turn = float(np.linalg.norm(target_p - p)), float(np.linalg.norm(orientation_error(target_q, quat_now)))
     if miss > TOLERANCE_M or turn > TOLERANCE_RAD:
         held = [j + 1 for j in range(7) if not arm.lo[j] + 1e-6 < q[j] < arm.hi[j] - 1e-6]
         limits = f", with joint(s) {held} at their limits" if held else ""
