@@ -28,16 +28,22 @@ COINCIDENT_M = 0.01                # objects this close stand at one point
 MOVED_M = 1e-3                     # an object that moved further gets its candidate moved
 
 
+def coincident(points: np.ndarray) -> np.ndarray:
+    """(K, K) bool: which of the objects at ``points`` (K, 3) m world stand at one point (within ``COINCIDENT_M``)."""
+    return np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2) <= COINCIDENT_M
+
+
 def approached(mass: np.ndarray, points: np.ndarray, arrivals: np.ndarray, position: np.ndarray,
-               velocity: np.ndarray) -> int | None:
+               velocity: np.ndarray, close: np.ndarray | None = None) -> int | None:
     """The index of the object a moving hand approaches, or None.
 
     mass (K,): posterior mass per object; points (K, 3) m world: the objects now; arrivals (K,):
-    when each object last moved (larger is later); position, velocity (3,) m, m/s world: the hand.
+    when each object last moved (larger is later); position, velocity (3,) m, m/s world: the hand;
+    close (K, K): :func:`coincident` of ``points``, if the caller keeps it.
     Coincident objects pool their mass; the winner needs more than half of it, must lie within
     ``REACHED_M`` or within 60° of the heading, and is reported as the latest arrival at its point.
     """
-    close = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2) <= COINCIDENT_M  # (K, K)
+    close = coincident(points) if close is None else close  # (K, K)
     pooled = close.astype(float) @ mass  # (K,) each object's mass with its coincident ones'
     best = int(np.argmax(pooled))
     if not pooled[best] > 0.5:
@@ -60,6 +66,7 @@ class HandIntent:
         self.filter = BeliefFilter(BeliefConfig(particles=particles, observe_rotation=False), rng)
         self.approaching: str | None = None
         self._points: np.ndarray | None = None  # (K, 3) m world: the candidates' points
+        self._close: np.ndarray | None = None   # (K, K) bool: coincident(_points), made when they move
         self._arrivals = np.zeros(len(names))    # (K,) the update count at each object's last move
         self._updates = 0
 
@@ -83,7 +90,7 @@ class HandIntent:
             approaching = self._still_at(position)
         else:
             estimate = belief.update(position, None, velocity, self.confidence)
-            best = approached(estimate.mass, self._points, self._arrivals, position, velocity)
+            best = approached(estimate.mass, self._points, self._arrivals, position, velocity, self._close)
             approaching = None if best is None else names[best]
         changed = approaching != self.approaching
         self.approaching = approaching
@@ -92,6 +99,7 @@ class HandIntent:
     def _set_points(self, points: np.ndarray) -> None:
         k = len(self.names)
         self._points = points
+        self._close = coincident(points)
         self.filter.set_candidates(DSActionSet(points, np.tile(_IDENTITY, (k, 1)), np.full(k, -0.5), np.full(k, -0.75)))
 
     def _still_at(self, position: np.ndarray) -> str | None:
@@ -100,5 +108,5 @@ class HandIntent:
         index = self.names.index(self.approaching)
         if np.linalg.norm(self._points[index] - position) > REACHED_M:
             return None  # it was taken away, or the hand never got there
-        group = np.flatnonzero(np.linalg.norm(self._points - self._points[index], axis=1) <= COINCIDENT_M)
+        group = np.flatnonzero(self._close[index])
         return self.names[int(group[np.argmax(self._arrivals[group])])]
