@@ -25,7 +25,7 @@ class ModelServer(NamedTuple):
     log: Path
 
 
-def free_port() -> int:
+def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
@@ -55,7 +55,7 @@ def _wait_until_up(server: ModelServer, limit_s: float) -> None:
 
 
 def _start(folder: Path) -> ModelServer:
-    port = free_port()
+    port = _free_port()
     log = folder / f"server-{port}.log"
     with open(log, "w") as log_file:   # a file, not a pipe: an unread pipe would block the server
         process = subprocess.Popen(
@@ -76,6 +76,12 @@ def _stop(server: ModelServer) -> None:
     if server.process.poll() is None:
         server.process.kill()
     server.process.wait(timeout=30)
+
+
+@pytest.fixture
+def free_port() -> Callable[[], int]:
+    """A function giving a loopback TCP port nothing listens on (at the time of the call)."""
+    return _free_port
 
 
 @pytest.fixture(scope="session")

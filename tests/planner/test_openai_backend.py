@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import socket
 
 import pytest
 
@@ -39,12 +38,6 @@ LONG_REQUEST = PlannerRequest(
                + ", ".join(choice.strip("# &").replace(" ; ", " '") + "'" for choice in LONG_CHOICES)
                + ". Move over the jar of smoked paprika number 1."},),
     choices=LONG_CHOICES)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 @pytest.fixture
@@ -141,14 +134,14 @@ def test_plain_text_mode_returns_the_raw_reply(server_url, no_key):
         backend.close()
 
 
-def test_api_key_never_leaks(server_url, monkeypatch, caplog):
+def test_api_key_never_leaks(server_url, monkeypatch, caplog, free_port):
     monkeypatch.setenv("NUDGEBOT_TEST_KEY", SECRET)
     caplog.set_level(logging.DEBUG)
     backend = OpenAIBackend(model="smollm2", base_url=server_url, api_key_env="NUDGEBOT_TEST_KEY",
                             timeout_s=120, max_retries=0, max_tokens=64)
     reply = backend.complete(REQUEST)
     backend.close()
-    dead = OpenAIBackend(base_url=f"http://127.0.0.1:{_free_port()}/v1",
+    dead = OpenAIBackend(base_url=f"http://127.0.0.1:{free_port()}/v1",
                          api_key_env="NUDGEBOT_TEST_KEY", timeout_s=2, max_retries=0)
     with pytest.raises(NudgebotError) as error:
         dead.complete(REQUEST)
@@ -157,8 +150,8 @@ def test_api_key_never_leaks(server_url, monkeypatch, caplog):
         assert SECRET not in text
 
 
-def test_unreachable_server_is_a_clear_error(no_key):
-    port = _free_port()                           # nothing listens there
+def test_unreachable_server_is_a_clear_error(no_key, free_port):
+    port = free_port()                            # nothing listens there
     backend = OpenAIBackend(base_url=f"http://127.0.0.1:{port}/v1", api_key_env=no_key,
                             timeout_s=2, max_retries=0)
     with pytest.raises(NudgebotError, match=f"cannot reach the planner server at "
