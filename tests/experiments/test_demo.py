@@ -58,7 +58,10 @@ def test_ctrl_c_leaves_a_readable_history_and_a_partial_report(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "nudgebot", "demo", "--backend", "scripted", "--reply", "# Move ; in the sink &",
          "--repeat-last", "--episodes", "3", "--out", str(tmp_path), "--no-plots"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # a runner started in the background (a shell's `cmd &`) ignores SIGINT, and its children inherit
+        # that: give the child the default action, as a terminal's Ctrl-C would find it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     history = tmp_path / "history.jsonl"
     while time.monotonic() < deadline and not (history.exists() and history.stat().st_size > 0):
