@@ -4,10 +4,21 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import (average_quat, integrate_quat, normalize_quat, orientation_error,
-                               orientation_error_floats, pose_error, pose_error_norms,
-                               quat_conjugate, quat_from_matrix, quat_multiply, quat_to_matrix,
-                               quat_to_rotvec, rotvec_to_quat)
+from nudgebot.geometry import (
+    average_quat,
+    integrate_quat,
+    normalize_quat,
+    orientation_error,
+    orientation_error_floats,
+    pose_error,
+    pose_error_norms,
+    quat_conjugate,
+    quat_from_matrix,
+    quat_multiply,
+    quat_to_matrix,
+    quat_to_rotvec,
+    rotvec_to_quat,
+)
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 quat_strategy = st.tuples(finite, finite, finite, finite).filter(lambda v: np.linalg.norm(v) > 0.1).map(

@@ -17,13 +17,13 @@ import sys
 
 import numpy as np
 
-from nudgebot.actions import DOWN_QUAT, SemanticAction, Verb
-from nudgebot.events import EventLog
-from nudgebot.scene import Scene, SceneObject
-from nudgebot.scenario import PlannerSettings, RunSettings, Scenario
-from nudgebot.session_build import build_session
-from nudgebot.session_config import SessionConfig
-from nudgebot.sim.reach import rest_pose, why_unreachable
+from nudgebot.robot.reach import rest_pose, why_unreachable
+from nudgebot.session.config import SessionConfig
+from nudgebot.session.events import EventLog
+from nudgebot.sim.build import build_session
+from nudgebot.task.actions import DOWN_QUAT, SemanticAction, Verb
+from nudgebot.task.scenario import PlannerSettings, RunSettings, Scenario
+from nudgebot.task.scene import Scene, SceneObject
 
 RADII_M = (0.205, 0.35, 0.5, 0.65, 0.745)  # just inside the band: rounding stays in it
 ANGLES_DEG = (0, 60, 120, 150, 180, -90, -150)

@@ -16,12 +16,12 @@ from nudgebot.errors import NudgebotError
 
 # Modules whose ``register`` adds a command; imported lazily so `nudgebot --help` stays fast.
 COMMAND_MODULES = (
-    "nudgebot.experiments.demo_cli",
-    "nudgebot.run",
-    "nudgebot.viewer.view_cli",
-    "nudgebot.experiments.recall_cli",
-    "nudgebot.experiments.bench_cli",
-    "nudgebot.planner.serve_cli",
+    "nudgebot.commands.demo",
+    "nudgebot.commands.run",
+    "nudgebot.commands.view",
+    "nudgebot.commands.recall",
+    "nudgebot.commands.bench",
+    "nudgebot.commands.serve_model",
 )
 
 

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
+from nudgebot._checks import finite_vector
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import normalize_quat, orientation_error_floats, pose_error
 
@@ -21,14 +23,6 @@ A_ROT_RANGE = (-0.9, -0.6)
 A_POS_DEFAULT = -0.5
 A_ROT_DEFAULT = -0.75
 
-
-def _finite_vector(value, size: int, what: str) -> np.ndarray:
-    array = np.array(value, dtype=float)  # a copy: the action freezes its arrays, not the caller's
-    if array.shape != (size,):
-        raise NudgebotError(f"{what}: expected shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise NudgebotError(f"{what}: expected finite values, got {array.tolist()}")
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,10 +41,10 @@ class DSAction:
     )
 
     def __post_init__(self) -> None:
-        position = _finite_vector(self.position, 3, "DSAction.position")
-        orientation = normalize_quat(_finite_vector(self.orientation, 4, "DSAction.orientation"),
+        position = finite_vector(self.position, 3, "DSAction.position")
+        orientation = normalize_quat(finite_vector(self.orientation, 4, "DSAction.orientation"),
                                      "DSAction.orientation")
-        gains = _finite_vector(self.gains, 6, "DSAction.gains")
+        gains = finite_vector(self.gains, 6, "DSAction.gains")
         if np.any(gains >= 0.0):
             raise NudgebotError(f"DSAction.gains: expected all < 0 (negative definite A), got {gains.tolist()}")
         self._freeze(position, orientation, gains)
@@ -102,8 +96,8 @@ class DSAction:
 
     def velocity(self, position, orientation) -> np.ndarray:
         """Desired twist (6,) [m/s, rad/s] world at pose (position (3,), orientation (4,) wxyz)."""
-        position = _finite_vector(position, 3, "pose position")
-        orientation = normalize_quat(_finite_vector(orientation, 4, "pose orientation"), "pose orientation")
+        position = finite_vector(position, 3, "pose position")
+        orientation = normalize_quat(finite_vector(orientation, 4, "pose orientation"), "pose orientation")
         return self.gains * pose_error(position, orientation, self.position, self.orientation)
 
     def velocity_unchecked(self, position: np.ndarray, orientation: np.ndarray) -> np.ndarray:
@@ -144,3 +138,40 @@ def ds_velocity(position: np.ndarray, quat: np.ndarray, attractor_position: np.n
     np.multiply(error[:, :3], a_pos[:, None], out=out[:, :3])
     np.multiply(error[:, 3:], a_rot[:, None], out=out[:, 3:])
     return out
+
+
+# How far one radian of attractor orientation counts against metres of attractor position when an
+# estimate is mapped to its nearest action (docs/design.md "Mapping an estimate to an action").
+ROTATION_WEIGHT_M_PER_RAD = 0.1
+
+
+def rotation_term_scale(rotation_weight_m_per_rad: float = ROTATION_WEIGHT_M_PER_RAD) -> float:
+    """k, m², in the rotation term k·(1 − |⟨q, q'⟩|) of :func:`pose_distance_sq`: for unit quaternions
+    (w · 2‖q − ±q'‖)² = 8 w² (1 − |⟨q, q'⟩|)."""
+    return 8.0 * rotation_weight_m_per_rad**2
+
+def pose_distance_sq(position: np.ndarray, orientation: np.ndarray, other_position: np.ndarray,
+                     other_orientation: np.ndarray,
+                     rotation_weight_m_per_rad: float = ROTATION_WEIGHT_M_PER_RAD) -> np.ndarray:
+    """Squared pose distance, m²: ‖Δp‖² + (w · 2‖q − ±q'‖)², the chord 2‖q − ±q'‖ ≈ the angle.
+
+    Broadcasts over leading axes: (..., 3), (..., 4) against (..., 3), (..., 4).
+    The paper's argmin ‖x*ᵢ − x̂*‖ with rotation weighted by ``w`` metres per radian.
+    """
+    dp = np.asarray(position, dtype=float) - np.asarray(other_position, dtype=float)
+    dot = np.abs(np.sum(np.asarray(orientation, dtype=float) * np.asarray(other_orientation, dtype=float), axis=-1))
+    return np.sum(dp * dp, axis=-1) + rotation_term_scale(rotation_weight_m_per_rad) * np.maximum(1.0 - dot, 0.0)
+
+class DSActionSet(NamedTuple):
+    """The dictionary's DS actions as arrays, for the particle filter.
+
+    position (K, 3) m world; orientation (K, 4) wxyz world; a_pos, a_rot (K,) 1/s.
+    """
+
+    position: np.ndarray
+    orientation: np.ndarray
+    a_pos: np.ndarray
+    a_rot: np.ndarray
+
+    def __len__(self) -> int:  # type: ignore[override]
+        return self.position.shape[0]

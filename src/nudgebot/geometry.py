@@ -265,3 +265,19 @@ def quat_angle(q: np.ndarray, q_star: np.ndarray) -> np.ndarray:
     """Angle (rad) of the shortest rotation between orientations. (..., 4) -> (...)."""
     dot = np.abs(np.sum(np.asarray(q) * np.asarray(q_star), axis=-1))
     return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+# -- plain-float 3-vectors: the 1 kHz paths, where numpy's per-call overhead on 3 numbers dominates --------
+def norm3(x: float, y: float, z: float) -> float:
+    """Euclidean norm of a 3-vector given as floats."""
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def bounded3(vector: Sequence[float], limit: float) -> tuple[float, float, float]:
+    """``vector`` (3 floats) scaled down to norm ``limit`` if longer, as a tuple."""
+    x, y, z = vector
+    norm = math.sqrt(x * x + y * y + z * z)
+    if norm <= limit:
+        return x, y, z
+    scale = limit / norm
+    return x * scale, y * scale, z * scale

@@ -2,11 +2,11 @@
 
 import pytest
 
-from nudgebot.actions import Verb
 from nudgebot.cli import main
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.bench_planner import bench_planner, make_queries
 from nudgebot.planner.backends.scripted import ScriptedBackend
+from nudgebot.task.actions import Verb
 
 
 def test_queries_follow_the_session_state():

@@ -2,12 +2,12 @@
 
 from dataclasses import replace
 
-from nudgebot.actions import SemanticAction, Verb
-from nudgebot.events import EventLog
 from nudgebot.experiments.cooking import TaskPerson, TaskStep, cooking_scenario
 from nudgebot.planner.backends.scripted import ScriptedBackend
-from nudgebot.session import SessionConfig
-from nudgebot.session_build import build_session
+from nudgebot.session.events import EventLog
+from nudgebot.session.session import SessionConfig
+from nudgebot.sim.build import build_session
+from nudgebot.task.actions import SemanticAction, Verb
 
 TILT = SemanticAction(Verb.TILT, "cooking pot")
 UNTILT = SemanticAction(Verb.UNTILT, "cooking pot")

@@ -92,12 +92,12 @@ def test_local_ranking_flags_are_refused_for_other_backends(tmp_path, flag, valu
 
 
 def test_ctrl_c_while_an_episode_is_being_set_up_is_reported_as_interrupted(tmp_path, monkeypatch):
-    import nudgebot.session_build
+    import nudgebot.sim.build
 
     def interrupted_build(*args, **kwargs):
         raise KeyboardInterrupt   # as Ctrl-C lands while MuJoCo compiles the kitchen
 
-    monkeypatch.setattr(nudgebot.session_build, "build_session", interrupted_build)
+    monkeypatch.setattr(nudgebot.sim.build, "build_session", interrupted_build)
     with pytest.raises(KeyboardInterrupt):
         run_demo(tmp_path, episodes=2, backend_name="scripted", memory="off",
                  backend_options={"replies": ["# Move ; in the sink &"], "repeat_last": True}, plots=False)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from nudgebot.actions import ActionDictionary, Verb
 from nudgebot.experiments.dense import DenseLayoutConfig, dense_scene, no_person_trial, push_pair, push_trial
-from nudgebot.sim.reach import reachable
+from nudgebot.robot.reach import reachable
+from nudgebot.task.actions import ActionDictionary, Verb
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -8,12 +8,12 @@ import json
 import numpy as np
 import pytest
 
-from nudgebot.actions import Verb
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments import recall_cli
+from nudgebot.commands import recall as recall_cli
 from nudgebot.experiments.recall import RecallConfig, generate_trial, generate_trials, run_recall, run_recall_modes
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.prompts import user_prompt
+from nudgebot.task.actions import Verb
 
 CONFIG = RecallConfig(ns=(0, 2, 5), trials=3)
 
@@ -221,7 +221,7 @@ def test_eval_is_shared_with_other_experiment_modules():
 
 def test_through_the_nudgebot_command(tmp_path, capsys, monkeypatch):
     from nudgebot import cli
-    monkeypatch.setattr(cli, "COMMAND_MODULES", ("nudgebot.experiments.recall_cli",))
+    monkeypatch.setattr(cli, "COMMAND_MODULES", ("nudgebot.commands.recall",))
     assert cli.main(["eval", "recall", "--backend", "scripted", "--out", str(tmp_path)]) == 2
     assert "needs at least one --reply" in capsys.readouterr().err
     assert cli.main(["eval"]) == 2

@@ -17,9 +17,9 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "src"))
 
-from nudgebot.actions import SemanticAction
 from nudgebot.planner.prompts import PlannerState, system_prompt, user_prompt
-from nudgebot.scene import Scene, SceneObject
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scene import Scene, SceneObject
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 

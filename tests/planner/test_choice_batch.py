@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.choice_batch import choice_batch, decision_prefixes

@@ -7,13 +7,13 @@ import os
 
 import pytest
 
-from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.history import History, HistoryWarning, scrub
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scene import kitchen
 
 SCENE = kitchen().with_holdings(robot="cooking pot")
 STATE = PlannerState.from_scene(SCENE)

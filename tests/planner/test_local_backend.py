@@ -9,11 +9,10 @@ import pytest
 pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
 
 from nudgebot.errors import NudgebotError  # noqa: E402
-from nudgebot.planner.backend import PlannerRequest  # noqa: E402
-
+from nudgebot.planner.backends.base import PlannerRequest  # noqa: E402
 from nudgebot.planner.backends.chat_format import choices_grammar, render_chatml  # noqa: E402
-from nudgebot.planner.backends.local import LocalBackend, find_smollm2_gguf  # noqa: E402
 from nudgebot.planner.backends.choice_batch import decision_prefixes  # noqa: E402
+from nudgebot.planner.backends.local import LocalBackend, find_smollm2_gguf  # noqa: E402
 
 SYSTEM = ("You are ChefBot, a robot assistant in a kitchen. Always answer with one action: "
           "begin with '#', separate the command and the item with ';', end with '&'.")

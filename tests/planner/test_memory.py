@@ -6,14 +6,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.cooking import COOKING_BEANS
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import SemanticAction, holding_after
+from nudgebot.task.scene import kitchen
 
 POT = kitchen().with_holdings(robot="cooking pot")
 STATE = PlannerState.from_scene(POT, human_approaching="beans")

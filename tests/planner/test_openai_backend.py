@@ -13,7 +13,7 @@ import os
 import pytest
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import PlannerRequest
+from nudgebot.planner.backends.base import PlannerRequest
 from nudgebot.planner.backends.openai_backend import OpenAIBackend, action_schema
 
 SECRET = "sk-nudgebot-test-0123456789abcdefSECRET"

@@ -6,9 +6,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nudgebot.actions import SemanticAction, Verb, valid_actions
 from nudgebot.planner.parsing import MAX_SCAN_CHARS, parse_reply
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import SemanticAction, Verb, valid_actions
+from nudgebot.task.scene import kitchen
 
 HOLDING_POT = tuple(valid_actions(kitchen().with_holdings(robot="cooking pot")))
 EMPTY_HAND = tuple(valid_actions(kitchen()))

@@ -6,15 +6,15 @@ import json
 
 import pytest
 
-from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.backends import BACKEND_NAMES, create
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.history import History
 from nudgebot.planner.planner import Planner, PlannerConfig
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scene import kitchen
 
 SCENE = kitchen().with_holdings(robot="cooking pot")
 STATE = PlannerState.from_scene(SCENE)

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from nudgebot.actions import SemanticAction, valid_actions
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.prompts import PlannerState, hint_sentence, outcome_sentence, system_prompt, user_prompt
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import SemanticAction, valid_actions
+from nudgebot.task.scene import kitchen
 
 GOLDEN = Path(__file__).parent / "golden"
 
@@ -97,7 +97,7 @@ def test_system_prompt_is_appendix_a_with_scene_items_and_co_carry():
 def test_system_prompt_marks_heavy_items_and_empty_categories():
     text = system_prompt(regenerate_golden.paper_scene())
     assert "- Category C (Items without Mount): none" in text
-    from nudgebot.scene import Scene, SceneObject
+    from nudgebot.task.scene import Scene, SceneObject
     heavy = Scene((SceneObject("stock pot", "A", (0.5, 0.0, 0.0), heavy=True),
                    SceneObject("on the stove", "B", (0.3, 0.3, 0.0))))
     assert "'stock pot' (heavy)" in system_prompt(heavy)

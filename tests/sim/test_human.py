@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from nudgebot.actions import SemanticAction, Verb
-from nudgebot.scenario import PushRule
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
+from nudgebot.task.actions import SemanticAction, Verb
+from nudgebot.task.scenario import PushRule
 
 WHEN = SemanticAction(Verb.PLACE, "on the counter")
 DT = 0.001

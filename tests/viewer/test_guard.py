@@ -5,9 +5,20 @@ from __future__ import annotations
 import pytest
 
 from nudgebot.errors import NudgebotError
-from nudgebot.viewer.guard import (MAX_BODY, TOKEN_HEADER, Guard, allowed_hosts, body_length, exposure_warning,
-                                   host_allowed, is_json, listen_address, origin_allowed, parse_json_object,
-                                   token_matches)
+from nudgebot.viewer.guard import (
+    MAX_BODY,
+    TOKEN_HEADER,
+    Guard,
+    allowed_hosts,
+    body_length,
+    exposure_warning,
+    host_allowed,
+    is_json,
+    listen_address,
+    origin_allowed,
+    parse_json_object,
+    token_matches,
+)
 
 HOSTS = allowed_hosts("127.0.0.1", 8765)
 TOKEN = "s3cret-token_value"

@@ -10,15 +10,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from viewer_browser import chromium
+from viewer_http import request
+from viewer_wait import event_log, event_types, wait_for
 
 from nudgebot import cli
 from nudgebot.errors import NudgebotError
 from nudgebot.viewer import drag as drag_module
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force, parse_target
 from nudgebot.viewer.runner import SimRunner
-from viewer_browser import chromium
-from viewer_http import request
-from viewer_wait import event_log, event_types, wait_for
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 STOVE = (0.36, 0.42)       # m, world x–y (the kitchen scene)
@@ -108,7 +108,7 @@ def test_backend_switch_rebuilds_the_session(viewer):
 
 
 def test_a_failed_switch_is_reported_and_the_old_session_runs_on(carry_pot):
-    from nudgebot.session_build import build_session
+    from nudgebot.sim.build import build_session
 
     def build(scenario, events, backend_name=None, **options):
         if backend_name == "local":
@@ -132,8 +132,8 @@ def test_a_failed_switch_is_reported_and_the_old_session_runs_on(carry_pot):
 
 
 def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
-    if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:   # until the lead registers the command
-        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))
+    if "nudgebot.commands.view" not in cli.COMMAND_MODULES:   # until the lead registers the command
+        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.commands.view",))
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()

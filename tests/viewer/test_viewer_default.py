@@ -5,18 +5,18 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+from viewer_wait import event_log, event_types, wait_for
 
 from nudgebot import cli
 from nudgebot.experiments.cooking import cooking_scenario, cooking_session
-from nudgebot.scenario import PlannerSettings
+from nudgebot.task.scenario import PlannerSettings
 from nudgebot.viewer.runner import SimRunner
 from nudgebot.viewer.server import ViewerServer
-from viewer_wait import event_log, event_types, wait_for
 
 
 def _with_view_command(monkeypatch) -> None:
-    if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:   # until the lead registers the command
-        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))
+    if "nudgebot.commands.view" not in cli.COMMAND_MODULES:   # until the lead registers the command
+        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.commands.view",))
 
 
 def test_on_the_cooking_task_the_person_corrects_and_a_finished_script_is_not_a_planner_failure():

@@ -13,14 +13,14 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Iterator
 
 import pytest
+from viewer_browser import chromium
+from viewer_http import page_headers, page_token, request, send
+from viewer_wait import event_types, wait_for
 
 from nudgebot import cli
 from nudgebot.viewer.guard import MAX_BODY, TOKEN_HEADER
 from nudgebot.viewer.runner import SimRunner
 from nudgebot.viewer.server import ViewerServer
-from viewer_browser import chromium
-from viewer_http import page_headers, page_token, request, send
-from viewer_wait import event_types, wait_for
 
 DRAG = json.dumps({"target": [0.3, 0.3, 0.3]}).encode()
 
@@ -170,8 +170,8 @@ def test_another_loopback_address_checks_the_host_against_it(carry_pot):
 
 @pytest.mark.parametrize("host", ["0.0.0.0", "::1"])
 def test_a_host_that_cannot_be_checked_is_a_one_line_error(monkeypatch, capsys, host):
-    if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:   # until the lead registers the command
-        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))
+    if "nudgebot.commands.view" not in cli.COMMAND_MODULES:   # until the lead registers the command
+        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.commands.view",))
     code = cli.main(["view", "--host", host, "--port", "0", "--no-browser"])
     err = capsys.readouterr().err
     assert code == 2
@@ -179,10 +179,10 @@ def test_a_host_that_cannot_be_checked_is_a_one_line_error(monkeypatch, capsys, 
 
 
 def test_the_cli_serves_on_the_given_host_and_warns_off_loopback(monkeypatch, capsys, carry_pot_file):
-    from nudgebot.viewer import view_cli
+    from nudgebot.commands import view as view_cli
 
-    if "nudgebot.viewer.view_cli" not in cli.COMMAND_MODULES:
-        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.viewer.view_cli",))
+    if "nudgebot.commands.view" not in cli.COMMAND_MODULES:
+        monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.commands.view",))
 
     def ctrl_c(self) -> None:   # stands for the operator's Ctrl-C once serving has begun
         raise KeyboardInterrupt

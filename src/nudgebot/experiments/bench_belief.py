@@ -18,11 +18,11 @@ from typing import Callable
 
 import numpy as np
 
-from nudgebot.actions import ActionDictionary, SemanticAction, Verb
-from nudgebot.belief import BeliefConfig, BeliefFilter
+from nudgebot.belief.filter import BeliefConfig, BeliefFilter
 from nudgebot.ds import DSAction, ds_velocity
 from nudgebot.errors import NudgebotError
-from nudgebot.scene import kitchen
+from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
+from nudgebot.task.scene import kitchen
 
 CONFIDENCE = 0.5  # mid-correction: half the particles replenished every update
 

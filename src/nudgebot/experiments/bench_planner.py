@@ -21,12 +21,12 @@ import time
 from dataclasses import replace
 from typing import Any, Callable, NamedTuple
 
-from nudgebot.actions import SemanticAction, holding_after
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.scene import Scene, kitchen
+from nudgebot.task.actions import SemanticAction, holding_after
+from nudgebot.task.scene import Scene, kitchen
 
 
 class Query(NamedTuple):

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import time
 
-from nudgebot.events import EventLog
-from nudgebot.scenario import load_builtin_scenario
+from nudgebot.session.events import EventLog
+from nudgebot.task.scenario import load_builtin_scenario
 
 
 def bench_sim(sim_seconds: float = 10.0, particles: int = 300, belief_hz: float = 100.0, seed: int = 0,
               belief_worker: bool = True) -> dict:
     """Run the push-to-stove scenario for ``sim_seconds`` and time it (the belief in a worker process
     unless ``belief_worker`` is False)."""
-    from nudgebot.session import SessionConfig
-    from nudgebot.session_build import build_session
+    from nudgebot.session.session import SessionConfig
+    from nudgebot.sim.build import build_session
 
     scenario = load_builtin_scenario("push_to_stove")
     config = SessionConfig(belief_hz=belief_hz, particles=particles, belief_worker=belief_worker)

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from nudgebot.actions import SemanticAction, Verb
-from nudgebot.scenario import PlannerSettings, PushRule, RunSettings, Scenario
-from nudgebot.scene import kitchen
 from nudgebot.sim.human import HumanConfig, SimulatedHuman
+from nudgebot.task.actions import SemanticAction, Verb
+from nudgebot.task.scenario import PlannerSettings, PushRule, RunSettings, Scenario
+from nudgebot.task.scene import kitchen
 
 
 @dataclass(frozen=True)
@@ -38,8 +38,8 @@ COOKING_BEANS = (
 def cooking_session(scenario: Scenario, events, steps: tuple[TaskStep, ...] = COOKING_BEANS, **build_options):
     """A session of ``scenario`` whose person wants ``steps`` done (a :class:`TaskPerson` aimed through
     the session's own dictionary); ``events`` and ``build_options`` as for
-    :func:`~nudgebot.session_build.build_session`. The viewer's default run."""
-    from nudgebot.session_build import build_session  # on use: a session loads MuJoCo
+    :func:`~nudgebot.sim.build.build_session`. The viewer's default run."""
+    from nudgebot.sim.build import build_session  # on use: a session loads MuJoCo
 
     person = TaskPerson(steps)
     session = build_session(scenario, events, human=person, **build_options)

@@ -15,11 +15,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from nudgebot.errors import NudgebotError
-from nudgebot.events import EventLog
 from nudgebot.experiments.cooking import COOKING_BEANS, TaskPerson, TaskStep, cooking_scenario
 from nudgebot.planner.history import History
 from nudgebot.planner.planner import Planner
-from nudgebot.run import ProgressLine, summarize
+from nudgebot.session.events import EventLog
+from nudgebot.session.progress import ProgressLine
+from nudgebot.session.summary import summarize
 
 # An episode whose planner fails this many times in a row ends (the robot holds meanwhile).
 MAX_PLANNER_FAILURES = 3
@@ -72,8 +73,8 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
              stream=sys.stdout, plots: bool = True) -> dict:
     """Run the episodes; writes history, events, summary.json and report.md into ``out_dir``."""
     from nudgebot.planner.backends import create
-    from nudgebot.session import SessionConfig
-    from nudgebot.session_build import build_session
+    from nudgebot.session.session import SessionConfig
+    from nudgebot.sim.build import build_session
 
     if episodes < 1:
         raise NudgebotError(f"--episodes expected >= 1, got {episodes}")

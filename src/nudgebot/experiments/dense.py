@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nudgebot.actions import ActionDictionary, SemanticAction, Verb, attractor_for
 from nudgebot.errors import NudgebotError
-from nudgebot.events import EventLog
-from nudgebot.scenario import scenario_from_mapping
-from nudgebot.next_state import scene_after
-from nudgebot.scene import Scene, SceneObject
-from nudgebot.sim.reach import reachable
+from nudgebot.robot.reach import reachable
+from nudgebot.session.events import EventLog
+from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb, attractor_for
+from nudgebot.task.scenario import scenario_from_mapping
+from nudgebot.task.scene import Scene, SceneObject
+from nudgebot.task.state import scene_after
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ def scene_mapping(scene: Scene) -> list[dict]:
 
 def planned_sequence(scene: Scene, rng: np.random.Generator, length: int = 4) -> list[SemanticAction]:
     """A sequence from an empty hand — move, pick, place, move, … on random objects — of actions the
-    planner would be offered (valid and reachable, :class:`~nudgebot.actions.ActionDictionary`)."""
+    planner would be offered (valid and reachable, :class:`~nudgebot.task.actions.ActionDictionary`)."""
     verbs = [Verb.MOVE, Verb.PICK, Verb.PLACE, Verb.MOVE, Verb.PICK, Verb.PLACE]
     out, state = [], scene
     for verb in verbs[:length]:
@@ -125,8 +125,8 @@ class TrialResult:
 
 
 def _run(mapping: dict, seed: int, duration_s: float, belief_worker: bool):
-    from nudgebot.session_build import build_session
-    from nudgebot.session_config import SessionConfig
+    from nudgebot.session.config import SessionConfig
+    from nudgebot.sim.build import build_session
 
     scenario = scenario_from_mapping(mapping, name=f"dense-{seed}")
     session = build_session(scenario, EventLog(None), seed=seed, config=SessionConfig(belief_worker=belief_worker))

@@ -28,13 +28,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from nudgebot.actions import SemanticAction, Verb, holding_after, valid_actions
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend
+from nudgebot.planner.backends.base import Backend
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.planner import MEMORY_MODES, Planner, PlannerConfig
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.scene import Scene, SceneObject
+from nudgebot.task.actions import SemanticAction, Verb, holding_after, valid_actions
+from nudgebot.task.scene import Scene, SceneObject
 
 # Kitchen items per category; heavy ones make co-carry appear among the valid actions.
 POOL_A = ("gallon of water", "cooking pot", "cutting board", "frying pan", "mixing bowl", "kettle", "saucepan",

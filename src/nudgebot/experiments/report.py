@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from nudgebot.events import read_events
-from nudgebot.trace import Trace
+from nudgebot.session.events import read_events
+from nudgebot.session.trace import Trace
 
 
 def _learning_curve(summary: dict, path: Path) -> Path:
@@ -81,7 +81,7 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
     for episode, e in zip(episodes, summary["episodes"]):
         lines += [f"## Episode {e['episode']}", ""]
         if plots and episode.trace_path and Path(episode.trace_path).exists():
-            from nudgebot.plots import plot_window
+            from nudgebot.experiments.plots import plot_window
 
             trace = Trace.load(episode.trace_path)
             if len(trace):

@@ -30,9 +30,9 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Iterator, Mapping, NamedTuple
 
-from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.prompts import OUTCOMES, PlannerState, situation_text
+from nudgebot.task.actions import SemanticAction
 
 _HOLDINGS = ("robot_holding", "human_holding", "human_approaching")
 

@@ -15,7 +15,7 @@ import re
 import unicodedata
 from typing import NamedTuple, Sequence
 
-from nudgebot.actions import SemanticAction, Verb
+from nudgebot.task.actions import SemanticAction, Verb
 
 # Replies past this are degenerate (a model stuck repeating itself); scanning
 # more costs time on the planner's path and finds nothing useful.

@@ -26,14 +26,14 @@ import time
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from nudgebot.actions import SemanticAction
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, PlannerRequest
+from nudgebot.planner.backends.base import Backend, PlannerRequest
 from nudgebot.planner.history import History, scrub
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
 from nudgebot.planner.parsing import parse_reply
 from nudgebot.planner.prompts import OUTCOMES, PlannerState, hint_sentence, retry_message, system_prompt, user_prompt
-from nudgebot.scene import Scene
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scene import Scene
 
 MEMORY_MODES = ("off", "hint", "override")
 

@@ -16,118 +16,13 @@ paper's appendix B and §II-D, e.g.::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Mapping
-
-from nudgebot.actions import SemanticAction, valid_actions
 from nudgebot.errors import NudgebotError
-from nudgebot.scene import Scene
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scene import Scene
+from nudgebot.task.state import OUTCOMES, PlannerState
 
-OUTCOMES = ("succeeded", "failed")
 NOTHING = "Nothing"  # the paper's word for "no object"
 
-
-def _check_name(value: Any, what: str) -> None:
-    if value is not None and (not isinstance(value, str) or not value.strip()):
-        raise NudgebotError(f"PlannerState.{what}: expected an object name or None, got {value!r}")
-
-
-def _check_action(value: Any, what: str) -> None:
-    if value is not None and not isinstance(value, SemanticAction):
-        raise NudgebotError(f"PlannerState.{what}: expected a SemanticAction or None, got {type(value).__name__}")
-
-
-@dataclass(frozen=True)
-class PlannerState:
-    """What the planner is told at one query (the paper's semantic scene description).
-
-    robot_holding / human_holding: held object names, None = nothing.
-    robot_approaching: the target of the robot's planned action; human_approaching:
-        the object the hand-intent filter says the person is moving towards.
-    last_action / last_outcome: the action whose outcome is reported ("succeeded" /
-        "failed"; None = not reported). After a correction that is the executed one.
-    correction: the action the person pushed the robot to in the previous step, or None.
-    executed: the final action the robot executed in the previous step (shown with a correction).
-    valid_actions: every action the robot may choose now, in prompt order.
-    """
-
-    robot_holding: str | None = None
-    human_holding: str | None = None
-    robot_approaching: str | None = None
-    human_approaching: str | None = None
-    last_action: SemanticAction | None = None
-    last_outcome: str | None = None
-    correction: SemanticAction | None = None
-    executed: SemanticAction | None = None
-    valid_actions: tuple[SemanticAction, ...] = field(default=())
-
-    def __post_init__(self) -> None:
-        for name in ("robot_holding", "human_holding", "robot_approaching", "human_approaching"):
-            _check_name(getattr(self, name), name)
-        for name in ("last_action", "correction", "executed"):
-            _check_action(getattr(self, name), name)
-        if self.last_outcome not in (None, *OUTCOMES):
-            raise NudgebotError(f"PlannerState.last_outcome: expected one of succeeded, failed or None, "
-                                f"got {self.last_outcome!r}")
-        if self.last_outcome is not None and self.last_action is None:
-            raise NudgebotError("PlannerState.last_outcome: an outcome needs the last_action it belongs to")
-        if isinstance(self.valid_actions, (str, bytes)) or not hasattr(self.valid_actions, "__iter__"):
-            raise NudgebotError(f"PlannerState.valid_actions: expected a sequence of SemanticAction, "
-                                f"got {type(self.valid_actions).__name__}")
-        actions = tuple(self.valid_actions)
-        for action in actions:
-            if not isinstance(action, SemanticAction):
-                raise NudgebotError(f"PlannerState.valid_actions: expected SemanticAction items, "
-                                    f"got {type(action).__name__}")
-        if len(set(actions)) != len(actions):
-            raise NudgebotError("PlannerState.valid_actions: expected each action once, got duplicates")
-        object.__setattr__(self, "valid_actions", actions)
-
-    @classmethod
-    def from_scene(cls, scene: Scene, **fields: Any) -> "PlannerState":
-        """Holdings and valid actions from ``scene``; every other field by keyword."""
-        for name in ("robot_holding", "human_holding", "valid_actions"):
-            if name in fields:
-                raise NudgebotError(f"PlannerState.from_scene: {name} comes from the scene; do not pass it")
-        return cls(robot_holding=scene.robot_holding, human_holding=scene.human_holding,
-                   valid_actions=tuple(valid_actions(scene)), **fields)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (actions in the prompt form ``place 'on the stove'``)."""
-        def text(action: SemanticAction | None) -> str | None:
-            return None if action is None else action.text
-        return {
-            "robot_holding": self.robot_holding, "human_holding": self.human_holding,
-            "robot_approaching": self.robot_approaching, "human_approaching": self.human_approaching,
-            "last_action": text(self.last_action), "last_outcome": self.last_outcome,
-            "correction": text(self.correction), "executed": text(self.executed),
-            "valid_actions": [a.text for a in self.valid_actions],
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "PlannerState":
-        """Inverse of :meth:`to_dict`; raises NudgebotError on malformed input."""
-        if not isinstance(data, Mapping):
-            raise NudgebotError(f"PlannerState: expected a mapping, got {type(data).__name__}")
-
-        def action(value: Any) -> SemanticAction | None:
-            if value is None:
-                return None
-            if not isinstance(value, str):
-                raise NudgebotError(f"PlannerState: expected an action like \"place 'on the stove'\", got {value!r}")
-            return SemanticAction.parse_text(value)
-
-        raw_valid = data.get("valid_actions", [])
-        if not isinstance(raw_valid, list):
-            raise NudgebotError("PlannerState.valid_actions: expected a list of actions")
-        return cls(robot_holding=data.get("robot_holding"), human_holding=data.get("human_holding"),
-                   robot_approaching=data.get("robot_approaching"), human_approaching=data.get("human_approaching"),
-                   last_action=action(data.get("last_action")), last_outcome=data.get("last_outcome"),
-                   correction=action(data.get("correction")), executed=action(data.get("executed")),
-                   valid_actions=tuple(action(a) for a in raw_valid))
-
-
-# ---------------------------------------------------------------- system prompt
 
 _SYSTEM_HEAD = """\
 Role: You are a robotic assistant named ChefBot, tasked with aiding a human in the kitchen environment.

@@ -1,1 +1,1 @@
-"""MuJoCo simulation of the iiwa14 and its kitchen."""
+"""The simulated kitchen: the world of objects around the simulated iiwa, the simulated person, and\na session wired from a scenario (:mod:`.build`)."""

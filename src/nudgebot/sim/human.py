@@ -19,32 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nudgebot.actions import SemanticAction
-from nudgebot.errors import NudgebotError
-from nudgebot.geometry import orientation_error_floats
-from nudgebot.scenario import HandWaypoint, PushRule
+from nudgebot._checks import positive_fields
+from nudgebot.geometry import bounded3, norm3, orientation_error_floats
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scenario import HandWaypoint, PushRule
 
 ZERO_WRENCH = np.zeros(6)  # (6,) what force() returns while nobody pushes (the loop skips the force path)
 ZERO_WRENCH.setflags(write=False)
-
-
-def _norm(vector: np.ndarray) -> float:
-    """Euclidean norm of a (3,) vector without numpy's per-call overhead (1 kHz path)."""
-    x, y, z = vector.tolist()
-    return math.sqrt(x * x + y * y + z * z)
-
-
-def _norm3(x: float, y: float, z: float) -> float:
-    return math.sqrt(x * x + y * y + z * z)
-
-
-def _bounded3(vector: tuple[float, float, float], limit: float) -> tuple[float, float, float]:
-    """``vector`` (3 floats) scaled down to norm ``limit`` if longer."""
-    norm = _norm3(*vector)
-    if norm <= limit:
-        return vector
-    scale = limit / norm
-    return vector[0] * scale, vector[1] * scale, vector[2] * scale
 
 
 _TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
@@ -53,7 +34,7 @@ _TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
 def _aligned(commanded, wanted, wanted_size: float, done: float, min_speed: float, cos_limit: float) -> bool:
     """The commanded motion (3 floats) points along ``wanted`` (3 floats, norm ``wanted_size``) within
     the angle whose cosine is ``cos_limit`` at more than ``min_speed``, or nothing is wanted any more."""
-    speed = _norm3(*commanded)
+    speed = norm3(*commanded)
     along = commanded[0] * wanted[0] + commanded[1] * wanted[1] + commanded[2] * wanted[2]
     return wanted_size < done or (speed > min_speed and along >= cos_limit * speed * wanted_size)
 
@@ -83,11 +64,8 @@ class HumanConfig:
     hand_height_m: float = 0.12
 
     def __post_init__(self) -> None:
-        for name in ("guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
-                     "hand_speed_m_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise NudgebotError(f"HumanConfig.{name}: expected a finite number > 0, got {value!r}")
+        positive_fields(self, "guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
+                        "hand_speed_m_s")
 
 
 @dataclass
@@ -201,7 +179,7 @@ class SimulatedHuman:
             self.records.append(push.record)
             self._news = True
             offset = push.target_m - ee_position
-            push.direction = offset / max(_norm(offset), 1e-9)
+            push.direction = offset / max(norm3(*offset.tolist()), 1e-9)
         if push.record.t_end is not None:
             return ZERO_WRENCH
         heading = robot_heading if robot_heading.__class__ is tuple else tuple(
@@ -212,7 +190,7 @@ class SimulatedHuman:
         px, py, pz = ee_position.tolist()
         vx, vy, vz, wx, wy, wz = ee_twist.tolist()
         to_target = (tx - px, ty - py, tz - pz)  # m world
-        distance = _norm3(*to_target)
+        distance = norm3(*to_target)
         torque = (0.0, 0.0, 0.0)
         if rule.duration_s is not None:  # a bump: fixed direction, fixed length
             if elapsed >= rule.duration_s:
@@ -227,7 +205,7 @@ class SimulatedHuman:
             wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
             gain = cfg.guide_gain_n_s_m
             needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
-            effortless = _norm3(*needed) < cfg.satisfied_force_n
+            effortless = norm3(*needed) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
                                                             heading, effortless):
                 push.released_at = t
@@ -235,14 +213,14 @@ class SimulatedHuman:
                 fade *= 1.0 - (t - push.released_at) / cfg.release_s
                 if fade <= 0.0:
                     return self._end(t)
-            force = _bounded3(needed, rule.force_n * fade)
+            force = bounded3(needed, rule.force_n * fade)
             if turn is not None:
-                angle = _norm3(*turn)
+                angle = norm3(*turn)
                 inv, rate = max(angle, 1e-9), min(cfg.guide_speed_rad_s, 2.0 * angle)
                 gain = cfg.guide_gain_nm_s_rad
-                torque = _bounded3((gain * (turn[0] / inv * rate - wx), gain * (turn[1] / inv * rate - wy),
+                torque = bounded3((gain * (turn[0] / inv * rate - wx), gain * (turn[1] / inv * rate - wy),
                                     gain * (turn[2] / inv * rate - wz)), cfg.max_torque_nm * fade)
-        magnitude = _norm3(*force)
+        magnitude = norm3(*force)
         push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
         push.record.impulse_ns += magnitude * dt
         return np.array(force + torque)
@@ -257,11 +235,11 @@ class SimulatedHuman:
         """
         cfg, cos_limit = self.config, self._cos_satisfied
         if distance < cfg.arrived_m:
-            ok = _norm3(*heading[:3]) <= cfg.satisfied_speed_m_s  # the robot means to stay
+            ok = norm3(*heading[:3]) <= cfg.satisfied_speed_m_s  # the robot means to stay
         else:
             ok = effortless and _aligned(heading[:3], to_target, distance, 0.0, cfg.satisfied_speed_m_s, cos_limit)
         if turn is not None:
-            ok = ok and _aligned(heading[3:], turn, _norm3(*turn), _TURN_DONE_RAD, cfg.satisfied_speed_m_s, cos_limit)
+            ok = ok and _aligned(heading[3:], turn, norm3(*turn), _TURN_DONE_RAD, cfg.satisfied_speed_m_s, cos_limit)
         if ok:
             if push.satisfied_since is None:
                 push.satisfied_since = t
@@ -298,7 +276,7 @@ class SimulatedHuman:
             gz += cfg.hand_height_m
         x, y, z = self._hand
         ox, oy, oz = gx - x, gy - y, gz - z  # m world, to the goal
-        distance = _norm3(ox, oy, oz)
+        distance = norm3(ox, oy, oz)
         if distance > 1e-9:
             speed = min(distance, cfg.hand_speed_m_s * dt) / dt  # m/s
             vx, vy, vz = ox / distance * speed, oy / distance * speed, oz / distance * speed

@@ -10,11 +10,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from nudgebot.actions import ActionGeometry, SemanticAction, Verb
 from nudgebot.errors import NudgebotError
-from nudgebot.scene import Scene
-from nudgebot.sim.iiwa14 import iiwa14_spec
-from nudgebot.sim.robot import MujocoRobot
+from nudgebot.robot.iiwa14 import iiwa14_spec
+from nudgebot.robot.mujoco_iiwa import MujocoRobot
+from nudgebot.task.actions import ActionGeometry, SemanticAction, Verb
+from nudgebot.task.scene import Scene
 
 # Marker looks per category: (geom type, size, rgba)
 _LOOKS = {

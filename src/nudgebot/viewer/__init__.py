@@ -4,5 +4,5 @@
 - :mod:`nudgebot.viewer.runner`: the sim thread, real time, rebuilt on a backend switch;
 - :mod:`nudgebot.viewer.guard`: which requests it takes (Host, Origin, JSON, the run's token);
 - :mod:`nudgebot.viewer.server`: the stdlib HTTP server (page, Server-Sent Events, drag endpoints);
-- :mod:`nudgebot.viewer.view_cli`: ``nudgebot view``.
+- :mod:`nudgebot.commands.view`: ``nudgebot view``.
 """

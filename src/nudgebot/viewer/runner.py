@@ -1,4 +1,4 @@
-"""The viewer's simulation thread: one :class:`~nudgebot.session.Session` run in real time.
+"""The viewer's simulation thread: one :class:`~nudgebot.session.session.Session` run in real time.
 
 The sim thread advances the session in small chunks (10 ms of sim time),
 paced to the wall clock, applies the mouse drag as a force before each chunk,
@@ -23,11 +23,11 @@ import uuid
 from typing import Any, Callable
 
 from nudgebot.errors import NudgebotError
-from nudgebot.events import EventLog
 from nudgebot.planner.backends import BACKEND_NAMES
-from nudgebot.scenario import Scenario
-from nudgebot.session import Session
-from nudgebot.session_build import build_session
+from nudgebot.session.events import EventLog
+from nudgebot.session.session import Session
+from nudgebot.sim.build import build_session
+from nudgebot.task.scenario import Scenario
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force
 
 # Wall seconds the sim may fall behind before it stops trying to catch up (no burst of fast-forward).

@@ -17,7 +17,7 @@ import inspect
 from typing import Any
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend
+from nudgebot.planner.backends.base import Backend
 
 BACKEND_NAMES = ("local", "openai", "scripted")
 

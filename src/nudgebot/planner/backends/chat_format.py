@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import PlannerRequest
+from nudgebot.planner.backends.base import PlannerRequest
 
 REASONING_CHARS = 160  # bound of the grammar's free reasoning line
 _ROLES = ("user", "assistant")

@@ -69,7 +69,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
 from nudgebot.planner.backends.chat_format import REASONING_CHARS, check_request, choices_grammar
 from nudgebot.planner.backends.choice_batch import choice_batch, decision_prefixes
 from nudgebot.planner.backends.llama_setup import default_params, find_smollm2_gguf, q8_0_copy

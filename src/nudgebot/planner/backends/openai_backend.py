@@ -28,7 +28,7 @@ from typing import Any
 from urllib.parse import urlsplit, urlunsplit
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
 
 STRUCTURED_MODES = ("auto", "json_schema", "json_object", "none")
 _AUTO_ORDER = ("json_schema", "json_object", "none")

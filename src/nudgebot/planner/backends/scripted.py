@@ -12,7 +12,7 @@ import time
 from typing import Sequence
 
 from nudgebot.errors import NudgebotError
-from nudgebot.planner.backend import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
 
 
 class ScriptedBackend(Backend):

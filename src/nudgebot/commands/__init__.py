@@ -1,0 +1,3 @@
+"""The command line: one module per ``nudgebot`` command, each with ``register(subparsers)``;
+argument parsing and calls only.
+"""

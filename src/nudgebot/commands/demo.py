@@ -1,0 +1,62 @@
+"""`nudgebot demo`: the main job."""
+
+from __future__ import annotations
+
+import sys
+
+from nudgebot.commands.ranking_flags import add_ranking_flags, ranking_options
+from nudgebot.errors import NudgebotError
+
+
+def _demo(args) -> int:
+    from nudgebot.experiments.demo import run_demo
+
+    options = ranking_options(args)
+    if args.backend == "scripted":
+        if not args.reply:
+            raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
+        options = {"replies": args.reply, "repeat_last": args.repeat_last}
+    elif args.backend == "openai":
+        options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
+        options["timeout_s"] = args.timeout
+        options["max_tokens"] = args.max_tokens
+    elif args.backend == "local" and args.model:
+        options["model_path"] = args.model
+    try:
+        summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
+                           steps=args.steps, seed=args.seed, episode_time_s=args.episode_time,
+                           backend_options=options, plots=not args.no_plots)
+    except KeyboardInterrupt:
+        print(f"nudgebot: interrupted; the history and a partial report are in {args.out}", file=sys.stderr)
+        return 130
+    counts = summary["corrections_per_episode"]
+    done = sum(e["completed"] for e in summary["episodes"])
+    print(f"{done}/{len(counts)} episode(s) completed the task; corrections per episode: {counts}; "
+          f"{summary['wall_time_s']:.1f} s. Report: {args.out}/report.md")
+    return 0
+
+
+def register(subparsers) -> None:
+    from nudgebot.planner.backends import BACKEND_NAMES
+
+    parser = subparsers.add_parser("demo", help="the cooking task end to end, learning across episodes")
+    parser.add_argument("--episodes", type=int, default=2)
+    parser.add_argument("--backend", choices=sorted(BACKEND_NAMES), default="local")
+    parser.add_argument("--memory", choices=["off", "hint", "override"], default="hint")
+    parser.add_argument("--out", default="demo-out", help="folder for the report (default: demo-out)")
+    parser.add_argument("--steps", type=int, default=None, help="only the first N steps of the task")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episode-time", type=float, default=600.0,
+                        help="sim seconds an episode may take, the planner's thinking included (default 600)")
+    parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
+    parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
+    parser.add_argument("--timeout", type=float, default=120.0,
+                        help="seconds per planner request (openai backend; a CPU server needs more than a cloud one)")
+    parser.add_argument("--max-tokens", type=int, default=200,
+                        help="reply length bound (openai backend); a reasoning cut off here is followed by "
+                             "a request for the action alone")
+    add_ranking_flags(parser)
+    parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
+    parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
+    parser.add_argument("--no-plots", action="store_true")
+    parser.set_defaults(func=_demo)

@@ -1,0 +1,37 @@
+"""`nudgebot run SCENARIO --out DIR`: one headless session, its events, summary and figures."""
+
+from __future__ import annotations
+
+
+def _run(args) -> int:
+    from nudgebot.sim.headless import run_scenario
+    from nudgebot.task.scenario import resolve_scenario
+
+    scenario = resolve_scenario(args.scenario)
+    summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
+                           backend_name=args.backend, memory_mode=args.memory)
+    done = sum(a["outcome"] == "succeeded" for a in summary["actions"])
+    print(f"{summary['scenario']}: {done}/{len(summary['actions'])} actions completed, "
+          f"{len(summary['corrections'])} correction(s), {summary['sim_time_s']:.1f} s simulated in "
+          f"{summary['wall_time_s']:.1f} s ({summary['real_time_factor']:.1f}× real time) → {args.out}")
+    if summary["unreachable"]:
+        print(f"  not offered, out of the arm's reach from its rest pose: {', '.join(summary['unreachable'])}")
+    for c in summary["corrections"]:
+        print(f"  corrected {c['from']} → {c['to']}: detected {c['t_detected'] - c['t_push_start']:.2f} s after "
+              f"the push began; peak {c['peak_force_n']:.1f} N, impulse {c['impulse_ns']:.2f} N·s")
+    return 0
+
+
+def register(subparsers) -> None:
+    from nudgebot.planner.backends import BACKEND_NAMES
+
+    parser = subparsers.add_parser("run", help="run a scenario headless in the simulated kitchen")
+    parser.add_argument("scenario", help="a scenario TOML file, or a built-in name (e.g. push_to_stove)")
+    parser.add_argument("--out", required=True, help="folder for events.jsonl, summary.json and figures")
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    parser.add_argument("--plots", action="store_true", help="also write PNG figures (paper Fig. 3 e–g)")
+    parser.add_argument("--duration", type=float, default=None, help="sim seconds (default: the scenario's)")
+    parser.add_argument("--backend", choices=sorted(BACKEND_NAMES), default=None,
+                        help="planner backend (default: the scenario's)")
+    parser.add_argument("--memory", choices=["off", "hint", "override"], default=None)
+    parser.set_defaults(func=_run)

@@ -1,0 +1,83 @@
+"""`nudgebot view [SCENARIO]`: the browser view — push the robot with the mouse.
+
+Without a scenario it runs the cooking task with the embedded model and its
+simulated person, who corrects the robot toward each step; the mouse can push
+the robot at any time.
+
+Serves the page on 127.0.0.1 unless ``--host ADDR`` says otherwise (then with a
+warning: whoever can reach that address can open the page and move the robot),
+prints the URL, opens a browser unless ``--no-browser``, and runs until Ctrl-C.
+Only the page it served can command it (:mod:`nudgebot.viewer.guard`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from nudgebot.planner.backends import BACKEND_NAMES
+from nudgebot.planner.planner import MEMORY_MODES
+from nudgebot.viewer.guard import LOOPBACK, exposure_warning  # stdlib only: `nudgebot --help` stays fast
+
+DEFAULT_RUN = "the cooking task with the embedded model and its simulated person"
+DEFAULT_PORT = 8765
+
+
+def _view(args: argparse.Namespace) -> int:
+    # heavy imports (MuJoCo, numpy) only when the command runs, so `nudgebot --help` stays fast
+    from nudgebot.sim.build import build_session
+    from nudgebot.task.scenario import resolve_scenario
+    from nudgebot.viewer.runner import SimRunner
+    from nudgebot.viewer.server import ViewerServer
+
+    if args.scenario is None:
+        from nudgebot.experiments.cooking import cooking_scenario, cooking_session
+
+        scenario, build = cooking_scenario(), cooking_session
+    else:
+        scenario, build = resolve_scenario(args.scenario), build_session
+    runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build)
+    # bind first: a taken port or a bad --host fails before the sim is built
+    server = ViewerServer(runner, port=args.port, host=args.host)
+    try:
+        warning = exposure_warning(server.address)
+        if warning is not None:
+            print(f"nudgebot view: warning: {warning}", file=sys.stderr, flush=True)
+        runner.start()
+        print(f"nudgebot view: {scenario.name} with the {args.backend or scenario.planner.backend} planner "
+              f"at {server.url}  (Ctrl-C to stop)", flush=True)
+        if not args.no_browser:
+            import webbrowser
+
+            if not webbrowser.open(server.url):
+                print("nudgebot view: no browser found; open the URL above", file=sys.stderr)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            print("\nnudgebot view: stopped", file=sys.stderr)
+    finally:
+        server.close()
+        runner.stop()
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "view", help="browser view: push the robot with the mouse, see the belief and the LLM",
+        description="Run a scenario in real time and serve a page (on 127.0.0.1 unless --host) showing the arm from "
+                    "above and from the side, the belief particles, confidence, gains and the planner's "
+                    "prompts and replies. Drag the end effector with the mouse to correct the robot.")
+    parser.add_argument("scenario", nargs="?", default=None,
+                        help=f"a scenario .toml file or a built-in name such as push_to_stove (default: {DEFAULT_RUN})")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help=f"TCP port (default: {DEFAULT_PORT}; 0 = any free port)")
+    parser.add_argument("--host", default=LOOPBACK, metavar="ADDR",
+                        help=f"IPv4 address to listen on (default: {LOOPBACK}, this machine only); another "
+                             "interface lets anyone who can reach it move the robot, so it prints a warning")
+    parser.add_argument("--backend", choices=BACKEND_NAMES, default=None,
+                        help="planner backend (default: the scenario's); switchable on the page")
+    parser.add_argument("--memory", choices=MEMORY_MODES, default=None,
+                        help="correction memory mode (default: the scenario's)")
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    parser.add_argument("--no-browser", action="store_true", help="only print the URL")
+    parser.set_defaults(func=_view)

@@ -1,0 +1,425 @@
+"""The KUKA LBR iiwa 14 R820 in MuJoCo, behind :class:`nudgebot.robot.base.Robot`.
+
+Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
+``send_wrench(w)`` applies, per joint (7,) N·m, clipped to the torque limits::
+
+    τ = Jᵀ w + qfrc_bias + τ_null + τ_limit
+
+- ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes (``mj_jacSite``).
+- ``qfrc_bias``: exact gravity + Coriolis compensation: zero wrench holds still.
+- ``τ_null = n nᵀ (−K_p (q − q_home) − K_d q̇)``: a weak posture spring/damper
+  in the arm's one-dimensional self-motion (elbow) null space, so the elbow
+  does not drift after pushes. ``n`` is J's unit null vector (signed 6×6
+  minors; ``n nᵀ = I − J⁺J``), so ``J⁺ᵀ τ_null = 0``: no wrench at the EE.
+  Refreshed every ``null_space_period_steps`` (40 ms) and held in between —
+  one refresh (seven 6×6 determinants, on cold caches) costs as much as a
+  dozen control ticks, and the elbow is slow; zero near singularities
+  (manipulability < 1e-4).
+- ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
+  the last ``limit_margin_rad`` before each limit (K_lim: half the joint's
+  torque limit per margin), computed only while a joint is near its margin
+  (checked every 20 ms with a band no joint under 4 rad/s crosses between
+  checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
+  MuJoCo's joint limits (stiffened in the MJCF) back it up.
+
+``send_torques(τ)`` applies τ + τ_limit, clipped, with no compensation added.
+
+Stepping runs ``mj_step2`` then ``mj_step1``, so after ``step()`` kinematics,
+Jacobian and ``qfrc_bias`` belong to the new ``qpos``; the last command is held
+over the n steps of ``step(n)``. ``apply_external_force(f, m)`` (the human)
+acts at the EE site point — ``xfrc_applied`` on the last link with the moment
+shifted to its CoM, redone every physics step — until changed or cleared.
+"""
+
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from nudgebot._checks import finite_vector
+from nudgebot.control.feedforward import regularised_inertia
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.base import Applied, Robot, RobotState
+from nudgebot.robot.iiwa14 import (
+    ACTUATOR_NAMES,
+    EE_BODY,
+    EE_SITE,
+    HOME_Q,
+    JOINT_NAMES,
+    TORQUE_LIMITS_NM,
+    iiwa14_spec,
+    iiwa14_xml,
+    load_model,
+)
+from nudgebot.robot.posture import null_space_torque
+
+__all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot",
+           "iiwa14_spec", "iiwa14_xml", "load_model"]
+
+_BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
+_LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
+# module globals: one attribute lookup less per call at 1 kHz
+_step1, _step2, _jac_site, _mat2quat = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat
+_dot = np.dot
+
+
+
+class MujocoRobot(Robot):
+    """The simulated iiwa14. Call ``connect()`` (resets to ``home_q``) first.
+
+    ``model`` may be any compiled model that contains the iiwa14 joints,
+    motors and the ``ee`` site (e.g. a kitchen built on :func:`iiwa14_spec`);
+    the arm's 7 dofs and 7 motors must be contiguous.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel | None = None,
+        *,
+        home_q: np.ndarray = HOME_Q,
+        posture_stiffness: float = 10.0,  # N·m/rad, null space only
+        posture_damping: float = 2.0,  # N·m·s/rad, null space only
+        null_space_period_steps: int = 40,
+        limit_margin_rad: float = 0.15,
+    ) -> None:
+        if model is not None and not isinstance(model, mujoco.MjModel):
+            raise NudgebotError(f"model must be a mujoco.MjModel (or None for the iiwa14), got {type(model)}")
+        m = self._m = load_model() if model is None else model
+        self._d = mujoco.MjData(m)
+        self._dt = float(m.opt.timestep)  # s; cached, m.opt is slow to reach from Python
+        self._half_dt = 0.5 * self._dt  # s: the divergence check's tolerance on the clock
+        self._connected = False
+        self._joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
+        self._qsl, self._dsl, self._asl = self._arm_slices()
+        self._site = self._id(mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
+        self._body = self._id(mujoco.mjtObj.mjOBJ_BODY, EE_BODY)
+
+        self._lo = m.jnt_range[self._joint_ids, 0].copy()  # (7,) rad
+        self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
+        self._home = finite_vector(home_q, 7, "home_q")
+        self._check_in_range(self._home, "home_q")
+        if not (posture_stiffness >= 0.0 and posture_damping >= 0.0):
+            raise NudgebotError("posture_stiffness and posture_damping must be ≥ 0 (N·m/rad, N·m·s/rad)")
+        if null_space_period_steps < 1:
+            raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
+        if not 0.0 < limit_margin_rad < 0.5:
+            raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {limit_margin_rad}")
+        self._kp = float(posture_stiffness)
+        self._kd = float(posture_damping)
+        self._ns_period = int(null_space_period_steps)
+        self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
+        self._tau_min = -self._tau_max
+        lo_soft, hi_soft = self._lo + limit_margin_rad, self._hi - limit_margin_rad  # (7,) rad
+        k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
+        # as floats: the limit torque is computed per joint, for the joints near a limit
+        self._soft_lists = (lo_soft.tolist(), hi_soft.tolist(), k_lim.tolist())
+        # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the check period, so no
+        # joint can enter the margin unseen between two checks.
+        band = limit_margin_rad + _BAND_SPEED_RAD_S * _LIMIT_CHECK_STEPS * self._dt
+        self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
+
+        d = self._d
+        # Views into MjData (stable for the data's lifetime).
+        self._qpos = d.qpos[self._qsl]  # (7,) rad
+        self._qvel = d.qvel[self._dsl]  # (7,) rad/s
+        self._bias = d.qfrc_bias[self._dsl]  # (7,) N·m
+        self._ctrl = d.ctrl[self._asl]  # (7,) N·m
+        self._ee_pos = d.site_xpos[self._site]  # (3,) world
+        self._ee_mat = d.site_xmat[self._site]  # (9,) world
+        self._com = d.xipos[self._body]  # (3,) world, last link CoM
+        self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
+        # Preallocated work arrays.
+        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then qfrc_bias and τ_null, so that
+        # τ = [w, 1, 1] · rows is one product at 1 kHz (one numpy call instead of three)
+        self._jac_full = np.zeros((8, m.nv))
+        self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:6]
+        self._jac = self._jac_full[:6, self._dsl]  # (6, 7) world, a view
+        self._torque_rows = self._jac_full[:, self._dsl]  # (8, 7) view
+        self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
+        self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
+        self._jac_fresh = False
+        self._minv_jt = np.zeros((6, m.nv))  # (6, nv): (M⁻¹ Jᵀ)ᵀ, for task_inertia
+        # (4,) wxyz world: a site fixed unrotated on its body turns with it, so the body's quaternion
+        # (a view) is the site's; otherwise it is converted from the site's matrix on every read
+        self._quat_is_body = bool(m.site_bodyid[self._site] == self._body and
+                                  np.array_equal(m.site_quat[self._site], (1.0, 0.0, 0.0, 0.0)))
+        self._quat = d.xquat[self._body] if self._quat_is_body else np.zeros(4)
+        self._twist = np.zeros(6)  # (6,) world
+        self._tau = np.zeros(7)  # (7,) N·m, before clipping
+        self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
+        self._zeros7 = np.zeros(7)
+        self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
+        self._tau_lim = np.zeros(7)  # (7,) N·m
+        self._near_joints: list[int] = []  # joints in the near-limit band at the last check (none: skip τ_limit)
+        self._aux_due = 0  # step count of the next near-limit check
+        self._null_due = 0  # ... and of the next τ_null refresh
+        self._steps = 0
+        self._home_list = self._home.tolist()
+        self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
+        self._ext_active = False
+        self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
+
+    # -- properties ---------------------------------------------------------
+
+    model = property(lambda self: self._m, doc="The ``mujoco.MjModel`` (for viewers).")
+    data = property(lambda self: self._d, doc="The ``mujoco.MjData`` (for viewers; do not step it).")
+    home_q = property(lambda self: self._home.copy(), doc="(7,) rad, a copy.")
+    joint_limits = property(lambda self: (self._lo.copy(), self._hi.copy()), doc="(lower, upper) (7,) rad.")
+    torque_limits = property(lambda self: self._tau_max.copy(), doc="(7,) N·m, symmetric, a copy.")
+    timestep_s = property(lambda self: self._dt, doc="Physics step, s (0.001).")
+
+    # -- Robot interface ----------------------------------------------------
+
+    def connect(self) -> None:
+        """Reset the simulation to the home pose, at rest, time 0."""
+        self.reset()
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._ctrl[:] = 0.0
+        self.clear_external_force()
+        self._connected = False
+
+    def read(self) -> RobotState:
+        s = self.read_unchecked()
+        return RobotState(s.ee_position.copy(), s.ee_quat.copy(), s.ee_twist.copy(), s.jacobian.copy(), s.q.copy(),
+                          s.qd.copy(), float(s.time_s))
+
+    def read_unchecked(self) -> RobotState:
+        """:meth:`read` without the copies: views of MjData and of the robot's buffers, valid until
+        the next step (the Jacobian and twist until the next read)."""
+        if not self._connected:
+            self._require_connected()
+        self._refresh_jacobian()
+        _dot(self._jac, self._qvel, out=self._twist)
+        if not self._quat_is_body:
+            _mat2quat(self._quat, self._ee_mat)
+        return RobotState(self._ee_pos, self._quat, self._twist, self._jac, self._qpos, self._qvel, self._d.time)
+
+    def send_wrench(self, wrench_world: np.ndarray) -> Applied:
+        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit, clipped (see module doc)."""
+        if not self._connected:
+            self._require_connected()
+        w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
+        self._joint_torques(w, self._tau)
+        return self._apply(self._tau, w, self._tau_null + self._tau_lim if self._near_joints else self._tau_null)
+
+    def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+        """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
+
+        MuJoCo clips them to the motors' ctrlrange, the torque limits, as it applies them
+        (``data.actuator_force``), so the arm moves exactly as under :meth:`send_wrench`.
+        """
+        if not self._connected:
+            self._require_connected()
+        self._joint_torques(wrench_world, self._ctrl)
+
+    def send_torques(self, tau: np.ndarray) -> Applied:
+        """τ + τ_limit, clipped; no gravity compensation is added.
+
+        ``Applied.wrench`` is the EE wrench these torques exert beyond
+        gravity/Coriolis compensation, ``J⁺ᵀ (τ_applied − qfrc_bias − τ_limit)``.
+        """
+        self._require_connected()
+        t = finite_vector(tau, 7, "tau (N·m)")
+        self._refresh_jacobian()
+        if self._steps >= self._aux_due:
+            self._refresh_aux(with_null_space=False)
+        self._tau[:] = t
+        extra = self._limit_torque() if self._near_joints else self._zeros7
+        self._tau += extra
+        return self._apply(self._tau, None, extra)
+
+    # -- simulation ---------------------------------------------------------
+
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Time 0, at rest at ``q`` (default home), no command, no external force."""
+        mujoco.mj_resetData(self._m, self._d)
+        self._steps = 0
+        self._aux_due = self._null_due = 0
+        self._tau_null[:] = 0.0
+        self.clear_external_force()
+        self.set_joint_positions(self._home if q is None else q)
+
+    def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Teleport the arm to ``q`` (7,) rad with velocity ``qd`` (7,) rad/s (default 0)."""
+        q = finite_vector(q, 7, "q (rad)")
+        self._check_in_range(q, "q")
+        v = np.zeros(7) if qd is None else finite_vector(qd, 7, "qd (rad/s)")
+        self._qpos[:] = q
+        self._qvel[:] = v
+        mujoco.mj_forward(self._m, self._d)
+        self._jac_fresh = False
+        self._aux_due = self._null_due = self._steps  # posture/limit terms recomputed at the new q
+
+    def apply_external_force(self, force_world: np.ndarray, torque_world: np.ndarray | None = None) -> None:
+        """Set the human's force (3,) N and moment (3,) N·m, world, acting at the EE point.
+
+        Persists over later steps until changed or :meth:`clear_external_force`.
+        """
+        f = finite_vector(force_world, 3, "force_world (N)")
+        t = np.zeros(3) if torque_world is None else finite_vector(torque_world, 3, "torque_world (N·m)")
+        self.apply_external_wrench_unchecked(np.concatenate((f, t)))
+
+    def apply_external_wrench_unchecked(self, wrench_world: np.ndarray) -> bool:
+        """:meth:`apply_external_force` for a wrench (6,) [f N, m N·m] world, without validation: the
+        simulated person's force at 1 kHz (a non-finite one shows up as a diverged simulation).
+        Returns whether any force or moment is now applied."""
+        ext = self._ext
+        ext[:] = wrench_world
+        self._ext_active = any(ext.tolist())
+        if not self._ext_active:
+            self._xfrc[:] = 0.0
+        return self._ext_active
+
+    def clear_external_force(self) -> None:
+        self._ext[:] = 0.0
+        self._ext_active = False
+        self._xfrc[:] = 0.0
+
+    external_wrench = property(lambda self: self._ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
+
+    def task_inertia(self) -> np.ndarray:
+        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward), from
+        MuJoCo's factorised mass matrix of the current state (``mj_solveM``: no inverse of M formed)."""
+        self._require_connected()
+        self._refresh_jacobian()
+        jac = self._jac_full[:6]  # (6, nv) world
+        mujoco.mj_solveM(self._m, self._d, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
+        return regularised_inertia(jac @ self._minv_jt.T)
+
+    def external_wrench_estimate(self) -> np.ndarray:
+        """In simulation the estimate is exact: the applied external wrench (6,) world."""
+        return self._ext.copy()
+
+    def step(self, n: int = 1) -> None:
+        """Advance physics by n × timestep (1 ms), holding the last command."""
+        if n.__class__ is not int and not isinstance(n, np.integer) or n < 1:  # the exact type first: 1 kHz
+            raise NudgebotError(f"step(n) needs an integer n ≥ 1, got {n!r}")
+        m, d = self._m, self._d
+        t0 = d.time
+        # MuJoCo resets the data (time 0) when it diverges: the clock then
+        # disagrees, except for a reset in the very first step from t = 0,
+        # which only the qacc warning counter reveals.
+        qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
+        for _ in range(n):
+            if self._ext_active:
+                self._push_external()
+            _step2(m, d)
+            _step1(m, d)
+        self._steps += n
+        self._jac_fresh = False
+        if abs(d.time - t0 - n * self._dt) > self._half_dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
+            raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
+
+    # -- internals ----------------------------------------------------------
+
+    def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
+        """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
+        wrench w (6,) world (τ_limit also in ``_tau_lim`` while near a limit)."""
+        if not self._jac_fresh:
+            self._refresh_jacobian()
+        if self._steps >= self._aux_due:
+            self._refresh_aux(with_null_space=True)
+        self._wrench_row[:6] = w
+        self._bias_row[:] = self._bias
+        _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
+        if self._near_joints:
+            tau += self._limit_torque()
+
+    def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
+        """Clip ``tau`` (7,) into ctrl and report what was applied.
+
+        ``extra`` (7,) N·m is the part of ``tau`` that is neither Jᵀw nor
+        qfrc_bias (null-space and limit terms), removed when the applied
+        wrench has to be recovered from clipped torques.
+        """
+        ctrl = self._ctrl
+        np.minimum(tau, self._tau_max, out=ctrl)
+        np.maximum(ctrl, self._tau_min, out=ctrl)
+        diff = self._diff
+        np.subtract(tau, ctrl, out=diff)
+        clipped = float(np.dot(diff, diff)) != 0.0
+        if wrench is None or clipped:
+            # Least squares: the EE wrench the applied torques exert beyond
+            # compensation (τ_null lies in J's null space, so it drops out).
+            rhs = ctrl - self._bias
+            rhs -= extra
+            wrench = np.linalg.lstsq(self._jac.T, rhs, rcond=None)[0]
+        else:
+            wrench = wrench.copy()
+        return Applied(wrench, ctrl.copy(), clipped)
+
+    def _refresh_aux(self, *, with_null_space: bool) -> None:
+        """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
+        self._aux_due = self._steps + _LIMIT_CHECK_STEPS
+        # plain floats: on 7 joints the comparisons cost less than four numpy calls
+        self._near_joints = [j for j, (q, lo, hi) in enumerate(zip(self._qpos.tolist(), self._lo_band_list,
+                                                                     self._hi_band_list)) if not lo < q < hi]
+        if with_null_space and self._steps >= self._null_due:
+            self._null_due = self._steps + self._ns_period
+            self._refresh_null_space()
+
+    def _limit_torque(self) -> np.ndarray:
+        """τ_limit (7,) N·m = K_lim (clip(q, lo_soft, hi_soft) − q), into ``_tau_lim``. Computed for the
+        joints in the band at the last check only: the band keeps every other joint out of its margin."""
+        lim, q = self._tau_lim, self._qpos
+        lim.fill(0.0)
+        lo_soft, hi_soft, k_lim = self._soft_lists
+        for j in self._near_joints:  # plain floats: usually one joint, where four numpy calls cost more
+            qj = q.item(j)
+            if qj < lo_soft[j]:
+                lim[j] = (lo_soft[j] - qj) * k_lim[j]
+            elif qj > hi_soft[j]:
+                lim[j] = (hi_soft[j] - qj) * k_lim[j]
+        return lim
+
+    def _refresh_null_space(self) -> None:
+        self._refresh_jacobian()
+        tau = null_space_torque(self._jac, self._qpos.tolist(), self._qvel.tolist(), self._home_list,
+                                self._kp, self._kd)
+        self._tau_null[:] = 0.0 if tau is None else tau
+
+    def _refresh_jacobian(self) -> None:
+        if not self._jac_fresh:
+            _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
+            self._jac_fresh = True
+
+    def _push_external(self) -> None:
+        """xfrc_applied on the last link: the EE-point force, moment shifted to the CoM."""
+        fx, fy, fz, tx, ty, tz = self._ext.tolist()
+        px, py, pz = self._ee_pos.tolist()
+        cx, cy, cz = self._com.tolist()
+        rx, ry, rz = px - cx, py - cy, pz - cz
+        self._xfrc[:] = (fx, fy, fz, tx + ry * fz - rz * fy, ty + rz * fx - rx * fz, tz + rx * fy - ry * fx)
+
+    def _require_connected(self) -> None:
+        if not self._connected:
+            raise NudgebotError("MujocoRobot is not connected: call connect() first")
+
+    def _check_in_range(self, q: np.ndarray, name: str) -> None:
+        bad = (q < self._lo) | (q > self._hi)
+        if np.any(bad):
+            raise NudgebotError(
+                f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
+                f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
+            )
+
+    def _id(self, obj: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(self._m, obj, name)
+        if i < 0:
+            kind = obj.name[6:].lower()
+            raise NudgebotError(f"model has no {kind} named {name!r} (expected the iiwa14 MJCF)")
+        return i
+
+    def _arm_slices(self) -> tuple[slice, slice, slice]:
+        """Contiguous qpos, dof and actuator slices (7 each) of the arm."""
+        aids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES])
+        slices = []
+        for what, adr in (("qpos", self._m.jnt_qposadr[self._joint_ids]),
+                          ("dof", self._m.jnt_dofadr[self._joint_ids]), ("actuator", aids)):
+            if not np.array_equal(adr, np.arange(adr[0], adr[0] + 7)):
+                raise NudgebotError(f"the iiwa14 {what} indices must be contiguous, got {adr.tolist()}")
+            slices.append(slice(int(adr[0]), int(adr[0]) + 7))
+        return slices[0], slices[1], slices[2]

@@ -1,0 +1,63 @@
+"""The session's configuration: loop rates, filter sizes, correction and completion thresholds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from nudgebot.belief.filter import BeliefConfig
+from nudgebot.control.confidence import ConfidenceConfig
+from nudgebot.control.impedance import ImpedanceConfig
+from nudgebot.errors import NudgebotError
+from nudgebot.session.correction import CorrectionConfig
+from nudgebot.sim.human import HumanConfig
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Rates (Hz), filter sizes, correction and completion thresholds of one session (SI units)."""
+
+    belief_hz: float = 100.0
+    belief_worker: bool = True            # the filter in a child process, one belief period behind
+                                          # (nudgebot.belief.worker); False: inside the control loop
+    hand_hz: float = 20.0
+    record_hz: float = 50.0
+    particles: int = 300
+    hand_particles: int = 200
+    hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
+    correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
+    correction_hold_s: float = 0.3
+    min_push_s: float = 0.3               # shorter contacts are bumps
+    release_s: float = 0.2                # no contact for this long: the person has let go
+    contact_force_n: float = 2.0          # external force above which someone is touching the robot
+    contact_release_n: float = 0.5        # ... and below which a touch in progress has ended (hysteresis:
+                                          # holding a compliant arm in place takes little force)
+    push_error_m_s: float = 0.08          # without a force estimate: tracking error that counts as a push
+    complete_position_m: float = 0.02
+    complete_angle_rad: float = 0.06
+    complete_speed_m_s: float = 0.03
+    action_timeout_s: float = 40.0
+    replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
+    start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
+    reach_check: bool = True              # offer only actions the arm can reach from rest (nudgebot.robot.reach)
+    feedforward: bool = True              # feed the DS's acceleration forward through the arm's inertia
+                                          # (nudgebot.control.feedforward); False: the paper's damping-only law
+    first_query_s: float = 0.0            # sim time of the first planner query
+    pace_planner: bool = True
+    prefetch_planner: bool = True         # while an action runs, the planner prepares the next prompt
+    confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
+    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
+    belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
+    human: HumanConfig = field(default_factory=HumanConfig)
+
+    def __post_init__(self) -> None:
+        if not 100.0 <= self.belief_hz <= 1000.0:
+            raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
+        self.correction  # validates the correction thresholds
+
+    @property
+    def correction(self) -> CorrectionConfig:
+        """The correction thresholds as the watch's configuration."""
+        return CorrectionConfig(high=self.correction_high, hold_s=self.correction_hold_s,
+                                min_push_s=self.min_push_s, release_s=self.release_s,
+                                contact_force_n=self.contact_force_n, contact_release_n=self.contact_release_n,
+                                push_error_m_s=self.push_error_m_s)

@@ -1,0 +1,162 @@
+"""Correction detection (DESIGN.md; docs/design.md "No correction without a person").
+
+:class:`CorrectionWatch` is the state machine the session steps at the belief
+rate while an action runs. Only evidence of a person starts an *interaction*:
+contact in the arm's external-force estimate, or, for an arm without one,
+tracking error above ``push_error_m_s`` (which a feed-forward controller in free
+motion does not reach). Low confidence alone starts nothing: the arm's own lag
+is not a person (the paper replenishes on confidence alone; issue 21 is what
+that does in a dense scene). While an interaction runs, and only then, the
+session lets the belief leave the planned action.
+
+One whose active push lasted less than ``min_push_s`` before the person let go
+for ``release_s`` is a *bump* and is dismissed (the caller returns the belief
+to the planned action); otherwise, once confidence has stayed above ``high``
+with no contact for ``hold_s``, the interaction is *over* and the caller maps
+the belief's estimate to the nearest dictionary action: a different one is a
+correction, and either way the arm then tracks that action's own attractor.
+
+Contact comes from the arm's external-force estimate with hysteresis (holding a
+compliant arm in place takes little force, so a touch in progress ends only
+below ``contact_release_n``).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from nudgebot._checks import check_nonnegative
+from nudgebot.errors import NudgebotError
+
+
+@dataclass(frozen=True)
+class CorrectionConfig:
+    """high: confidence at which an interaction has recovered; hold_s: how long c must stay above it;
+    min_push_s: shorter active contact is a bump; release_s: no contact for this long, the person has
+    let go; contact_force_n / contact_release_n: external force (N) that starts / ends a touch;
+    push_error_m_s: without a force estimate, tracking error (m/s) that counts as a push."""
+
+    high: float = 0.9
+    hold_s: float = 0.3
+    min_push_s: float = 0.3
+    release_s: float = 0.2
+    contact_force_n: float = 2.0
+    contact_release_n: float = 0.5
+    push_error_m_s: float = 0.08
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.high <= 1.0:
+            raise NudgebotError(f"CorrectionConfig.high (correction_high): expected 0 < high <= 1, got {self.high!r}")
+        if not 0.0 < self.contact_release_n <= self.contact_force_n:
+            raise NudgebotError(f"CorrectionConfig: expected 0 < contact_release_n <= contact_force_n, got "
+                                f"{self.contact_release_n} and {self.contact_force_n} N")
+        check_nonnegative("CorrectionConfig", hold_s=self.hold_s, min_push_s=self.min_push_s,
+                          release_s=self.release_s, push_error_m_s=self.push_error_m_s)
+
+
+@dataclass
+class Interaction:
+    """A stretch that began with contact: the person may be correcting. Times in s."""
+
+    t_start: float
+    pushed_s: float = 0.0      # contact time so far
+    peak_force_n: float = 0.0  # largest estimated external force so far (0 without an estimate)
+    impulse_ns: float = 0.0    # its integral over the interaction
+    quiet_s: float = 0.0       # time since the last contact
+    recovered_s: float = 0.0   # time c has stayed >= high without contact
+
+
+class Outcome(enum.Enum):
+    NONE = "none"          # nothing new
+    STARTED = "started"    # an interaction began (someone touched the robot)
+    BUMP = "bump"          # it was a bump: dismiss it, return the belief to the planned action
+    OVER = "over"          # it is over: map the estimate to an action (a different one is a correction)
+
+
+class Verdict(NamedTuple):
+    outcome: Outcome
+    interaction: Interaction | None   # the interaction the outcome is about (None for NONE before any)
+
+
+class CorrectionWatch:
+    """State: the interaction in progress, contact (with hysteresis)."""
+
+    def __init__(self, config: CorrectionConfig = CorrectionConfig()) -> None:
+        self.config = config
+        self.interaction: Interaction | None = None
+        self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
+        self.force_n = 0.0      # the last estimated external force (N), 0 when the arm cannot tell
+
+    def reset(self) -> None:
+        """A new action: no interaction (contact is physical and carries over)."""
+        self.interaction = None
+
+    @property
+    def person_present(self) -> bool:
+        """An interaction is in progress: there was evidence of a person, and it is not over yet."""
+        return self.interaction is not None
+
+    @property
+    def person_guiding(self) -> bool:
+        """In contact now, or let go less than ``release_s`` ago: the person's hand is on the arm."""
+        inter = self.interaction
+        return inter is not None and inter.quiet_s < self.config.release_s
+
+    def in_contact(self, wrench_estimate: np.ndarray | None, tracking_error_m_s: float) -> bool:
+        """Is someone pushing the robot? ``wrench_estimate`` (6,) [N, N·m] world, or None if the arm
+        cannot tell (then the tracking error, m/s, decides). Updates :attr:`touching`."""
+        cfg = self.config
+        if wrench_estimate is None:
+            self.touching, self.force_n = False, 0.0
+            return tracking_error_m_s > cfg.push_error_m_s
+        threshold = cfg.contact_release_n if self.touching else cfg.contact_force_n
+        self.force_n = math.sqrt(float(np.dot(wrench_estimate[:3], wrench_estimate[:3])))
+        self.touching = self.force_n > threshold
+        return self.touching
+
+    def update(self, t: float, dt: float, confidence: float, contact: bool) -> Verdict:
+        """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`,
+        whose force estimate the interaction's effort accumulates)."""
+        cfg, inter = self.config, self.interaction
+        if inter is None:
+            if not contact:  # low confidence alone is no person: the arm's own lag, or c climbing back
+                return Verdict(Outcome.NONE, None)
+            inter = self.interaction = Interaction(t, peak_force_n=self.force_n)
+            return Verdict(Outcome.STARTED, inter)
+        inter.peak_force_n = max(inter.peak_force_n, self.force_n)
+        inter.impulse_ns += self.force_n * dt
+        if contact:
+            inter.pushed_s += dt
+            inter.quiet_s = 0.0
+        else:
+            inter.quiet_s += dt
+        if inter.pushed_s < cfg.min_push_s and inter.quiet_s >= cfg.release_s:
+            # a bump: too short to mean anything; the belief returns to the planned action
+            self.interaction = None
+            return Verdict(Outcome.BUMP, inter)
+        inter.recovered_s = inter.recovered_s + dt if (confidence >= cfg.high and not contact) else 0.0
+        if inter.recovered_s < cfg.hold_s:
+            return Verdict(Outcome.NONE, inter)
+        self.interaction = None
+        return Verdict(Outcome.OVER, inter)
+
+
+def correction_record(t: float, interaction: Interaction, push, from_text: str, to_text: str) -> dict:
+    """The JSON-able record of a detected correction.
+
+    ``push``: the simulated person's latest push record (``t_start``, ``t_end``, ``peak_force_n``,
+    ``impulse_ns``), exact, used if it overlaps the interaction; otherwise (a real person, a mouse
+    drag in the viewer, or an older push) the effort is the interaction's, from the arm's external
+    force estimate.
+    """
+    if push is not None and (push.t_end is None or push.t_end >= interaction.t_start):
+        start, peak, impulse = push.t_start, push.peak_force_n, push.impulse_ns
+    else:
+        start, peak, impulse = interaction.t_start, interaction.peak_force_n, interaction.impulse_ns
+    return {"t_push_start": round(start, 3), "t_detected": round(t, 3), "from": from_text, "to": to_text,
+            "peak_force_n": round(peak, 2), "impulse_ns": round(impulse, 3)}

@@ -1,0 +1,420 @@
+"""The closed loop: planner action → DS → compliant control → a push → belief → correction.
+
+:class:`Session` owns the state of one run: the kitchen world (robot and
+objects), the belief filters, the confidence monitor, the simulated person,
+the planner and the event log. Control runs at 1 kHz, the belief at
+``belief_hz`` (≥ 100 Hz), the hand-intent filter at ``hand_hz``; the planner
+runs in a worker thread, and while it thinks the robot holds its pose,
+compliant (the sim advances no faster than the wall clock then, so a slow
+model costs the robot real waiting time, as it would on hardware). A backend
+that answers at once (``Backend.immediate``: the scripted one) is asked inside
+the loop instead, in zero sim time, so its runs do not depend on thread timing.
+
+Action lifecycle: start (particles reset to the action) → tracked → completed
+at its attractor (pick attaches, place releases) → next planner query.
+Corrections (DESIGN.md, docs/design.md) are detected by
+:class:`nudgebot.session.correction.CorrectionWatch`. Only during an interaction (begun
+by contact) does the arm track the belief's estimate, and only while the
+person's hand is on the arm does the belief replenish; otherwise the arm tracks
+the executing action's own DS and the filter runs at c = 1. A bump returns the belief to the planned action; an
+interaction that is over maps the estimate to the nearest dictionary action and
+the arm goes to that action's attractor; if it differs from the executing action
+it is a correction: recorded, executed, and told to the planner. An action that
+stops getting closer to its attractor (:class:`nudgebot.session.stall.StallWatch`) fails
+early with an ``action_stalled`` event, and the planner is asked again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from nudgebot.belief.filter import BeliefFilter
+from nudgebot.belief.hand_intent import HandIntent
+from nudgebot.belief.worker import BeliefWorker
+from nudgebot.control.confidence import ConfidenceMonitor
+from nudgebot.control.feedforward import desired_acceleration, feedforward_wrench
+from nudgebot.control.impedance import impedance_wrench_scalar
+from nudgebot.ds import DSAction, DSActionSet
+from nudgebot.geometry import pose_error_norms
+from nudgebot.planner.planner import Decision, Planner
+from nudgebot.planner.prompts import PlannerState
+from nudgebot.robot.reach import reachable
+from nudgebot.session.config import SessionConfig
+from nudgebot.session.correction import CorrectionWatch
+from nudgebot.session.events import EventLog
+from nudgebot.session.inline_executor import InlineExecutor
+from nudgebot.session.response import CorrectionResponse
+from nudgebot.session.snapshot import session_snapshot
+from nudgebot.session.stall import StallConfig, StallWatch
+from nudgebot.session.trace import Trace
+from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
+from nudgebot.sim.kitchen import KitchenWorld
+from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
+from nudgebot.task.scenario import Scenario
+from nudgebot.task.state import expected_state, planner_state
+
+__all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
+
+# Co-carry: the robot follows the person's lead with a fraction of its damping.
+CO_CARRY_GAIN_SCALE = 0.15
+
+
+@dataclass
+class _Running:
+    """The action being executed."""
+
+    planned: SemanticAction               # what the planner chose
+    executing: SemanticAction             # what the robot does (the correction, once detected)
+    ds: DSAction
+    t_start: float
+    state: PlannerState                   # the planner state it was chosen in
+    corrected_from: SemanticAction | None = None
+    correction: dict | None = None
+
+
+class Session(CorrectionResponse):
+    """One run of the loop in the simulated kitchen."""
+
+    def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
+                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None,
+                 human: SimulatedHuman | None = None) -> None:
+        self.scenario = scenario
+        self.planner = planner
+        self.events = events
+        self.config = config
+        self.rng = rng if rng is not None else np.random.default_rng(scenario.run.seed)
+        self.world = KitchenWorld(scenario.scene)
+        self.robot = self.world.robot
+        self.dt = self.robot.timestep_s
+        self.monitor = ConfidenceMonitor(config.confidence, self.dt)
+        # its own stream: in a worker the generator lives in another process
+        belief_rng = self.rng.spawn(1)[0]
+        self.belief = (BeliefWorker if config.belief_worker else BeliefFilter)(config.belief, belief_rng)
+        self.human = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, config.human)
+        self.trace = Trace(scenario.scene.names)
+        self.hand_intent = HandIntent(self.trace.objects, config.hand_particles, config.hand_confidence, self.rng)
+        self.actions: list[dict] = []
+        self.corrections: list[dict] = []
+        self.rejected_replies = 0
+        self._reachable = reachable if config.reach_check else None  # actions the arm cannot reach: not offered
+        self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
+        self._running: _Running | None = None
+        self.watch = CorrectionWatch(config.correction)
+        self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
+                                            tolerance_rad=config.complete_angle_rad))
+        self._pending: Future | None = None
+        self._expected: tuple | None = None  # ((scene, action, corrected), the state it ends in), for prefetches
+        self._pending_state: PlannerState | None = None
+        self._pending_since_wall = 0.0
+        self._pending_since_sim = 0.0
+        self._replan_at: float | None = config.first_query_s
+        self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
+        self._executor = (InlineExecutor() if getattr(planner.backend, "immediate", False)
+                          else ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner"))
+        start = self.robot.read()
+        self._estimate = DSAction(start.ee_position, start.ee_quat)
+        self._estimate_last = None
+        self._hold(self._estimate)
+        self._steps = 0
+        self._belief_every = max(1, round(1.0 / (config.belief_hz * self.dt)))
+        self._hand_every = max(1, round(1.0 / (config.hand_hz * self.dt)))
+        self._record_every = max(1, round(1.0 / (config.record_hz * self.dt)))
+        self.stop_requested = False
+        self.wall_time_s = 0.0
+        self._force_applied = False
+        self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
+        self._inertia: np.ndarray | None = None  # Λ (6, 6) world of the last belief tick, if fed forward
+        self._ramp_until = 0.0
+        model = self.world.model
+        self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
+        self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
+
+    # -- public ------------------------------------------------------------------------------------------
+    @property
+    def human_approaching(self) -> str | None:
+        """The object the person's hand is approaching (hand-intent filter), or None."""
+        return self.hand_intent.approaching
+
+    @property
+    def unreachable_actions(self) -> tuple:
+        """The scene's actions the arm cannot reach from rest, so never offered to the planner."""
+        return tuple(self._dictionary.unreachable)
+
+    @property
+    def time_s(self) -> float:
+        return self._steps * self.dt
+
+    def run(self, duration_s: float | None = None, until_idle: bool = False,
+            progress: Callable[["Session"], None] | None = None, progress_every_s: float = 0.5) -> None:
+        """Advance the loop for ``duration_s`` sim seconds (default: the scenario's), or until the planner
+        has nothing left to do when ``until_idle`` (a scripted backend out of replies)."""
+        duration_s = self.scenario.run.duration_s if duration_s is None else duration_s
+        start_wall = time.perf_counter()
+        end_step = self._steps + int(round(duration_s / self.dt))
+        report_every = max(1, int(progress_every_s / self.dt))
+        if self._steps == 0:
+            self.events.emit("session_started", 0.0, scenario=self.scenario.name,
+                             backend=getattr(self.planner.backend, "name", "?"),
+                             unreachable=[a.text for a in self._dictionary.unreachable])
+        try:
+            while self._steps < end_step and not self.stop_requested:
+                self._tick()
+                if progress is not None and self._steps % report_every == 0:
+                    progress(self)
+                if until_idle and self.idle:
+                    break
+        finally:
+            self.wall_time_s += time.perf_counter() - start_wall
+
+    @property
+    def idle(self) -> bool:
+        """No action running and the planner has given up (nothing left to do)."""
+        return self._running is None and self._pending is None and self._replan_at is None
+
+    def attractor(self, action: SemanticAction) -> DSAction | None:
+        """The DS of ``action`` in the current scene state, or None if it is not valid now."""
+        return self._dictionary.to_ds(action) if action in self._dictionary else None
+
+    def snapshot(self, max_particles: int = 200) -> dict:
+        """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
+        return session_snapshot(self, max_particles)
+
+    def close(self) -> None:
+        self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
+        self._executor.shutdown(wait=False, cancel_futures=True)
+        self.belief.close()
+        self.robot.disconnect()
+
+    # -- the 1 kHz tick ------------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        """One 1 kHz control step; the belief, hand filter, event checks and trace run at lower rates.
+
+        The control path runs on plain floats (numpy's per-call overhead on 6-vectors would dominate):
+        the scalar forms of the DS field, the confidence monitor and the impedance law, and the robot's
+        unchecked read and send.
+        """
+        step, robot, running = self._steps, self.robot, self._running
+        t = step * self.dt
+        slow = step % self._belief_every == 0
+        record = step % self._record_every == 0
+        if running is None:
+            self._plan(t)
+            running = self._running
+        # views of the simulator's state: everything that reads them runs before the physics step
+        state = robot.read_unchecked()
+        # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
+        ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
+        if slow:
+            # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
+            # raised; only during an interaction does the arm track its estimate, else the executing
+            # action's own DS (docs/design.md: the arm's own lag is not a person)
+            person = self.watch.person_present
+            c = self._belief_c = self.monitor.confidence.value if self.watch.person_guiding else 1.0
+            # a worker answers with the previous update's estimate (None right after a reset). The
+            # simulator's state is valid by construction (step() raises once MuJoCo diverges; its
+            # quaternion is unit), and c and the ramp are in [0, 1]: no second check at 100 Hz.
+            estimate = self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
+            if estimate is not None:
+                self._estimate_last = estimate
+                if person:
+                    self._estimate = estimate.action
+            if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
+                self._inertia = robot.task_inertia()
+        unramped = desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
+        if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
+            vx, vy, vz, wx, wy, wz = desired
+            desired = (vx * ramp, vy * ramp, vz * ramp, wx * ramp, wy * ramp, wz * ramp)
+        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
+        confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
+        # co-carry: the robot follows the person's lead with a fraction of its damping
+        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
+        feedforward = None
+        if self._inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.control.feedforward)
+            accel = desired_acceleration(twist, unramped, self._estimate.gain_floats, ramp,
+                                         0.0 if ramp >= 1.0 else 1.0 / self.config.start_ramp_s)
+            feedforward = feedforward_wrench(self._inertia, accel, gain_scale * confidence.trans,
+                                             gain_scale * confidence.rot)
+        command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
+                                                          self.config.impedance, gain_scale, feedforward)
+        wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
+        if self.user_force is not None:
+            wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
+        if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
+            # the person's, or the viewer's checked drag
+            self._force_applied = robot.apply_external_wrench_unchecked(wrench)
+        # the checks act on this tick's state and take effect from the next command on (this one is made)
+        if step % self._hand_every == 0:
+            self._update_hand(t)
+        if slow:
+            self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
+            if self._running is not None:
+                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
+                self.world.follow_hand(state.ee_position)
+                if self._running is not None:
+                    self._check_completion(t, state)
+        if record:
+            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), wrench[:3])
+        robot.send_wrench_unchecked(command)
+        robot.step()
+        self._steps += 1
+
+    # -- planning ------------------------------------------------------------------------------------------
+    def _planner_state(self) -> PlannerState:
+        state, cfg = self.robot.read(), self.config
+        return planner_state(self.world.scene, self._last, self.human_approaching, self._dictionary,
+                             state.ee_position, state.ee_quat, cfg.complete_position_m, cfg.complete_angle_rad)
+
+    def _prefetch_next(self) -> None:
+        """While an action runs, let the planner prepare the decision it is expected to need next."""
+        run, cfg = self._running, self.config
+        if cfg.prefetch_planner and run is not None and self.planner.prefetches:
+            scene, corrected = self.world.scene, run.corrected_from is not None
+            key, expected = self._expected if self._expected is not None else (None, None)
+            if key != (scene, run.executing, corrected):
+                # a new action, correction or scene; the person's approach alone, which changes more often,
+                # changes only that field (building the next state's dictionary takes milliseconds)
+                expected = expected_state(scene, run.executing, corrected, run.ds, self.human_approaching,
+                                          cfg.complete_position_m, cfg.complete_angle_rad, self._reachable)
+                self._expected = ((scene, run.executing, corrected), expected)
+            self.planner.prefetch(replace(expected, human_approaching=self.human_approaching))
+
+    def _plan(self, t: float) -> None:
+        if self._pending is None:
+            if self._replan_at is None or t < self._replan_at:
+                return
+            self._pending_state = self._planner_state()
+            self.events.emit("planner_query", t, valid=len(self._pending_state.valid_actions))
+            self.planner.set_scene(self.world.scene)
+            self._pending = self._executor.submit(self.planner.decide, self._pending_state)
+            self._pending_since_wall, self._pending_since_sim = time.perf_counter(), t
+            self._replan_at = None
+        if not self._pending.done():
+            if self.config.pace_planner:  # hold no faster than the wall clock while the model thinks
+                ahead = (t - self._pending_since_sim) - (time.perf_counter() - self._pending_since_wall)
+                if ahead > 0.0:
+                    time.sleep(min(ahead, 0.01))
+            return
+        decision: Decision = self._pending.result()
+        state, self._pending = self._pending_state, None
+        for reply, reason in decision.attempts:
+            if reason != "ok":
+                self.rejected_replies += 1
+                self.events.emit("reply_rejected", t, reply=reply[:500], reason=reason)
+        if decision.action is None:
+            self.events.emit("planner_error", t, error=decision.error, finished=self._planner_exhausted(decision))
+            self.events.emit("hold", t, reason=decision.error)
+            self._replan_at = None if self._planner_exhausted(decision) else t + self.config.replan_after_hold_s
+            return
+        self.events.emit("planner_reply", t, reply=decision.reply[:2000], action=decision.action,
+                         source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt)
+        self._start(decision.action, state, t)
+
+    @staticmethod
+    def _planner_exhausted(decision: Decision) -> bool:
+        return "no replies left" in (decision.error or "")
+
+    # -- action lifecycle ----------------------------------------------------------------------------------
+    def _hold(self, ds: DSAction) -> None:
+        """Track a DS at the current pose: compliant, still."""
+        self.belief.set_candidates(DSActionSet(ds.position[None], ds.orientation[None], np.array([ds.a_pos]),
+                                               np.array([ds.a_rot])))
+        self.belief.reset_to(ds)
+        self._estimate = ds
+
+    def _start(self, action: SemanticAction, state: PlannerState, t: float) -> None:
+        ds = self._dictionary.to_ds(action)
+        self.belief.set_candidates(self._dictionary.arrays)
+        self.belief.reset_to(ds)
+        self._estimate = ds
+        self.monitor.reset()
+        self._ramp_until = t + self.config.start_ramp_s
+        self.watch.reset()
+        self.stall.reset()
+        self._running = _Running(action, action, ds, t, state)
+        self.human.on_action_started(action, t, self._aim)
+        self._prefetch_next()
+        self.events.emit("action_started", t, action=action, attractor=ds.position)
+
+    def _aim(self, rule) -> tuple[np.ndarray, np.ndarray | None]:
+        """Where a person following ``rule`` wants the hand: the planner's verb on their object if that
+        is a valid action ("put it there instead"), else over the object; its orientation too."""
+        for verb in (rule.when.verb, Verb.MOVE):
+            action = SemanticAction(verb, rule.to)
+            if action in self._dictionary:
+                ds = self._dictionary.to_ds(action)
+                return ds.position.copy(), ds.orientation.copy()
+        return self.world.positions[rule.to] + np.array([0.0, 0.0, self.world.geometry.move_height_m]), None
+
+    def _check_completion(self, t: float, state) -> None:
+        run, cfg = self._running, self.config
+        if self.watch.interaction is not None:
+            self.stall.reset()  # a person is guiding the arm: progress counts from when they let go
+            return
+        if t - run.t_start > cfg.action_timeout_s:
+            return self._finish(t, "failed", state, "timeout")
+        distance_m, angle_rad = pose_error_norms(run.ds.position, run.ds.orientation, state.ee_position,
+                                                 state.ee_quat)
+        if (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
+                and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s):
+            return self._finish(t, "succeeded", state)
+        stall = self.stall.update(t, distance_m, angle_rad)
+        if stall is not None:
+            self.events.emit("action_stalled", t, action=run.executing, distance_m=round(stall.distance_m, 4),
+                             angle_rad=round(stall.angle_rad, 4), still_s=round(stall.still_s, 3))
+            self._finish(t, "failed", state, "stalled")
+
+    def _finish(self, t: float, outcome: str, state, reason: str | None = None) -> None:
+        run = self._running
+        held = self.world.robot_holding
+        effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
+        if effect == "attached":
+            self.events.emit("object_attached", t, object=self.world.robot_holding)
+        elif effect == "released":
+            self.events.emit("object_released", t, object=held, at=run.executing.item)
+        if outcome == "succeeded":  # first, so that a listener of the event sees the person's view of it
+            self.human.on_action_completed(run.executing, t)
+        fields = {} if reason is None else {"reason": reason}
+        self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
+                         action=run.executing, planned=run.planned, outcome=outcome, **fields)
+        self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
+                             "outcome": outcome,
+                             "corrected_from": run.corrected_from.text if run.corrected_from else None})
+        self.planner.record_outcome(run.state, run.executing, outcome)
+        self._last = {"action": run.executing, "outcome": outcome, "executed": run.executing,
+                      "correction": run.executing if run.corrected_from is not None else None}
+        self._running = None
+        self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
+        self._hold(DSAction(state.ee_position, state.ee_quat))
+        self._replan_at = t
+
+    # -- the person's hand, records --------------------------------------------------------------------------
+    def _update_hand(self, t: float) -> None:
+        dt = self._hand_every * self.dt
+        position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
+        if self.hand_intent.update(position, velocity, self.world.positions):
+            self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
+            self._prefetch_next()  # the next prompt names what the person approaches
+
+    def _record(self, t, state, twist, desired, confidence, gains, force) -> None:
+        """twist, desired: 6 floats each, world (measured, commanded); gains: (g_trans, g_rot) effective
+        damping; force (3,) N world."""
+        self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
+                        confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - self._belief_c,
+                        math.hypot(*force.tolist()), *state.ee_position.tolist()), self._object_mass())
+
+    def _object_mass(self) -> dict[str, float]:
+        """Posterior mass per object of the last belief update while an action runs, else {}."""
+        est = self._estimate_last
+        if est is None or self._running is None or len(est.mass) != len(self._dictionary):
+            return {}
+        return self._dictionary.mass_per_object(est.mass)
+
+    def _log_pushes(self) -> None:
+        for name, t, fields in self.human.push_events():
+            self.events.emit(name, t, **fields)

@@ -1,0 +1,264 @@
+"""Valid semantic actions and the bidirectional semantic ⇄ DS dictionary.
+
+The rules follow the paper's system prompt (§II-A, appendix A):
+
+- pick: the robot is empty-handed; a category-A item the human does not hold;
+- place: the robot is holding something; at a category-B location;
+- move: over any item except the one held;
+- tilt / untilt: holding; over a category-A item other than the held one (20°, for pouring);
+- co-carry: holding a heavy item, which the human then carries with the robot.
+
+Actions render as the paper writes them: ``place 'on the stove'``, and as a
+reply ``# Place ; on the stove &``.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from nudgebot.ds import ROTATION_WEIGHT_M_PER_RAD, DSAction, DSActionSet, pose_distance_sq
+from nudgebot.errors import NudgebotError
+from nudgebot.geometry import quat_from_axis_angle, quat_multiply
+from nudgebot.task.scene import Scene, check_reachable
+
+
+class Verb(enum.Enum):
+    PICK = "pick"
+    PLACE = "place"
+    MOVE = "move"
+    TILT = "tilt"
+    UNTILT = "untilt"
+    CO_CARRY = "co-carry"
+
+    @property
+    def title(self) -> str:
+        """The capitalised form used in replies: ``Pick``, ``Co-carry``."""
+        return self.value.capitalize()
+
+    @classmethod
+    def parse(cls, text: str) -> "Verb":
+        key = text.strip().lower().replace("_", "-").replace(" ", "-")
+        for verb in cls:
+            if verb.value == key or verb.value.replace("-", "") == key.replace("-", ""):
+                return verb
+        raise NudgebotError(f"unknown action {text!r}; expected one of {[v.value for v in cls]}")
+
+
+@dataclass(frozen=True)
+class SemanticAction:
+    """A verb applied to a named object, e.g. ``place 'on the stove'``."""
+
+    verb: Verb
+    item: str
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.verb, Verb):
+            object.__setattr__(self, "verb", Verb.parse(str(self.verb)))
+
+    @property
+    def text(self) -> str:
+        """The paper's prompt form: ``place 'on the stove'``."""
+        return f"{self.verb.value} '{self.item}'"
+
+    @property
+    def reply(self) -> str:
+        """The paper's reply form: ``# Place ; on the stove &``."""
+        return f"# {self.verb.title} ; {self.item} &"
+
+    @classmethod
+    def parse_text(cls, text: str) -> "SemanticAction":
+        """Inverse of :attr:`text`: ``"place 'on the stove'"`` -> SemanticAction."""
+        verb, _, rest = text.strip().partition(" ")
+        item = rest.strip().strip("'\"")
+        if not item:
+            raise NudgebotError(f"action {text!r}: expected the form verb 'item', e.g. place 'on the stove'")
+        return cls(Verb.parse(verb), item)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+@dataclass(frozen=True)
+class ActionGeometry:
+    """Where each kind of action puts the end effector, relative to its object.
+
+    Heights are metres above the object's position; the tool points straight
+    down (world −z) except when tilted, by ``tilt_deg`` about world +x.
+    """
+
+    move_height_m: float = 0.25
+    pick_height_m: float = 0.12
+    place_height_m: float = 0.15
+    pour_height_m: float = 0.20
+    tilt_deg: float = 20.0
+
+    def __post_init__(self) -> None:
+        heights = [self.move_height_m, self.pick_height_m, self.place_height_m, self.pour_height_m]
+        if len(set(heights)) < len(heights):
+            # distinct heights keep every dictionary attractor distinct: DS -> semantic is exact
+            raise NudgebotError(f"ActionGeometry: expected four different heights, got {heights}")
+        for name in ("move_height_m", "pick_height_m", "place_height_m", "pour_height_m"):
+            value = getattr(self, name)
+            if not (0.0 < value < 0.5):
+                raise NudgebotError(f"ActionGeometry.{name}: expected 0 < value < 0.5 m, got {value}")
+        if not (0.0 < self.tilt_deg <= 90.0):
+            raise NudgebotError(f"ActionGeometry.tilt_deg: expected 0 < value <= 90, got {self.tilt_deg}")
+
+
+# Tool pointing down (world −z): a rotation of π about world y, the iiwa's home orientation.
+DOWN_QUAT = np.array([0.0, 0.0, 1.0, 0.0])  # (4,) wxyz, world
+
+
+def valid_actions(scene: Scene) -> list[SemanticAction]:
+    """All semantic actions valid in this scene state, in a stable order (verbs, then objects)."""
+    held = scene.robot_holding
+    actions: list[SemanticAction] = []
+    category_a = [o for o in scene.of_category("A") if o.name != held]
+    if held is None:
+        actions += [SemanticAction(Verb.PICK, o.name) for o in category_a if o.name != scene.human_holding]
+    else:
+        actions += [SemanticAction(Verb.PLACE, o.name) for o in scene.of_category("B")]
+        actions += [SemanticAction(Verb.TILT, o.name) for o in category_a]
+        actions += [SemanticAction(Verb.UNTILT, o.name) for o in category_a]
+        if scene[held].heavy:
+            actions.append(SemanticAction(Verb.CO_CARRY, held))
+    actions += [SemanticAction(Verb.MOVE, o.name) for o in scene.objects if o.name != held]
+    return actions
+
+
+def holding_after(action: SemanticAction, held: str | None) -> str | None:
+    """What the robot holds once ``action`` has succeeded, holding ``held`` before it."""
+    if action.verb is Verb.PICK:
+        return action.item
+    if action.verb is Verb.PLACE:
+        return None
+    return held
+
+
+def attractor_pose(verb: Verb, object_position, geometry: ActionGeometry = ActionGeometry()
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Where ``verb`` on an object at ``object_position`` (3,) m puts the hand: position (3,) m and
+    orientation (4,) wxyz, world (no reachability check)."""
+    position = np.array(object_position, dtype=float)
+    orientation = DOWN_QUAT
+    height = {Verb.PICK: geometry.pick_height_m, Verb.PLACE: geometry.place_height_m,
+              Verb.TILT: geometry.pour_height_m, Verb.UNTILT: geometry.pour_height_m}.get(
+        verb, geometry.move_height_m)
+    position[2] += height
+    if verb is Verb.TILT:
+        orientation = quat_multiply(quat_from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(geometry.tilt_deg)),
+                                    DOWN_QUAT)
+    return position, orientation
+
+
+def attractor_for(action: SemanticAction, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
+                  a_pos: float | None = None, a_rot: float | None = None) -> DSAction:
+    """The DS action that executes ``action`` in ``scene``."""
+    position, orientation = attractor_pose(action.verb, scene[action.item].position, geometry)
+    check_reachable(position, f"attractor of {action.text}")
+    kwargs = {k: v for k, v in (("a_pos", a_pos), ("a_rot", a_rot)) if v is not None}
+    return DSAction.from_scalar_gains(position, orientation, **kwargs)
+
+
+class ActionDictionary:
+    """The paper's interface manager: valid semantic actions ⇄ DS actions for one scene state.
+
+    ``nearest`` maps an estimated attractor back to the closest dictionary entry under
+    :func:`pose_distance_sq` (paper: argmin ‖x*_i − x̂*‖). ``reachable(position (3,), orientation (4,))
+    -> bool``, if given, keeps only the actions whose attractor the arm can reach (the simulated iiwa's:
+    :func:`nudgebot.robot.reach.reachable`); :attr:`unreachable` lists the others.
+    """
+
+    def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
+                 rotation_weight_m_per_rad: float = ROTATION_WEIGHT_M_PER_RAD,
+                 reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
+        self.scene = scene
+        self.geometry = geometry
+        self.rotation_weight_m_per_rad = float(rotation_weight_m_per_rad)
+        pairs = [(a, attractor_for(a, scene, geometry)) for a in valid_actions(scene)]
+        self.unreachable: tuple[SemanticAction, ...] = ()
+        if reachable is not None:
+            self.unreachable = tuple(a for a, ds in pairs if not reachable(ds.position, ds.orientation))
+            pairs = [(a, ds) for a, ds in pairs if a not in self.unreachable]
+        self.semantic: tuple[SemanticAction, ...] = tuple(a for a, _ in pairs)
+        self.ds: tuple[DSAction, ...] = tuple(ds for _, ds in pairs)
+        self._index = {a: i for i, a in enumerate(self.semantic)}
+        self.arrays = DSActionSet(
+            np.array([d.position for d in self.ds]).reshape(-1, 3),
+            np.array([d.orientation for d in self.ds]).reshape(-1, 4),
+            np.array([d.a_pos for d in self.ds]),
+            np.array([d.a_rot for d in self.ds]),
+        )
+        self.objects: tuple[str, ...] = tuple(dict.fromkeys(a.item for a in self.semantic))
+        # (K,) index into self.objects for each action: posterior mass per object.
+        self.object_of_action = np.array([self.objects.index(a.item) for a in self.semantic], dtype=int)
+
+    def __len__(self) -> int:
+        return len(self.semantic)
+
+    def __contains__(self, action: object) -> bool:
+        return action in self._index
+
+    def index(self, action: SemanticAction) -> int:
+        try:
+            return self._index[action]
+        except KeyError:
+            raise NudgebotError(
+                f"action {action.text} is not valid here; expected one of: "
+                + ", ".join(a.text for a in self.semantic)) from None
+
+    def to_ds(self, action: SemanticAction) -> DSAction:
+        return self.ds[self.index(action)]
+
+    def to_semantic(self, ds: DSAction) -> SemanticAction:
+        """Exact inverse of :meth:`to_ds` for a dictionary DS action; nearest entry otherwise."""
+        for semantic, candidate in zip(self.semantic, self.ds):
+            if candidate == ds:
+                return semantic
+        return self.semantic[self.nearest(ds.position, ds.orientation)]
+
+    def distances(self, position: np.ndarray, orientation: np.ndarray) -> np.ndarray:
+        """(K,) pose distance (m-equivalent) from an attractor (3,), (4,) to every entry."""
+        return np.sqrt(pose_distance_sq(position, orientation, self.arrays.position, self.arrays.orientation,
+                                        self.rotation_weight_m_per_rad))
+
+    def nearest(self, position: np.ndarray, orientation: np.ndarray) -> int:
+        """Index of the entry whose attractor is nearest to (position (3,) m, orientation (4,) wxyz)."""
+        return int(np.argmin(self.distances(position, orientation)))
+
+    def nearest_object(self, position: np.ndarray) -> str:
+        """The object whose actions' attractors lie nearest to a position (3,) m."""
+        dp = np.linalg.norm(self.arrays.position - np.asarray(position)[None, :], axis=1)
+        return self.semantic[int(np.argmin(dp))].item
+
+    def correction_target(self, position: np.ndarray, orientation: np.ndarray,
+                          planned: SemanticAction | None, verb_margin_m: float = 0.03) -> SemanticAction:
+        """The action the person means, given an estimated attractor.
+
+        The nearest entry decides. A push mostly says *where*, so the planner's verb is kept
+        on that object when its attractor is within ``verb_margin_m`` of the nearest one
+        (pushed from place 'on the counter' to over the stove means place 'on the stove');
+        a person who pushes the hand clearly down to pick height gets that verb. A twist
+        says *how*: entries at the same position (tilt and untilt) are told apart by
+        orientation alone, so there the nearest decides.
+        """
+        distances = self.distances(position, orientation)
+        best = int(np.argmin(distances))
+        nearest = self.semantic[best]
+        if planned is not None:
+            same_verb = SemanticAction(planned.verb, nearest.item)
+            index = self._index.get(same_verb)
+            if index is not None and distances[index] <= distances[best] + verb_margin_m:
+                where = self.arrays.position
+                if not np.allclose(where[index], where[best], atol=1e-6):
+                    return same_verb
+        return nearest
+
+    def mass_per_object(self, mass_per_action: np.ndarray) -> dict[str, float]:
+        """Sum posterior mass (K,) over actions on the same object."""
+        sums = np.bincount(self.object_of_action, weights=mass_per_action, minlength=len(self.objects))
+        return {name: float(m) for name, m in zip(self.objects, sums)}

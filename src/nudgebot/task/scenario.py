@@ -1,0 +1,274 @@
+"""Scenario files: a scene, a planner, a simulated person and run settings (docs/scenarios.md).
+
+Everything is validated at load, field by field, so that a bad file is refused
+with one line naming the field — never a flailing arm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.reach import why_unreachable
+from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb, attractor_pose
+from nudgebot.task.scene import (
+    WORKSPACE_MAX_RADIUS_M,
+    WORKSPACE_MIN_RADIUS_M,
+    WORKSPACE_Z_RANGE_M,
+    Scene,
+    load_toml,
+    scene_from_mapping,
+)
+
+MEMORY_MODES = ("off", "hint", "override")
+MAX_HUMAN_FORCE_N = 100.0
+
+
+def _number(table: Mapping[str, Any], key: str, where: str, default: float | None = None, *,
+            minimum: float | None = None, maximum: float | None = None, positive: bool = False) -> float:
+    if key not in table:
+        if default is None:
+            raise NudgebotError(f"{where}.{key}: missing; expected a number")
+        return default
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise NudgebotError(f"{where}.{key}: expected a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise NudgebotError(f"{where}.{key}: expected a number > 0, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise NudgebotError(f"{where}.{key}: expected a number >= {minimum:g}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise NudgebotError(f"{where}.{key}: expected a number <= {maximum:g}, got {value!r}")
+    return float(value)
+
+
+def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = set(table) - allowed
+    if unknown:
+        raise NudgebotError(f"{where}: unknown field(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
+
+
+@dataclass(frozen=True)
+class PushRule:
+    """When the robot starts ``when``, the person pushes toward ``to``.
+
+    force_n: peak force, N; after_s: delay after the action starts, s;
+    duration_s: a bump of this length instead of pushing until satisfied (None).
+    """
+
+    when: SemanticAction
+    to: str
+    force_n: float = 15.0
+    after_s: float = 0.5
+    duration_s: float | None = None
+    ramp_s: float = 0.3
+
+
+@dataclass(frozen=True)
+class HandWaypoint:
+    """From ``at_s`` seconds on, the person's hand moves toward ``toward``."""
+
+    at_s: float
+    toward: str
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    backend: str = "scripted"
+    replies: tuple[str, ...] = ()
+    memory: str = "hint"
+    options: Mapping[str, Any] = field(default_factory=dict)  # backend keyword options
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    duration_s: float = 30.0
+    seed: int = 0
+    belief_hz: float = 100.0
+    particles: int = 300
+
+
+@dataclass(frozen=True)
+class Scenario:
+    scene: Scene
+    planner: PlannerSettings
+    pushes: tuple[PushRule, ...]
+    hand: tuple[HandWaypoint, ...]
+    run: RunSettings
+    name: str = "scenario"
+
+
+def _parse_action(text: Any, where: str, scene: Scene) -> SemanticAction:
+    if not isinstance(text, str):
+        raise NudgebotError(f"{where}: expected an action like \"move 'on the counter'\", got {text!r}")
+    try:
+        action = SemanticAction.parse_text(text)
+    except NudgebotError as error:
+        raise NudgebotError(f"{where}: {error}") from None
+    if action.item not in scene:
+        raise NudgebotError(f"{where}: unknown object {action.item!r}; expected one of {sorted(scene.names)}")
+    return action
+
+
+def _object_name(value: Any, where: str, scene: Scene) -> str:
+    if not isinstance(value, str) or value not in scene:
+        raise NudgebotError(f"{where}: unknown object {value!r}; expected one of {sorted(scene.names)}")
+    return value
+
+
+def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
+    if not isinstance(raw, list):
+        raise NudgebotError("human.push: expected an array of tables [[human.push]]")
+    rules = []
+    for i, table in enumerate(raw):
+        where = f"human.push[{i}]"
+        if not isinstance(table, Mapping):
+            raise NudgebotError(f"{where}: expected a table with when, to, force_n")
+        _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s"}, where)
+        when = _parse_action(table.get("when"), f"{where}.when", scene)
+        to = _object_name(table.get("to"), f"{where}.to", scene)
+        _check_push_aim(when, to, scene, f"{where}.to")
+        duration = None
+        if "duration_s" in table:
+            duration = _number(table, "duration_s", where, positive=True)
+        rules.append(PushRule(
+            when=when, to=to,
+            force_n=_number(table, "force_n", where, 15.0, positive=True, maximum=MAX_HUMAN_FORCE_N),
+            after_s=_number(table, "after_s", where, 0.5, minimum=0.0),
+            duration_s=duration,
+            ramp_s=_number(table, "ramp_s", where, 0.3, positive=True)))
+    return tuple(rules)
+
+
+def _check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> None:
+    """The person pushes the hand to ``when``'s verb on ``to``, or over it: one of them must be reachable."""
+    reasons = []
+    for verb in dict.fromkeys((when.verb, Verb.MOVE)):
+        position, orientation = attractor_pose(verb, scene[to].position)
+        x, y, z = position.tolist()
+        if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
+                and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
+            reasons.append(f"{verb.value} at {_plain(position)} is outside the reachable band")
+            continue
+        why = why_unreachable(position, orientation)
+        if why is None:
+            return
+        reasons.append(f"{verb.value} at {_plain(position)} is {why}")
+    raise NudgebotError(f"{where}: {to!r} at {_plain(scene[to].position)}: the person would push the hand where "
+                        f"the arm cannot go ({'; '.join(reasons)}); expected an object the arm can reach")
+
+
+def _plain(values) -> list[float]:
+    """Plain rounded floats for messages (no numpy reprs)."""
+    return [round(float(v), 3) for v in values]
+
+
+def _hand(raw: Any, scene: Scene) -> tuple[HandWaypoint, ...]:
+    if not isinstance(raw, list):
+        raise NudgebotError("human.hand: expected an array of tables [[human.hand]]")
+    waypoints = []
+    for i, table in enumerate(raw):
+        where = f"human.hand[{i}]"
+        if not isinstance(table, Mapping):
+            raise NudgebotError(f"{where}: expected a table with at_s, toward")
+        _check_keys(table, {"at_s", "toward"}, where)
+        waypoints.append(HandWaypoint(_number(table, "at_s", where, minimum=0.0),
+                                      _object_name(table.get("toward"), f"{where}.toward", scene)))
+    return tuple(sorted(waypoints, key=lambda w: w.at_s))
+
+
+def _planner(raw: Any) -> PlannerSettings:
+    if not isinstance(raw, Mapping):
+        raise NudgebotError("planner: expected a table [planner]")
+    from nudgebot.planner.backends import BACKEND_NAMES
+
+    backend = raw.get("backend", "scripted")
+    if backend not in BACKEND_NAMES:
+        raise NudgebotError(f"planner.backend: expected one of {sorted(BACKEND_NAMES)}, got {backend!r}")
+    replies = raw.get("replies", [])
+    if not isinstance(replies, list) or not all(isinstance(r, str) for r in replies):
+        raise NudgebotError("planner.replies: expected an array of strings like \"# Move ; on the counter &\"")
+    if backend == "scripted" and not replies:
+        raise NudgebotError("planner.replies: the scripted backend needs at least one reply")
+    memory = raw.get("memory", "hint")
+    if memory not in MEMORY_MODES:
+        raise NudgebotError(f"planner.memory: expected one of {list(MEMORY_MODES)}, got {memory!r}")
+    options = {k: v for k, v in raw.items() if k not in {"backend", "replies", "memory"}}
+    allowed = {"model", "base_url", "api_key_env", "timeout_s", "model_path", "method"}
+    _check_keys(options, allowed, "planner")
+    return PlannerSettings(backend, tuple(replies), memory, options)
+
+
+def _run(raw: Any) -> RunSettings:
+    if not isinstance(raw, Mapping):
+        raise NudgebotError("run: expected a table [run]")
+    _check_keys(raw, {"duration_s", "seed", "belief_hz", "particles"}, "run")
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise NudgebotError(f"run.seed: expected an integer >= 0, got {seed!r}")
+    particles = raw.get("particles", RunSettings.particles)
+    if isinstance(particles, bool) or not isinstance(particles, int) or not 10 <= particles <= 100_000:
+        raise NudgebotError(f"run.particles: expected an integer in 10…100000, got {particles!r}")
+    return RunSettings(
+        duration_s=_number(raw, "duration_s", "run", 30.0, positive=True, maximum=36_000),
+        seed=seed,
+        belief_hz=_number(raw, "belief_hz", "run", 100.0, minimum=1.0, maximum=1000.0),
+        particles=particles)
+
+
+def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Scenario:
+    if not isinstance(data, Mapping):
+        raise NudgebotError("scenario: expected a TOML table")
+    _check_keys(data, {"scene", "objects", "robot", "human", "planner", "run"}, "scenario")
+    human = data.get("human", {})
+    if not isinstance(human, Mapping):
+        raise NudgebotError("human: expected a table [human]")
+    _check_keys(human, {"holding", "push", "hand"}, "human")
+    robot = data.get("robot", {})
+    if isinstance(robot, Mapping):
+        _check_keys(robot, {"holding"}, "robot")
+    scene = scene_from_mapping({k: v for k, v in data.items() if k in {"scene", "objects", "robot", "human"}},
+                               where="scenario")
+    ActionDictionary(scene)  # every attractor of the first state must be reachable
+    return Scenario(
+        scene=scene,
+        planner=_planner(data.get("planner", {"backend": "local"})),
+        pushes=_pushes(human.get("push", []), scene),
+        hand=_hand(human.get("hand", []), scene),
+        run=_run(data.get("run", {})),
+        name=name)
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """The scenario files shipped in the package, by name."""
+    import importlib.resources
+
+    folder = importlib.resources.files("nudgebot") / "scenarios"
+    return {Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")}
+
+
+def load_builtin_scenario(name: str) -> Scenario:
+    scenarios = builtin_scenarios()
+    if name not in scenarios:
+        raise NudgebotError(f"unknown built-in scenario {name!r}; expected one of {sorted(scenarios)}")
+    return load_scenario(scenarios[name])
+
+
+def resolve_scenario(text: str) -> Scenario:
+    """A path to a scenario file, or the name of a built-in one."""
+    if Path(text).suffix == ".toml" or Path(text).exists():
+        return load_scenario(text)
+    return load_builtin_scenario(text)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file; every problem is a one-line NudgebotError."""
+    path = Path(path)
+    data = load_toml(path)
+    try:
+        return scenario_from_mapping(data, name=path.stem)
+    except NudgebotError as error:
+        raise NudgebotError(f"{path}: {error}") from None

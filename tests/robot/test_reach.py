@@ -1,0 +1,68 @@
+"""What the reach check accepts the arm reaches from rest, nobody touching it, in a time bounded by the
+distance; what it refuses it says why in plain numbers. docs/tools/reach_grid.py runs the full grid."""
+
+import math
+
+import numpy as np
+import pytest
+
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.reach import rest_pose, why_unreachable
+from nudgebot.session.config import SessionConfig
+from nudgebot.session.events import EventLog
+from nudgebot.sim.build import build_session
+from nudgebot.task.actions import DOWN_QUAT, SemanticAction, Verb
+from nudgebot.task.scenario import PlannerSettings, RunSettings, Scenario, scenario_from_mapping
+from nudgebot.task.scene import Scene, SceneObject
+
+
+def time_bound_s(distance_m: float) -> float:
+    """The time an accepted attractor is reached in, from rest (docs/design.md: measured over the grid)."""
+    return 8.0 + 20.0 * distance_m
+
+
+def point(radius_m, angle_deg, z_m):
+    a = math.radians(angle_deg)
+    return np.array([radius_m * math.cos(a), radius_m * math.sin(a), z_m])
+
+
+# (radius m, angle deg, attractor z m): behind the base (the issue's mug; high), at the band's lowest attractor
+# and outer edge; the grid tool runs more
+ACCEPTED = [(0.46, 139, 0.22), (0.65, 120, 0.5), (0.745, -90, -0.08), (0.65, -150, 0.2)]
+REFUSED = [(0.35, 0, 0.2), (0.205, 90, 0.5), (0.316, 18, 0.25)]
+
+
+@pytest.mark.parametrize("where", ACCEPTED)
+def test_an_accepted_attractor_is_reached_from_rest_in_a_time_bounded_by_the_distance(where):
+    target = point(*where)
+    assert why_unreachable(target, DOWN_QUAT) is None
+    verb, height = (Verb.MOVE, 0.25) if target[2] - 0.25 >= -0.2 else (Verb.PICK, 0.12)
+    scene = Scene((SceneObject("mug", "A", tuple(np.round(target - [0.0, 0.0, height], 4).tolist())),))
+    scenario = Scenario(scene, PlannerSettings("scripted", (SemanticAction(verb, "mug").reply,)), (), (),
+                        RunSettings(seed=0), "reach")
+    session = build_session(scenario, EventLog(None), config=SessionConfig(belief_worker=False))
+    distance = float(np.linalg.norm(target - rest_pose()[0]))
+    session.run(time_bound_s(distance), until_idle=True)
+    session.close()
+    assert [a["outcome"] for a in session.actions] == ["succeeded"], session.actions
+    assert session.corrections == [] and not any(e["type"] == "correction_started" for e in session.events.events)
+
+
+@pytest.mark.parametrize("where", REFUSED)
+def test_a_refused_attractor_says_why_in_plain_numbers(where):
+    why = why_unreachable(point(*where), DOWN_QUAT)
+    assert why is not None and "out of the arm's reach" in why and "np." not in why
+
+
+def test_a_push_toward_an_object_the_arm_cannot_reach_is_refused_naming_the_field_and_the_object():
+    with pytest.raises(NudgebotError) as error:
+        scenario_from_mapping({"scene": "kitchen", "planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
+                               "human": {"push": [{"when": "pick 'cooking pot'", "to": "chicken breast"}]}})
+    message = str(error.value)
+    assert message.startswith("human.push[0].to: 'chicken breast' at [0.3, 0.1, 0.0]") and "np." not in message
+
+
+def test_a_position_outside_the_band_is_named_with_plain_numbers():
+    with pytest.raises(NudgebotError) as error:
+        scenario_from_mapping({"objects": [{"name": "mug", "category": "A", "position": [0.1, 0.05, 0.0]}]})
+    assert "objects[0]" in str(error.value) and "[0.1, 0.05, 0.0]" in str(error.value)
