@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from nudgebot.errors import NudgebotError
 from nudgebot.commands import recall as recall_cli
+from nudgebot.errors import NudgebotError
 from nudgebot.experiments.recall import RecallConfig, generate_trial, generate_trials, run_recall, run_recall_modes
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.prompts import user_prompt

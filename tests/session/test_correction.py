@@ -5,7 +5,7 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.session.correction import CorrectionConfig, CorrectionWatch, Interaction, Outcome, correction_record
-from nudgebot.sim.human import PushRecord
+from nudgebot.session.interfaces import PushRecord
 
 DT = 0.01  # s, the belief rate
 

@@ -54,12 +54,12 @@ def test_push_corrects_to_the_intended_object(belief_worker):
     assert correction["peak_force_n"] <= 15.0 + 1e-9
     assert session.actions[-1]["action"] == "place 'on the stove'"
     assert session.actions[-1]["corrected_from"] == "place 'on the counter'"
-    stove = session._dictionary.scene["on the stove"].position_array
+    stove = session.scenario.scene["on the stove"].position_array
     np.testing.assert_allclose(session.world.positions["cooking pot"], stove)
     # the posterior mass on the stove passed 0.5 within 1 s of the push
     trace = session.trace
     t, stove_mass = trace.column("t"), trace.mass[:, trace.objects.index("on the stove")]
-    push = session.human.records[0].t_start
+    push = session.person.records[0].t_start
     assert stove_mass[(t > push) & (t < push + 1.0)].max() > 0.5
 
 
@@ -70,7 +70,7 @@ def test_bump_gives_no_correction_and_the_action_completes(belief_worker):
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
                                        "after_s": 1.001, "duration_s": 0.15}]}},  # off the 100 Hz grid
                   25.0, config=SessionConfig(belief_worker=belief_worker))
-    assert session.human.records and session.human.records[0].bump
+    assert session.person.records and session.person.records[0].bump
     assert session.corrections == []
     # the log reads in time order: the push, then the watch noticing it, then its dismissal
     watched = [e for e in session.events.events if e["type"].startswith(("push_", "correction_"))]
@@ -79,7 +79,7 @@ def test_bump_gives_no_correction_and_the_action_completes(belief_worker):
     assert [a["action"] for a in session.actions] == ["place 'on the counter'"]
     assert session.actions[0]["outcome"] == "succeeded"
     np.testing.assert_allclose(session.world.positions["cooking pot"],
-                               session._dictionary.scene["on the counter"].position_array)
+                               session.scenario.scene["on the counter"].position_array)
 
 
 def test_planner_that_fails_leaves_the_robot_holding_still():
@@ -158,7 +158,7 @@ def test_no_prefetch_for_a_backend_that_does_nothing_with_it():
     prefetched, asked = _watch_planner(session)
     session.run(40.0, until_idle=True)
     assert [a["outcome"] for a in session.actions] == ["succeeded"] and len(asked) == 2
-    assert prefetched == [] and session._expected is None
+    assert prefetched == [] and session.expected_next_state is None
 
 
 def test_a_scripted_run_is_the_same_every_time():

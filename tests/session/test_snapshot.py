@@ -5,6 +5,7 @@ import json
 import pytest
 
 from nudgebot.session.events import EventLog
+from nudgebot.session.snapshot import session_snapshot
 from nudgebot.sim.build import build_session
 from nudgebot.task.scenario import scenario_from_mapping
 
@@ -16,7 +17,7 @@ def test_a_snapshot_mid_action_is_json_and_reports_the_action_and_the_belief():
     session = build_session(scenario, EventLog(None), seed=0)
     try:
         session.run(0.5)
-        snapshot = json.loads(json.dumps(session.snapshot(max_particles=50)))
+        snapshot = json.loads(json.dumps(session_snapshot(session, max_particles=50)))
     finally:
         session.close()
     assert snapshot["t"] == pytest.approx(0.5)

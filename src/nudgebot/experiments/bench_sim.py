@@ -12,11 +12,12 @@ def bench_sim(sim_seconds: float = 10.0, particles: int = 300, belief_hz: float 
               belief_worker: bool = True) -> dict:
     """Run the push-to-stove scenario for ``sim_seconds`` and time it (the belief in a worker process
     unless ``belief_worker`` is False)."""
-    from nudgebot.session.session import SessionConfig
+    from nudgebot.belief.filter import BeliefConfig
+    from nudgebot.session.config import SessionConfig
     from nudgebot.sim.build import build_session
 
     scenario = load_builtin_scenario("push_to_stove")
-    config = SessionConfig(belief_hz=belief_hz, particles=particles, belief_worker=belief_worker)
+    config = SessionConfig(belief_hz=belief_hz, belief=BeliefConfig(particles=particles), belief_worker=belief_worker)
     session = build_session(scenario, EventLog(None), config=config, seed=seed, repeat_last=True)
     worker_cpu_start = session.belief.cpu_time_s() if belief_worker else 0.0
     wait_start = session.belief.wait_s if belief_worker else 0.0

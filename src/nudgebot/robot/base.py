@@ -66,6 +66,7 @@ class Robot(abc.ABC):
     """
 
     n_joints: int = 7
+    timestep_s: float = 0.001  # s, the control period: one state in, one command out
 
     @abc.abstractmethod
     def connect(self) -> None:
@@ -94,8 +95,12 @@ class Robot(abc.ABC):
 
     # -- the 1 kHz path: the session's loop, no validation, no copies ---------------------------------
     def read_unchecked(self) -> RobotState:
-        """:meth:`read` for the control loop: the arrays may be the robot's own buffers, valid until
-        the next ``send_*`` or step — read them, do not keep or modify them. Default: :meth:`read`."""
+        """:meth:`read` for the control loop, once per control period: the arrays may be the robot's own
+        buffers, valid until the next ``send_*`` or step — read them, do not keep or modify them.
+
+        A real arm returns its *next* state here, waiting for it: the arm's clock then paces the loop
+        (libfranka's ``readOnce``, FRI's monitoring message). A simulator returns the state its last
+        step left. Default: :meth:`read`."""
         return self.read()
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
@@ -121,6 +126,10 @@ class Robot(abc.ABC):
         uses Λ to feed the DS's own acceleration forward (nudgebot.control.feedforward); None means
         unknown, and the controller is then the paper's damping-only law.
         """
+        return None
+
+    def link_positions(self) -> np.ndarray | None:
+        """(L, 3) m world: the arm's link origins from the base to the flange, for viewers; None if unknown."""
         return None
 
     def __enter__(self) -> "Robot":

@@ -159,6 +159,7 @@ class MujocoRobot(Robot):
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
+        self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
 
     # -- properties ---------------------------------------------------------
 
@@ -279,6 +280,10 @@ class MujocoRobot(Robot):
         self._xfrc[:] = 0.0
 
     external_wrench = property(lambda self: self._ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
+
+    def link_positions(self) -> np.ndarray:
+        """(L, 3) m world: the origins of the model's bodies that are not mocap markers (the arm's links)."""
+        return self._d.xpos[self._link_bodies]
 
     def task_inertia(self) -> np.ndarray:
         """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward), from

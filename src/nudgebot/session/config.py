@@ -9,7 +9,6 @@ from nudgebot.control.confidence import ConfidenceConfig
 from nudgebot.control.impedance import ImpedanceConfig
 from nudgebot.errors import NudgebotError
 from nudgebot.session.correction import CorrectionConfig
-from nudgebot.sim.human import HumanConfig
 
 
 @dataclass(frozen=True)
@@ -21,17 +20,8 @@ class SessionConfig:
                                           # (nudgebot.belief.worker); False: inside the control loop
     hand_hz: float = 20.0
     record_hz: float = 50.0
-    particles: int = 300
     hand_particles: int = 200
     hand_confidence: float = 0.8          # the hand filter's fixed c: 20 % replenished per update
-    correction_high: float = 0.9          # c above this for correction_hold_s: the correction is over
-    correction_hold_s: float = 0.3
-    min_push_s: float = 0.3               # shorter contacts are bumps
-    release_s: float = 0.2                # no contact for this long: the person has let go
-    contact_force_n: float = 2.0          # external force above which someone is touching the robot
-    contact_release_n: float = 0.5        # ... and below which a touch in progress has ended (hysteresis:
-                                          # holding a compliant arm in place takes little force)
-    push_error_m_s: float = 0.08          # without a force estimate: tracking error that counts as a push
     complete_position_m: float = 0.02
     complete_angle_rad: float = 0.06
     complete_speed_m_s: float = 0.03
@@ -47,17 +37,13 @@ class SessionConfig:
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
     belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
-    human: HumanConfig = field(default_factory=HumanConfig)
+    correction: CorrectionConfig = field(default_factory=CorrectionConfig)
 
     def __post_init__(self) -> None:
         if not 100.0 <= self.belief_hz <= 1000.0:
             raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
-        self.correction  # validates the correction thresholds
-
-    @property
-    def correction(self) -> CorrectionConfig:
-        """The correction thresholds as the watch's configuration."""
-        return CorrectionConfig(high=self.correction_high, hold_s=self.correction_hold_s,
-                                min_push_s=self.min_push_s, release_s=self.release_s,
-                                contact_force_n=self.contact_force_n, contact_release_n=self.contact_release_n,
-                                push_error_m_s=self.push_error_m_s)
+        for name, kind in (("confidence", ConfidenceConfig), ("impedance", ImpedanceConfig), ("belief", BeliefConfig),
+                           ("correction", CorrectionConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise NudgebotError(f"SessionConfig.{name}: expected a {kind.__name__}, got "
+                                    f"{type(getattr(self, name)).__name__}")

@@ -16,7 +16,8 @@ class ProgressLine:
         if not self.enabled:
             return
         c = session.monitor.confidence.value
-        action = session._running.executing.text if session._running else ("thinking…" if session._pending else "idle")
+        running = session.running_action
+        action = running.text if running else ("thinking…" if session.thinking else "idle")
         self.stream.write(f"\r  t {session.time_s:6.1f} s   c {c:4.2f}   {action:<34.34}   "
                           f"corrections {len(session.corrections)}  ")
         self.stream.flush()

@@ -34,7 +34,7 @@ class CorrectionResponse:
             self.belief.reset_to(run.ds)
             self._estimate = run.ds
             return
-        push = self.human.records[-1] if self.human.records else None
+        push = self.person.records[-1] if self.person is not None and self.person.records else None
         correction = correction_record(t, inter, push, run.executing.text, target.text)
         self.corrections.append(correction)
         self.events.emit("correction_detected", t, **correction)

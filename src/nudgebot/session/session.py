@@ -44,20 +44,19 @@ from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
 from nudgebot.planner.planner import Decision, Planner
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.robot.reach import reachable
+from nudgebot.robot.base import Robot
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.correction import CorrectionWatch
 from nudgebot.session.events import EventLog
 from nudgebot.session.inline_executor import InlineExecutor
+from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics
 from nudgebot.session.response import CorrectionResponse
-from nudgebot.session.snapshot import session_snapshot
 from nudgebot.session.stall import StallConfig, StallWatch
 from nudgebot.session.trace import Trace
-from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
-from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
 from nudgebot.task.scenario import Scenario
 from nudgebot.task.state import expected_state, planner_state
+from nudgebot.task.world import World
 
 __all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
 
@@ -79,30 +78,39 @@ class _Running:
 
 
 class Session(CorrectionResponse):
-    """One run of the loop in the simulated kitchen."""
+    """One run of the loop on ``robot`` (connected) in ``world``.
+
+    In simulation ``physics`` advances the world after every command and ``person`` pushes the arm and
+    moves a hand; on a real arm both are None: the arm's own clock paces the loop (``read_unchecked``
+    waits for its next state) and the real person's force shows in its external-wrench estimate.
+    ``reachable(position (3,), orientation (4,)) -> bool``, if given, keeps the actions the arm cannot
+    reach from the planner.
+    """
 
     def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
-                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None,
-                 human: SimulatedHuman | None = None) -> None:
+                 config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None, *,
+                 robot: Robot, world: World, person: Person | None = None, physics: Physics | None = None,
+                 reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
         self.scenario = scenario
         self.planner = planner
         self.events = events
         self.config = config
         self.rng = rng if rng is not None else np.random.default_rng(scenario.run.seed)
-        self.world = KitchenWorld(scenario.scene)
-        self.robot = self.world.robot
-        self.dt = self.robot.timestep_s
+        self.world = world
+        self.robot = robot
+        self.physics = physics
+        self.dt = robot.timestep_s
         self.monitor = ConfidenceMonitor(config.confidence, self.dt)
         # its own stream: in a worker the generator lives in another process
         belief_rng = self.rng.spawn(1)[0]
         self.belief = (BeliefWorker if config.belief_worker else BeliefFilter)(config.belief, belief_rng)
-        self.human = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, config.human)
+        self.person = person
         self.trace = Trace(scenario.scene.names)
         self.hand_intent = HandIntent(self.trace.objects, config.hand_particles, config.hand_confidence, self.rng)
         self.actions: list[dict] = []
         self.corrections: list[dict] = []
         self.rejected_replies = 0
-        self._reachable = reachable if config.reach_check else None  # actions the arm cannot reach: not offered
+        self._reachable = reachable  # actions the arm cannot reach: not offered
         self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._running: _Running | None = None
         self.watch = CorrectionWatch(config.correction)
@@ -131,8 +139,6 @@ class Session(CorrectionResponse):
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
         self._inertia: np.ndarray | None = None  # Λ (6, 6) world of the last belief tick, if fed forward
         self._ramp_until = 0.0
-        model = self.world.model
-        self._arm_bodies = [i for i in range(1, model.nbody) if model.body_mocapid[i] < 0]  # the arm's links
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
 
     # -- public ------------------------------------------------------------------------------------------
@@ -140,6 +146,32 @@ class Session(CorrectionResponse):
     def human_approaching(self) -> str | None:
         """The object the person's hand is approaching (hand-intent filter), or None."""
         return self.hand_intent.approaching
+
+    @property
+    def running_action(self) -> SemanticAction | None:
+        """The action the arm executes now (the correction, once one is detected), or None."""
+        return self._running.executing if self._running is not None else None
+
+    @property
+    def planned_action(self) -> SemanticAction | None:
+        """The planner's choice for the action running now, or None."""
+        return self._running.planned if self._running is not None else None
+
+    @property
+    def thinking(self) -> bool:
+        """A planner decision is pending."""
+        return self._pending is not None
+
+    @property
+    def tracked(self) -> DSAction:
+        """The DS the arm tracks now: the running action's, the belief's estimate during an
+        interaction, or a hold at the pose where the last action ended."""
+        return self._estimate
+
+    @property
+    def expected_next_state(self) -> PlannerState | None:
+        """The planner state the running action is expected to end in, if it was prepared for a prefetch."""
+        return None if self._expected is None else self._expected[1]
 
     @property
     def unreachable_actions(self) -> tuple:
@@ -180,10 +212,6 @@ class Session(CorrectionResponse):
     def attractor(self, action: SemanticAction) -> DSAction | None:
         """The DS of ``action`` in the current scene state, or None if it is not valid now."""
         return self._dictionary.to_ds(action) if action in self._dictionary else None
-
-    def snapshot(self, max_particles: int = 200) -> dict:
-        """The loop's current state as plain JSON-able data (for viewers and progress lines)."""
-        return session_snapshot(self, max_particles)
 
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
@@ -242,14 +270,16 @@ class Session(CorrectionResponse):
                                              gain_scale * confidence.rot)
         command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
                                                           self.config.impedance, gain_scale, feedforward)
-        wrench = self.human.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
-        if self.user_force is not None:
-            wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
-        if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
-            # the person's, or the viewer's checked drag
-            self._force_applied = robot.apply_external_wrench_unchecked(wrench)
+        wrench = ZERO_WRENCH
+        if self.physics is not None:  # the simulated person's push, or the viewer's checked drag
+            if self.person is not None:
+                wrench = self.person.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
+            if self.user_force is not None:
+                wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
+            if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
+                self._force_applied = self.physics.apply_external_wrench_unchecked(wrench)
         # the checks act on this tick's state and take effect from the next command on (this one is made)
-        if step % self._hand_every == 0:
+        if self.person is not None and step % self._hand_every == 0:
             self._update_hand(t)
         if slow:
             self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
@@ -259,9 +289,11 @@ class Session(CorrectionResponse):
                 if self._running is not None:
                     self._check_completion(t, state)
         if record:
-            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), wrench[:3])
+            force = wrench[:3] if self.physics is not None else self._external_force()
+            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
         robot.send_wrench_unchecked(command)
-        robot.step()
+        if self.physics is not None:
+            self.physics.step()
         self._steps += 1
 
     # -- planning ------------------------------------------------------------------------------------------
@@ -337,7 +369,8 @@ class Session(CorrectionResponse):
         self.watch.reset()
         self.stall.reset()
         self._running = _Running(action, action, ds, t, state)
-        self.human.on_action_started(action, t, self._aim)
+        if self.person is not None:
+            self.person.on_action_started(action, t, self._aim)
         self._prefetch_next()
         self.events.emit("action_started", t, action=action, attractor=ds.position)
 
@@ -377,8 +410,8 @@ class Session(CorrectionResponse):
             self.events.emit("object_attached", t, object=self.world.robot_holding)
         elif effect == "released":
             self.events.emit("object_released", t, object=held, at=run.executing.item)
-        if outcome == "succeeded":  # first, so that a listener of the event sees the person's view of it
-            self.human.on_action_completed(run.executing, t)
+        if outcome == "succeeded" and self.person is not None:  # first: a listener of the event sees the
+            self.person.on_action_completed(run.executing, t)                # person's view of it
         fields = {} if reason is None else {"reason": reason}
         self.events.emit("action_completed" if outcome == "succeeded" else "action_failed", t,
                          action=run.executing, planned=run.planned, outcome=outcome, **fields)
@@ -396,7 +429,7 @@ class Session(CorrectionResponse):
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:
         dt = self._hand_every * self.dt
-        position, velocity = self.human.step_hand(t, dt, lambda name: self.world.positions[name])
+        position, velocity = self.person.step_hand(t, dt, lambda name: self.world.positions[name])
         if self.hand_intent.update(position, velocity, self.world.positions):
             self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
             self._prefetch_next()  # the next prompt names what the person approaches
@@ -406,15 +439,21 @@ class Session(CorrectionResponse):
         damping; force (3,) N world."""
         self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - self._belief_c,
-                        math.hypot(*force.tolist()), *state.ee_position.tolist()), self._object_mass())
+                        math.hypot(*force.tolist()), *state.ee_position.tolist()), self.object_mass())
 
-    def _object_mass(self) -> dict[str, float]:
+    def object_mass(self) -> dict[str, float]:
         """Posterior mass per object of the last belief update while an action runs, else {}."""
         est = self._estimate_last
         if est is None or self._running is None or len(est.mass) != len(self._dictionary):
             return {}
         return self._dictionary.mass_per_object(est.mass)
 
+    def _external_force(self) -> np.ndarray:
+        """(3,) N world: the force others apply at the end effector, as the arm estimates it (zeros if it cannot)."""
+        estimate = self.robot.external_wrench_estimate()
+        return np.zeros(3) if estimate is None else estimate[:3]
+
     def _log_pushes(self) -> None:
-        for name, t, fields in self.human.push_events():
-            self.events.emit(name, t, **fields)
+        if self.person is not None:
+            for name, t, fields in self.person.push_events():
+                self.events.emit(name, t, **fields)

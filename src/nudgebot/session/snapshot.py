@@ -2,40 +2,40 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import numpy as np
 
 from nudgebot.control.impedance import damping_gains
-
-if TYPE_CHECKING:
-    from nudgebot.session.session import Session
+from nudgebot.session.session import Session
 
 
-def session_snapshot(session: "Session", max_particles: int = 200) -> dict:
+def session_snapshot(session: Session, max_particles: int = 200) -> dict:
     """Pose, confidence and gains, the running action, the belief (estimate, mass per object, up to
     ``max_particles`` particle positions), the objects and holdings, the person's force; SI units, world."""
     state = session.robot.read()
     c = session.monitor.confidence
-    mass = session._object_mass()
-    running = session._running
+    mass = session.object_mass()
     gains = c.trans * float(damping_gains(c.trans, c.rot, session.config.impedance)[0])  # c·D(c), N·s/m
     world = session.world
+    links = session.robot.link_positions()  # (L, 3) m world, or None
+    wrench = session.robot.external_wrench_estimate()
+    force = np.zeros(3) if wrench is None else wrench[:3]  # (3,) N world
     return {
         "t": round(session.time_s, 3),
         "ee_position": state.ee_position.round(4).tolist(), "ee_quat": state.ee_quat.round(4).tolist(),
-        "link_positions": session.robot.data.xpos[session._arm_bodies].round(4).tolist(),
+        "link_positions": None if links is None else links.round(4).tolist(),
         "confidence": round(c.value, 3), "confidence_trans": round(c.trans, 3), "confidence_rot": round(c.rot, 3),
         "gain_trans": round(gains, 2), "resample_rate": round(1.0 - c.value, 3),
-        "action": running.executing.text if running else None,
-        "planned": running.planned.text if running else None,
-        "thinking": session._pending is not None,
+        "action": session.running_action.text if session.running_action else None,
+        "planned": session.planned_action.text if session.planned_action else None,
+        "thinking": session.thinking,
         "correcting": session.watch.interaction is not None,
-        "estimate": session._estimate.position.round(4).tolist(),
+        "estimate": session.tracked.position.round(4).tolist(),
         "mass": {k: round(v, 3) for k, v in mass.items()},
         "particles": session.belief.particle_sample(max_particles).round(3).tolist(),
         "objects": {name: {"position": pos.round(4).tolist(), "category": session.scenario.scene[name].category}
                     for name, pos in world.positions.items()},
         "robot_holding": world.robot_holding, "human_holding": world.human_holding,
         "human_approaching": session.human_approaching,
-        "human_force": session.robot.external_wrench[:3].round(2).tolist(),
+        "human_force": force.round(2).tolist(),
         "corrections": len(session.corrections),
     }

@@ -1,17 +1,19 @@
-"""A :class:`nudgebot.session.session.Session` wired from a scenario: planner backend, memory mode, seed."""
+"""A :class:`nudgebot.session.session.Session` in the simulated kitchen, wired from a scenario: the
+kitchen world and its iiwa (robot and physics), the simulated person, the planner backend, memory
+mode and seed."""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 
 from nudgebot.belief.filter import BeliefConfig
 from nudgebot.planner.planner import Planner
+from nudgebot.robot.reach import reachable
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
-from nudgebot.sim.human import SimulatedHuman
+from nudgebot.sim.human import HumanConfig, SimulatedHuman
+from nudgebot.sim.kitchen import KitchenWorld
 from nudgebot.task.scenario import Scenario
 
 __all__ = ["build_session"]
@@ -20,16 +22,15 @@ __all__ = ["build_session"]
 def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | None = None, seed: int | None = None,
                   backend_name: str | None = None, memory_mode: str | None = None, history=None,
                   repeat_last: bool = False, backend=None, planner: Planner | None = None,
-                  human: SimulatedHuman | None = None) -> Session:
-    """A session wired from a scenario: its planner backend (or ``backend_name``), memory mode and seed."""
+                  human: SimulatedHuman | None = None, human_config: HumanConfig = HumanConfig()) -> Session:
+    """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
+    is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``.
+    Without ``config`` the scenario's belief rate and particle count apply."""
     from nudgebot.planner.backends import create
 
     run = scenario.run
     if config is None:
-        config = SessionConfig(belief_hz=run.belief_hz, particles=run.particles,
-                               belief=BeliefConfig(particles=run.particles))
-    elif config.belief.particles != config.particles:
-        config = replace(config, belief=replace(config.belief, particles=config.particles))
+        config = SessionConfig(belief_hz=run.belief_hz, belief=BeliefConfig(particles=run.particles))
     if planner is None:
         if backend is None:
             name = backend_name or scenario.planner.backend
@@ -40,4 +41,7 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
         planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
                           scene=scenario.scene)
     rng = np.random.default_rng(run.seed if seed is None else seed)
-    return Session(scenario, planner, events, config, rng, human)
+    world = KitchenWorld(scenario.scene)
+    person = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, human_config)
+    return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=person,
+                   physics=world.robot, reachable=reachable if config.reach_check else None)

@@ -21,12 +21,9 @@ import numpy as np
 
 from nudgebot._checks import positive_fields
 from nudgebot.geometry import bounded3, norm3, orientation_error_floats
+from nudgebot.session.interfaces import ZERO_WRENCH, PushRecord
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.scenario import HandWaypoint, PushRule
-
-ZERO_WRENCH = np.zeros(6)  # (6,) what force() returns while nobody pushes (the loop skips the force path)
-ZERO_WRENCH.setflags(write=False)
-
 
 _TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
 
@@ -66,19 +63,6 @@ class HumanConfig:
     def __post_init__(self) -> None:
         positive_fields(self, "guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
                         "hand_speed_m_s")
-
-
-@dataclass
-class PushRecord:
-    """What one push did: times in s (sim), force in N, impulse in N·s."""
-
-    target: str
-    during: str                      # the robot action that triggered it
-    bump: bool
-    t_start: float
-    t_end: float | None = None
-    peak_force_n: float = 0.0
-    impulse_ns: float = 0.0
 
 
 @dataclass

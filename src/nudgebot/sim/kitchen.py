@@ -1,20 +1,20 @@
 """The kitchen world: the iiwa14, the scene's objects as visual markers, and who holds what.
 
 Objects are mocap bodies without collision (the objects are virtual, as in the
-paper's hybrid digital twin). Picking attaches an object to the hand: it then
-follows the end effector. Placing releases it at the location.
+paper's hybrid digital twin). The bookkeeping of positions and holdings is
+:class:`nudgebot.task.world.ObjectWorld`'s; this world moves the markers with it.
 """
 
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.iiwa14 import iiwa14_spec
 from nudgebot.robot.mujoco_iiwa import MujocoRobot
-from nudgebot.task.actions import ActionGeometry, SemanticAction, Verb
+from nudgebot.task.actions import ActionGeometry
 from nudgebot.task.scene import Scene
+from nudgebot.task.world import ObjectWorld
 
 # Marker looks per category: (geom type, size, rgba)
 _LOOKS = {
@@ -42,62 +42,19 @@ def build_kitchen_model(scene: Scene) -> mujoco.MjModel:
         raise NudgebotError(f"kitchen model does not compile: {error}") from None
 
 
-class KitchenWorld:
-    """State: the robot, object positions (name -> (3,) m world), holdings."""
+class KitchenWorld(ObjectWorld):
+    """The simulated iiwa (``robot``, also the physics stepper) and the objects as markers it can be seen with."""
 
     def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry()) -> None:
-        self.geometry = geometry
+        super().__init__(scene, geometry)
         self.model = build_kitchen_model(scene)
         self.robot = MujocoRobot(self.model)
         self.robot.connect()
-        self._scene = scene
-        self.positions = {o.name: np.array(o.position, dtype=float) for o in scene.objects}
-        self.robot_holding = scene.robot_holding
-        self.human_holding = scene.human_holding
         self._mocap = {o.name: int(self.model.body_mocapid[self.model.body(marker_name(o.name)).id])
                        for o in scene.objects}
         self._mocap_pos = self.robot.data.mocap_pos  # (n_mocap, 3) m world, a view into MjData
-        self._held_offset = np.array([0.0, 0.0, -geometry.pick_height_m])  # (3,) m world: a held object from the EE
-        self._held_offset.setflags(write=False)
-        self._sync_markers()
+        for name in self.positions:
+            self.moved(name)
 
-    @property
-    def scene(self) -> Scene:
-        """An immutable snapshot of the current positions and holdings."""
-        scene = self._scene.with_holdings(robot=None, human=None)
-        for name, position in self.positions.items():
-            # a held object is wherever the hand is; the snapshot keeps where it last stood
-            if name != self.robot_holding and tuple(position) != scene[name].position:
-                scene = scene.with_position(name, position)
-        self._scene = scene
-        return scene.with_holdings(robot=self.robot_holding, human=self.human_holding)
-
-    def follow_hand(self, ee_position: np.ndarray) -> None:
-        """Move the held object with the end effector (call at any rate; markers are visual)."""
-        name = self.robot_holding
-        if name is not None:
-            position = self.positions[name] = ee_position + self._held_offset
-            self._mocap_pos[self._mocap[name]] = position
-
-    def apply_effect(self, action: SemanticAction, ee_position: np.ndarray) -> str | None:
-        """Attach on pick, release on place; returns "attached"/"released"/None."""
-        if action.verb is Verb.PICK:
-            if self.robot_holding is not None:
-                raise NudgebotError(f"cannot pick {action.item!r}: already holding {self.robot_holding!r}")
-            self.robot_holding = action.item
-            self.follow_hand(ee_position)
-            return "attached"
-        if action.verb is Verb.PLACE:
-            if self.robot_holding is None:
-                raise NudgebotError(f"cannot place at {action.item!r}: holding nothing")
-            item = self.robot_holding
-            self.positions[item] = self.positions[action.item].copy()
-            self.robot_holding = None
-            self._sync_markers(item)
-            return "released"
-        return None
-
-    def _sync_markers(self, only: str | None = None) -> None:
-        names = self.positions if only is None else (only,)
-        for name in names:
-            self._mocap_pos[self._mocap[name]] = self.positions[name]
+    def moved(self, name: str) -> None:
+        self._mocap_pos[self._mocap[name]] = self.positions[name]

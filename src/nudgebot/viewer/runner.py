@@ -26,6 +26,7 @@ from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
+from nudgebot.session.snapshot import session_snapshot
 from nudgebot.sim.build import build_session
 from nudgebot.task.scenario import Scenario
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force
@@ -229,7 +230,7 @@ class SimRunner:
                 self._published.notify_all()
 
     def _publish(self, session: Session, target) -> None:
-        snapshot = session.snapshot(self.max_particles)
+        snapshot = session_snapshot(session, self.max_particles)
         force = session.user_force
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),

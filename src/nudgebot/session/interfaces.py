@@ -1,0 +1,66 @@
+"""What a session sees besides the robot (:class:`nudgebot.robot.base.Robot`) and the world
+(:class:`nudgebot.task.world.World`): in simulation only, a physics stepper and a person.
+
+A real arm has neither: its own clock drives the loop (each ``read_unchecked`` waits for the next
+state) and the real person's force reaches the session only through the arm's external-wrench estimate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Iterable, Protocol, Sequence
+
+import numpy as np
+
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.scenario import PushRule
+
+ZERO_WRENCH = np.zeros(6)  # (6,) what Person.force returns while nobody pushes (the loop skips the force path)
+ZERO_WRENCH.setflags(write=False)
+
+
+class Physics(Protocol):
+    """A simulator that advances the robot's world by one control period."""
+
+    def apply_external_wrench_unchecked(self, wrench_world: np.ndarray) -> bool:
+        """Apply (6,) [f N, m N·m] world at the end effector until changed; returns whether it is nonzero."""
+
+    def step(self) -> None:
+        """Advance by one control period, holding the last command."""
+
+
+@dataclass
+class PushRecord:
+    """What one push did: times in s (sim), force in N, impulse in N·s."""
+
+    target: str
+    during: str                      # the robot action that triggered it
+    bump: bool
+    t_start: float
+    t_end: float | None = None
+    peak_force_n: float = 0.0
+    impulse_ns: float = 0.0
+
+
+class Person(Protocol):
+    """A simulated person: pushes the arm (a force source) and moves a hand the session watches."""
+
+    records: Sequence[PushRecord]
+
+    def on_action_started(self, action: SemanticAction, t: float,
+                          aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:
+        """The robot started ``action`` at time t (s); ``aim_of(rule)`` is where a push per ``rule``
+        wants the hand: position (3,) m and orientation (4,) wxyz or None, world."""
+
+    def on_action_completed(self, action: SemanticAction, t: float) -> None:
+        """The robot completed ``action`` at time t (s)."""
+
+    def force(self, t: float, dt: float, ee_position: np.ndarray, ee_quat: np.ndarray, ee_twist: np.ndarray,
+              robot_heading: Sequence[float]) -> np.ndarray:
+        """The wrench (6,) [f N, m N·m] world the person applies during [t, t + dt); ZERO_WRENCH when none."""
+
+    def step_hand(self, t: float, dt: float, position_of: Callable[[str], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the hand by dt (s); its position (3,) m and velocity (3,) m/s, world."""
+
+    def push_events(self) -> Iterable[tuple[str, float, dict]]:
+        """Push starts and ends not reported before: (event name, time s, fields)."""
