@@ -12,10 +12,10 @@ from __future__ import annotations
 import json
 import sys
 
+from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
-from nudgebot.task.scenario import scenario_from_mapping
 
 SCENE = {"objects": [{"name": "cup", "category": "A", "position": [0.5, 0.3, 0.1]}],
          "planner": {"backend": "scripted", "replies": ["# Move ; cup &"]}}

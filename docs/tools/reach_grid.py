@@ -18,11 +18,11 @@ import sys
 import numpy as np
 
 from nudgebot.robot.reach import rest_pose, why_unreachable
+from nudgebot.scenario import PlannerSettings, RunSettings, Scenario
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 from nudgebot.task.actions import DOWN_QUAT, SemanticAction, Verb
-from nudgebot.task.scenario import PlannerSettings, RunSettings, Scenario
 from nudgebot.task.scene import Scene, SceneObject
 
 RADII_M = (0.205, 0.35, 0.5, 0.65, 0.745)  # just inside the band: rounding stays in it

@@ -44,3 +44,8 @@ def finite_vector(value: object, size: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise NudgebotError(f"{what}: expected finite values, got {array.tolist()}")
     return array
+
+
+def plain_floats(values) -> list[float]:
+    """Plain rounded floats for messages (no numpy reprs)."""
+    return [round(float(v), 3) for v in values]

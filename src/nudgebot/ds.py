@@ -141,7 +141,7 @@ def ds_velocity(position: np.ndarray, quat: np.ndarray, attractor_position: np.n
 
 
 # How far one radian of attractor orientation counts against metres of attractor position when an
-# estimate is mapped to its nearest action (docs/design.md "Mapping an estimate to an action").
+# estimate is mapped to its nearest action (docs/design.md "Foundations").
 ROTATION_WEIGHT_M_PER_RAD = 0.1
 
 

@@ -4,7 +4,7 @@ Quaternions are ``wxyz`` and unit length; every function works on one value
 (shape ``(4,)``) or a batch (shape ``(..., 4)``), broadcasting like numpy.
 Rotation vectors are ``angle * axis`` in radians.
 
-The pose error is the one DESIGN.md fixes: position ``p - p*``; orientation the
+The pose error (docs/design.md "Foundations"): position ``p - p*``; orientation the
 rotation vector of ``q ⊗ q*⁻¹`` (world frame), after flipping ``q*`` to the
 hemisphere of ``q``. It is exactly zero at ``q = q*`` and finite everywhere.
 """
@@ -206,7 +206,7 @@ def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tup
 def pose_error(
     position: np.ndarray, quat: np.ndarray, position_star: np.ndarray, quat_star: np.ndarray
 ) -> np.ndarray:
-    """DESIGN.md's pose error ``d(x, x*)`` = [p − p*, rotvec(q ⊗ q*⁻¹)].
+    """The pose error ``d(x, x*)`` (docs/design.md) = [p − p*, rotvec(q ⊗ q*⁻¹)].
 
     ``position``, ``position_star``: (..., 3) m world; ``quat``, ``quat_star``:
     (..., 4) wxyz world. Returns (..., 6): metres, then radians.

@@ -16,8 +16,9 @@ def test_the_mass_is_made_on_first_read_and_kept():
     belief.set_candidates(dictionary.arrays)
     belief.reset_to(dictionary.to_ds(SemanticAction(Verb.PLACE, "on the counter")))
     estimate = belief.update(np.array([0.5, 0.0, 0.3]), DOWN, np.array([0.05, 0.02, 0.0, 0.0, 0.0, 0.0]), 0.5)
-    assert estimate._mass is None  # nothing binned until asked
+    assert not estimate.mass_made  # nothing binned until asked
     first = estimate.mass
+    assert estimate.mass_made
     assert first.shape == (len(dictionary.ds),) and abs(float(first.sum()) - 1.0) < 1e-12
     assert estimate.mass is first
 

@@ -123,7 +123,7 @@ def test_replenishment_fraction_equals_one_minus_confidence():
         assert est.replenished == round((1 - c) * 1000)
         assert est.resample_rate == pytest.approx(1 - c)
     # at c = 0 every particle is fresh, spread evenly over the candidates: ⌊N/K⌋ or ⌈N/K⌉ each
-    candidates = belief._candidate_columns  # (10, K) as set_candidates stored them
+    candidates = belief.candidate_columns  # (10, K) as set_candidates stored them
     k = candidates.shape[1]
     belief.reset_to(dictionary.ds[0])
     belief.update(np.array([0.5, 0, 0.3]), DOWN, np.zeros(6), 0.0)
@@ -209,7 +209,7 @@ def test_process_noise_has_the_configured_mean_and_spread(confidence):
     middle = DSAction.from_scalar_gains([0.5, 0.0, 0.3], DOWN, np.mean(cfg.a_pos_range), np.mean(cfg.a_rot_range))
     belief.reset_to(middle)  # gains mid-range: the clip never bites
     before = belief.particles.copy()
-    belief._predict(confidence)
+    belief.predict(confidence)
     after = belief.particles
     n = cfg.particles
 
@@ -234,7 +234,7 @@ def test_position_only_process_noise_leaves_orientation_and_rotation_gain_alone(
     belief = BeliefFilter(cfg, np.random.default_rng(12))
     belief.reset_to(DSAction.from_scalar_gains([0.1, 0.2, 0.3], DOWN, np.mean(cfg.a_pos_range), np.mean(cfg.a_rot_range)))
     before = belief.particles.copy()
-    belief._predict(0.0)
+    belief.predict(0.0)
     after = belief.particles
     np.testing.assert_array_equal(after[:, 3:7], before[:, 3:7])
     np.testing.assert_array_equal(after[:, 8], before[:, 8])
@@ -253,7 +253,7 @@ def test_resampling_counts_follow_the_weights_and_replenishment_fills_round_rate
         belief.state[0] = np.arange(n)  # tag each particle by its x
         weights = rng.random(n) ** 4
         weights /= weights.sum()
-        replaced = belief._resample(weights, rate)
+        replaced = belief.resample(weights, rate)
         assert replaced == round(rate * n)
         tags = belief.state[0]
         fresh = ~np.isin(tags, np.arange(n))
@@ -270,7 +270,7 @@ def test_weights_when_every_particle_is_far_are_the_normalised_likelihood():
     belief.reset_to(DSAction.from_scalar_gains([5.0, 5.0, 5.0], DOWN))
     position, twist = np.array([0.5, 0.0, 0.3]), np.array([0.5, -0.5, 0.2, 0.0, 0.0, 0.0])
     est = belief.update(position, DOWN, twist, 1.0)
-    weighed, weights = est._weighed[0], belief.weights  # the particles as weighed (after the prediction)
+    weighed, weights = est.weighed_state, belief.weights  # the particles as weighed (after the prediction)
     log_w = twist_log_likelihood(weighed, position, DOWN, twist, 1.0, belief.config.sigma_trans_m_s,
                                  belief.config.sigma_rot_rad_s)
     assert log_w.max() < -1000.0  # exp() of every one is 0
@@ -287,7 +287,7 @@ def test_resampling_keeps_n_minus_m_when_rounding_lifts_a_cumulative_weight_abov
     belief.state[0] = np.arange(n)  # tag each particle by its x
     weights = np.zeros(n)
     weights[:2] = 0.75  # C₁ = 1.5: far past any rounding, so the guard runs whatever u is drawn
-    replaced = belief._resample(weights, 0.2)
+    replaced = belief.resample(weights, 0.2)
     tags = belief.state[0, :n - replaced]
     assert belief.state.shape == (10, n) and replaced == round(0.2 * n)
     assert set(np.unique(tags)) <= {0.0, 1.0}
@@ -318,7 +318,7 @@ def test_mass_sums_the_weights_of_the_particles_nearest_each_candidate(seed, obs
     position = rng.uniform(0.2, 0.6, 3)
     twist = rng.normal(0.0, 0.2, 6 if observe_rotation else 3)
     est = belief.update(position, DOWN if observe_rotation else None, twist, c)
-    weighed, weights = est._weighed[0], belief.weights
+    weighed, weights = est.weighed_state, belief.weights
     cand = belief.candidates
     weight = belief.config.rotation_weight_m_per_rad if observe_rotation else 0.0
     distance = pose_distance_sq(weighed[0:3].T[:, None], weighed[3:7].T[:, None], cand.position[None],

@@ -411,7 +411,7 @@ def test_the_ee_quaternion_is_the_sites(site_quat):
         spec.site(EE_SITE).quat = np.array(site_quat) / np.linalg.norm(site_quat)
     robot = MujocoRobot(spec.compile())
     robot.connect()
-    assert robot._quat_is_body == (site_quat is None)  # both ways are exercised
+    assert robot.quat_from_body == (site_quat is None)  # both ways are exercised
     rng = np.random.default_rng(5)
     lo, hi = robot.joint_limits
     site = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE)

@@ -8,11 +8,11 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.reach import rest_pose, why_unreachable
+from nudgebot.scenario import PlannerSettings, RunSettings, Scenario, scenario_from_mapping
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 from nudgebot.task.actions import DOWN_QUAT, SemanticAction, Verb
-from nudgebot.task.scenario import PlannerSettings, RunSettings, Scenario, scenario_from_mapping
 from nudgebot.task.scene import Scene, SceneObject
 
 
@@ -55,9 +55,12 @@ def test_a_refused_attractor_says_why_in_plain_numbers(where):
 
 
 def test_a_push_toward_an_object_the_arm_cannot_reach_is_refused_naming_the_field_and_the_object():
+    """The simulated person's pushes are checked when the simulated session is built (a real arm ignores them)."""
+    scenario = scenario_from_mapping({"scene": "kitchen",
+                                      "planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
+                                      "human": {"push": [{"when": "pick 'cooking pot'", "to": "chicken breast"}]}})
     with pytest.raises(NudgebotError) as error:
-        scenario_from_mapping({"scene": "kitchen", "planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
-                               "human": {"push": [{"when": "pick 'cooking pot'", "to": "chicken breast"}]}})
+        build_session(scenario, EventLog(None))
     message = str(error.value)
     assert message.startswith("human.push[0].to: 'chicken breast' at [0.3, 0.1, 0.0]") and "np." not in message
 

@@ -4,10 +4,10 @@ get there says so early; a push that ends where the arm was going leaves it on i
 import numpy as np
 import pytest
 
+from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
-from nudgebot.task.scenario import scenario_from_mapping
 
 
 def run(mapping, seconds, **config):

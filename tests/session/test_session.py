@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from nudgebot.planner.backends.scripted import ScriptedBackend
+from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
-from nudgebot.task.scenario import scenario_from_mapping
 
 # the belief filter in a worker process (the default) and inside the control loop
 BELIEF_PLACES = pytest.mark.parametrize("belief_worker", [True, False], ids=["worker", "in-loop"])

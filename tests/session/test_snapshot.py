@@ -4,10 +4,10 @@ import json
 
 import pytest
 
+from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.events import EventLog
 from nudgebot.session.snapshot import session_snapshot
 from nudgebot.sim.build import build_session
-from nudgebot.task.scenario import scenario_from_mapping
 
 
 def test_a_snapshot_mid_action_is_json_and_reports_the_action_and_the_belief():

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from nudgebot.scenario import PushRule
 from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
 from nudgebot.task.actions import SemanticAction, Verb
-from nudgebot.task.scenario import PushRule
 
 WHEN = SemanticAction(Verb.PLACE, "on the counter")
 DT = 0.001
@@ -85,3 +85,4 @@ def test_push_events_tell_each_start_and_end_once():
     assert started == {"to": "on the stove", "during": WHEN.text, "bump": True}
     assert abs(t_end - t_start - 0.05) <= 2 * DT and abs(ended["peak_force_n"] - 10.0) < 1e-6
     assert ended["impulse_ns"] > 0 and human.push_events() == []
+

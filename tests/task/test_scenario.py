@@ -1,7 +1,7 @@
 import pytest
 
 from nudgebot.errors import NudgebotError
-from nudgebot.task.scenario import builtin_scenarios, load_scenario, resolve_scenario
+from nudgebot.scenario import builtin_scenarios, load_scenario, resolve_scenario
 
 GOOD = '''scene = "kitchen"
 [robot]

@@ -7,7 +7,7 @@ from typing import Iterator
 
 import pytest
 
-from nudgebot.task.scenario import resolve_scenario
+from nudgebot.scenario import resolve_scenario
 from nudgebot.viewer.runner import SimRunner
 from nudgebot.viewer.server import ViewerServer
 

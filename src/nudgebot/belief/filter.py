@@ -1,4 +1,4 @@
-"""Particle filter over DS parameters (paper §II-C, §II-E; DESIGN.md "Belief").
+"""Particle filter over DS parameters (paper §II-C, §II-E; docs/design.md "Foundations").
 
 Each particle is a DS action ``(p*, q*, A_p, A_o)``. One update, given the
 current end-effector pose, the measured twist and the confidence ``c``:
@@ -30,7 +30,17 @@ import numpy as np
 
 from nudgebot._checks import positive_fields
 from nudgebot.belief.estimate import BeliefEstimate
-from nudgebot.belief.kernels import A_O, A_P, ONE, POS, QUAT, STATE_ROWS, noise_bank, noise_window, twist_log_likelihood
+from nudgebot.belief.kernels import (
+    A_O,
+    A_P,
+    ONE,
+    POS,
+    QUAT,
+    STATE_ROWS,
+    noise_bank,
+    noise_window,
+    twist_log_likelihood,
+)
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, ROTATION_WEIGHT_M_PER_RAD, DSAction, DSActionSet, rotation_term_scale
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import normalize_quat, principal_quat
@@ -137,6 +147,9 @@ class BeliefFilter:
         n = config.particles
         self.state = np.zeros((STATE_ROWS, n))
         self._candidate_columns = np.zeros((STATE_ROWS, 0))  # (10, K) the candidates as particle columns
+        # k of pose_distance_sq's rotation term, for the mass read-out (None: positions only)
+        self._rotation_scale = (rotation_term_scale(config.rotation_weight_m_per_rad) if config.observe_rotation
+                                else None)
         self._candidate_cycle = np.zeros((STATE_ROWS, 0))    # (10, N + K), see set_candidates
         self.state[ONE] = 1.0
         self.state[QUAT] = np.array([[1.0], [0.0], [0.0], [0.0]])
@@ -246,7 +259,7 @@ class BeliefFilter:
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
         cfg = self.config
-        self._predict(c)
+        self.predict(c)
         log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
                                      cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
         # rows: the weights (not yet normalised), then (observing rotation) the weighted quaternions: one
@@ -273,10 +286,10 @@ class BeliefFilter:
         weighed = self.state
         estimate_action = self._mean_action(sums, moments, total, orientation)
         ess = self.effective_sample_size()
-        replenished = self._resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
+        replenished = self.resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
         # the candidates too: the mass bins are this update's, whatever set_candidates does before it is read
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished,
-                                    (weighed, raw, total, self._mass_columns), self)
+                                    (weighed, raw, total, self._mass_columns, self._rotation_scale))
         return self._last
 
     @property
@@ -299,8 +312,14 @@ class BeliefFilter:
     def close(self) -> None:
         """Nothing to release; the same call stops a :class:`~nudgebot.belief.worker.BeliefWorker`'s process."""
 
-    def _predict(self, c: float) -> None:
-        """Zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
+    @property
+    def candidate_columns(self) -> np.ndarray:
+        """(10, K) the candidates as particle columns (parameters, then a row of ones), as set_candidates made them."""
+        return self._candidate_columns
+
+    def predict(self, c: float) -> None:
+        """Step 1 of :meth:`update`, on its own: zero dynamics plus noise scaled from the table's low
+        (c = 1) to high (c = 0) values."""
         state, cfg = self.state, self.config
         if c != self._scales_c:  # c often repeats (1 while nobody pushes)
             self._scales = self._noise_low + (1.0 - c) * self._noise_span
@@ -343,22 +362,8 @@ class BeliefFilter:
         return DSAction._trusted(np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale]), quat,
                                  np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
-    def _mass(self, state: np.ndarray, weights: np.ndarray, total: float, columns: np.ndarray) -> np.ndarray:
-        """Weight of the particles (state (10, N), weights (N,) summing to ``total``) nearest to each
-        candidate (:func:`~nudgebot.ds.pose_distance_sq`; ``columns`` as set_candidates makes them),
-        normalised: (K,)."""
-        product = state.T.dot(columns)  # (N, K) or (N, 2K)
-        if self.config.observe_rotation:
-            k = columns.shape[1] // 2
-            # the argmin of pose_distance_sq: terms constant per particle drop out
-            score = product[:, :k]
-            score -= rotation_term_scale(self.config.rotation_weight_m_per_rad) * np.abs(product[:, k:])
-        else:
-            k, score = columns.shape[1], product
-        return np.bincount(score.argmin(axis=1), weights=weights, minlength=k) / total
-
-    def _resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
-        """Systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
+    def resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
+        """Step 4 of :meth:`update`, on its own (weights (N,) summing to ``total``): systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
 
         Resampling: one uniform offset u, pointers (u + j)/(N − m); particle i receives the
         pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form, so every

@@ -1,4 +1,4 @@
-"""Which object the person's hand is approaching: the belief filter fed hand velocities (DESIGN.md).
+"""Which object the person's hand is approaching: the belief filter fed hand velocities (docs/design.md "Foundations").
 
 The filter's candidates are point attractors at the objects (translation only, the
 paper's default rates), following the objects as they move. A moving hand is

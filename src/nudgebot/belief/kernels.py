@@ -157,3 +157,19 @@ def twist_log_likelihood(state: np.ndarray, position: np.ndarray, orientation: n
     terms += linear
     terms *= gain
     return combine.dot(sums)
+
+
+def posterior_mass(state: np.ndarray, weights: np.ndarray, total: float, columns: np.ndarray,
+                   rotation_scale: float | None) -> np.ndarray:
+    """(K,) the weight of the particles nearest each candidate, normalised: state (10, N) the particles
+    as weighed, weights (N,) summing to ``total``, columns (10, K) — or (10, 2K) with ``rotation_scale``
+    k of :func:`nudgebot.ds.pose_distance_sq`'s rotation term — the candidates as the filter stores
+    them for this product (the argmin of pose_distance_sq: terms constant per particle drop out)."""
+    product = state.T.dot(columns)  # (N, K) or (N, 2K)
+    if rotation_scale is not None:
+        k = columns.shape[1] // 2
+        score = product[:, :k]
+        score -= rotation_scale * np.abs(product[:, k:])
+    else:
+        k, score = columns.shape[1], product
+    return np.bincount(score.argmin(axis=1), weights=weights, minlength=k) / total

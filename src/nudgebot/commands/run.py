@@ -4,8 +4,8 @@ from __future__ import annotations
 
 
 def _run(args) -> int:
-    from nudgebot.sim.headless import run_scenario
-    from nudgebot.task.scenario import resolve_scenario
+    from nudgebot.experiments.headless import run_scenario
+    from nudgebot.scenario import resolve_scenario
 
     scenario = resolve_scenario(args.scenario)
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,

@@ -25,8 +25,8 @@ DEFAULT_PORT = 8765
 
 def _view(args: argparse.Namespace) -> int:
     # heavy imports (MuJoCo, numpy) only when the command runs, so `nudgebot --help` stays fast
+    from nudgebot.scenario import resolve_scenario
     from nudgebot.sim.build import build_session
-    from nudgebot.task.scenario import resolve_scenario
     from nudgebot.viewer.runner import SimRunner
     from nudgebot.viewer.server import ViewerServer
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import time
 
+from nudgebot.scenario import load_builtin_scenario
 from nudgebot.session.events import EventLog
-from nudgebot.task.scenario import load_builtin_scenario
 
 
 def bench_sim(sim_seconds: float = 10.0, particles: int = 300, belief_hz: float = 100.0, seed: int = 0,

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from nudgebot.scenario import PlannerSettings, PushRule, RunSettings, Scenario
 from nudgebot.sim.human import HumanConfig, SimulatedHuman
 from nudgebot.task.actions import SemanticAction, Verb
-from nudgebot.task.scenario import PlannerSettings, PushRule, RunSettings, Scenario
 from nudgebot.task.scene import kitchen
 
 

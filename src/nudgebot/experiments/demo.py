@@ -95,9 +95,8 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
     backend = create(backend_name, **(backend_options or {}))
     history = History(out / "history.jsonl")
     planner = Planner(backend, history=history, memory_mode=memory, scene=scenario.scene)
-    # no planner prefetch: the demo's sim runs ~20x faster than real time, so an action leaves the
-    # model a fraction of a second, and its threads slowed the loop more than they saved
-    # (A/B: 45.1 s wall with, 38.9 s without; appended decisions 1.95 s against 2.21 s median)
+    # no planner prefetch: the demo's sim runs faster than real time, so an action leaves the model
+    # too little time to prepare the next prompt, and its threads slow the loop (docs/performance.md)
     config = SessionConfig(first_query_s=1.5, prefetch_planner=False)
     results: list[Episode] = []
     interrupted = False

@@ -18,9 +18,9 @@ import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.reach import reachable
+from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.events import EventLog
 from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb, attractor_for
-from nudgebot.task.scenario import scenario_from_mapping
 from nudgebot.task.scene import Scene, SceneObject
 from nudgebot.task.state import scene_after
 

@@ -169,6 +169,8 @@ class MujocoRobot(Robot):
     joint_limits = property(lambda self: (self._lo.copy(), self._hi.copy()), doc="(lower, upper) (7,) rad.")
     torque_limits = property(lambda self: self._tau_max.copy(), doc="(7,) N·m, symmetric, a copy.")
     timestep_s = property(lambda self: self._dt, doc="Physics step, s (0.001).")
+    quat_from_body = property(lambda self: self._quat_is_body,
+                              doc="The EE quaternion is its body's (an unrotated site), not converted from the site.")
 
     # -- Robot interface ----------------------------------------------------
 

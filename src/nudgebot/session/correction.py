@@ -1,4 +1,4 @@
-"""Correction detection (DESIGN.md; docs/design.md "No correction without a person").
+"""Correction detection (docs/design.md "Foundations" and "No correction without a person").
 
 :class:`CorrectionWatch` is the state machine the session steps at the belief
 rate while an action runs. Only evidence of a person starts an *interaction*:

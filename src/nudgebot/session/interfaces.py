@@ -12,8 +12,8 @@ from typing import Callable, Iterable, Protocol, Sequence
 
 import numpy as np
 
+from nudgebot.scenario import PushRule
 from nudgebot.task.actions import SemanticAction
-from nudgebot.task.scenario import PushRule
 
 ZERO_WRENCH = np.zeros(6)  # (6,) what Person.force returns while nobody pushes (the loop skips the force path)
 ZERO_WRENCH.setflags(write=False)

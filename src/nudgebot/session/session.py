@@ -1,35 +1,23 @@
 """The closed loop: planner action → DS → compliant control → a push → belief → correction.
 
-:class:`Session` owns the state of one run: the kitchen world (robot and
-objects), the belief filters, the confidence monitor, the simulated person,
-the planner and the event log. Control runs at 1 kHz, the belief at
-``belief_hz`` (≥ 100 Hz), the hand-intent filter at ``hand_hz``; the planner
-runs in a worker thread, and while it thinks the robot holds its pose,
-compliant (the sim advances no faster than the wall clock then, so a slow
-model costs the robot real waiting time, as it would on hardware). A backend
-that answers at once (``Backend.immediate``: the scripted one) is asked inside
-the loop instead, in zero sim time, so its runs do not depend on thread timing.
-
-Action lifecycle: start (particles reset to the action) → tracked → completed
-at its attractor (pick attaches, place releases) → next planner query.
-Corrections (DESIGN.md, docs/design.md) are detected by
-:class:`nudgebot.session.correction.CorrectionWatch`. Only during an interaction (begun
-by contact) does the arm track the belief's estimate, and only while the
-person's hand is on the arm does the belief replenish; otherwise the arm tracks
-the executing action's own DS and the filter runs at c = 1. A bump returns the belief to the planned action; an
-interaction that is over maps the estimate to the nearest dictionary action and
-the arm goes to that action's attractor; if it differs from the executing action
-it is a correction: recorded, executed, and told to the planner. An action that
-stops getting closer to its attractor (:class:`nudgebot.session.stall.StallWatch`) fails
-early with an ``action_stalled`` event, and the planner is asked again.
+:class:`Session` owns the state of one run. Control runs at 1 kHz, the belief at ``belief_hz``
+(≥ 100 Hz), the hand-intent filter at ``hand_hz``; the planner is asked through
+:class:`~nudgebot.session.planning.PlannerLink`, the robot holding compliant while it thinks.
+An action starts (particles reset to it), is tracked, and completes at its attractor (pick
+attaches, place releases), fails on timeout or when it stalls (``action_stalled``); then the
+planner is asked again. Corrections (docs/design.md): only during an interaction (begun by contact,
+:class:`~nudgebot.session.correction.CorrectionWatch`) does the arm track the belief's estimate,
+and only while the person's hand is on the arm does the belief replenish. A bump returns to the
+planned action; an interaction that is over maps the estimate to the nearest valid action, whose
+attractor the arm then goes to; if that differs from the executing action it is a correction:
+recorded, executed, and told to the planner.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -42,20 +30,19 @@ from nudgebot.control.feedforward import desired_acceleration, feedforward_wrenc
 from nudgebot.control.impedance import impedance_wrench_scalar
 from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
-from nudgebot.planner.planner import Decision, Planner
+from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
+from nudgebot.scenario import Scenario
 from nudgebot.session.config import SessionConfig
-from nudgebot.session.correction import CorrectionWatch
+from nudgebot.session.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.session.events import EventLog
-from nudgebot.session.inline_executor import InlineExecutor
 from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics
-from nudgebot.session.response import CorrectionResponse
+from nudgebot.session.planning import PlannerLink
 from nudgebot.session.stall import StallConfig, StallWatch
 from nudgebot.session.trace import Trace
 from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
-from nudgebot.task.scenario import Scenario
-from nudgebot.task.state import expected_state, planner_state
+from nudgebot.task.state import planner_state
 from nudgebot.task.world import World
 
 __all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
@@ -77,7 +64,7 @@ class _Running:
     correction: dict | None = None
 
 
-class Session(CorrectionResponse):
+class Session:
     """One run of the loop on ``robot`` (connected) in ``world``.
 
     In simulation ``physics`` advances the world after every command and ``person`` pushes the arm and
@@ -109,22 +96,15 @@ class Session(CorrectionResponse):
         self.hand_intent = HandIntent(self.trace.objects, config.hand_particles, config.hand_confidence, self.rng)
         self.actions: list[dict] = []
         self.corrections: list[dict] = []
-        self.rejected_replies = 0
         self._reachable = reachable  # actions the arm cannot reach: not offered
         self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._running: _Running | None = None
         self.watch = CorrectionWatch(config.correction)
         self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
                                             tolerance_rad=config.complete_angle_rad))
-        self._pending: Future | None = None
-        self._expected: tuple | None = None  # ((scene, action, corrected), the state it ends in), for prefetches
-        self._pending_state: PlannerState | None = None
-        self._pending_since_wall = 0.0
-        self._pending_since_sim = 0.0
-        self._replan_at: float | None = config.first_query_s
+        self.planning = PlannerLink(planner, events, config.first_query_s, config.replan_after_hold_s,
+                                    config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
-        self._executor = (InlineExecutor() if getattr(planner.backend, "immediate", False)
-                          else ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner"))
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
         self._estimate_last = None
@@ -160,7 +140,7 @@ class Session(CorrectionResponse):
     @property
     def thinking(self) -> bool:
         """A planner decision is pending."""
-        return self._pending is not None
+        return self.planning.thinking
 
     @property
     def tracked(self) -> DSAction:
@@ -171,7 +151,12 @@ class Session(CorrectionResponse):
     @property
     def expected_next_state(self) -> PlannerState | None:
         """The planner state the running action is expected to end in, if it was prepared for a prefetch."""
-        return None if self._expected is None else self._expected[1]
+        return self.planning.expected_next_state
+
+    @property
+    def rejected_replies(self) -> int:
+        """Planner replies rejected so far (unparsable or not a valid action)."""
+        return self.planning.rejected_replies
 
     @property
     def unreachable_actions(self) -> tuple:
@@ -207,7 +192,7 @@ class Session(CorrectionResponse):
     @property
     def idle(self) -> bool:
         """No action running and the planner has given up (nothing left to do)."""
-        return self._running is None and self._pending is None and self._replan_at is None
+        return self._running is None and self.planning.idle
 
     def attractor(self, action: SemanticAction) -> DSAction | None:
         """The DS of ``action`` in the current scene state, or None if it is not valid now."""
@@ -215,7 +200,7 @@ class Session(CorrectionResponse):
 
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
-        self._executor.shutdown(wait=False, cancel_futures=True)
+        self.planning.close()
         self.belief.close()
         self.robot.disconnect()
 
@@ -305,51 +290,50 @@ class Session(CorrectionResponse):
     def _prefetch_next(self) -> None:
         """While an action runs, let the planner prepare the decision it is expected to need next."""
         run, cfg = self._running, self.config
-        if cfg.prefetch_planner and run is not None and self.planner.prefetches:
-            scene, corrected = self.world.scene, run.corrected_from is not None
-            key, expected = self._expected if self._expected is not None else (None, None)
-            if key != (scene, run.executing, corrected):
-                # a new action, correction or scene; the person's approach alone, which changes more often,
-                # changes only that field (building the next state's dictionary takes milliseconds)
-                expected = expected_state(scene, run.executing, corrected, run.ds, self.human_approaching,
-                                          cfg.complete_position_m, cfg.complete_angle_rad, self._reachable)
-                self._expected = ((scene, run.executing, corrected), expected)
-            self.planner.prefetch(replace(expected, human_approaching=self.human_approaching))
+        if cfg.prefetch_planner and run is not None:
+            self.planning.prefetch(self.world.scene, run.executing, run.corrected_from is not None, run.ds,
+                                   self.human_approaching, cfg.complete_position_m, cfg.complete_angle_rad,
+                                   self._reachable)
 
     def _plan(self, t: float) -> None:
-        if self._pending is None:
-            if self._replan_at is None or t < self._replan_at:
-                return
-            self._pending_state = self._planner_state()
-            self.events.emit("planner_query", t, valid=len(self._pending_state.valid_actions))
-            self.planner.set_scene(self.world.scene)
-            self._pending = self._executor.submit(self.planner.decide, self._pending_state)
-            self._pending_since_wall, self._pending_since_sim = time.perf_counter(), t
-            self._replan_at = None
-        if not self._pending.done():
-            if self.config.pace_planner:  # hold no faster than the wall clock while the model thinks
-                ahead = (t - self._pending_since_sim) - (time.perf_counter() - self._pending_since_wall)
-                if ahead > 0.0:
-                    time.sleep(min(ahead, 0.01))
-            return
-        decision: Decision = self._pending.result()
-        state, self._pending = self._pending_state, None
-        for reply, reason in decision.attempts:
-            if reason != "ok":
-                self.rejected_replies += 1
-                self.events.emit("reply_rejected", t, reply=reply[:500], reason=reason)
-        if decision.action is None:
-            self.events.emit("planner_error", t, error=decision.error, finished=self._planner_exhausted(decision))
-            self.events.emit("hold", t, reason=decision.error)
-            self._replan_at = None if self._planner_exhausted(decision) else t + self.config.replan_after_hold_s
-            return
-        self.events.emit("planner_reply", t, reply=decision.reply[:2000], action=decision.action,
-                         source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt)
-        self._start(decision.action, state, t)
+        chosen = self.planning.poll(t, self._planner_state, lambda: self.world.scene)
+        if chosen is not None:
+            self._start(*chosen, t)
 
-    @staticmethod
-    def _planner_exhausted(decision: Decision) -> bool:
-        return "no replies left" in (decision.error or "")
+    # -- corrections (docs/design.md) ------------------------------------------------------------------
+    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
+        """Called every ``dt`` s while an action runs: step the watch with confidence ``c`` and the windowed
+        tracking error (m/s, the contact fallback of an arm without a force estimate), and act on its verdict."""
+        run = self._running
+        contact = self.watch.in_contact(self.robot.external_wrench_estimate(), tracking_error)
+        outcome, inter = self.watch.update(t, dt, c, contact)
+        if outcome is Outcome.STARTED:
+            self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
+                             contact=contact)
+            return
+        if outcome is Outcome.NONE:
+            return
+        target = run.executing if outcome is Outcome.BUMP else self._dictionary.correction_target(
+            self._estimate.position, self._estimate.orientation, run.executing)
+        if target == run.executing:
+            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
+            # a bump, or a push that ended where the action was going: its own attractor, which completion checks
+            self.belief.reset_to(run.ds)
+            self._estimate = run.ds
+            return
+        push = self.person.records[-1] if self.person is not None and self.person.records else None
+        correction = correction_record(t, inter, push, run.executing.text, target.text)
+        self.corrections.append(correction)
+        self.events.emit("correction_detected", t, **correction)
+        self.planner.record_correction(run.state, run.executing, target)
+        run.corrected_from, run.executing = run.planned, target
+        run.ds = self._dictionary.to_ds(target)
+        self.belief.reset_to(run.ds)  # the arm converges to the corrected action's own attractor
+        self._estimate = run.ds
+        # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
+        # so gains barely change), with no soft start since the robot is already moving
+        self.monitor.reset(1.0)
+        self._prefetch_next()  # the next prompt now reports the correction
 
     # -- action lifecycle ----------------------------------------------------------------------------------
     def _hold(self, ds: DSAction) -> None:
@@ -424,7 +408,7 @@ class Session(CorrectionResponse):
         self._running = None
         self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._hold(DSAction(state.ee_position, state.ee_quat))
-        self._replan_at = t
+        self.planning.next_query_s = t
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:

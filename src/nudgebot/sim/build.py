@@ -9,12 +9,12 @@ import numpy as np
 from nudgebot.belief.filter import BeliefConfig
 from nudgebot.planner.planner import Planner
 from nudgebot.robot.reach import reachable
+from nudgebot.scenario import Scenario
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
-from nudgebot.sim.human import HumanConfig, SimulatedHuman
+from nudgebot.sim.human import HumanConfig, SimulatedHuman, check_push_aims
 from nudgebot.sim.kitchen import KitchenWorld
-from nudgebot.task.scenario import Scenario
 
 __all__ = ["build_session"]
 
@@ -42,6 +42,8 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
                           scene=scenario.scene)
     rng = np.random.default_rng(run.seed if seed is None else seed)
     world = KitchenWorld(scenario.scene)
-    person = human if human is not None else SimulatedHuman(scenario.pushes, scenario.hand, human_config)
-    return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=person,
+    if human is None:
+        check_push_aims(scenario.pushes, scenario.scene)
+        human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
+    return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=human,
                    physics=world.robot, reachable=reachable if config.reach_check else None)

@@ -24,11 +24,11 @@ from typing import Any, Callable
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
+from nudgebot.scenario import Scenario
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
 from nudgebot.session.snapshot import session_snapshot
 from nudgebot.sim.build import build_session
-from nudgebot.task.scenario import Scenario
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force
 
 # Wall seconds the sim may fall behind before it stops trying to catch up (no burst of fast-forward).

@@ -2,7 +2,7 @@
 
 Pure planning, no llama.cpp: :mod:`nudgebot.planner.backends.local` fills a batch
 from the rows made here and decodes it once, so the prompt's new tokens and the
-choices cost one call (each call has a fixed cost of ~0.1 s on the 2-core target).
+choices cost one call (each call has a fixed cost: docs/performance.md).
 
 The prompt is sequence 0; choice ``i`` is sequence ``1 + i``. The prompt's new
 tokens belong to every sequence; past them the choices form a prefix tree whose

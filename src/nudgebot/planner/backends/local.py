@@ -17,23 +17,12 @@ once, at construction, so a missing file or package fails early.
   ``pmi_weight`` (λ, default 1: classic pmi) times log p(choice | same history,
   content-free last prompt); ``"mean"`` by mean token log-probability,
   ``"total"`` by their sum (λ = 0). The discount cancels a small model's pull
-  towards repeating its earlier replies (with mean, SmolLM2 proposed the same
-  move at every step of a demo episode). With the full discount (λ = 1, the
-  classic pmi) a remembered-correction hint is followed less often as the
-  history grows: on a recall development set (seed 100, 7–8 trials per n,
-  n = 0/5/10, whole-choice scores) λ = 1 followed it in 100/75/57 %,
-  λ = 0.75 in 100/100/71 %, λ = 0.5 in 100/100/86 %, λ = 0.25 in
-  100/100/100 %, λ = 0 in 88/100/100 %; the misses pick ``move`` to the
-  hinted place, a rare verb whose content-free probability is tiny. But
-  less discount brings the repetition back: in ``nudgebot demo`` λ = 0.25
-  proposed move 'cutting board' at every step of episode 1 and needed
-  corrections [6, 2], λ = 1 [6, 0]. Hence two weights: ``pmi_weight`` (λ,
+  towards repeating its earlier replies. Two weights: ``pmi_weight`` (λ,
   default 1) in general, ``hint_pmi_weight`` (default 0.25) for a prompt that
-  states a remembered correction (``PlannerRequest.hinted``). There the
-  answer is spelled out in the prompt, and discounting it against the
-  content-free prior is what turns "place" into the rarer "move". Both are
-  flags (``--pmi-weight``, ``--hint-pmi-weight``); ``--scoring`` picks another
-  ranking.
+  states a remembered correction (``PlannerRequest.hinted``), where discounting
+  the spelled-out answer against the content-free prior would turn "place" into
+  the rarer "move"; how they were chosen: docs/ranking.md. Both are flags
+  (``--pmi-weight``, ``--hint-pmi-weight``); ``--scoring`` picks another ranking.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
   reasoning line, a newline, then exactly one of the choices.
@@ -47,14 +36,13 @@ background, so the decision itself costs only the new tail and the choices. A
 outgrows ``n_ctx`` loses its oldest turns in one large step, so the full
 re-evaluation that follows happens rarely. Calls are serialised by a lock.
 
-Choices measured on the 2-core target machine (see the benchmark):
-``weights="q8_0"`` re-quantizes the shipped Q4_1 file to Q8_0 once (~0.5 s,
-cached under ``$XDG_CACHE_HOME/nudgebot``): llama.cpp's fast CPU kernels cover
-Q8_0, not Q4_1, so prompts evaluate ~2x faster at no visible loss.
-``extra_buffers=False`` turns off llama.cpp's weight repacking, whose AMX
-kernel dies with SIGILL (``tilezero``) on this VM's Xeon. ``OMP_WAIT_POLICY``
-defaults to ``PASSIVE``: spinning OpenMP threads made decisions 2-4x slower
-whenever another process shared the two cores.
+Defaults (their measurements: docs/performance.md): ``weights="q8_0"``
+re-quantizes the shipped Q4_1 file to Q8_0 once (cached under
+``$XDG_CACHE_HOME/nudgebot``), since llama.cpp's fast CPU kernels cover Q8_0;
+``extra_buffers=False`` turns llama.cpp's weight repacking off (its AMX kernel
+can die with SIGILL on virtual CPUs); ``OMP_WAIT_POLICY`` defaults to
+``PASSIVE`` (spinning OpenMP threads slow decisions when other processes share
+the cores).
 """
 
 from __future__ import annotations

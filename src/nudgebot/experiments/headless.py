@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 
 from nudgebot.errors import NudgebotError
+from nudgebot.scenario import Scenario
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
-from nudgebot.task.scenario import Scenario
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = None, plots: bool = False,

@@ -12,12 +12,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from nudgebot.errors import NudgebotError
-from nudgebot.robot.reach import why_unreachable
-from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb, attractor_pose
+from nudgebot.task.actions import ActionDictionary, SemanticAction
 from nudgebot.task.scene import (
-    WORKSPACE_MAX_RADIUS_M,
-    WORKSPACE_MIN_RADIUS_M,
-    WORKSPACE_Z_RANGE_M,
     Scene,
     load_toml,
     scene_from_mapping,
@@ -130,7 +126,6 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
         _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s"}, where)
         when = _parse_action(table.get("when"), f"{where}.when", scene)
         to = _object_name(table.get("to"), f"{where}.to", scene)
-        _check_push_aim(when, to, scene, f"{where}.to")
         duration = None
         if "duration_s" in table:
             duration = _number(table, "duration_s", where, positive=True)
@@ -141,29 +136,6 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
             duration_s=duration,
             ramp_s=_number(table, "ramp_s", where, 0.3, positive=True)))
     return tuple(rules)
-
-
-def _check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> None:
-    """The person pushes the hand to ``when``'s verb on ``to``, or over it: one of them must be reachable."""
-    reasons = []
-    for verb in dict.fromkeys((when.verb, Verb.MOVE)):
-        position, orientation = attractor_pose(verb, scene[to].position)
-        x, y, z = position.tolist()
-        if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
-                and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
-            reasons.append(f"{verb.value} at {_plain(position)} is outside the reachable band")
-            continue
-        why = why_unreachable(position, orientation)
-        if why is None:
-            return
-        reasons.append(f"{verb.value} at {_plain(position)} is {why}")
-    raise NudgebotError(f"{where}: {to!r} at {_plain(scene[to].position)}: the person would push the hand where "
-                        f"the arm cannot go ({'; '.join(reasons)}); expected an object the arm can reach")
-
-
-def _plain(values) -> list[float]:
-    """Plain rounded floats for messages (no numpy reprs)."""
-    return [round(float(v), 3) for v in values]
 
 
 def _hand(raw: Any, scene: Scene) -> tuple[HandWaypoint, ...]:
