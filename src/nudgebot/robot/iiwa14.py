@@ -5,13 +5,14 @@ from __future__ import annotations
 import importlib.resources
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from nudgebot.errors import NudgebotError
 
-__all__ = ["ACTUATOR_NAMES", "EE_BODY", "EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM",
+__all__ = ["ACTUATOR_NAMES", "EE_BODY", "EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "ArmIndices", "arm_indices",
            "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 JOINT_NAMES = tuple(f"iiwa_joint{i}" for i in range(1, 8))
@@ -56,3 +57,37 @@ def load_model(path: str | os.PathLike[str] | None = None, *, xml: str | None = 
         return mujoco.MjModel.from_xml_string(source)
     except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError
         raise NudgebotError(f"MJCF does not compile: {exc}") from exc
+
+
+class ArmIndices(NamedTuple):
+    """Where the iiwa14 sits in a compiled model: joint ids (7,), the EE site and body ids, and the
+    contiguous qpos, dof and actuator slices (7 each)."""
+
+    joint_ids: np.ndarray
+    site: int
+    body: int
+    qpos: slice
+    dof: slice
+    actuator: slice
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        kind = obj.name[6:].lower()
+        raise NudgebotError(f"model has no {kind} named {name!r} (expected the iiwa14 MJCF)")
+    return i
+
+
+def arm_indices(model: mujoco.MjModel) -> ArmIndices:
+    """The iiwa14's indices in ``model`` (any model that contains its MJCF), else a NudgebotError."""
+    joint_ids = np.array([_id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
+    actuators = np.array([_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES])
+    slices = []
+    for what, adr in (("qpos", model.jnt_qposadr[joint_ids]), ("dof", model.jnt_dofadr[joint_ids]),
+                      ("actuator", actuators)):
+        if not np.array_equal(adr, np.arange(adr[0], adr[0] + 7)):
+            raise NudgebotError(f"the iiwa14 {what} indices must be contiguous, got {adr.tolist()}")
+        slices.append(slice(int(adr[0]), int(adr[0]) + 7))
+    return ArmIndices(joint_ids, _id(model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE),
+                      _id(model, mujoco.mjtObj.mjOBJ_BODY, EE_BODY), *slices)

@@ -41,21 +41,11 @@ from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
-from nudgebot.robot.iiwa14 import (
-    ACTUATOR_NAMES,
-    EE_BODY,
-    EE_SITE,
-    HOME_Q,
-    JOINT_NAMES,
-    TORQUE_LIMITS_NM,
-    iiwa14_spec,
-    iiwa14_xml,
-    load_model,
-)
+from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
+from nudgebot.robot.limits import joints_outside, soft_limit_torque
 from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "MujocoRobot",
-           "iiwa14_spec", "iiwa14_xml", "load_model"]
+__all__ = ["MujocoRobot"]
 
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
 _LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
@@ -90,10 +80,9 @@ class MujocoRobot(Robot):
         self._dt = float(m.opt.timestep)  # s; cached, m.opt is slow to reach from Python
         self._half_dt = 0.5 * self._dt  # s: the divergence check's tolerance on the clock
         self._connected = False
-        self._joint_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES])
-        self._qsl, self._dsl, self._asl = self._arm_slices()
-        self._site = self._id(mujoco.mjtObj.mjOBJ_SITE, EE_SITE)
-        self._body = self._id(mujoco.mjtObj.mjOBJ_BODY, EE_BODY)
+        arm = arm_indices(m)
+        self._joint_ids, self._site, self._body = arm.joint_ids, arm.site, arm.body
+        self._qsl, self._dsl, self._asl = arm.qpos, arm.dof, arm.actuator
 
         self._lo = m.jnt_range[self._joint_ids, 0].copy()  # (7,) rad
         self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
@@ -361,26 +350,15 @@ class MujocoRobot(Robot):
     def _refresh_aux(self, *, with_null_space: bool) -> None:
         """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
         self._aux_due = self._steps + _LIMIT_CHECK_STEPS
-        # plain floats: on 7 joints the comparisons cost less than four numpy calls
-        self._near_joints = [j for j, (q, lo, hi) in enumerate(zip(self._qpos.tolist(), self._lo_band_list,
-                                                                     self._hi_band_list)) if not lo < q < hi]
+        self._near_joints = joints_outside(self._qpos.tolist(), self._lo_band_list, self._hi_band_list)
         if with_null_space and self._steps >= self._null_due:
             self._null_due = self._steps + self._ns_period
             self._refresh_null_space()
 
     def _limit_torque(self) -> np.ndarray:
-        """τ_limit (7,) N·m = K_lim (clip(q, lo_soft, hi_soft) − q), into ``_tau_lim``. Computed for the
-        joints in the band at the last check only: the band keeps every other joint out of its margin."""
-        lim, q = self._tau_lim, self._qpos
-        lim.fill(0.0)
-        lo_soft, hi_soft, k_lim = self._soft_lists
-        for j in self._near_joints:  # plain floats: usually one joint, where four numpy calls cost more
-            qj = q.item(j)
-            if qj < lo_soft[j]:
-                lim[j] = (lo_soft[j] - qj) * k_lim[j]
-            elif qj > hi_soft[j]:
-                lim[j] = (hi_soft[j] - qj) * k_lim[j]
-        return lim
+        """τ_limit (7,) N·m into ``_tau_lim``, for the joints in the band at the last check only: the band
+        keeps every other joint out of its margin."""
+        return soft_limit_torque(self._qpos, self._near_joints, *self._soft_lists, out=self._tau_lim)
 
     def _refresh_null_space(self) -> None:
         self._refresh_jacobian()
@@ -412,21 +390,3 @@ class MujocoRobot(Robot):
                 f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
                 f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
             )
-
-    def _id(self, obj: mujoco.mjtObj, name: str) -> int:
-        i = mujoco.mj_name2id(self._m, obj, name)
-        if i < 0:
-            kind = obj.name[6:].lower()
-            raise NudgebotError(f"model has no {kind} named {name!r} (expected the iiwa14 MJCF)")
-        return i
-
-    def _arm_slices(self) -> tuple[slice, slice, slice]:
-        """Contiguous qpos, dof and actuator slices (7 each) of the arm."""
-        aids = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATOR_NAMES])
-        slices = []
-        for what, adr in (("qpos", self._m.jnt_qposadr[self._joint_ids]),
-                          ("dof", self._m.jnt_dofadr[self._joint_ids]), ("actuator", aids)):
-            if not np.array_equal(adr, np.arange(adr[0], adr[0] + 7)):
-                raise NudgebotError(f"the iiwa14 {what} indices must be contiguous, got {adr.tolist()}")
-            slices.append(slice(int(adr[0]), int(adr[0]) + 7))
-        return slices[0], slices[1], slices[2]

@@ -25,9 +25,6 @@ import numpy as np
 from nudgebot.belief.filter import BeliefFilter
 from nudgebot.belief.hand_intent import HandIntent
 from nudgebot.belief.worker import BeliefWorker
-from nudgebot.control.confidence import ConfidenceMonitor
-from nudgebot.control.feedforward import desired_acceleration, feedforward_wrench
-from nudgebot.control.impedance import impedance_wrench_scalar
 from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
 from nudgebot.planner.planner import Planner
@@ -35,6 +32,7 @@ from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
 from nudgebot.scenario import Scenario
 from nudgebot.session.config import SessionConfig
+from nudgebot.session.controller import CO_CARRY_GAIN_SCALE, CompliantController
 from nudgebot.session.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.session.events import EventLog
 from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics
@@ -45,10 +43,7 @@ from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
 from nudgebot.task.state import planner_state
 from nudgebot.task.world import World
 
-__all__ = ["CO_CARRY_GAIN_SCALE", "Session", "SessionConfig"]
-
-# Co-carry: the robot follows the person's lead with a fraction of its damping.
-CO_CARRY_GAIN_SCALE = 0.15
+__all__ = ["Session", "SessionConfig"]
 
 
 @dataclass
@@ -61,7 +56,6 @@ class _Running:
     t_start: float
     state: PlannerState                   # the planner state it was chosen in
     corrected_from: SemanticAction | None = None
-    correction: dict | None = None
 
 
 class Session:
@@ -87,7 +81,8 @@ class Session:
         self.robot = robot
         self.physics = physics
         self.dt = robot.timestep_s
-        self.monitor = ConfidenceMonitor(config.confidence, self.dt)
+        self.controller = CompliantController(config.confidence, config.impedance, config.start_ramp_s, self.dt)
+        self.monitor = self.controller.monitor
         # its own stream: in a worker the generator lives in another process
         belief_rng = self.rng.spawn(1)[0]
         self.belief = (BeliefWorker if config.belief_worker else BeliefFilter)(config.belief, belief_rng)
@@ -117,8 +112,6 @@ class Session:
         self.wall_time_s = 0.0
         self._force_applied = False
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
-        self._inertia: np.ndarray | None = None  # Λ (6, 6) world of the last belief tick, if fed forward
-        self._ramp_until = 0.0
         self.user_force: np.ndarray | None = None  # (3,) N world, e.g. a mouse drag in the viewer
 
     # -- public ------------------------------------------------------------------------------------------
@@ -194,10 +187,6 @@ class Session:
         """No action running and the planner has given up (nothing left to do)."""
         return self._running is None and self.planning.idle
 
-    def attractor(self, action: SemanticAction) -> DSAction | None:
-        """The DS of ``action`` in the current scene state, or None if it is not valid now."""
-        return self._dictionary.to_ds(action) if action in self._dictionary else None
-
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
         self.planning.close()
@@ -206,12 +195,8 @@ class Session:
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One 1 kHz control step; the belief, hand filter, event checks and trace run at lower rates.
-
-        The control path runs on plain floats (numpy's per-call overhead on 6-vectors would dominate):
-        the scalar forms of the DS field, the confidence monitor and the impedance law, and the robot's
-        unchecked read and send.
-        """
+        """One control period (plain floats: nudgebot.session.controller); the belief, hand filter, event
+        checks and trace run at lower rates."""
         step, robot, running = self._steps, self.robot, self._running
         t = step * self.dt
         slow = step % self._belief_every == 0
@@ -219,42 +204,29 @@ class Session:
         if running is None:
             self._plan(t)
             running = self._running
-        # views of the simulator's state: everything that reads them runs before the physics step
+        # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
-        # clamped to [0, 1]: the ramp's end is a float sum, so t may sit a hair before its start
-        ramp = 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.config.start_ramp_s)
+        ramp = self.controller.ramp(t)
         if slow:
             # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
             # raised; only during an interaction does the arm track its estimate, else the executing
             # action's own DS (docs/design.md: the arm's own lag is not a person)
             person = self.watch.person_present
             c = self._belief_c = self.monitor.confidence.value if self.watch.person_guiding else 1.0
-            # a worker answers with the previous update's estimate (None right after a reset). The
-            # simulator's state is valid by construction (step() raises once MuJoCo diverges; its
-            # quaternion is unit), and c and the ramp are in [0, 1]: no second check at 100 Hz.
+            # a worker answers with the previous update's estimate (None right after a reset). A robot's
+            # state is valid by construction (the simulator raises once MuJoCo diverges; a driver reports
+            # unit quaternions), and c and the ramp are in [0, 1]: no second check at 100 Hz.
             estimate = self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
             if estimate is not None:
                 self._estimate_last = estimate
                 if person:
                     self._estimate = estimate.action
             if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
-                self._inertia = robot.task_inertia()
-        unramped = desired = self._estimate.velocity_scalar(state.ee_position, state.ee_quat)  # 6 floats, world
-        if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
-            vx, vy, vz, wx, wy, wz = desired
-            desired = (vx * ramp, vy * ramp, vz * ramp, wx * ramp, wy * ramp, wz * ramp)
+                self.controller.inertia = robot.task_inertia()
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
-        confidence = self.monitor.update_scalar(twist, desired, held=self.watch.touching)
-        # co-carry: the robot follows the person's lead with a fraction of its damping
         gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
-        feedforward = None
-        if self._inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.control.feedforward)
-            accel = desired_acceleration(twist, unramped, self._estimate.gain_floats, ramp,
-                                         0.0 if ramp >= 1.0 else 1.0 / self.config.start_ramp_s)
-            feedforward = feedforward_wrench(self._inertia, accel, gain_scale * confidence.trans,
-                                             gain_scale * confidence.rot)
-        command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
-                                                          self.config.impedance, gain_scale, feedforward)
+        command, desired, confidence, g_trans, g_rot = self.controller.command(
+            self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
         wrench = ZERO_WRENCH
         if self.physics is not None:  # the simulated person's push, or the viewer's checked drag
             if self.person is not None:
@@ -348,8 +320,7 @@ class Session:
         self.belief.set_candidates(self._dictionary.arrays)
         self.belief.reset_to(ds)
         self._estimate = ds
-        self.monitor.reset()
-        self._ramp_until = t + self.config.start_ramp_s
+        self.controller.start(t)
         self.watch.reset()
         self.stall.reset()
         self._running = _Running(action, action, ds, t, state)

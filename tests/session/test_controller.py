@@ -1,0 +1,43 @@
+"""The session's per-period law: the start ramp, the confidence it is followed with, the wrench."""
+
+import numpy as np
+import pytest
+
+from nudgebot.control.confidence import ConfidenceConfig
+from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench_scalar
+from nudgebot.ds import DSAction
+from nudgebot.session.controller import CompliantController
+from nudgebot.task.actions import DOWN_QUAT
+
+
+def make() -> CompliantController:
+    return CompliantController(ConfidenceConfig(), ImpedanceConfig(), start_ramp_s=0.6, dt_s=0.001)
+
+
+def test_the_start_ramp_rises_from_zero_to_one_over_its_length():
+    controller = make()
+    controller.start(2.0)
+    ramps = [controller.ramp(t) for t in np.linspace(2.0, 2.7, 71)]
+    assert ramps[0] == 0.0 and ramps[-1] == 1.0
+    assert all(b >= a for a, b in zip(ramps, ramps[1:]))
+    assert controller.ramp(2.3) == pytest.approx(0.5)
+
+
+def test_at_ramp_zero_nothing_is_asked_and_an_arm_at_rest_gets_no_wrench():
+    controller = make()
+    goal = DSAction(np.array([0.5, 0.1, 0.3]), DOWN_QUAT)
+    here = np.array([0.4, 0.0, 0.3])
+    wrench, desired, confidence, g_trans, _ = controller.command(goal, here, DOWN_QUAT, [0.0] * 6, 0.0, False, 1.0)
+    assert desired == (0.0,) * 6 and wrench == (0.0,) * 6
+    assert confidence.value == 1.0 and g_trans == pytest.approx(85.0)
+
+
+def test_the_wrench_is_the_impedance_law_on_the_ramped_velocity():
+    controller = make()
+    goal = DSAction(np.array([0.5, 0.1, 0.3]), DOWN_QUAT)
+    here, twist = np.array([0.4, 0.0, 0.3]), [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    wrench, desired, confidence, _, _ = controller.command(goal, here, DOWN_QUAT, twist, 0.5, False, 1.0)
+    full = goal.velocity_scalar(here, DOWN_QUAT)
+    np.testing.assert_allclose(desired, np.array(full) * 0.5)
+    want, _, _ = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot, ImpedanceConfig())
+    np.testing.assert_allclose(wrench, want)
