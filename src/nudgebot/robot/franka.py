@@ -1,0 +1,352 @@
+"""A Franka FR3 through libfranka (pylibfranka), behind :class:`nudgebot.robot.base.Robot`.
+
+``connect()`` opens the connection (``pylibfranka.Robot(host, RealtimeConfig.kIgnore)``), sets the
+collision thresholds high enough for a person to push, loads libfranka's dynamics model and starts
+torque control. From then on the FR3's clock drives the loop: ``read_unchecked()`` waits for the
+next state (``readOnce``, one per millisecond) and ``send_wrench_unchecked(w)`` answers it
+(``writeOnce(Torques)``) with, per joint (7,) N·m (the shaping in :mod:`nudgebot.robot.franka_safety`)::
+
+    τ = rate_limit(clip(Jᵀ sat(w) + τ_null + τ_limit))        no gravity: the FR3 adds it
+
+Frames: the robot's base frame is the world frame; the EE point is libfranka's EE frame
+(``O_T_EE``, the flange plus ``F_T_EE``: the Franka Hand's fingertip centre by default).
+libfranka's matrices are column-major: ``O_T_EE`` (16,) is read as ``T[r, c] = O_T_EE[4c + r]`` and
+``zero_jacobian`` (42,) as J[r, c] = zero_jacobian[6c + r], rows [v; ω].
+
+The external wrench is the FR3's own estimate (``O_F_ext_hat_K``, from its joint torque sensors)
+when it reports one; otherwise (franky-sim reports zeros) a momentum observer
+(:mod:`nudgebot.robot.momentum_observer`) on libfranka's model: ``mass``, ``coriolis``, ``gravity``
+and the measured joint torques ``tau_J``. It is updated after each command is out, so the time from
+state to command stays short; so is the null-space posture term (every ``posture_period_cycles``).
+
+``timing`` reads out the control timing: cycles, cycles whose compute (state in → command out)
+exceeded ``compute_budget_s``, the largest wall-clock gap between states, states the arm sent that
+the loop never saw, and libfranka errors.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from nudgebot._checks import finite_vector
+from nudgebot.control.feedforward import regularised_inertia
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.base import Applied, Robot, RobotState
+from nudgebot.robot.franka_safety import CONTROL_PERIOD_S, FrankaConfig, LimitBands, limit_rate, limit_torques, \
+    saturate_wrench
+from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
+from nudgebot.robot.posture import null_space_torque
+
+__all__ = ["ControlTiming", "FrankaRobot"]
+
+STANDARD_GRAVITY_M_S2 = (0.0, 0.0, -9.81)  # base frame, for a state that reports no base acceleration
+_perf = time.perf_counter
+_mat2quat = mujoco.mju_mat2Quat
+
+
+class ControlTiming(NamedTuple):
+    """The control loop's timing since connect."""
+
+    cycles: int  # commands sent
+    slow_cycles: int  # cycles whose compute (state in → command out) exceeded the budget
+    max_compute_s: float  # the longest compute, s
+    max_gap_s: float  # the longest wall-clock gap between two states, s
+    missed_states: int  # states the arm sent between two that the loop read (its clock says so)
+    errors: int  # libfranka exceptions met
+
+
+def _pylibfranka():
+    try:
+        import pylibfranka
+    except ImportError as exc:
+        raise NudgebotError(f"FrankaRobot needs pylibfranka (pip install pylibfranka): {exc}") from None
+    return pylibfranka
+
+
+class FrankaRobot(Robot):
+    """A Franka FR3 at ``host`` (its FCI address; franky-sim serves one on a loopback address)."""
+
+    timestep_s = CONTROL_PERIOD_S
+
+    def __init__(self, host: str, config: FrankaConfig = FrankaConfig()) -> None:
+        if not isinstance(host, str) or not host:
+            raise NudgebotError(f"FrankaRobot: expected the robot's address as a non-empty string, got {host!r}")
+        if not isinstance(config, FrankaConfig):
+            raise NudgebotError(f"FrankaRobot: config must be a FrankaConfig, got {type(config).__name__}")
+        self.host = host
+        self.config = config
+        self._bands = LimitBands.of(config)
+        self._max_step_nm = config.max_torque_rate_nm_s * CONTROL_PERIOD_S
+        self._lib = None
+        self._robot = None  # pylibfranka.Robot
+        self._model = None  # pylibfranka.Model
+        self._control = None  # pylibfranka.ActiveControlBase while torque control runs
+        self._state = None  # the latest pylibfranka.RobotState
+        self._observer = MomentumObserver(config.observer)
+        self._observer_gain = config.observer.gain_per_s  # 1/s
+        self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
+        # the state's buffers (read_unchecked hands out views of them)
+        self._q = np.zeros(7)  # (7,) rad
+        self._qd = np.zeros(7)  # (7,) rad/s
+        self._position = np.zeros(3)  # (3,) m base frame
+        self._quat = np.zeros(4)  # (4,) wxyz base frame
+        self._rot = np.zeros(9)  # (9,) row-major rotation, base frame
+        self._jac_t = np.zeros((7, 6))  # (7, 6) Jᵀ, base frame, rows: joints; libfranka's column-major J as is
+        self._twist = np.zeros(6)  # (6,) [v m/s, ω rad/s] base frame
+        self._time_s = 0.0
+        self._t0_s = 0.0  # the robot's clock at connect, s
+        self._q_list: list[float] = [0.0] * 7
+        self._qd_list: list[float] = [0.0] * 7
+        self._last_tau: list[float] = [0.0] * 7  # N·m, the previous command (the rate limit's reference)
+        self._tau_null: list[float] = [0.0] * 7  # N·m, held between refreshes
+        self._posture: list[float] = [0.0] * 7  # rad
+        self._own_estimate = False  # the arm reports O_F_ext_hat_K
+        self._residual = np.zeros(7)  # (7,) N·m, the observer's τ_ext
+        self._gravity_fixed = False  # the state's O_ddP_O was zero: standard gravity put in
+        self._reset_timing()
+
+    # -- Robot interface ----------------------------------------------------
+
+    def connect(self) -> None:
+        """Connect, set the collision thresholds, load the model, start torque control; idempotent."""
+        if self._control is not None:
+            return
+        lib = self._lib = _pylibfranka()
+        try:
+            robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
+        except Exception as exc:  # NetworkException (refused, unknown host), IncompatibleVersion, ...
+            raise NudgebotError(f"FrankaRobot: cannot connect to {self.host}: {_cause(exc)}") from None
+        try:
+            c = self.config
+            robot.set_collision_behavior(list(c.collision_torque_nm), list(c.collision_torque_nm),
+                                         list(c.collision_force_n), list(c.collision_force_n))
+            self._model = robot.load_model()
+            first = robot.read_once()
+            self._control = robot.start_torque_control()
+        except Exception as exc:
+            raise NudgebotError(f"FrankaRobot: {self.host} refused torque control: {_cause(exc)}") from None
+        self._robot = robot
+        self._t0_s = first.time.to_sec()
+        self._last_tau = list(first.tau_J_d)
+        self._posture = list(first.q) if c.posture_q is None else list(c.posture_q)
+        self._tau_null = [0.0] * 7
+        self._observer.reset()
+        self._residual.fill(0.0)
+        self._reset_timing()
+        self._state = None
+
+    def disconnect(self) -> None:
+        """End torque control (a final zero command marked ``motion_finished``), stop, close; idempotent."""
+        control, robot = self._control, self._robot
+        self._control = self._robot = self._model = self._state = None
+        if control is not None:
+            try:
+                control.readOnce()
+                finished = self._lib.Torques([0.0] * 7)
+                finished.motion_finished = True
+                control.writeOnce(finished)
+            except Exception:  # the motion already ended (a reflex, a lost connection): nothing to finish
+                self._errors += 1
+        if robot is not None:
+            try:
+                robot.stop()
+            except Exception:
+                self._errors += 1
+
+    def read(self) -> RobotState:
+        """Wait for the next state; copies."""
+        s = self.read_unchecked()
+        return RobotState(s.ee_position.copy(), s.ee_quat.copy(), s.ee_twist.copy(), s.jacobian.copy(), s.q.copy(),
+                          s.qd.copy(), s.time_s)
+
+    def read_unchecked(self) -> RobotState:
+        """Wait for the FR3's next state (``readOnce``) and fill the robot's buffers from it (views,
+        valid until the next read)."""
+        control = self._control
+        if control is None:
+            self._require_connected()
+        try:
+            state, period = control.readOnce()
+        except Exception as exc:
+            raise self._failure("reading the state", exc) from None
+        now = _perf()
+        if self._t_state:
+            gap = now - self._t_state
+            if gap > self._max_gap_s:
+                self._max_gap_s = gap
+            missed = round(period.to_sec() / CONTROL_PERIOD_S) - 1
+            if missed > 0:
+                self._missed += missed
+        self._t_state = now
+        self._period_s = period.to_sec() or CONTROL_PERIOD_S  # 0 for the first state of a motion
+        self._state = state
+        q, qd, pose = state.q, state.dq, state.O_T_EE
+        self._q_list, self._qd_list = q, qd
+        self._q[:] = q
+        self._qd[:] = qd
+        self._position[:] = pose[12:15]
+        rot = self._rot
+        rot[0], rot[1], rot[2] = pose[0], pose[4], pose[8]  # column-major → row-major
+        rot[3], rot[4], rot[5] = pose[1], pose[5], pose[9]
+        rot[6], rot[7], rot[8] = pose[2], pose[6], pose[10]
+        _mat2quat(self._quat, rot)
+        self._jac_t.flat[:] = self._model.zero_jacobian(state)
+        jac = self._jac_t.T  # (6, 7) view
+        np.dot(jac, self._qd, out=self._twist)
+        self._time_s = state.time.to_sec() - self._t0_s
+        return RobotState(self._position, self._quat, self._twist, jac, self._q, self._qd, self._time_s)
+
+    def send_wrench(self, wrench_world: np.ndarray) -> Applied:
+        """Command the wrench (6,) [f N, m N·m] at the EE, base frame, for the state just read."""
+        self._require_state()
+        w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
+        applied = saturate_wrench(w.tolist(), self.config.max_force_n, self.config.max_moment_nm)
+        tau = self._jac_t.dot(applied).tolist()
+        tau = [t + n for t, n in zip(tau, self._tau_null)]
+        clipped = self._command(tau)
+        return self._report(tau, applied, clipped, with_null=True)
+
+    def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+        c = self.config
+        applied = saturate_wrench(wrench_world.tolist(), c.max_force_n, c.max_moment_nm)
+        tau = self._jac_t.dot(applied).tolist()
+        null = self._tau_null
+        self._command([t + n for t, n in zip(tau, null)])
+
+    def send_torques(self, tau: np.ndarray) -> Applied:
+        """Command joint torques (7,) N·m beyond the FR3's own gravity compensation (limit springs,
+        clipping and the rate limit still apply)."""
+        self._require_state()
+        t = finite_vector(tau, 7, "tau (N·m)").tolist()
+        clipped = self._command(t)
+        return self._report(t, None, clipped, with_null=False)
+
+    def external_wrench_estimate(self) -> np.ndarray | None:
+        """(6,) [f N, m N·m] base frame at the EE: the FR3's ``O_F_ext_hat_K`` when it reports one,
+        else the momentum observer's τ_ext through the pseudo-inverse of Jᵀ. None before the first state."""
+        state = self._state
+        if state is None:
+            return None
+        if self._own_estimate:
+            return np.array(state.O_F_ext_hat_K)
+        return external_wrench(self._jac_t.T, self._residual, self.config.observer.wrench_damping)
+
+    def task_inertia(self) -> np.ndarray | None:
+        """Λ (6, 6) base frame at the EE: (J M⁻¹ Jᵀ + ε I)⁻¹ from libfranka's mass matrix of the latest
+        state. None before the first state."""
+        state = self._state
+        if state is None:
+            return None
+        mass = np.reshape(self._model.mass(state), (7, 7))  # symmetric: column-major is row-major
+        jac_t = self._jac_t
+        return regularised_inertia(jac_t.T @ np.linalg.solve(mass, jac_t))
+
+    def link_positions(self) -> np.ndarray | None:
+        """None: pylibfranka exposes no per-link pose (its Frame enum is not bound)."""
+        return None
+
+    @property
+    def timing(self) -> ControlTiming:
+        return ControlTiming(self._cycles, self._slow, self._max_compute_s, self._max_gap_s, self._missed,
+                             self._errors)
+
+    @property
+    def connected(self) -> bool:
+        return self._control is not None
+
+    # -- internals ----------------------------------------------------------
+
+    def _command(self, tau: list[float]) -> bool:
+        """Shape ``tau`` (7 floats N·m, in place), send it, then do the cycle's deferred work.
+        Returns whether the limits clipped it."""
+        clipped = limit_torques(tau, self._q_list, self._qd_list, self._bands)
+        clipped |= limit_rate(tau, self._last_tau, self._max_step_nm)
+        try:
+            self._control.writeOnce(self._lib.Torques(tau))
+        except Exception as exc:
+            raise self._failure("sending the command", exc) from None
+        compute = _perf() - self._t_state
+        self._cycles += 1
+        if compute > self._budget_s:
+            self._slow += 1
+        if compute > self._max_compute_s:
+            self._max_compute_s = compute
+        self._last_tau = tau
+        self._after_command()
+        return clipped
+
+    def _after_command(self) -> None:
+        """The work that can wait until the command is out: the observer and the posture term."""
+        state = self._state
+        cycle = self._cycles
+        if (cycle - 1) % self.config.posture_period_cycles == 0:
+            self._refresh_posture()
+            ext = state.O_F_ext_hat_K
+            self._own_estimate = any(ext)
+        if self._own_estimate:
+            return
+        model = self._model
+        if not self._gravity_fixed and not any(state.O_ddP_O):
+            self._gravity_fixed = True
+        if self._gravity_fixed:
+            state.O_ddP_O = STANDARD_GRAVITY_M_S2  # libfranka's gravity() takes gravity from the state
+        mass = np.reshape(model.mass(state), (7, 7))
+        dt = self._period_s
+        if dt * self._observer_gain >= 1.0:  # a long gap: the momentum integral restarts from this state
+            self._observer.reset()
+            dt = CONTROL_PERIOD_S
+        residual = self._observer.update(mass, np.array(model.coriolis(state)), np.array(model.gravity(state)),
+                                         np.array(state.tau_J), self._qd, dt)
+        self._residual[:] = residual
+
+    def _refresh_posture(self) -> None:
+        c = self.config
+        tau = null_space_torque(self._jac_t.T, self._q_list, self._qd_list, self._posture, c.posture_stiffness,
+                                c.posture_damping)
+        self._tau_null = [0.0] * 7 if tau is None else tau
+
+    def _report(self, tau: list[float], wrench: list[float] | None, clipped: bool, with_null: bool) -> Applied:
+        """What was sent: the torques, and the EE wrench they exert beyond the posture and limit terms."""
+        torques = np.array(tau)
+        if wrench is None or clipped:
+            rhs = torques - np.array(self._tau_null) if with_null else torques
+            w = np.linalg.lstsq(self._jac_t, rhs, rcond=None)[0]
+        else:
+            w = np.array(wrench)
+        return Applied(w, torques, clipped)
+
+    def _failure(self, what: str, exc: Exception) -> NudgebotError:
+        """A libfranka exception during control: counted; the motion has ended."""
+        self._errors += 1
+        self._control = None
+        errors = ""
+        state = self._state
+        if state is not None and state.last_motion_errors:
+            errors = f" (last motion errors: {state.last_motion_errors})"
+        return NudgebotError(f"FrankaRobot at {self.host}: libfranka error while {what}: {_cause(exc)}{errors}")
+
+    def _reset_timing(self) -> None:
+        self._budget_s = self.config.compute_budget_s
+        self._cycles = self._slow = self._missed = 0
+        self._errors = getattr(self, "_errors", 0)
+        self._max_compute_s = self._max_gap_s = 0.0
+        self._t_state = 0.0
+
+    def _require_connected(self) -> None:
+        if self._control is None:
+            raise NudgebotError(f"FrankaRobot at {self.host} is not connected: call connect() first")
+
+    def _require_state(self) -> None:
+        self._require_connected()
+        if self._state is None:
+            raise NudgebotError(f"FrankaRobot at {self.host}: read() a state before sending a command")
+
+
+def _cause(exc: BaseException) -> str:
+    """The exception's message on one line."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text.removeprefix("libfranka: ")

@@ -1,0 +1,168 @@
+"""The Franka FR3's limits and the adapter's configuration, and the torque shaping that keeps a command
+inside them: pure functions on plain floats (7 joints: cheaper than numpy calls on 7 numbers at 1 kHz).
+
+Every command :class:`nudgebot.robot.franka.FrankaRobot` sends passes, in order::
+
+    w  ← saturate_wrench(w)                      force ≤ max_force_n, moment ≤ max_moment_nm
+    τ  = Jᵀ w + τ_null                           (τ_null: weak posture term in J's null space)
+    τ += limit_torques(q, q̇)                     springs out of the last margin before each joint limit,
+                                                 dampers above a fraction of each joint's speed limit
+    τ  ← clip(τ, ±τ_max)                         the FR3's joint torque limits
+    τ  ← limit_rate(τ, τ_previous)               libfranka's kMaxTorqueRate, 1000 N·m/s
+
+No gravity term: the FR3 adds its own gravity compensation to the commanded torque.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple, Sequence
+
+from nudgebot._checks import check_nonnegative, positive_fields
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.momentum_observer import MomentumObserverConfig
+
+__all__ = ["FR3_JOINT_LOWER_RAD", "FR3_JOINT_UPPER_RAD", "FR3_JOINT_SPEED_RAD_S", "FR3_TORQUE_LIMITS_NM",
+           "MAX_TORQUE_RATE_NM_S", "FrankaConfig", "LimitBands", "limit_rate", "limit_torques", "saturate_wrench"]
+
+# The FR3's datasheet limits, joints 1..7.
+FR3_JOINT_LOWER_RAD = (-2.7437, -1.7837, -2.9007, -3.0421, -2.8065, 0.5445, -3.0159)
+FR3_JOINT_UPPER_RAD = (2.7437, 1.7837, 2.9007, -0.1518, 2.8065, 4.5169, 3.0159)
+FR3_JOINT_SPEED_RAD_S = (2.62, 2.62, 2.62, 2.62, 5.26, 4.18, 5.26)
+FR3_TORQUE_LIMITS_NM = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+# libfranka's franka::kMaxTorqueRate (rate_limiting.h): 1000 N·m/s less its kLimitEps margin. pylibfranka's
+# torque control (start_torque_control / writeOnce) applies no rate limiter, so the adapter applies this one.
+MAX_TORQUE_RATE_NM_S = 1000.0 - 1e-3
+CONTROL_PERIOD_S = 0.001  # libfranka's kDeltaT: the FR3 sends one state per millisecond
+
+_PERSON_THRESHOLDS_NM = (100.0,) * 7
+_PERSON_THRESHOLDS_N = (100.0,) * 6
+
+
+@dataclass(frozen=True)
+class FrankaConfig:
+    """How :class:`nudgebot.robot.franka.FrankaRobot` drives the arm.
+
+    collision_torque_nm (7,) / collision_force_n (6,) [N, N·m]: libfranka's collision thresholds
+    (lower = upper), high enough that a person's push is not a collision reflex. max_force_n,
+    max_moment_nm: the wrench saturation. posture_stiffness (N·m/rad) and posture_damping
+    (N·m·s/rad): the null-space posture term toward ``posture_q`` (7,) rad (None: the joints at
+    connect), refreshed every ``posture_period_cycles``. limit_margin_rad: width of the spring band
+    before each joint limit, of stiffness ``limit_torque_fraction`` × τ_max per margin.
+    speed_fraction: above this fraction of a joint's speed limit, a damper of
+    ``speed_damping_fraction`` × τ_max per rad/s of excess speed. max_torque_rate_nm_s: per joint.
+    observer: the momentum observer's configuration (used while the arm reports no external
+    wrench of its own). compute_budget_s: a cycle whose compute (state in → command out) takes
+    longer counts as slow.
+    """
+
+    collision_torque_nm: tuple[float, ...] = _PERSON_THRESHOLDS_NM
+    collision_force_n: tuple[float, ...] = _PERSON_THRESHOLDS_N
+    max_force_n: float = 60.0
+    max_moment_nm: float = 10.0
+    posture_stiffness: float = 10.0
+    posture_damping: float = 2.0
+    posture_q: tuple[float, ...] | None = None
+    posture_period_cycles: int = 40
+    limit_margin_rad: float = 0.15
+    limit_torque_fraction: float = 0.5
+    speed_fraction: float = 0.8
+    speed_damping_fraction: float = 0.5
+    max_torque_rate_nm_s: float = MAX_TORQUE_RATE_NM_S
+    observer: MomentumObserverConfig = field(default_factory=MomentumObserverConfig)
+    compute_budget_s: float = 0.5e-3
+
+    def __post_init__(self) -> None:
+        positive_fields(self, "max_force_n", "max_moment_nm", "limit_margin_rad", "limit_torque_fraction",
+                        "speed_fraction", "speed_damping_fraction", "max_torque_rate_nm_s", "compute_budget_s")
+        check_nonnegative("FrankaConfig", posture_stiffness=self.posture_stiffness,
+                          posture_damping=self.posture_damping)
+        for name, size in (("collision_torque_nm", 7), ("collision_force_n", 6)):
+            values = getattr(self, name)
+            if len(values) != size or not all(math.isfinite(v) and v > 0 for v in values):
+                raise NudgebotError(f"FrankaConfig.{name}: expected {size} finite numbers > 0, got {values!r}")
+        if self.posture_q is not None:
+            if len(self.posture_q) != 7 or not all(lo < q < hi for q, lo, hi in
+                                                   zip(self.posture_q, FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD)):
+                raise NudgebotError(f"FrankaConfig.posture_q: expected 7 joint angles within the FR3's limits "
+                                    f"{FR3_JOINT_LOWER_RAD} .. {FR3_JOINT_UPPER_RAD} rad, got {self.posture_q!r}")
+        if not (isinstance(self.posture_period_cycles, int) and self.posture_period_cycles >= 1):
+            raise NudgebotError(f"FrankaConfig.posture_period_cycles: expected an integer >= 1, "
+                                f"got {self.posture_period_cycles!r}")
+        if not self.limit_margin_rad < 0.3:
+            raise NudgebotError(f"FrankaConfig.limit_margin_rad: expected < 0.3 rad, got {self.limit_margin_rad}")
+        if not self.speed_fraction < 1.0:
+            raise NudgebotError(f"FrankaConfig.speed_fraction: expected < 1, got {self.speed_fraction}")
+        if not isinstance(self.observer, MomentumObserverConfig):
+            raise NudgebotError(f"FrankaConfig.observer: expected a MomentumObserverConfig, got "
+                                f"{type(self.observer).__name__}")
+
+
+class LimitBands(NamedTuple):
+    """The per-joint numbers :func:`limit_torques` needs, 7-float lists."""
+
+    lower_soft_rad: list[float]  # the spring band starts here ...
+    upper_soft_rad: list[float]  # ... and here
+    limit_stiffness_nm_rad: list[float]
+    speed_soft_rad_s: list[float]  # the damper acts above this speed
+    speed_damping_nms_rad: list[float]
+    torque_limit_nm: list[float]
+
+    @classmethod
+    def of(cls, config: FrankaConfig) -> "LimitBands":
+        margin = config.limit_margin_rad
+        return cls([lo + margin for lo in FR3_JOINT_LOWER_RAD], [hi - margin for hi in FR3_JOINT_UPPER_RAD],
+                   [config.limit_torque_fraction * t / margin for t in FR3_TORQUE_LIMITS_NM],
+                   [config.speed_fraction * v for v in FR3_JOINT_SPEED_RAD_S],
+                   [config.speed_damping_fraction * t for t in FR3_TORQUE_LIMITS_NM], list(FR3_TORQUE_LIMITS_NM))
+
+
+def saturate_wrench(wrench: Sequence[float], max_force_n: float, max_moment_nm: float) -> list[float]:
+    """The wrench (6 floats [f N, m N·m]) with its force and its moment each scaled down to the limit
+    if longer (the direction kept)."""
+    fx, fy, fz, mx, my, mz = wrench
+    f = math.sqrt(fx * fx + fy * fy + fz * fz)
+    m = math.sqrt(mx * mx + my * my + mz * mz)
+    sf = max_force_n / f if f > max_force_n else 1.0
+    sm = max_moment_nm / m if m > max_moment_nm else 1.0
+    return [fx * sf, fy * sf, fz * sf, mx * sm, my * sm, mz * sm]
+
+
+def limit_torques(tau: list[float], q: Sequence[float], qd: Sequence[float], bands: LimitBands) -> bool:
+    """Add the joint-limit springs and speed dampers to ``tau`` (7 floats N·m, in place), then clip it to
+    the torque limits. q rad, qd rad/s (7 floats each). Returns whether any torque was clipped."""
+    lo_soft, hi_soft, k_limit, speed_soft, k_speed, tau_max = bands
+    clipped = False
+    for j in range(7):
+        t = tau[j]
+        qj = q[j]
+        if qj < lo_soft[j]:
+            t += k_limit[j] * (lo_soft[j] - qj)
+        elif qj > hi_soft[j]:
+            t += k_limit[j] * (hi_soft[j] - qj)
+        v = qd[j]
+        if v > speed_soft[j]:
+            t -= k_speed[j] * (v - speed_soft[j])
+        elif v < -speed_soft[j]:
+            t -= k_speed[j] * (v + speed_soft[j])
+        if t > tau_max[j]:
+            t, clipped = tau_max[j], True
+        elif t < -tau_max[j]:
+            t, clipped = -tau_max[j], True
+        tau[j] = t
+    return clipped
+
+
+def limit_rate(tau: list[float], previous: Sequence[float], max_step_nm: float) -> bool:
+    """libfranka's ``limitRate`` for torques: each of ``tau`` (7 floats N·m, in place) moved at most
+    ``max_step_nm`` (the rate limit × the period) from ``previous``. Returns whether any was limited."""
+    limited = False
+    for j in range(7):
+        p = previous[j]
+        t = tau[j]
+        if t > p + max_step_nm:
+            tau[j], limited = p + max_step_nm, True
+        elif t < p - max_step_nm:
+            tau[j], limited = p - max_step_nm, True
+    return limited

@@ -1,0 +1,97 @@
+"""A simulated Franka FR3 (franky-sim's MuJoCo simulator) behind the libfranka protocol, for the tests.
+
+    python franka_server.py --host 127.0.0.21 [--push FX FY FZ --onset S --duration S] [--no-joint-friction]
+
+Serves one FR3 (and its Franka Hand) on ``--host`` (a loopback address; libfranka's port 1337).
+``--push`` is a scripted person: a force (3,) N, world axes, on the hand body (``robot0_hand``,
+through ``data.xfrc_applied``, at the body's centre of mass) from ``--onset`` s to ``--onset`` +
+``--duration`` s, counted from the moment a client starts a motion (its first control command),
+so the push lands at the same point of a test however long connecting took.
+
+``--no-joint-friction`` zeroes MuJoCo's Coulomb friction (``dof_frictionloss``) at the seven arm
+joints. franky-sim reports as ``tau_J`` the torque it applies (command plus gravity), not a
+measurement: with friction on, the part of a push that the joints' friction holds is in no
+reported torque. A real FR3's torque sensors sit on the link side of the gears, where the gear
+friction does not reach, so the frictionless simulation is the one whose ``tau_J`` reads as the
+sensors would.
+
+Prints ``listening on HOST`` once the socket is bound, and exits with code 0 on SIGTERM.
+It runs in its own process: libfranka's connect blocks without releasing the GIL, so a server in
+the client's process would never answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+HAND_BODY = "robot0_hand"
+ARM_JOINTS = [f"robot0_fr3_joint{i}" for i in range(1, 8)]
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--host", required=True, help="loopback address to serve on, e.g. 127.0.0.21")
+    parser.add_argument("--push", type=float, nargs=3, metavar=("FX", "FY", "FZ"), default=None,
+                        help="force N, world axes, on the hand")
+    parser.add_argument("--onset", type=float, default=1.0, help="s after the first motion starts")
+    parser.add_argument("--duration", type=float, default=1.0, help="s")
+    parser.add_argument("--no-joint-friction", action="store_true", help="zero the arm joints' frictionloss")
+    return parser.parse_args(argv)
+
+
+class _ScriptedPush:
+    """Pre-step callback: the push force on the hand body while the script says so."""
+
+    def __init__(self, robot_server, hand_body: int, force_n: tuple[float, float, float], onset_s: float,
+                 duration_s: float) -> None:
+        self._server = robot_server
+        self._body = hand_body
+        self._force = force_n
+        self._window = (onset_s, onset_s + duration_s)
+        self._steps = -1  # physics steps since the first motion started; -1: none yet
+
+    def __call__(self, sim) -> None:
+        if self._steps < 0:
+            if self._server.current_motion_id == 0:
+                return
+            self._steps = 0
+        t_s = 1e-3 * self._steps  # franky-sim steps at 1 ms
+        self._steps += 1
+        on = self._window[0] <= t_s < self._window[1]
+        sim.data.xfrc_applied[self._body, :3] = self._force if on else (0.0, 0.0, 0.0)
+
+
+def main(argv: list[str]) -> int:
+    args = _parse(argv)
+    import mujoco
+    from franky_sim import SimulationServer
+    from franky_sim.mujoco_simulator import MujocoSimulator
+
+    with MujocoSimulator() as sim:
+        sim.add_robot()
+        with SimulationServer(sim, hostname_candidates=[args.host]) as server:
+            if args.no_joint_friction:
+                for name in ARM_JOINTS:
+                    joint = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_JOINT, name)
+                    sim.model.dof_frictionloss[sim.model.jnt_dofadr[joint]] = 0.0
+            if args.push is not None:
+                body = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
+                if body < 0:
+                    print(f"no body named {HAND_BODY!r} in franky-sim's model", file=sys.stderr)
+                    return 2
+                sim.register_pre_step_callback(
+                    _ScriptedPush(server.robot_servers[0], body, tuple(args.push), args.onset, args.duration))
+
+            def stop(signum, frame) -> None:
+                server.running = False  # the loop ends after this tick; the with blocks close the sockets
+
+            signal.signal(signal.SIGTERM, stop)
+            print(f"listening on {args.host}", flush=True)
+            server.run_forever()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
