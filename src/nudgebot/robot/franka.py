@@ -74,7 +74,7 @@ class FrankaRobot(Robot):
 
     def __init__(self, host: str, config: FrankaConfig = FrankaConfig()) -> None:
         if not isinstance(host, str) or not host:
-            raise NudgebotError(f"FrankaRobot: expected the robot's address as a non-empty string, got {host!r}")
+            raise NudgebotError(f"FrankaRobot: expected the robot's host (its address) as a non-empty string, got {host!r}")
         if not isinstance(config, FrankaConfig):
             raise NudgebotError(f"FrankaRobot: config must be a FrankaConfig, got {type(config).__name__}")
         self.host = host
