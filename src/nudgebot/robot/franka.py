@@ -36,8 +36,14 @@ from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
-from nudgebot.robot.franka_safety import CONTROL_PERIOD_S, FrankaConfig, LimitBands, limit_rate, limit_torques, \
-    saturate_wrench
+from nudgebot.robot.franka_safety import (
+    CONTROL_PERIOD_S,
+    FrankaConfig,
+    LimitBands,
+    limit_rate,
+    limit_torques,
+    saturate_wrench,
+)
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
