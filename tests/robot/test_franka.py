@@ -19,6 +19,7 @@ from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.franka import FrankaRobot  # noqa: E402
+from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
     FR3_TORQUE_LIMITS_NM,
     MAX_TORQUE_RATE_NM_S,
@@ -185,8 +186,8 @@ def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> No
     assert np.linalg.norm(end - target) < 0.35 * np.linalg.norm(offset)
     moved = end - start.ee_position
     assert float(moved @ offset) > 0.6 * float(offset @ offset)
-    print(f"\ndamping toward a target {np.linalg.norm(offset) * 100:.1f} cm away: {np.linalg.norm(end - target) * 100:.1f} "
-          f"cm short after 3 s")
+    print(f"\ndamping toward a target {np.linalg.norm(offset) * 100:.1f} cm away: "
+          f"{np.linalg.norm(end - target) * 100:.1f} cm short after 3 s")
     np.testing.assert_allclose(travelled, moved, atol=0.1 * np.linalg.norm(moved))
 
 
@@ -216,7 +217,8 @@ def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
     assert np.linalg.norm(before[:, :3], axis=1).max() < 0.2 * np.linalg.norm(push)
     assert np.linalg.norm(after[:, :3].mean(axis=0)) < 0.2 * np.linalg.norm(push)
     print(f"\npush {push.tolist()} N: estimate {force.round(2).tolist()} N in steady state ({error:.1%} off); "
-          f"before {before[:, :3].mean(axis=0).round(2).tolist()} N, after {after[:, :3].mean(axis=0).round(2).tolist()} N")
+          f"before {before[:, :3].mean(axis=0).round(2).tolist()} N, "
+          f"after {after[:, :3].mean(axis=0).round(2).tolist()} N")
 
 
 def test_send_wrench_reports_clipping_and_the_rate_limit(start_franka_server) -> None:
@@ -266,3 +268,16 @@ def test_refused_connection_names_the_host(unused_loopback_address) -> None:
     assert "\n" not in str(info.value)
     with pytest.raises(NudgebotError, match="no.such.host.invalid.*Host not found"):
         FrankaRobot("no.such.host.invalid").connect()
+
+
+def test_the_hand_opens_and_closes(start_franka_server) -> None:
+    server = start_franka_server()
+    with FrankaHand(server.host) as hand:
+        assert hand.open()
+        assert hand.width_m == pytest.approx(hand.max_width_m, abs=0.005)
+        assert hand.grasp(0.02, force_n=20.0)  # nothing between the fingers: they stop at the width asked
+        assert hand.width_m == pytest.approx(0.02, abs=0.005)
+        with pytest.raises(NudgebotError, match="width_m"):
+            hand.open(1.0)
+    with pytest.raises(NudgebotError, match="not connected"):
+        hand.open()

@@ -47,7 +47,7 @@ from nudgebot.robot.franka_safety import (
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["ControlTiming", "FrankaRobot"]
+__all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause"]
 
 STANDARD_GRAVITY_M_S2 = (0.0, 0.0, -9.81)  # base frame, for a state that reports no base acceleration
 _perf = time.perf_counter
@@ -65,7 +65,8 @@ class ControlTiming(NamedTuple):
     errors: int  # libfranka exceptions met
 
 
-def _pylibfranka():
+def import_pylibfranka():
+    """The pylibfranka module, imported on first use (the package works without it)."""
     try:
         import pylibfranka
     except ImportError as exc:
@@ -80,7 +81,8 @@ class FrankaRobot(Robot):
 
     def __init__(self, host: str, config: FrankaConfig = FrankaConfig()) -> None:
         if not isinstance(host, str) or not host:
-            raise NudgebotError(f"FrankaRobot: expected the robot's host (its address) as a non-empty string, got {host!r}")
+            raise NudgebotError(f"FrankaRobot: expected the robot's host (its address) as a non-empty string, "
+                                f"got {host!r}")
         if not isinstance(config, FrankaConfig):
             raise NudgebotError(f"FrankaRobot: config must be a FrankaConfig, got {type(config).__name__}")
         self.host = host
@@ -121,11 +123,11 @@ class FrankaRobot(Robot):
         """Connect, set the collision thresholds, load the model, start torque control; idempotent."""
         if self._control is not None:
             return
-        lib = self._lib = _pylibfranka()
+        lib = self._lib = import_pylibfranka()
         try:
             robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
         except Exception as exc:  # NetworkException (refused, unknown host), IncompatibleVersion, ...
-            raise NudgebotError(f"FrankaRobot: cannot connect to {self.host}: {_cause(exc)}") from None
+            raise NudgebotError(f"FrankaRobot: cannot connect to {self.host}: {one_line_cause(exc)}") from None
         try:
             c = self.config
             robot.set_collision_behavior(list(c.collision_torque_nm), list(c.collision_torque_nm),
@@ -134,7 +136,7 @@ class FrankaRobot(Robot):
             first = robot.read_once()
             self._control = robot.start_torque_control()
         except Exception as exc:
-            raise NudgebotError(f"FrankaRobot: {self.host} refused torque control: {_cause(exc)}") from None
+            raise NudgebotError(f"FrankaRobot: {self.host} refused torque control: {one_line_cause(exc)}") from None
         self._robot = robot
         self._t0_s = first.time.to_sec()
         self._last_tau = list(first.tau_J_d)
@@ -333,12 +335,12 @@ class FrankaRobot(Robot):
         state = self._state
         if state is not None and state.last_motion_errors:
             errors = f" (last motion errors: {state.last_motion_errors})"
-        return NudgebotError(f"FrankaRobot at {self.host}: libfranka error while {what}: {_cause(exc)}{errors}")
+        return NudgebotError(f"FrankaRobot at {self.host}: libfranka error while {what}: "
+                             f"{one_line_cause(exc)}{errors}")
 
     def _reset_timing(self) -> None:
         self._budget_s = self.config.compute_budget_s
-        self._cycles = self._slow = self._missed = 0
-        self._errors = getattr(self, "_errors", 0)
+        self._cycles = self._slow = self._missed = self._errors = 0
         self._max_compute_s = self._max_gap_s = 0.0
         self._t_state = 0.0
 
@@ -352,7 +354,7 @@ class FrankaRobot(Robot):
             raise NudgebotError(f"FrankaRobot at {self.host}: read() a state before sending a command")
 
 
-def _cause(exc: BaseException) -> str:
+def one_line_cause(exc: BaseException) -> str:
     """The exception's message on one line."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text.removeprefix("libfranka: ")
