@@ -114,7 +114,7 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
             state = robot.read_unchecked()
             wall[i] = time.perf_counter()
             times[i] = state.time_s
-            robot.send_wrench_unchecked(np.zeros(6))
+            robot.send_wrench_unchecked((0.0,) * 6)  # the session's wrench: a tuple of floats
         first = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
         timing = robot.timing

@@ -27,7 +27,7 @@ the loop never saw, and libfranka errors.
 from __future__ import annotations
 
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import mujoco
 import numpy as np
@@ -218,9 +218,11 @@ class FrankaRobot(Robot):
         clipped = self._command(tau)
         return self._report(tau, applied, clipped, with_null=True)
 
-    def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
+    def send_wrench_unchecked(self, wrench_world: Sequence[float]) -> None:
+        """:meth:`send_wrench` for the control loop: ``wrench_world``, 6 finite floats [f N, m N·m] base frame
+        (a tuple, list or (6,) array), is not checked; nothing is reported."""
         c = self.config
-        applied = saturate_wrench(wrench_world.tolist(), c.max_force_n, c.max_moment_nm)
+        applied = saturate_wrench(wrench_world, c.max_force_n, c.max_moment_nm)
         tau = self._jac_t.dot(applied).tolist()
         null = self._tau_null
         self._command([t + n for t, n in zip(tau, null)])
