@@ -20,6 +20,7 @@ from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.franka import FrankaRobot  # noqa: E402
 from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
+from nudgebot.robot.fr3_kinematics import fr3_link_origins  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
     FR3_TORQUE_LIMITS_NM,
     MAX_TORQUE_RATE_NM_S,
@@ -90,6 +91,15 @@ def test_limits_clip_and_push_away_from_joint_limits() -> None:
     tau = [0.0] * 7
     limit_torques(tau, inside, fast, bands)
     assert tau[4] < 0.0 and tau[:4] == [0.0] * 4
+
+
+def test_link_origins_at_franky_sims_start_pose() -> None:
+    links = fr3_link_origins([0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785])
+    assert links.shape == (9, 3)
+    np.testing.assert_allclose(links[0], 0.0)
+    np.testing.assert_allclose(links[1], [0.0, 0.0, 0.333])  # joint 1's frame, atop the base
+    # the flange above the EE point by the hand's 0.1034 m (the simulator's O_T_EE)
+    np.testing.assert_allclose(links[-1], [START_POSITION_M[0], 0.0, START_POSITION_M[2] + 0.1034], atol=2e-3)
 
 
 def test_rate_limit_is_libfrankas() -> None:
@@ -168,19 +178,23 @@ def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> No
         last_t = start.time_s
         while True:
             state = robot.read_unchecked()
-            # damping toward a desired velocity 2/s × the error, at most 0.1 m/s; the hold keeps the orientation
-            desired = 2.0 * (target - state.ee_position)
+            # damping toward a desired velocity 4/s × the error, at most 0.1 m/s; the hold keeps the orientation
+            desired = 4.0 * (target - state.ee_position)
             speed = float(np.linalg.norm(desired))
             if speed > 0.1:
                 desired *= 0.1 / speed
             wrench = hold_wrench(state, state.ee_position.tolist(), quat)
-            wrench[:3] = 60.0 * (desired - state.ee_twist[:3])
+            wrench[:3] = 80.0 * (desired - state.ee_twist[:3])
             travelled += state.ee_twist[:3] * (state.time_s - last_t)
             last_t = state.time_s
             robot.send_wrench_unchecked(wrench)
             if state.time_s - start.time_s >= 3.0:
                 end = state.ee_position.copy()
                 break
+        flange = robot.link_positions()[-1]  # (3,) m base frame, at the last state
+        w, x, y, z = state.ee_quat.tolist()
+    ee_z_axis = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])  # base frame
+    np.testing.assert_allclose(end - flange, 0.1034 * ee_z_axis, atol=1e-3)  # the links follow the arm
     # most of the way there; the simulated joints' friction stops a damping-only law short of it
     offset = target - start.ee_position
     assert np.linalg.norm(end - target) < 0.35 * np.linalg.norm(offset)

@@ -44,6 +44,7 @@ from nudgebot.robot.franka_safety import (
     limit_torques,
     saturate_wrench,
 )
+from nudgebot.robot.fr3_kinematics import fr3_link_origins
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
@@ -256,8 +257,11 @@ class FrankaRobot(Robot):
         return regularised_inertia(jac_t.T @ np.linalg.solve(mass, jac_t))
 
     def link_positions(self) -> np.ndarray | None:
-        """None: pylibfranka exposes no per-link pose (its Frame enum is not bound)."""
-        return None
+        """(9, 3) m base frame: the base, joints 1..7 and the flange at the latest state, from the FR3's
+        DH parameters (pylibfranka gives no per-link pose). None before the first state."""
+        if self._state is None:
+            return None
+        return fr3_link_origins(self._q_list)
 
     @property
     def timing(self) -> ControlTiming:
