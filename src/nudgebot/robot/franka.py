@@ -36,6 +36,7 @@ from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
+from nudgebot.robot.fr3_kinematics import fr3_link_origins
 from nudgebot.robot.franka_safety import (
     CONTROL_PERIOD_S,
     FrankaConfig,
@@ -44,7 +45,6 @@ from nudgebot.robot.franka_safety import (
     limit_torques,
     saturate_wrench,
 )
-from nudgebot.robot.fr3_kinematics import fr3_link_origins
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
