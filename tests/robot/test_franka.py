@@ -145,7 +145,9 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
     assert timing.cycles == n + 1 and timing.errors == 0
     print(f"\nFR3 sim: {n} states over {times[-1] - times[0]:.3f} s of the arm's clock, {wall[-1] - wall[0]:.3f} s "
           f"wall; wall-clock gaps {gap_figures(wall)}; missed {timing.missed_states}; compute > 0.5 ms in "
-          f"{timing.slow_cycles} of {timing.cycles} cycles (max {timing.max_compute_s * 1e3:.2f} ms)")
+          f"{timing.slow_cycles} of {timing.cycles} cycles "
+          f"(mean {timing.total_compute_s / timing.cycles * 1e3:.3f} ms, "
+          f"max {timing.max_compute_s * 1e3:.2f} ms)")
 
 
 def test_holds_its_pose_under_zero_wrench(start_franka_server) -> None:

@@ -61,6 +61,7 @@ class ControlTiming(NamedTuple):
     cycles: int  # commands sent
     slow_cycles: int  # cycles whose compute (state in → command out) exceeded the budget
     max_compute_s: float  # the longest compute, s
+    total_compute_s: float  # the sum of all cycles' compute, s (÷ cycles: the mean)
     max_gap_s: float  # the longest wall-clock gap between two states, s
     missed_states: int  # states the arm sent between two that the loop read (its clock says so)
     errors: int  # libfranka exceptions met
@@ -115,7 +116,7 @@ class FrankaRobot(Robot):
         self._posture: list[float] = [0.0] * 7  # rad
         self._own_estimate = False  # the arm reports O_F_ext_hat_K
         self._residual = np.zeros(7)  # (7,) N·m, the observer's τ_ext
-        self._gravity_fixed = False  # the state's O_ddP_O was zero: standard gravity put in
+        self._gravity_fixed = False  # the arm reports no base acceleration (O_ddP_O): standard gravity put in
         self._reset_timing()
 
     # -- Robot interface ----------------------------------------------------
@@ -142,6 +143,7 @@ class FrankaRobot(Robot):
         self._t0_s = first.time.to_sec()
         self._last_tau = list(first.tau_J_d)
         self._posture = list(first.q) if c.posture_q is None else list(c.posture_q)
+        self._gravity_fixed = not any(first.O_ddP_O)
         self._tau_null = [0.0] * 7
         self._observer.reset()
         self._residual.fill(0.0)
@@ -265,8 +267,8 @@ class FrankaRobot(Robot):
 
     @property
     def timing(self) -> ControlTiming:
-        return ControlTiming(self._cycles, self._slow, self._max_compute_s, self._max_gap_s, self._missed,
-                             self._errors)
+        return ControlTiming(self._cycles, self._slow, self._max_compute_s, self._total_compute_s, self._max_gap_s,
+                             self._missed, self._errors)
 
     @property
     def connected(self) -> bool:
@@ -289,6 +291,7 @@ class FrankaRobot(Robot):
             self._slow += 1
         if compute > self._max_compute_s:
             self._max_compute_s = compute
+        self._total_compute_s += compute
         self._last_tau = tau
         self._after_command()
         return clipped
@@ -304,8 +307,6 @@ class FrankaRobot(Robot):
         if self._own_estimate:
             return
         model = self._model
-        if not self._gravity_fixed and not any(state.O_ddP_O):
-            self._gravity_fixed = True
         if self._gravity_fixed:
             state.O_ddP_O = STANDARD_GRAVITY_M_S2  # libfranka's gravity() takes gravity from the state
         mass = np.reshape(model.mass(state), (7, 7))
@@ -347,7 +348,7 @@ class FrankaRobot(Robot):
     def _reset_timing(self) -> None:
         self._budget_s = self.config.compute_budget_s
         self._cycles = self._slow = self._missed = self._errors = 0
-        self._max_compute_s = self._max_gap_s = 0.0
+        self._max_compute_s = self._total_compute_s = self._max_gap_s = 0.0
         self._t_state = 0.0
 
     def _require_connected(self) -> None:
