@@ -19,7 +19,7 @@ from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.fr3_kinematics import fr3_link_origins  # noqa: E402
-from nudgebot.robot.franka import FrankaRobot  # noqa: E402
+from nudgebot.robot.franka import FrankaRobot, quat_from_column_major  # noqa: E402
 from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
     FR3_TORQUE_LIMITS_NM,
@@ -100,6 +100,21 @@ def test_link_origins_at_franky_sims_start_pose() -> None:
     np.testing.assert_allclose(links[1], [0.0, 0.0, 0.333])  # joint 1's frame, atop the base
     # the flange above the EE point by the hand's 0.1034 m (the simulator's O_T_EE)
     np.testing.assert_allclose(links[-1], [START_POSITION_M[0], 0.0, START_POSITION_M[2] + 0.1034], atol=2e-3)
+
+
+def test_quaternion_from_a_column_major_transform() -> None:
+    from nudgebot.geometry import quat_from_matrix, quat_to_matrix
+
+    rng = np.random.default_rng(3)
+    for quat in rng.normal(size=(200, 4)):
+        quat /= np.linalg.norm(quat)
+        transform = np.eye(4)
+        transform[:3, :3] = quat_to_matrix(quat)
+        got = quat_from_column_major(transform.flatten(order="F").tolist())
+        np.testing.assert_allclose(got, quat_from_matrix(transform[:3, :3]), atol=1e-12)
+    # the hand pointing down (franky-sim's start pose): a half turn about x
+    down = [1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.5, 0.0, 0.5, 1.0]
+    np.testing.assert_allclose(quat_from_column_major(down), [0.0, 1.0, 0.0, 0.0], atol=1e-12)
 
 
 def test_rate_limit_is_libfrankas() -> None:

@@ -26,10 +26,10 @@ the loop never saw, and libfranka errors.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import NamedTuple, Sequence
 
-import mujoco
 import numpy as np
 
 from nudgebot._checks import finite_vector
@@ -48,11 +48,10 @@ from nudgebot.robot.franka_safety import (
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause"]
+__all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause", "quat_from_column_major"]
 
 STANDARD_GRAVITY_M_S2 = (0.0, 0.0, -9.81)  # base frame, for a state that reports no base acceleration
 _perf = time.perf_counter
-_mat2quat = mujoco.mju_mat2Quat
 
 
 class ControlTiming(NamedTuple):
@@ -104,7 +103,6 @@ class FrankaRobot(Robot):
         self._qd = np.zeros(7)  # (7,) rad/s
         self._position = np.zeros(3)  # (3,) m base frame
         self._quat = np.zeros(4)  # (4,) wxyz base frame
-        self._rot = np.zeros(9)  # (9,) row-major rotation, base frame
         self._jac_t = np.zeros((7, 6))  # (7, 6) Jᵀ, base frame, rows: joints; libfranka's column-major J as is
         self._twist = np.zeros(6)  # (6,) [v m/s, ω rad/s] base frame
         self._time_s = 0.0
@@ -200,11 +198,7 @@ class FrankaRobot(Robot):
         self._q[:] = q
         self._qd[:] = qd
         self._position[:] = pose[12:15]
-        rot = self._rot
-        rot[0], rot[1], rot[2] = pose[0], pose[4], pose[8]  # column-major → row-major
-        rot[3], rot[4], rot[5] = pose[1], pose[5], pose[9]
-        rot[6], rot[7], rot[8] = pose[2], pose[6], pose[10]
-        _mat2quat(self._quat, rot)
+        self._quat[:] = quat_from_column_major(pose)
         self._jac_t.flat[:] = self._model.zero_jacobian(state)
         jac = self._jac_t.T  # (6, 7) view
         np.dot(jac, self._qd, out=self._twist)
@@ -365,3 +359,27 @@ def one_line_cause(exc: BaseException) -> str:
     """The exception's message on one line."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text.removeprefix("libfranka: ")
+
+
+def quat_from_column_major(pose: list[float]) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z), w >= 0, of the rotation in a column-major homogeneous transform
+    (16 floats, libfranka's ``O_T_EE``: R[r][c] = pose[4c + r]). Shepperd's method on plain floats."""
+    m00, m10, m20, m01, m11, m21, m02, m12, m22 = (pose[0], pose[1], pose[2], pose[4], pose[5], pose[6], pose[8],
+                                                   pose[9], pose[10])
+    trace = m00 + m11 + m22
+    if trace >= m00 and trace >= m11 and trace >= m22:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
+    elif m11 >= m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0.0:
+        n = -n
+    return w / n, x / n, y / n, z / n
