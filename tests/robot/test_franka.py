@@ -312,3 +312,19 @@ def test_the_hand_opens_and_closes(start_franka_server) -> None:
             hand.open(1.0)
     with pytest.raises(NudgebotError, match="not connected"):
         hand.open()
+
+
+def test_a_lost_arm_ends_the_loop_with_an_error(start_franka_server, stop_franka_server) -> None:
+    server = start_franka_server()
+    robot = FrankaRobot(server.host)
+    robot.connect()
+    for _ in range(100):
+        robot.read_unchecked()
+        robot.send_wrench_unchecked((0.0,) * 6)
+    stop_franka_server(server)
+    with pytest.raises(NudgebotError, match=f"{server.host}: libfranka error while"):
+        for _ in range(100_000):  # libfranka gives up on the states after its UDP timeout
+            robot.read_unchecked()
+            robot.send_wrench_unchecked((0.0,) * 6)
+    assert not robot.connected and robot.timing.errors >= 1
+    robot.disconnect()
