@@ -126,7 +126,7 @@ class FrankaRobot(Robot):
         lib = self._lib = import_pylibfranka()
         try:
             robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
-        except Exception as exc:  # NetworkException (refused, unknown host), IncompatibleVersion, ...
+        except Exception as exc:  # e.g. NetworkException: refused, unknown host
             raise NudgebotError(f"FrankaRobot: cannot connect to {self.host}: {one_line_cause(exc)}") from None
         try:
             c = self.config
@@ -136,7 +136,8 @@ class FrankaRobot(Robot):
             first = robot.read_once()
             self._control = robot.start_torque_control()
         except Exception as exc:
-            raise NudgebotError(f"FrankaRobot: {self.host} refused torque control: {one_line_cause(exc)}") from None
+            raise NudgebotError(f"FrankaRobot: cannot start torque control on {self.host}: "
+                                f"{one_line_cause(exc)}") from None
         self._robot = robot
         self._t0_s = first.time.to_sec()
         self._last_tau = list(first.tau_J_d)
