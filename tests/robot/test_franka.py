@@ -140,6 +140,7 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
             wall[i] = time.perf_counter()
             times[i] = state.time_s
             robot.send_wrench_unchecked((0.0,) * 6)  # the session's wrench: a tuple of floats
+        robot.read_unchecked()  # the loop's read: waits for the next state
         first = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
         timing = robot.timing
@@ -168,6 +169,7 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
 def test_holds_its_pose_under_zero_wrench(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
+        robot.read_unchecked()  # the loop's read: waits for the next state
         start = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
         stamps = []
@@ -187,6 +189,7 @@ def test_holds_its_pose_under_zero_wrench(start_franka_server) -> None:
 def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
+        robot.read_unchecked()  # the loop's read: waits for the next state
         start = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
         target = start.ee_position + np.array([0.0, 0.1, -0.05])  # m base frame
@@ -227,6 +230,7 @@ def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
     server = start_franka_server(push=push, onset_s=1.0, duration_s=2.0, joint_friction=False)
     before, during, after = [], [], []
     with FrankaRobot(server.host) as robot:
+        robot.read_unchecked()  # the loop's read: waits for the next state
         start = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
         position, quat = start.ee_position.tolist(), start.ee_quat.tolist()
@@ -255,10 +259,10 @@ def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
 def test_send_wrench_reports_clipping_and_the_rate_limit(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
-        robot.read()
+        robot.read_unchecked()  # the loop's read: waits for the next state
         calm = robot.send_wrench(np.zeros(6))
         assert isinstance(calm, Applied) and not calm.clipped
-        robot.read()
+        robot.read_unchecked()  # the loop's read: waits for the next state
         hard = robot.send_wrench(np.array([500.0, 0.0, 0.0, 0.0, 0.0, 0.0]))  # N: saturated, then rate-limited
         assert hard.clipped
         step = np.abs(hard.joint_torques - calm.joint_torques).max()
@@ -275,7 +279,7 @@ def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
     server = start_franka_server()
     robot = FrankaRobot(server.host)
     robot.connect()
-    robot.read()
+    robot.read_unchecked()  # the loop's read: waits for the next state
     robot.send_wrench_unchecked(np.zeros(6))
     robot.disconnect()
     robot.disconnect()  # idempotent
@@ -285,7 +289,7 @@ def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
     # the motion ended properly: the same arm takes torque control again
     again = FrankaRobot(server.host)
     again.connect()
-    again.read()
+    again.read_unchecked()  # the loop's read: waits for the next state
     again.send_wrench_unchecked(np.zeros(6))
     again.disconnect()
     assert again.timing.errors == 0

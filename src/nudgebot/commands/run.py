@@ -9,13 +9,18 @@ def _run(args) -> int:
 
     scenario = resolve_scenario(args.scenario)
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
-                           backend_name=args.backend, memory_mode=args.memory)
+                           backend_name=args.backend, memory_mode=args.memory, robot=args.robot)
     done = sum(a["outcome"] == "succeeded" for a in summary["actions"])
     print(f"{summary['scenario']}: {done}/{len(summary['actions'])} actions completed, "
           f"{len(summary['corrections'])} correction(s), {summary['sim_time_s']:.1f} s simulated in "
           f"{summary['wall_time_s']:.1f} s ({summary['real_time_factor']:.1f}× real time) → {args.out}")
     if summary["unreachable"]:
         print(f"  not offered, out of the arm's reach from its rest pose: {', '.join(summary['unreachable'])}")
+    if "control" in summary:
+        control = summary["control"]
+        print(f"  {summary['robot']}: {summary['ended_because']}; {control['cycles']} control cycles, "
+              f"{control['slow_cycles']} computed in over 0.5 ms, largest gap between states "
+              f"{control['max_gap_s'] * 1e3:.1f} ms, {control['errors']} libfranka error(s)")
     for c in summary["corrections"]:
         print(f"  corrected {c['from']} → {c['to']}: detected {c['t_detected'] - c['t_push_start']:.2f} s after "
               f"the push began; peak {c['peak_force_n']:.1f} N, impulse {c['impulse_ns']:.2f} N·s")
@@ -25,7 +30,7 @@ def _run(args) -> int:
 def register(subparsers) -> None:
     from nudgebot.planner.backends import BACKEND_NAMES
 
-    parser = subparsers.add_parser("run", help="run a scenario headless in the simulated kitchen")
+    parser = subparsers.add_parser("run", help="run a scenario headless: in the simulated kitchen, or on a real arm")
     parser.add_argument("scenario", help="a scenario TOML file, or a built-in name (e.g. push_to_stove)")
     parser.add_argument("--out", required=True, help="folder for events.jsonl, summary.json and figures")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
@@ -34,4 +39,7 @@ def register(subparsers) -> None:
     parser.add_argument("--backend", choices=sorted(BACKEND_NAMES), default=None,
                         help="planner backend (default: the scenario's)")
     parser.add_argument("--memory", choices=["off", "hint", "override"], default=None)
+    parser.add_argument("--robot", default="sim", metavar="sim|franka:HOST",
+                        help="the simulated iiwa (default), or a Franka FR3 at HOST through libfranka (torque "
+                             "control at 1 kHz; the scenario's objects are poses in its base frame)")
     parser.set_defaults(func=_run)

@@ -1,24 +1,34 @@
-"""A scenario run headless in the simulated kitchen: events.jsonl, history.jsonl, summary.json, trace.json
+"""A scenario run headless, in the simulated kitchen or on a real arm: events.jsonl, history.jsonl, summary.json, trace.json
 and, on request, figures in one folder."""
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
+from typing import TextIO
 
 from nudgebot.errors import NudgebotError
+from nudgebot.planner.history import History
+from nudgebot.real.build import build_real_session, check_objects_reachable
+from nudgebot.real.run import parse_robot, run_on_arm
 from nudgebot.scenario import Scenario
+from nudgebot.session.build import scenario_planner
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
+from nudgebot.sim.build import build_session
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = None, plots: bool = False,
                  duration_s: float | None = None, backend_name: str | None = None,
-                 memory_mode: str | None = None, progress: bool = True) -> dict:
-    """Run a scenario headless; writes events.jsonl, summary.json (and figures) into ``out_dir``."""
-    from nudgebot.sim.build import build_session
-
+                 memory_mode: str | None = None, progress: bool = True, robot: str = "sim",
+                 notice: TextIO = sys.stderr) -> dict:
+    """Run a scenario headless in the simulated kitchen (``robot="sim"``) or on a real arm
+    (``"franka:HOST"``); writes events.jsonl, history.jsonl, summary.json, trace.json (and figures)
+    into ``out_dir``. On a real arm the summary also holds the control timing and why the run ended;
+    an error that ended it is raised once everything is written."""
+    kind, host = parse_robot(robot)
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -26,20 +36,48 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         raise NudgebotError(f"--out {out}: cannot create the folder: {error.strerror}") from None
     events_path = out / "events.jsonl"
     events_path.unlink(missing_ok=True)
-    events = EventLog(events_path)
-    from nudgebot.planner.history import History
+    arm = None
+    if kind == "franka":
+        from nudgebot.robot.franka import FrankaRobot
+        from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 
+        check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
+        if scenario.pushes or scenario.hand:
+            notice.write("nudgebot: the scenario's [[human.*]] sections are ignored on a real arm "
+                         "(its person is real)\n")
+        arm = FrankaRobot(host)
+        arm.connect()  # a refused connection or a wrong host: one line, before any file is written
+    events = EventLog(events_path)
     history = History(out / "history.jsonl")
-    session = build_session(scenario, events, seed=seed, backend_name=backend_name, memory_mode=memory_mode,
-                            history=history)
+    ended, error = "", None
+    try:
+        if arm is None:
+            session = build_session(scenario, events, seed=seed, backend_name=backend_name, memory_mode=memory_mode,
+                                    history=history)
+        else:
+            planner = scenario_planner(scenario, backend_name, memory_mode, history)
+            session = build_real_session(scenario, arm, events, planner, reachable=fr3_reachable, seed=seed)
+    except BaseException:
+        if arm is not None:
+            arm.disconnect()
+        events.close()
+        history.close()
+        raise
     line = ProgressLine() if progress else None
     try:
-        session.run(duration_s, until_idle=True, progress=line)
+        if arm is None:
+            session.run(duration_s, until_idle=True, progress=line)
+        else:
+            ended, error = run_on_arm(session, duration_s, progress=line)
     finally:
         if line is not None:
             line.done()
         summary = summarize(session)
         session.close()
+        if arm is not None:
+            summary["robot"] = robot
+            summary["ended_because"] = ended
+            summary["control"] = arm.timing._asdict()
         events.close()
         history.close()
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -49,4 +87,6 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
 
         summary["figures"] = [str(p) for p in plot_session(session.trace, summary, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if error is not None:
+        raise error
     return summary

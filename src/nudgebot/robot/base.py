@@ -74,7 +74,8 @@ class Robot(abc.ABC):
 
     @abc.abstractmethod
     def read(self) -> RobotState:
-        """Return the current state; arrays are fresh copies the caller may keep."""
+        """Return the latest state without waiting for a new one (any thread may ask); arrays are
+        fresh copies the caller may keep."""
 
     @abc.abstractmethod
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:

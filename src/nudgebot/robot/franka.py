@@ -89,11 +89,13 @@ class FrankaRobot(Robot):
         self.host = host
         self.config = config
         self._bands = LimitBands.of(config)
+        self._tool_turn = (math.cos(0.5 * config.tool_yaw_rad), math.sin(0.5 * config.tool_yaw_rad))
         self._max_step_nm = config.max_torque_rate_nm_s * CONTROL_PERIOD_S
         self._lib = None
         self._robot = None  # pylibfranka.Robot
         self._model = None  # pylibfranka.Model
         self._control = None  # pylibfranka.ActiveControlBase while torque control runs
+        self._started = False  # torque control was started since connect
         self._state = None  # the latest pylibfranka.RobotState
         self._observer = MomentumObserver(config.observer)
         self._observer_gain = config.observer.gain_per_s  # 1/s
@@ -120,8 +122,10 @@ class FrankaRobot(Robot):
     # -- Robot interface ----------------------------------------------------
 
     def connect(self) -> None:
-        """Connect, set the collision thresholds, load the model, start torque control; idempotent."""
-        if self._control is not None:
+        """Connect, set the collision thresholds, load the model and read the first state; idempotent.
+        Torque control starts with the control loop's first :meth:`read_unchecked`, so whatever is set
+        up in between (a planner, a filter process) costs the arm no missed commands."""
+        if self._robot is not None:
             return
         lib = self._lib = import_pylibfranka()
         try:
@@ -134,10 +138,8 @@ class FrankaRobot(Robot):
                                          list(c.collision_force_n), list(c.collision_force_n))
             self._model = robot.load_model()
             first = robot.read_once()
-            self._control = robot.start_torque_control()
         except Exception as exc:
-            raise NudgebotError(f"FrankaRobot: cannot start torque control on {self.host}: "
-                                f"{one_line_cause(exc)}") from None
+            raise NudgebotError(f"FrankaRobot: cannot set up {self.host}: {one_line_cause(exc)}") from None
         self._robot = robot
         self._t0_s = first.time.to_sec()
         self._last_tau = list(first.tau_J_d)
@@ -147,7 +149,8 @@ class FrankaRobot(Robot):
         self._observer.reset()
         self._residual.fill(0.0)
         self._reset_timing()
-        self._state = None
+        self._started = False
+        self._fill(first)
 
     def disconnect(self) -> None:
         """End torque control (a final zero command marked ``motion_finished``), stop, close; idempotent."""
@@ -168,8 +171,10 @@ class FrankaRobot(Robot):
                 self._errors += 1
 
     def read(self) -> RobotState:
-        """Wait for the next state; copies."""
-        s = self.read_unchecked()
+        """A copy of the latest state (the one read at connect, before the loop); it does not wait (the
+        control loop's ``read_unchecked`` does)."""
+        self._require_state()
+        s = RobotState(self._position, self._quat, self._twist, self._jac_t.T, self._q, self._qd, self._time_s)
         return RobotState(s.ee_position.copy(), s.ee_quat.copy(), s.ee_twist.copy(), s.jacobian.copy(), s.q.copy(),
                           s.qd.copy(), s.time_s)
 
@@ -178,7 +183,7 @@ class FrankaRobot(Robot):
         valid until the next read)."""
         control = self._control
         if control is None:
-            self._require_connected()
+            control = self._start_control()
         try:
             state, period = control.readOnce()
         except Exception as exc:
@@ -193,13 +198,19 @@ class FrankaRobot(Robot):
                 self._missed += missed
         self._t_state = now
         self._period_s = period.to_sec() or CONTROL_PERIOD_S  # 0 for the first state of a motion
+        return self._fill(state)
+
+    def _fill(self, state) -> RobotState:
+        """The robot's buffers from a pylibfranka state; views of them."""
         self._state = state
         q, qd, pose = state.q, state.dq, state.O_T_EE
         self._q_list, self._qd_list = q, qd
         self._q[:] = q
         self._qd[:] = qd
         self._position[:] = pose[12:15]
-        self._quat[:] = quat_from_column_major(pose)
+        w, x, y, z = quat_from_column_major(pose)
+        c, s = self._tool_turn  # q ⊗ (c, 0, 0, s): the tool frame turned about its z axis
+        self._quat[:] = (w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s)
         self._jac_t.flat[:] = self._model.zero_jacobian(state)
         jac = self._jac_t.T  # (6, 7) view
         np.dot(jac, self._qd, out=self._twist)
@@ -267,7 +278,8 @@ class FrankaRobot(Robot):
 
     @property
     def connected(self) -> bool:
-        return self._control is not None
+        """Connected, and torque control not ended by a libfranka error."""
+        return self._robot is not None and not (self._started and self._control is None)
 
     # -- internals ----------------------------------------------------------
 
@@ -346,8 +358,21 @@ class FrankaRobot(Robot):
         self._max_compute_s = self._total_compute_s = self._max_gap_s = 0.0
         self._t_state = 0.0
 
+    def _start_control(self):
+        """Torque control, once per connect: after a libfranka error it stays ended."""
+        self._require_connected()
+        if self._started:
+            raise NudgebotError(f"FrankaRobot at {self.host}: torque control has ended; connect again to restart it")
+        self._started = True
+        try:
+            self._control = self._robot.start_torque_control()
+        except Exception as exc:
+            raise NudgebotError(f"FrankaRobot: cannot start torque control on {self.host}: "
+                                f"{one_line_cause(exc)}") from None
+        return self._control
+
     def _require_connected(self) -> None:
-        if self._control is None:
+        if self._robot is None:
             raise NudgebotError(f"FrankaRobot at {self.host} is not connected: call connect() first")
 
     def _require_state(self) -> None:

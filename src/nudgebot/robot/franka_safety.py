@@ -54,7 +54,10 @@ class FrankaConfig:
     ``speed_damping_fraction`` × τ_max per rad/s of excess speed. max_torque_rate_nm_s: per joint.
     observer: the momentum observer's configuration (used while the arm reports no external
     wrench of its own). compute_budget_s: a cycle whose compute (state in → command out) takes
-    longer counts as slow.
+    longer counts as slow. tool_yaw_rad: the end-effector frame nudgebot reads is ``O_T_EE`` turned
+    by this angle about its own z axis; π makes the FR3's ready pose (hand down, fingers along the
+    base's y axis) the actions' "pointing down" orientation, which joint 7 then reaches without
+    turning half a revolution (twists, wrenches and the EE point are unaffected).
     """
 
     collision_torque_nm: tuple[float, ...] = _PERSON_THRESHOLDS_NM
@@ -72,8 +75,11 @@ class FrankaConfig:
     max_torque_rate_nm_s: float = MAX_TORQUE_RATE_NM_S
     observer: MomentumObserverConfig = field(default_factory=MomentumObserverConfig)
     compute_budget_s: float = 0.5e-3
+    tool_yaw_rad: float = math.pi
 
     def __post_init__(self) -> None:
+        if not math.isfinite(self.tool_yaw_rad):
+            raise NudgebotError(f"FrankaConfig.tool_yaw_rad: expected a finite angle in rad, got {self.tool_yaw_rad!r}")
         positive_fields(self, "max_force_n", "max_moment_nm", "limit_margin_rad", "limit_torque_fraction",
                         "speed_fraction", "speed_damping_fraction", "max_torque_rate_nm_s", "compute_budget_s")
         check_nonnegative("FrankaConfig", posture_stiffness=self.posture_stiffness,

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from nudgebot.belief.filter import BeliefConfig
 from nudgebot.planner.planner import Planner
 from nudgebot.robot.reach import reachable
 from nudgebot.scenario import Scenario
+from nudgebot.session.build import scenario_config, scenario_planner
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
@@ -26,21 +26,11 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
     """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
     is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``.
     Without ``config`` the scenario's belief rate and particle count apply."""
-    from nudgebot.planner.backends import create
-
-    run = scenario.run
     if config is None:
-        config = SessionConfig(belief_hz=run.belief_hz, belief=BeliefConfig(particles=run.particles))
+        config = scenario_config(scenario)
     if planner is None:
-        if backend is None:
-            name = backend_name or scenario.planner.backend
-            options = dict(scenario.planner.options)
-            if name == "scripted":
-                options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
-            backend = create(name, **options)
-        planner = Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
-                          scene=scenario.scene)
-    rng = np.random.default_rng(run.seed if seed is None else seed)
+        planner = scenario_planner(scenario, backend_name, memory_mode, history, repeat_last, backend)
+    rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
     world = KitchenWorld(scenario.scene)
     if human is None:
         check_push_aims(scenario.pushes, scenario.scene)

@@ -1,0 +1,29 @@
+"""What every session built from a scenario shares: its configuration and its planner."""
+
+from __future__ import annotations
+
+from nudgebot.belief.filter import BeliefConfig
+from nudgebot.planner.planner import Planner
+from nudgebot.scenario import Scenario
+from nudgebot.session.config import SessionConfig
+
+
+def scenario_config(scenario: Scenario) -> SessionConfig:
+    """The scenario's belief rate and particle count, the rest defaults."""
+    return SessionConfig(belief_hz=scenario.run.belief_hz, belief=BeliefConfig(particles=scenario.run.particles))
+
+
+def scenario_planner(scenario: Scenario, backend_name: str | None = None, memory_mode: str | None = None,
+                     history=None, repeat_last: bool = False, backend=None) -> Planner:
+    """The scenario's planner: ``backend`` as given, else ``backend_name`` (default: the scenario's) made
+    with the scenario's options (a scripted backend with its replies); ``memory_mode`` likewise."""
+    from nudgebot.planner.backends import create
+
+    if backend is None:
+        name = backend_name or scenario.planner.backend
+        options = dict(scenario.planner.options)
+        if name == "scripted":
+            options = {"replies": list(scenario.planner.replies), "repeat_last": repeat_last}
+        backend = create(name, **options)
+    return Planner(backend, history=history, memory_mode=memory_mode or scenario.planner.memory,
+                   scene=scenario.scene)
