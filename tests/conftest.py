@@ -1,4 +1,5 @@
-"""Fixtures shared across the suite: the embedded model behind a real OpenAI-compatible server.
+"""Fixtures shared across the suite: the embedded model behind a real OpenAI-compatible server, and
+the simulated Franka FR3 (franka_sim.py).
 
 ``nudgebot serve-model`` (the README's server command) runs in a child process on a
 free loopback port; on Linux the child is killed when pytest dies, so no server
@@ -18,6 +19,9 @@ from typing import Callable, Iterator, NamedTuple
 
 import pytest
 
+from child_processes import PREEXEC
+from franka_sim import start_franka_server, stop_franka_server, unused_loopback_address  # noqa: F401 (fixtures)
+
 
 class ModelServer(NamedTuple):
     url: str                      # ".../v1"
@@ -29,14 +33,6 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: SIGKILL when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
-    import ctypes
-    import signal
-
-    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
 
 
 def _wait_until_up(server: ModelServer, limit_s: float) -> None:
@@ -61,7 +57,7 @@ def _start(folder: Path) -> ModelServer:
         process = subprocess.Popen(
             [sys.executable, "-m", "nudgebot", "serve-model", "--host", "127.0.0.1", "--port", str(port)],
             stdout=log_file, stderr=subprocess.STDOUT,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+            preexec_fn=PREEXEC)
     server = ModelServer(f"http://127.0.0.1:{port}/v1", process, log)
     try:
         _wait_until_up(server, limit_s=180)

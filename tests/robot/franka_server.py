@@ -1,12 +1,18 @@
 """A simulated Franka FR3 (franky-sim's MuJoCo simulator) behind the libfranka protocol, for the tests.
 
     python franka_server.py --host 127.0.0.21 [--push FX FY FZ --onset S --duration S] [--no-joint-friction]
+                            [--guide-to X Y Z --force N --onset S]
 
 Serves one FR3 (and its Franka Hand) on ``--host`` (a loopback address; libfranka's port 1337).
 ``--push`` is a scripted person: a force (3,) N, world axes, on the hand body (``robot0_hand``,
 through ``data.xfrc_applied``, at the body's centre of mass) from ``--onset`` s to ``--onset`` +
 ``--duration`` s, counted from the moment a client starts a motion (its first control command),
 so the push lands at the same point of a test however long connecting took.
+
+``--guide-to`` is a person who leads the hand to a point instead: from ``--onset`` s a spring-damper
+force toward the point (3,) m, world, for the end effector (the hand's TCP, 0.1034 m along its z
+axis), bounded by ``--force`` N, released over 0.2 s once the hand has stayed within 2 cm of it,
+slowly, for 0.3 s.
 
 ``--no-joint-friction`` zeroes MuJoCo's Coulomb friction (``dof_frictionloss``) at the seven arm
 joints. franky-sim reports as ``tau_J`` the torque it applies (command plus gravity), not a
@@ -38,6 +44,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--onset", type=float, default=1.0, help="s after the first motion starts")
     parser.add_argument("--duration", type=float, default=1.0, help="s")
     parser.add_argument("--no-joint-friction", action="store_true", help="zero the arm joints' frictionloss")
+    parser.add_argument("--guide-to", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                        help="lead the end effector to this point, m world")
+    parser.add_argument("--force", type=float, default=15.0, help="the guide's largest force, N")
     return parser.parse_args(argv)
 
 
@@ -63,6 +72,51 @@ class _ScriptedPush:
         sim.data.xfrc_applied[self._body, :3] = self._force if on else (0.0, 0.0, 0.0)
 
 
+class _Guide:
+    """Pre-step callback: a person leading the hand's TCP to a point, then letting go."""
+
+    STIFFNESS_N_M, DAMPING_N_S_M, TCP_M = 150.0, 40.0, 0.1034
+    ARRIVED_M, SLOW_M_S, HOLD_S, RELEASE_S = 0.02, 0.03, 0.3, 0.2
+
+    def __init__(self, robot_server, hand_body: int, target_m, force_n: float, onset_s: float) -> None:
+        import numpy as np
+
+        self._np = np
+        self._server, self._body = robot_server, hand_body
+        self._target, self._limit, self._onset = np.array(target_m, dtype=float), force_n, onset_s
+        self._steps = -1
+        self._arrived_at = self._released_at = None
+        self._previous = None  # (3,) m, the TCP one step before
+
+    def __call__(self, sim) -> None:
+        np = self._np
+        if self._steps < 0:
+            if self._server.current_motion_id == 0:
+                return
+            self._steps = 0
+        t_s = 1e-3 * self._steps
+        self._steps += 1
+        data = sim.data
+        tcp = data.xpos[self._body] + self.TCP_M * data.xmat[self._body].reshape(3, 3)[:, 2]  # (3,) m world
+        velocity = np.zeros(3) if self._previous is None else (tcp - self._previous) / 1e-3
+        self._previous = tcp.copy()
+        force = np.zeros(3)
+        if t_s >= self._onset and (self._released_at is None or t_s < self._released_at + self.RELEASE_S):
+            offset = self._target - tcp
+            close = np.linalg.norm(offset) < self.ARRIVED_M and np.linalg.norm(velocity) < self.SLOW_M_S
+            if self._released_at is None:
+                self._arrived_at = (self._arrived_at if self._arrived_at is not None else t_s) if close else None
+                if self._arrived_at is not None and t_s - self._arrived_at >= self.HOLD_S:
+                    self._released_at = t_s
+            force = self.STIFFNESS_N_M * offset - self.DAMPING_N_S_M * velocity
+            size = np.linalg.norm(force)
+            if size > self._limit:
+                force *= self._limit / size
+            if self._released_at is not None:
+                force *= max(0.0, 1.0 - (t_s - self._released_at) / self.RELEASE_S)
+        data.xfrc_applied[self._body, :3] = force
+
+
 def main(argv: list[str]) -> int:
     args = _parse(argv)
     import mujoco
@@ -76,13 +130,16 @@ def main(argv: list[str]) -> int:
                 for name in ARM_JOINTS:
                     joint = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_JOINT, name)
                     sim.model.dof_frictionloss[sim.model.jnt_dofadr[joint]] = 0.0
+            body = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
+            if body < 0:
+                print(f"no body named {HAND_BODY!r} in franky-sim's model", file=sys.stderr)
+                return 2
             if args.push is not None:
-                body = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
-                if body < 0:
-                    print(f"no body named {HAND_BODY!r} in franky-sim's model", file=sys.stderr)
-                    return 2
                 sim.register_pre_step_callback(
                     _ScriptedPush(server.robot_servers[0], body, tuple(args.push), args.onset, args.duration))
+            if args.guide_to is not None:
+                sim.register_pre_step_callback(
+                    _Guide(server.robot_servers[0], body, args.guide_to, args.force, args.onset))
 
             def stop(signum, frame) -> None:
                 server.running = False  # the loop ends after this tick; the with blocks close the sockets

@@ -42,11 +42,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
+        arm = FrankaRobot(host)
+        arm.connect()  # a refused connection or a wrong host: one line, before any file is written
         if scenario.pushes or scenario.hand:
             notice.write("nudgebot: the scenario's [[human.*]] sections are ignored on a real arm "
                          "(its person is real)\n")
-        arm = FrankaRobot(host)
-        arm.connect()  # a refused connection or a wrong host: one line, before any file is written
     events = EventLog(events_path)
     history = History(out / "history.jsonl")
     ended, error = "", None

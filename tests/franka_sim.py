@@ -18,7 +18,9 @@ from typing import Callable, Iterator, NamedTuple, Sequence
 
 import pytest
 
-SERVER_SCRIPT = Path(__file__).with_name("franka_server.py")
+from child_processes import PREEXEC
+
+SERVER_SCRIPT = Path(__file__).parent / "robot" / "franka_server.py"
 _addresses = (f"127.0.0.{n}" for n in itertools.count(21) if n < 255)
 _ATTEMPTS = 8  # addresses tried when one is taken
 _START_LIMIT_S = 90.0  # franky-sim imports pinocchio and compiles the MJCF: seconds on a loaded machine
@@ -30,20 +32,13 @@ class FrankaServer(NamedTuple):
     log: Path
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: SIGKILL when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
-    import ctypes
-
-    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
-
-
 def _launch(folder: Path, host: str, extra: Sequence[str]) -> FrankaServer | None:
     """Start a server on ``host``; it once listens, or None if the address is taken."""
     log = folder / f"franka-server-{host}.log"
     with open(log, "w") as log_file:  # a file, not a pipe: an unread pipe would block the server
         process = subprocess.Popen([sys.executable, str(SERVER_SCRIPT), "--host", host, *extra],
                                    stdout=log_file, stderr=subprocess.STDOUT,
-                                   preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                                   preexec_fn=PREEXEC)
     server = FrankaServer(host, process, log)
     deadline = time.monotonic() + _START_LIMIT_S
     while time.monotonic() < deadline:
@@ -76,14 +71,18 @@ def _stop(server: FrankaServer) -> int | None:
 @pytest.fixture
 def start_franka_server(tmp_path) -> Iterator[Callable[..., FrankaServer]]:
     """A function starting a simulated FR3 (keyword arguments: ``push`` (3,) N, ``onset_s``, ``duration_s``,
-    ``joint_friction``) and returning it once it listens; every server is stopped after the test."""
+    ``joint_friction``; or ``guide_to`` (3,) m with ``force_n``: a person leading the hand there) and
+    returning it once it listens; every server is stopped after the test."""
     started: list[FrankaServer] = []
 
     def start(push: Sequence[float] | None = None, onset_s: float = 1.0, duration_s: float = 1.0,
-              joint_friction: bool = True) -> FrankaServer:
-        extra: list[str] = []
+              joint_friction: bool = True, guide_to: Sequence[float] | None = None,
+              force_n: float = 15.0) -> FrankaServer:
+        extra: list[str] = ["--onset", str(onset_s)]
         if push is not None:
-            extra += ["--push", *map(str, push), "--onset", str(onset_s), "--duration", str(duration_s)]
+            extra += ["--push", *map(str, push), "--duration", str(duration_s)]
+        if guide_to is not None:
+            extra += ["--guide-to", *map(str, guide_to), "--force", str(force_n)]
         if not joint_friction:
             extra.append("--no-joint-friction")
         for _ in range(_ATTEMPTS):
