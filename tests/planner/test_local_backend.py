@@ -123,7 +123,7 @@ def test_a_prompt_with_a_remembered_correction_is_scored_with_the_hint_weight(sc
 
 
 def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
-    tokens = [scorer._tokens(c) for c in HOLDING]
+    tokens = [scorer.tokenize(c) for c in HOLDING]
     prefixes = decision_prefixes(tokens)
     assert sum(map(len, prefixes)) < sum(map(len, tokens))   # the forced item tokens are left out
     reply = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
@@ -132,16 +132,16 @@ def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):
 
 def test_a_prompt_and_its_choices_in_one_batch_score_as_with_the_prompt_cached(scorer):
     """New prompt tokens decoded in the choices' batch give the log-probs of a cached prompt."""
-    prompt = scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
-    prompt += scorer._special_tokens("<|im_start|>assistant\n")
-    seqs = decision_prefixes([scorer._tokens(c) for c in HOLDING])
-    scorer._logprobs(prompt, seqs)                # leaves the whole prompt cached
-    cached, new = scorer._logprobs(prompt, seqs)  # so only its last token is evaluated again
+    prompt = scorer.chat_tokens("system", SYSTEM) + scorer.chat_tokens("user", FIRST["content"])
+    prompt += scorer.special_tokens("<|im_start|>assistant\n")
+    seqs = decision_prefixes([scorer.tokenize(c) for c in HOLDING])
+    scorer.score_choices(prompt, seqs)                # leaves the whole prompt cached
+    cached, new = scorer.score_choices(prompt, seqs)  # so only its last token is evaluated again
     assert new == 1
-    scorer._truncate(len(prompt) // 2)
-    merged, new = scorer._logprobs(prompt, seqs)
+    scorer.truncate_cache(len(prompt) // 2)
+    merged, new = scorer.score_choices(prompt, seqs)
     assert new == len(prompt) - len(prompt) // 2
-    assert scorer._cached_prefix(prompt) == len(prompt)   # only the prompt stays cached
+    assert scorer.cached_prefix(prompt) == len(prompt)   # only the prompt stays cached
     for a, b in zip(merged, cached):
         assert a == pytest.approx(b, abs=1e-4)
 
@@ -184,7 +184,7 @@ def test_a_long_chat_is_trimmed_to_the_context():
 
 def test_chatml_matches_the_template_inside_the_gguf(scorer):
     jinja2 = pytest.importorskip("jinja2")
-    template = scorer._llm.metadata["tokenizer.chat_template"]
+    template = scorer.metadata["tokenizer.chat_template"]
     messages = [{"role": "system", "content": SYSTEM}, FIRST,
                 {"role": "assistant", "content": HOLDING[0]}, SECOND]
     expected = jinja2.Template(template).render(messages=messages, add_generation_prompt=True)
@@ -266,9 +266,9 @@ def test_a_decision_overtakes_a_prefetch_and_a_stale_one_changes_nothing(scorer)
     _join_prefetches()
     # whether the prefetch ran before the decision or gave up after it, the decision's prompt is
     # what the cache holds now: a prefetch that lost the race did not evaluate its chat afterwards
-    prompt = (scorer._piece("system", SYSTEM) + scorer._piece("user", FIRST["content"])
-              + scorer._special_tokens("<|im_start|>assistant\n"))
-    assert scorer._cached_prefix(prompt) >= len(prompt) - 1
+    prompt = (scorer.chat_tokens("system", SYSTEM) + scorer.chat_tokens("user", FIRST["content"])
+              + scorer.special_tokens("<|im_start|>assistant\n"))
+    assert scorer.cached_prefix(prompt) >= len(prompt) - 1
     assert reply.meta["scores"] == scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING)).meta["scores"]
     with pytest.raises(NudgebotError, match="chat must end with a user message"):
         scorer.prefetch(PlannerRequest(SYSTEM, (FIRST, {"role": "assistant", "content": "x"}), HOLDING))

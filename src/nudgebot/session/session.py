@@ -235,7 +235,9 @@ class Session:
                 wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
             if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
                 self._force_applied = self.physics.apply_external_wrench_unchecked(wrench)
-        # the checks act on this tick's state and take effect from the next command on (this one is made)
+        # the command goes out first: a real arm's cycle ends there; the checks act on this tick's state and
+        # take effect from the next command on
+        robot.send_wrench_unchecked(command)
         if self.person is not None and step % self._hand_every == 0:
             self._update_hand(t)
         if slow:
@@ -248,7 +250,6 @@ class Session:
         if record:
             force = wrench[:3] if self.physics is not None else self._external_force()
             self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
-        robot.send_wrench_unchecked(command)
         if self.physics is not None:
             self.physics.step()
         self._steps += 1

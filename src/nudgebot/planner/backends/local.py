@@ -131,7 +131,7 @@ class LocalBackend(Backend):
             except (ValueError, RuntimeError) as error:
                 raise NudgebotError(f"llama.cpp could not load {path}: {error}") from error
         self._n_ctx, self._n_vocab = self._llm.n_ctx(), self._llm.n_vocab()
-        if len(self._special_tokens("<|im_end|>")) != 1:
+        if len(self.special_tokens("<|im_end|>")) != 1:
             raise NudgebotError(f"{path.name} has no <|im_end|> token; the local backend needs "
                                 "a ChatML model such as SmolLM2-Instruct")
         self._batch_cap = 256
@@ -179,8 +179,8 @@ class LocalBackend(Backend):
                 return
             try:
                 prompt = _joined(*self._layout(request)[2:])
-                keep = min(self._cached_prefix(prompt), len(prompt) - 1)
-                self._truncate(keep)
+                keep = min(self.cached_prefix(prompt), len(prompt) - 1)
+                self.truncate_cache(keep)
                 self._prefetched_chat = (request.system, request.messages[:-1])
                 for begin in range(keep, len(prompt) - 1, _PREFETCH_CHUNK):
                     if generation != self._generation:
@@ -204,7 +204,7 @@ class LocalBackend(Backend):
         """(choices, their scored token prefixes, system piece, message pieces, assistant header)."""
         choices = tuple(dict.fromkeys(request.choices))
         if self.method == "score":
-            seqs = decision_prefixes([self._tokens(c) for c in choices])
+            seqs = decision_prefixes([self.tokenize(c) for c in choices])
             reserve = 2 + len({tuple(s[:d]) for s in seqs for d in range(1, len(s))})
         else:
             seqs, reserve = [], self._grammar_budget(choices)
@@ -216,9 +216,9 @@ class LocalBackend(Backend):
         if self._trim >= len(request.messages):          # a shorter chat: a new session
             self._trim = 0
         limit = self._n_ctx - reserve
-        head = self._piece("system", request.system)
-        pieces = [self._piece(m["role"], m["content"]) for m in request.messages]
-        tail = self._special_tokens("<|im_start|>assistant\n")
+        head = self.chat_tokens("system", request.system)
+        pieces = [self.chat_tokens(m["role"], m["content"]) for m in request.messages]
+        tail = self.special_tokens("<|im_start|>assistant\n")
         size = len(head) + len(tail) + sum(len(p) for p in pieces[self._trim:])
         if size > limit:            # drop whole user/assistant pairs, well below the limit
             target = min(limit, int(self._n_ctx * _KEEP_FRACTION))
@@ -231,30 +231,38 @@ class LocalBackend(Backend):
                                     "reply: raise n_ctx")
         return head, pieces[self._trim:], tail
 
-    def _piece(self, role: str, content: str) -> list[int]:
+    def chat_tokens(self, role: str, content: str) -> list[int]:
         """``<|im_start|>role\\ncontent<|im_end|>\\n``; content is tokenized as plain text."""
         key = (role, content)
         if key not in self._pieces:
             if len(self._pieces) > 4096:         # bounded; rebuilt cheaply
                 self._pieces.clear()
-            self._pieces[key] = (self._special_tokens(f"<|im_start|>{role}\n")
-                                 + self._tokens(content) + self._special_tokens("<|im_end|>\n"))
+            self._pieces[key] = (self.special_tokens(f"<|im_start|>{role}\n")
+                                 + self.tokenize(content) + self.special_tokens("<|im_end|>\n"))
         return self._pieces[key]
 
-    def _tokens(self, text: str) -> list[int]:
-        # special=False: text in a message cannot forge chat markers
+    # -- the scoring steps, public for tools and tests: tokens, the KV cache, one batch of choices --------
+    @property
+    def metadata(self) -> dict:
+        """The GGUF file's metadata (e.g. ``tokenizer.chat_template``)."""
+        return self._llm.metadata
+
+    def tokenize(self, text: str) -> list[int]:
+        """Plain-text tokens (special=False: text in a message cannot forge chat markers)."""
         return self._llm.tokenize(text.encode("utf-8"), add_bos=False, special=False) if text else []
 
-    def _special_tokens(self, text: str) -> list[int]:
+    def special_tokens(self, text: str) -> list[int]:
+        """Tokens of ``text`` with chat markers such as ``<|im_start|>`` as the model's special tokens."""
         return self._llm.tokenize(text.encode("utf-8"), add_bos=False, special=True)
 
-    def _cached_prefix(self, tokens: Sequence[int]) -> int:
+    def cached_prefix(self, tokens: Sequence[int]) -> int:
         """How many leading ``tokens`` the KV cache already holds."""
         n = min(len(tokens), self._llm.n_tokens)
         diff = np.flatnonzero(np.asarray(tokens[:n], dtype=np.intc) != self._llm.input_ids[:n])
         return int(diff[0]) if diff.size else n
 
-    def _truncate(self, n: int) -> None:
+    def truncate_cache(self, n: int) -> None:
+        """Keep the first ``n`` tokens of the KV cache, drop the rest."""
         if not self._lc.llama_memory_seq_rm(self._memory(), -1, n, -1):
             raise NudgebotError("llama.cpp could not roll back its KV cache for this model")
         self._llm.n_tokens = n
@@ -269,19 +277,19 @@ class LocalBackend(Backend):
         """Best choice by log-probability (pmi: minus ``weight`` × that after a content-free prompt)."""
         history = _joined(head, body[:-1], [])
         prompt = history + body[-1] + tail
-        neutral_prompt = history + self._piece("user", _NEUTRAL) + tail
+        neutral_prompt = history + self.chat_tokens("user", _NEUTRAL) + tail
         # the content-free prompt first, so the real one stays cached for the next, longer chat; but
         # after the real one when a prefetch for this chat has cached part of it (scoring the other
         # first would drop that part)
         pmi = self.scoring == "pmi"
-        neutral_first = pmi and not (prefetched and self._cached_prefix(prompt) > len(history))
+        neutral_first = pmi and not (prefetched and self.cached_prefix(prompt) > len(history))
         new = 0
         if neutral_first:
-            neutral, new = self._logprobs(neutral_prompt, seqs)
-        real, n_new = self._logprobs(prompt, seqs)
+            neutral, new = self.score_choices(neutral_prompt, seqs)
+        real, n_new = self.score_choices(prompt, seqs)
         new += n_new
         if pmi and not neutral_first:
-            neutral, n_new = self._logprobs(neutral_prompt, seqs)
+            neutral, n_new = self.score_choices(neutral_prompt, seqs)
             new += n_new
         totals = [sum(lp) for lp in real]
         if self.scoring == "pmi":
@@ -315,7 +323,7 @@ class LocalBackend(Backend):
             raise NudgebotError("llama.cpp failed to evaluate the prompt and choices (KV cache full?): "
                                 "raise n_ctx")
 
-    def _logprobs(self, prompt: list[int], seqs: list[list[int]]) -> tuple[list[list[float]], int]:
+    def score_choices(self, prompt: list[int], seqs: list[list[int]]) -> tuple[list[list[float]], int]:
         """Log-probabilities of each token of each ``seqs[i]`` after ``prompt``.
 
         The prompt's new tokens and the choices' prefix tree go into one batch
@@ -325,8 +333,8 @@ class LocalBackend(Backend):
         Returns (log-probs, prompt tokens evaluated).
         """
         lc, mem, n = self._lc, self._memory(), len(prompt)
-        keep = min(self._cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
-        self._truncate(keep)
+        keep = min(self.cached_prefix(prompt), n - 1)  # the last token is evaluated for its logits
+        self.truncate_cache(keep)
         if n - keep + sum(map(len, seqs)) > self._llm.n_batch:   # too long for one batch: the prompt first
             self._llm.eval(list(prompt[keep:n - 1]))   # batches by n_batch, keeps n_tokens/input_ids
         new_tokens, evaluated = prompt[self._llm.n_tokens:], n - keep
@@ -354,12 +362,12 @@ class LocalBackend(Backend):
         return logits - (top + np.log(np.exp(logits - top).sum()))
 
     def _grammar_budget(self, choices: Sequence[str]) -> int:
-        return REASONING_CHARS + max(len(self._tokens(c)) for c in choices) + 8
+        return REASONING_CHARS + max(len(self.tokenize(c)) for c in choices) + 8
 
     def _complete_grammar(self, prompt: list[int], choices: Sequence[str]) -> tuple[str, dict]:
         """Greedy generation of 'reasoning\\n# Verb ; item &' under a grammar."""
         grammar = self._lc.LlamaGrammar.from_string(choices_grammar(choices), verbose=False)
-        reused = self._cached_prefix(prompt)
+        reused = self.cached_prefix(prompt)
         out = self._llm.create_completion(
             prompt=prompt, max_tokens=self._grammar_budget(choices), temperature=0.0,
             top_k=1, repeat_penalty=1.0, grammar=grammar, stop=["<|im_end|>"])
