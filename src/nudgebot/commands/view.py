@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.planner.planner import MEMORY_MODES
 from nudgebot.viewer.guard import LOOPBACK, exposure_warning  # stdlib only: `nudgebot --help` stays fast
@@ -25,18 +26,32 @@ DEFAULT_PORT = 8765
 
 def _view(args: argparse.Namespace) -> int:
     # heavy imports (MuJoCo, numpy) only when the command runs, so `nudgebot --help` stays fast
+    from nudgebot.real.run import parse_robot
     from nudgebot.scenario import resolve_scenario
     from nudgebot.sim.build import build_session
     from nudgebot.viewer.runner import SimRunner
     from nudgebot.viewer.server import ViewerServer
 
-    if args.scenario is None:
-        from nudgebot.experiments.cooking import cooking_scenario, cooking_session
+    kind, host = parse_robot(args.robot)
+    if kind == "franka":
+        from nudgebot.robot.franka import FrankaRobot
+        from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
+        from nudgebot.viewer.arm_runner import ArmRunner
 
-        scenario, build = cooking_scenario(), cooking_session
+        if args.scenario is None:
+            raise NudgebotError("nudgebot view --robot franka:HOST needs a scenario file: its objects are poses in "
+                                "the arm's base frame (docs/real-arms.md)")
+        scenario = resolve_scenario(args.scenario)
+        runner = ArmRunner(scenario, FrankaRobot(host), reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
+                           arm_name="FR3", backend=args.backend, memory=args.memory, seed=args.seed)
     else:
-        scenario, build = resolve_scenario(args.scenario), build_session
-    runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build)
+        if args.scenario is None:
+            from nudgebot.experiments.cooking import cooking_scenario, cooking_session
+
+            scenario, build = cooking_scenario(), cooking_session
+        else:
+            scenario, build = resolve_scenario(args.scenario), build_session
+        runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build)
     # bind first: a taken port or a bad --host fails before the sim is built
     server = ViewerServer(runner, port=args.port, host=args.host)
     try:
@@ -74,6 +89,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--host", default=LOOPBACK, metavar="ADDR",
                         help=f"IPv4 address to listen on (default: {LOOPBACK}, this machine only); another "
                              "interface lets anyone who can reach it move the robot, so it prints a warning")
+    parser.add_argument("--robot", default="sim", metavar="sim|franka:HOST",
+                        help="the simulated iiwa (default), or attach to a Franka FR3 at HOST: the person pushes "
+                             "the arm itself, the page shows belief, confidence, planner and history live")
     parser.add_argument("--backend", choices=BACKEND_NAMES, default=None,
                         help="planner backend (default: the scenario's); switchable on the page")
     parser.add_argument("--memory", choices=MEMORY_MODES, default=None,

@@ -27,9 +27,11 @@ def parse_robot(spec: str) -> tuple[str, str | None]:
 
 
 def run_on_arm(session: Session, duration_s: float | None = None,
-               progress: Callable[[Session], None] | None = None) -> tuple[str, NudgebotError | None]:
-    """Run until ``duration_s`` (default: the scenario's) or a stop; returns why it ended and the
-    error that ended it, if one did (the caller writes the summary, closes the session, then raises it)."""
+               progress: Callable[[Session], None] | None = None,
+               until_idle: bool = True) -> tuple[str, NudgebotError | None]:
+    """Run until ``duration_s`` (default: the scenario's), until the planner has nothing left to do
+    (``until_idle``; else the arm holds, compliant) or a stop; returns why it ended and the error that
+    ended it, if one did (the caller writes the summary, closes the session, then raises it)."""
     reason = {"text": ""}
 
     def on_event(event: dict) -> None:
@@ -47,7 +49,7 @@ def run_on_arm(session: Session, duration_s: float | None = None,
         previous = signal.signal(signal.SIGTERM, on_sigterm)
     error = None
     try:
-        session.run(duration_s, until_idle=True, progress=progress)
+        session.run(duration_s, until_idle=until_idle, progress=progress)
     except KeyboardInterrupt:
         reason["text"] = "interrupted (Ctrl-C)"
     except NudgebotError as exc:  # the connection lost, the arm's reflex, a bad state

@@ -1,0 +1,52 @@
+"""The viewer attached to a real arm (franky-sim's FR3 behind libfranka): live snapshots from the arm's
+session, a person's push seen as a correction, no mouse drag, a clean stop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.franka import FrankaRobot
+from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
+from nudgebot.scenario import scenario_from_mapping
+from nudgebot.task.actions import Verb, attractor_pose
+from nudgebot.viewer.arm_runner import ArmRunner
+
+STOVE = [0.5, 0.2, 0.15]  # m, the FR3's base frame
+SCENARIO = {"objects": [{"name": "pot", "category": "A", "position": [0.35, 0.0, 0.15]},
+                        {"name": "counter", "category": "B", "position": [0.5, -0.2, 0.15]},
+                        {"name": "stove", "category": "B", "position": STOVE}],
+            "robot": {"holding": "pot"},
+            "planner": {"backend": "scripted", "replies": ["# Place ; counter &"]}}
+
+
+def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_server):
+    stove = attractor_pose(Verb.PLACE, np.array(STOVE))[0]
+    server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0, joint_friction=False)
+    robot = FrankaRobot(server.host)
+    runner = ArmRunner(scenario_from_mapping(SCENARIO, "arm view"), robot, reachable=fr3_reachable,
+                       why_unreachable=why_fr3_unreachable, arm_name="FR3")
+    runner.start()
+    try:
+        version, state = runner.wait_state(0, 60.0)
+        snapshot = state["snapshot"]
+        assert len(snapshot["link_positions"]) == 9 and len(snapshot["ee_position"]) == 3
+        assert set(snapshot["objects"]) == {"pot", "counter", "stove"}
+        with pytest.raises(NudgebotError, match="push the arm itself"):
+            runner.drag.set([0.5, 0.0, 0.3])
+        with pytest.raises(NudgebotError, match="fixed"):
+            runner.switch_backend("local")
+        seen = set()
+        for _ in range(600):  # up to 60 s of published states
+            version, state = runner.wait_state(version, 1.0)
+            seen |= {e["type"] for e in runner.events_since(0)}
+            if "action_completed" in seen and "correction_detected" in seen:
+                break
+        assert {"correction_started", "correction_detected", "action_completed"} <= seen
+        corrected = [e for e in runner.events_since(0) if e["type"] == "correction_detected"]
+        assert (corrected[0]["from"], corrected[0]["to"]) == ("place 'counter'", "place 'stove'")
+        assert state["snapshot"]["robot_holding"] is None and state["viewer"]["error"] is None
+    finally:
+        runner.stop()
+    assert not robot.connected and robot.timing.errors == 0 and robot.timing.cycles > 1000
