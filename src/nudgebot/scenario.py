@@ -89,12 +89,16 @@ class RunSettings:
 
 @dataclass(frozen=True)
 class Scenario:
+    """scene: objects and holdings; pushes and hand: the simulated person's; gripper: the arm has a hand
+    that grasps (``[robot] hand = true``: a real arm's pick closes it, place opens it)."""
+
     scene: Scene
     planner: PlannerSettings
     pushes: tuple[PushRule, ...]
     hand: tuple[HandWaypoint, ...]
     run: RunSettings
     name: str = "scenario"
+    gripper: bool = False
 
 
 def _parse_action(text: Any, where: str, scene: Scene) -> SemanticAction:
@@ -200,10 +204,15 @@ def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Sc
         raise NudgebotError("human: expected a table [human]")
     _check_keys(human, {"holding", "push", "hand"}, "human")
     robot = data.get("robot", {})
+    gripper = False
     if isinstance(robot, Mapping):
-        _check_keys(robot, {"holding"}, "robot")
-    scene = scene_from_mapping({k: v for k, v in data.items() if k in {"scene", "objects", "robot", "human"}},
-                               where="scenario")
+        _check_keys(robot, {"holding", "hand"}, "robot")
+        gripper = robot.get("hand", False)
+        if not isinstance(gripper, bool):
+            raise NudgebotError(f"robot.hand: expected true (the arm has a hand that grasps) or false, got {gripper!r}")
+        robot = {k: v for k, v in robot.items() if k != "hand"}
+    tables = {k: v for k, v in data.items() if k in {"scene", "objects", "human"}}
+    scene = scene_from_mapping({**tables, **({"robot": robot} if "robot" in data else {})}, where="scenario")
     ActionDictionary(scene)  # every attractor of the first state must be reachable
     return Scenario(
         scene=scene,
@@ -211,7 +220,8 @@ def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Sc
         pushes=_pushes(human.get("push", []), scene),
         hand=_hand(human.get("hand", []), scene),
         run=_run(data.get("run", {})),
-        name=name)
+        name=name,
+        gripper=gripper)
 
 
 def builtin_scenarios() -> dict[str, Path]:

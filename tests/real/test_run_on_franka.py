@@ -137,3 +137,21 @@ def test_an_object_out_of_the_fr3s_reach_is_named(tmp_path, unused_loopback_addr
     assert done.returncode == 2
     assert "'shelf'" in done.stderr and "outside the FR3's reach" in done.stderr
     assert done.stderr.strip().count("\n") == 0
+
+
+def test_with_a_hand_a_pick_grasps_and_a_place_opens_without_stalling_the_loop(tmp_path, start_franka_server):
+    server = start_franka_server(joint_friction=False)
+    scenario = (SCENARIO.replace('[robot]\nholding = "pot"', "[robot]\nhand = true")
+                .replace('replies = ["# Place ; counter &"]', 'replies = ["# Pick ; pot &", "# Place ; stove &"]'))
+    done, out = run(tmp_path, server.host, scenario)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert [(a["action"], a["outcome"]) for a in summary["actions"]] == [("pick 'pot'", "succeeded"),
+                                                                        ("place 'stove'", "succeeded")]
+    assert [r.get("done") for r in summary["hand"]] == ["grasp", "open"]
+    assert summary["hand"][1]["width_m"] > 0.07  # open: the fingers apart again
+    assert summary["object_positions"]["pot"] == list(STOVE)
+    control = summary["control"]
+    # the fingers take ~1 s each; in their own process they cost the loop no states
+    assert control["errors"] == 0 and control["max_gap_s"] < 0.1
+    print(f"\nFR3 pick and place with the hand: {summary['hand']}; control {control}")

@@ -36,14 +36,23 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         raise NudgebotError(f"--out {out}: cannot create the folder: {error.strerror}") from None
     events_path = out / "events.jsonl"
     events_path.unlink(missing_ok=True)
-    arm = None
+    arm = hand = None
     if kind == "franka":
+        from nudgebot.real.hand_world import HandWorld
         from nudgebot.robot.franka import FrankaRobot
+        from nudgebot.robot.franka_hand_process import HandProcess
         from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
         arm = FrankaRobot(host)
         arm.connect()  # a refused connection or a wrong host: one line, before any file is written
+        if scenario.gripper:  # its own process, started before torque control: the arm never waits for it
+            try:
+                hand = HandProcess(host)
+                hand.start()
+            except BaseException:
+                arm.disconnect()
+                raise
         if scenario.pushes or scenario.hand:
             notice.write("nudgebot: the scenario's [[human.*]] sections are ignored on a real arm "
                          "(its person is real)\n")
@@ -56,10 +65,14 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
                                     history=history)
         else:
             planner = scenario_planner(scenario, backend_name, memory_mode, history)
-            session = build_real_session(scenario, arm, events, planner, reachable=fr3_reachable, seed=seed)
+            world = None if hand is None else HandWorld(scenario.scene, hand)
+            session = build_real_session(scenario, arm, events, planner, reachable=fr3_reachable, seed=seed,
+                                         world=world)
     except BaseException:
         if arm is not None:
             arm.disconnect()
+        if hand is not None:
+            hand.close()
         events.close()
         history.close()
         raise
@@ -74,6 +87,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
             line.done()
         summary = summarize(session)
         session.close()
+        if hand is not None:
+            hand.close()  # after the commands queued have run
+            summary["hand"] = list(hand.results)
         if arm is not None:
             summary["robot"] = robot
             summary["ended_because"] = ended

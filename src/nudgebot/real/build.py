@@ -23,7 +23,7 @@ from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
 from nudgebot.task.actions import Verb, attractor_pose
-from nudgebot.task.world import ObjectWorld
+from nudgebot.task.world import ObjectWorld, World
 
 __all__ = ["build_real_session", "check_objects_reachable"]
 
@@ -42,10 +42,12 @@ def check_objects_reachable(scenario: Scenario, why_unreachable: Callable[[np.nd
 
 def build_real_session(scenario: Scenario, robot: Robot, events: EventLog, planner: Planner,
                        reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None,
-                       config: SessionConfig | None = None, seed: int | None = None) -> Session:
-    """A session of ``scenario`` on ``robot`` (connected). The planner is never paced by the session:
-    the arm's clock is the wall clock already."""
+                       config: SessionConfig | None = None, seed: int | None = None,
+                       world: World | None = None) -> Session:
+    """A session of ``scenario`` on ``robot`` (connected), in ``world`` (default: the scenario's objects
+    as bookkeeping; :class:`nudgebot.real.hand_world.HandWorld` for an arm whose hand grasps). The
+    planner is never paced by the session: the arm's clock is the wall clock already."""
     config = replace(scenario_config(scenario) if config is None else config, pace_planner=False)
     rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
-    return Session(scenario, planner, events, config, rng, robot=robot, world=ObjectWorld(scenario.scene),
-                   reachable=reachable)
+    world = ObjectWorld(scenario.scene) if world is None else world
+    return Session(scenario, planner, events, config, rng, robot=robot, world=world, reachable=reachable)
