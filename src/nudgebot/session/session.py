@@ -187,6 +187,10 @@ class Session:
         """No action running and the planner has given up (nothing left to do)."""
         return self._running is None and self.planning.idle
 
+    def attractor(self, action: SemanticAction) -> DSAction | None:
+        """The DS of ``action`` in the current scene state, or None if it is not valid now."""
+        return self._dictionary.to_ds(action) if action in self._dictionary else None
+
     def close(self) -> None:
         self.events.emit("session_ended", self.time_s, wall_time_s=round(self.wall_time_s, 3))
         self.planning.close()
