@@ -57,6 +57,16 @@ def test_a_bump_keeps_its_direction_and_length():
     assert record.bump and record.t_end == 0.15 and abs(record.impulse_ns - 10.0 * (0.15 - 0.05 / 2)) < 0.05
 
 
+def test_a_bump_with_a_direction_pushes_along_it_not_toward_the_aim():
+    human = armed(PushRule(WHEN, "on the stove", force_n=20.0, after_s=0.0, duration_s=0.1,
+                           direction=(0.0, 0.0, 1.0)))
+    position = np.array([0.5, 0.0, 0.35])                            # the aim (0.4, 0.4, 0.2) lies below
+    forces = np.array([human.force(k * DT, DT, position, LEVEL, np.zeros(6), np.zeros(6))[:3] for k in range(150)])
+    active = np.linalg.norm(forces, axis=1) > 0
+    assert active[1:100].all() and not active[100:].any()
+    np.testing.assert_allclose(forces[80], [0.0, 0.0, 20.0])
+
+
 def test_the_person_lets_go_once_the_robot_heads_there_by_itself():
     human = armed(PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0))
     position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])

@@ -35,6 +35,15 @@ def test_the_documented_example_loads(tmp_path):
     assert scenario.run.duration_s == 20.0 and scenario.planner.replies[0] == "# Move ; on the counter &"
 
 
+def test_a_bump_may_have_a_direction_instead_of_an_object(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(GOOD.replace('to = "on the stove"\n', "").replace("duration_s = 0.15", "duration_s = 0.15\n"
+                                                                     "direction = [0.0, -3.0, 4.0]"))
+    rule = load_scenario(path).pushes[0]
+    assert rule.direction == pytest.approx((0.0, -0.6, 0.8))      # unit length, world
+    assert rule.to == "on the counter"                             # the action's own object names it
+
+
 def test_builtin_scenarios_all_load():
     names = builtin_scenarios()
     assert {"push_to_stove", "bump", "pick_and_place"} <= set(names)
@@ -57,6 +66,9 @@ def test_builtin_scenarios_all_load():
     ('[robot]\nholding = "cooking pot"', '[robot]\nholding = "cooking pot"\ncolour = "red"', "robot: unknown field"),
     ('scene = "kitchen"', 'scene = "kitchen"\n[[objects]]\nname = "shelf"\ncategory = "B"\nposition = [1.5, 0.0, 0.0]',
      "outside the reachable workspace"),
+    ("duration_s = 0.15", "duration_s = 0.15\ndirection = [0, 0]", "human.push\\[0\\].direction: expected 3 numbers"),
+    ("duration_s = 0.15", "duration_s = 0.15\ndirection = [0, 0, 0]", "direction: expected a nonzero vector"),
+    ("duration_s = 0.15", "direction = [1, 0, 0]", "direction: only a bump has a fixed direction"),
 ])
 def test_bad_scenarios_are_refused_with_one_line_naming_the_field(tmp_path, old, new, message):
     assert old in GOOD

@@ -6,7 +6,7 @@ wanted orientation differs) in proportion to how far the robot's motion falls
 short of that, ramp up over a few hundred milliseconds, never exceed their peak
 force, and let go once they feel the robot heading there by itself (its own
 commanded motion points at the target) or it has arrived. A bump is a fixed push
-of a given short duration.
+of a given short duration, toward the target or in a given direction.
 
 The hand moves at a steady speed from a rest pose toward the object named by
 the current waypoint, for the hand-intent filter.
@@ -178,8 +178,11 @@ class SimulatedHuman:
             push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
             self.records.append(push.record)
             self._news = True
-            offset = push.target_m - ee_position
-            push.direction = offset / max(norm3(*offset.tolist()), 1e-9)
+            if rule.direction is not None:  # a bump in a given direction, whatever the target
+                push.direction = np.array(rule.direction, dtype=float)
+            else:
+                offset = push.target_m - ee_position
+                push.direction = offset / max(norm3(*offset.tolist()), 1e-9)
         if push.record.t_end is not None:
             return ZERO_WRENCH
         heading = robot_heading if robot_heading.__class__ is tuple else tuple(

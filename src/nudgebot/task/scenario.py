@@ -56,7 +56,8 @@ class PushRule:
     """When the robot starts ``when``, the person pushes toward ``to``.
 
     force_n: peak force, N; after_s: delay after the action starts, s;
-    duration_s: a bump of this length instead of pushing until satisfied (None).
+    duration_s: a bump of this length instead of pushing until satisfied (None);
+    direction: a bump's unit direction (3,) world instead of toward ``to`` (None).
     """
 
     when: SemanticAction
@@ -65,6 +66,7 @@ class PushRule:
     after_s: float = 0.5
     duration_s: float | None = None
     ramp_s: float = 0.3
+    direction: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -127,20 +129,37 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
         where = f"human.push[{i}]"
         if not isinstance(table, Mapping):
             raise NudgebotError(f"{where}: expected a table with when, to, force_n")
-        _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s"}, where)
+        _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s", "direction"}, where)
         when = _parse_action(table.get("when"), f"{where}.when", scene)
-        to = _object_name(table.get("to"), f"{where}.to", scene)
+        direction = _direction(table, where) if "direction" in table else None
+        # a bump with a direction aims nowhere: its object names the push, by default the action's own
+        to = _object_name(table.get("to", when.item if direction else None), f"{where}.to", scene)
         _check_push_aim(when, to, scene, f"{where}.to")
         duration = None
         if "duration_s" in table:
             duration = _number(table, "duration_s", where, positive=True)
+        elif direction is not None:
+            raise NudgebotError(f"{where}.direction: only a bump has a fixed direction; expected duration_s too")
         rules.append(PushRule(
             when=when, to=to,
             force_n=_number(table, "force_n", where, 15.0, positive=True, maximum=MAX_HUMAN_FORCE_N),
             after_s=_number(table, "after_s", where, 0.5, minimum=0.0),
             duration_s=duration,
-            ramp_s=_number(table, "ramp_s", where, 0.3, positive=True)))
+            ramp_s=_number(table, "ramp_s", where, 0.3, positive=True),
+            direction=direction))
     return tuple(rules)
+
+
+def _direction(table: Mapping[str, Any], where: str) -> tuple[float, float, float]:
+    """The table's ``direction``: 3 finite numbers, not all zero, scaled to unit length (world)."""
+    raw = table["direction"]
+    if (not isinstance(raw, list) or len(raw) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in raw)):
+        raise NudgebotError(f"{where}.direction: expected 3 numbers [x, y, z] (world), got {raw!r}")
+    size = math.hypot(*raw)
+    if size < 1e-9:
+        raise NudgebotError(f"{where}.direction: expected a nonzero vector, got {raw!r}")
+    return (raw[0] / size, raw[1] / size, raw[2] / size)
 
 
 def _check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> None:
