@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "nudgebot.commands.recall",
     "nudgebot.commands.bench",
     "nudgebot.commands.serve_model",
+    "nudgebot.commands.sweep",
 )
 
 
