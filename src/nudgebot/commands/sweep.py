@@ -14,6 +14,19 @@ def _one_line_error(prog: str):
     return error
 
 
+def _refuse_extras(parser):
+    """Unknown arguments refused by this command's parser, in its one line (the top-level parser would
+    print its usage too)."""
+    parse_known_args = parser.parse_known_args
+
+    def parse(args=None, namespace=None):
+        namespace, extras = parse_known_args(args, namespace)
+        if extras:
+            parser.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace, extras
+    return parse
+
+
 def _print_summary(summary: dict, out: str) -> None:
     rate = summary["success_rate"]
     print(f"pushes: {summary['corrected']}/{summary['pushes']} corrected"
@@ -67,6 +80,7 @@ def register(subparsers) -> None:
         description="Generate push and bump cases from a seed and run each as a headless episode of the "
                     "simulated iiwa (scripted planner), on a local Ray instance or an existing cluster.")
     parser.error = _one_line_error("sweep")
+    parser.parse_known_args = _refuse_extras(parser)
     parser.add_argument("--pushes", type=int, default=0, metavar="N", help="push cases push-0 … push-(N-1)")
     parser.add_argument("--bumps", type=int, default=0, metavar="M", help="bump cases bump-0 … bump-(M-1)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="the sweep's seed (default 0)")

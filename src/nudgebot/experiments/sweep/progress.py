@@ -17,9 +17,9 @@ class SweepProgress:
     """Call :meth:`case_done` per finished case. On a terminal one self-overwriting line; elsewhere a
     line at most every ``every_s`` seconds (and the last one), so logs stay short."""
 
-    def __init__(self, total: int, stream=sys.stderr, every_s: float = 10.0) -> None:
+    def __init__(self, total: int, stream=None, every_s: float = 10.0) -> None:
         self.total = total
-        self.stream = stream
+        self.stream = sys.stderr if stream is None else stream  # looked up now: tests replace sys.stderr
         self.every_s = every_s
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.done = 0

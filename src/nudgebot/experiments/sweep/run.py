@@ -8,7 +8,6 @@ whatever happened, Ctrl-C included, for the rows there are.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -34,10 +33,11 @@ def _out_dir(out: str | Path) -> Path:
 
 
 def run_sweep(seed: int, case_ids: list[str], out: str | Path, config: EngineConfig = EngineConfig(),
-              episode: Episode = run_case_id, progress_stream=sys.stderr) -> tuple[dict, list[dict]]:
+              episode: Episode = run_case_id, progress_stream=None) -> tuple[dict, list[dict]]:
     """Run the cases, writing ``out/results.jsonl`` and ``out/summary.json``; (summary, rows).
 
-    Ctrl-C stops the workers and ends the sweep with what finished (``summary["interrupted"]``)."""
+    Ctrl-C stops the workers and ends the sweep with what finished (``summary["interrupted"]``).
+    Progress goes to ``progress_stream`` (default: stderr)."""
     folder = _out_dir(out)
     rows: list[dict] = []
     progress = SweepProgress(len(case_ids), progress_stream)
