@@ -23,6 +23,7 @@ import numpy as np
 
 from nudgebot.experiments.dense import _run
 from nudgebot.experiments.sweep.cases import Case, case_by_id, parse_case_id
+from nudgebot.task.actions import SemanticAction
 
 EPISODE_S = 25.0          # sim s: the planned motion, a correction and the corrected motion fit well within
 FINAL_ERROR_M = 0.05      # a corrected action counts if the hand ends this close to its attractor
@@ -52,8 +53,6 @@ def error_row(seed: int, case_text: str, message: str) -> dict:
 def scenario_mapping(case: Case) -> dict:
     """The case as a scenario mapping (docs/scenarios.md): its objects, one scripted reply, one push rule."""
     planned = case.planned
-    from nudgebot.task.actions import SemanticAction
-
     action = SemanticAction.parse_text(planned)
     rule: dict = {"when": planned, "force_n": case.force_n, "after_s": case.onset_s}
     if case.kind == "push":
@@ -92,7 +91,7 @@ def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
     corrections = [(c["from"], c["to"]) for c in session.corrections]
     mass_latency = commit_latency = None
     if case.kind == "push" and t_push is not None:
-        item = case.intended.split("'")[1]
+        item = SemanticAction.parse_text(case.intended).item
         column = trace.mass[:, trace.objects.index(item)]                       # (T,) posterior mass
         found = np.flatnonzero((t >= t_push) & (column > MASS_COMMIT))
         mass_latency = None if len(found) == 0 else round(float(t[found[0]] - t_push), 3)
