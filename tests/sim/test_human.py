@@ -1,8 +1,9 @@
 """The simulated person's pushes, driven directly: force bounds, direction, bumps, letting go."""
 
 import numpy as np
+import pytest
 
-from nudgebot.sim.human import ZERO_WRENCH, SimulatedHuman
+from nudgebot.sim.human import ZERO_WRENCH, HumanConfig, SimulatedHuman
 from nudgebot.task.actions import SemanticAction, Verb
 from nudgebot.task.scenario import PushRule
 
@@ -82,6 +83,50 @@ def test_the_person_lets_go_once_the_robot_heads_there_by_itself():
     # held for satisfied_hold_s, then faded out over release_s
     assert human.records[0].t_end >= human.config.satisfied_hold_s + human.config.release_s - 2 * DT
     assert human.force(t, DT, position, LEVEL, twist, twist) is ZERO_WRENCH and not human.pushing
+
+
+def _let_go(human, position, aim):
+    """Drive the person with a robot heading to the aim until they let go; the time after."""
+    direction = (aim - position) / np.linalg.norm(aim - position)
+    speed = min(human.config.guide_speed_m_s, human.config.approach_rate_per_s * np.linalg.norm(aim - position))
+    twist = np.concatenate((direction * speed, np.zeros(3)))
+    t = 0.0
+    while human.records == [] or human.records[0].t_end is None:
+        human.force(t, DT, position, LEVEL, twist, twist)
+        t += DT
+    return t
+
+
+@pytest.mark.parametrize("repushes", [0, 1])
+def test_a_person_who_let_go_pushes_again_if_the_robot_then_heads_elsewhere_as_often_as_configured(repushes):
+    rule = PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0)
+    human = SimulatedHuman((rule,), (), HumanConfig(repushes=repushes))
+    position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])
+    human.arm(rule, 0.0, aim, None)
+    t = _let_go(human, position, aim)
+    away = np.array([0.1, -0.1, 0.0, 0.0, 0.0, 0.0])                   # heading off, away from the aim
+    forces = []
+    for k in range(800):
+        forces.append(np.linalg.norm(human.force(t + k * DT, DT, position, LEVEL, np.zeros(6), away)[:3]))
+    forces = np.array(forces)
+    assert len(human.records) == 1 + repushes
+    if repushes:
+        start = human.records[1].t_start - t                           # after repush_after_s of heading away
+        assert abs(start - human.config.repush_after_s) <= 2 * DT and forces[-1] > 10.0
+    else:
+        assert not forces.any()
+
+
+def test_no_push_again_once_the_action_is_over():
+    rule = PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0)
+    human = SimulatedHuman((rule,), (), HumanConfig(repushes=2))
+    position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])
+    human.arm(rule, 0.0, aim, None)
+    t = _let_go(human, position, aim)
+    human.on_action_completed(WHEN, t)
+    away = np.array([0.1, -0.1, 0.0, 0.0, 0.0, 0.0])
+    assert all(human.force(t + k * DT, DT, position, LEVEL, np.zeros(6), away) is ZERO_WRENCH for k in range(800))
+    assert len(human.records) == 1
 
 
 def test_push_events_tell_each_start_and_end_once():

@@ -124,12 +124,16 @@ class TrialResult:
     corrected_completed: bool = False
 
 
-def _run(mapping: dict, seed: int, duration_s: float, belief_worker: bool):
+def _run(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None):
+    """Run a scenario mapping headless until idle (or ``duration_s``); the closed session. ``human``: the
+    simulated person's HumanConfig (default: SessionConfig's)."""
     from nudgebot.session.config import SessionConfig
     from nudgebot.sim.build import build_session
 
-    scenario = scenario_from_mapping(mapping, name=f"dense-{seed}")
-    session = build_session(scenario, EventLog(None), seed=seed, config=SessionConfig(belief_worker=belief_worker))
+    scenario = scenario_from_mapping(mapping, name=name or f"dense-{seed}")
+    config = SessionConfig(belief_worker=belief_worker) if human is None else SessionConfig(
+        belief_worker=belief_worker, human=human)
+    session = build_session(scenario, EventLog(None), seed=seed, config=config)
     try:
         session.run(duration_s, until_idle=True)
     finally:

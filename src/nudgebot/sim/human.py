@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nudgebot._checks import positive_fields
+from nudgebot.errors import NudgebotError
 from nudgebot.geometry import bounded3, norm3, orientation_error_floats
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.scenario import HandWaypoint, PushRule
@@ -45,7 +46,10 @@ class HumanConfig:
     at approach_rate_per_s (speed per metre left, as a DS does); guide_gain_n_s_m: force per
     m/s of shortfall; satisfied_*: they let go once the robot's own commanded motion points at the
     target (within the angle) and they barely need to push any more (below the force), for the hold
-    time — the robot has taken over; release_s: force ramp-down time; hand_*: the reaching hand."""
+    time — the robot has taken over; release_s: force ramp-down time; repushes: how many times a person
+    who let go pushes again when the robot then does not come to their target (heading more than
+    repush_angle_deg off it, or slower than repush_speed_share of the speed they would guide it at, for
+    repush_after_s, farther than arrived_m); 0: one push only; hand_*: the reaching hand."""
 
     guide_speed_m_s: float = 0.25
     approach_rate_per_s: float = 0.5
@@ -59,13 +63,19 @@ class HumanConfig:
     satisfied_hold_s: float = 0.25
     arrived_m: float = 0.05
     release_s: float = 0.2
+    repushes: int = 0
+    repush_angle_deg: float = 35.0
+    repush_speed_share: float = 0.5
+    repush_after_s: float = 0.3
     hand_rest_m: tuple[float, float, float] = (1.0, 0.0, 0.35)
     hand_speed_m_s: float = 0.3
     hand_height_m: float = 0.12
 
     def __post_init__(self) -> None:
         positive_fields(self, "guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
-                        "hand_speed_m_s")
+                        "hand_speed_m_s", "repush_after_s", "repush_speed_share")
+        if isinstance(self.repushes, bool) or not isinstance(self.repushes, int) or self.repushes < 0:
+            raise NudgebotError(f"HumanConfig.repushes: expected an integer >= 0, got {self.repushes!r}")
 
 
 @dataclass
@@ -91,6 +101,8 @@ class _ActivePush:
     satisfied_since: float | None = None
     released_at: float | None = None
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bumps keep one direction
+    repushes: int = 0                # pushes again after letting go, so far
+    away_since: float | None = None  # since when the robot has not been coming, after they let go
     # the aim as floats and the push's start time (s): force() reads them at the control rate
     target_xyz: tuple[float, ...] = field(init=False)
     target_wxyz: tuple[float, ...] | None = field(init=False)
@@ -116,6 +128,7 @@ class SimulatedHuman:
         self._active: _ActivePush | None = None
         self._hand = tuple(float(v) for v in config.hand_rest_m)    # 3 floats, m world
         self._cos_satisfied = math.cos(math.radians(config.satisfied_angle_deg))
+        self._cos_repush = math.cos(math.radians(config.repush_angle_deg))
 
     # -- pushes ---------------------------------------------------------------------------------------
     def on_action_started(self, action: SemanticAction, t: float, aim_of) -> None:
@@ -132,6 +145,8 @@ class SimulatedHuman:
 
     def on_action_completed(self, action: SemanticAction, t: float) -> None:
         """The robot completed ``action`` (a task-following person advances here)."""
+        if self._active is not None:  # that action is over: nothing left to push again for
+            self._active.repushes = self.config.repushes
 
     def arm(self, rule: PushRule, t: float, aim_position: np.ndarray, aim_quat: np.ndarray | None) -> None:
         """Push per ``rule`` from ``t + rule.after_s`` toward the aim pose."""
@@ -175,18 +190,14 @@ class SimulatedHuman:
             return ZERO_WRENCH
         rule, cfg = push.rule, self.config
         if push.record is None:
-            push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
-            self.records.append(push.record)
-            self._news = True
-            if rule.direction is not None:  # a bump in a given direction, whatever the target
-                push.direction = np.array(rule.direction, dtype=float)
-            else:
-                offset = push.target_m - ee_position
-                push.direction = offset / max(norm3(*offset.tolist()), 1e-9)
-        if push.record.t_end is not None:
-            return ZERO_WRENCH
+            self._begin(push, t, ee_position)
         heading = robot_heading if robot_heading.__class__ is tuple else tuple(
             np.asarray(robot_heading, dtype=float).tolist())  # the session's is a tuple of floats already
+        if push.record.t_end is not None:
+            if rule.duration_s is not None or not self._wants_again(t, push, ee_position, heading):
+                return ZERO_WRENCH
+            push.repushes += 1
+            self._begin(push, t, ee_position)
         elapsed = t - push.record.t_start
         # plain floats on (3,) vectors: this runs at the control rate while a push is on
         tx, ty, tz = push.target_xyz
@@ -227,6 +238,40 @@ class SimulatedHuman:
         push.record.peak_force_n = max(push.record.peak_force_n, magnitude)
         push.record.impulse_ns += magnitude * dt
         return np.array(force + torque)
+
+    def _begin(self, push: _ActivePush, t: float, ee_position: np.ndarray) -> None:
+        """A push (or a push again) starts at t: a new record, its ramp from zero."""
+        rule = push.rule
+        push.record = PushRecord(rule.to, rule.when.text, rule.duration_s is not None, t)
+        push.satisfied_since = push.released_at = push.away_since = None
+        self.records.append(push.record)
+        self._news = True
+        if rule.direction is not None:  # a bump in a given direction, whatever the target
+            push.direction = np.array(rule.direction, dtype=float)
+        else:
+            offset = push.target_m - ee_position
+            push.direction = offset / max(norm3(*offset.tolist()), 1e-9)
+
+    def _wants_again(self, t: float, push: _ActivePush, ee_position: np.ndarray, heading) -> bool:
+        """After letting go: the robot has not come toward the target for ``repush_after_s`` (its commanded
+        motion, 6 floats, more than ``repush_angle_deg`` off it, or slower than ``repush_speed_share`` of
+        the speed the person would guide it at: stopping short), farther than ``arrived_m`` from it, and
+        the person has pushes left."""
+        cfg = self.config
+        if push.repushes >= cfg.repushes:
+            return False
+        tx, ty, tz = push.target_xyz
+        px, py, pz = ee_position.tolist()
+        to_target = (tx - px, ty - py, tz - pz)  # m world
+        distance = norm3(*to_target)
+        wanted_m_s = min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
+        if distance < cfg.arrived_m or _aligned(heading[:3], to_target, distance, 0.0,
+                                                cfg.repush_speed_share * wanted_m_s, self._cos_repush):
+            push.away_since = None
+            return False
+        if push.away_since is None:
+            push.away_since = t
+        return t - push.away_since >= cfg.repush_after_s
 
     def _satisfied(self, t, push: _ActivePush, to_target, distance, turn, heading, effortless: bool) -> bool:
         """The robot heads where the person wants by itself (its commanded motion points at the

@@ -39,7 +39,9 @@ class CaseConfig:
     """What the cases are drawn from. layout: the generated layouts; planned_min_m: the planned
     attractor's least distance from the rest pose, m; intended_min_m: the intended attractor's least
     distance from the planned one, m; push_force_n, bump_force_n, bump_s: (min, max) N, N, s;
-    onset_share: the onset is drawn from [onset_min_s, share × the motion's expected time]."""
+    onset_share: the onset is drawn from [onset_min_s, share × the motion's expected time]; repushes: how
+    often the person pushes again after letting go if the robot then does not come to their target
+    (HumanConfig.repushes; docs/sweep.md)."""
 
     layout: DenseLayoutConfig = DenseLayoutConfig(objects=(5, 8), min_gap_m=0.15, max_gap_m=0.45)
     planned_min_m: float = 0.10
@@ -49,6 +51,7 @@ class CaseConfig:
     bump_s: tuple[float, float] = (0.05, 0.25)
     onset_min_s: float = 0.2
     onset_share: float = 0.5
+    repushes: int = 2
 
     def __post_init__(self) -> None:
         check_nonnegative("CaseConfig", planned_min_m=self.planned_min_m, intended_min_m=self.intended_min_m,
@@ -57,6 +60,8 @@ class CaseConfig:
             lo, hi = getattr(self, name)
             if not 0.0 < lo <= hi:
                 raise NudgebotError(f"CaseConfig.{name}: expected 0 < min <= max, got {(lo, hi)}")
+        if isinstance(self.repushes, bool) or not isinstance(self.repushes, int) or self.repushes < 0:
+            raise NudgebotError(f"CaseConfig.repushes: expected an integer >= 0, got {self.repushes!r}")
         if not 0.0 < self.onset_share <= 1.0:
             raise NudgebotError(f"CaseConfig.onset_share: expected 0 < share <= 1, got {self.onset_share}")
 
@@ -66,7 +71,7 @@ class Case:
     """One generated episode. objects: (name, category, (x, y, z) m base frame) per object; planned,
     intended: action texts (``intended`` None for a bump); *_attractor: (3,) m world; force_n: peak
     force, N; onset_s: after the planned action starts, s; duration_s, direction (unit (3,) world):
-    a bump's; session_seed: the session's filters' seed."""
+    a bump's; session_seed: the session's filters' seed; repushes: the person's pushes again."""
 
     case_id: str
     kind: str
@@ -81,6 +86,7 @@ class Case:
     duration_s: float | None
     direction: tuple[float, float, float] | None
     session_seed: int
+    repushes: int = 0
 
     @property
     def scene(self) -> Scene:
@@ -168,7 +174,7 @@ def generate_case(seed: int, kind: str, index: int, config: CaseConfig = CaseCon
                     planned=planned.text, planned_attractor=_rounded(planned_ds.position),
                     intended=intended, intended_attractor=intended_at, force_n=round(force_n, 3),
                     onset_s=round(onset_s, 3), duration_s=duration_s, direction=direction,
-                    session_seed=int(rng.integers(2**31)))
+                    session_seed=int(rng.integers(2**31)), repushes=config.repushes)
     raise NudgebotError(f"case {case_id(kind, index)} (seed {seed}): no layout with a fitting planned and intended "
                         "action in 100 draws; expected a layout config that allows one")
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from nudgebot.experiments.dense import _run
 from nudgebot.experiments.sweep.cases import Case, case_by_id, parse_case_id
+from nudgebot.sim.human import HumanConfig
 from nudgebot.task.actions import SemanticAction
 
 EPISODE_S = 25.0          # sim s: the planned motion, a correction and the corrected motion fit well within
@@ -72,11 +73,13 @@ def _unit(vector: np.ndarray) -> np.ndarray:
 def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
     """Run the case's episode; its row (see the module docstring)."""
     start = time.perf_counter()
-    session = _run(scenario_mapping(case), case.session_seed, duration_s, belief_worker=False)
+    session = _run(scenario_mapping(case), case.session_seed, duration_s, belief_worker=False,
+                   human=HumanConfig(repushes=case.repushes), name=case.case_id)
     trace = session.trace
     t = trace.column("t")                                                                   # (T,) s
     ee = np.column_stack([trace.column(k) for k in ("ee_x", "ee_y", "ee_z")]).reshape(-1, 3)  # (T, 3) m world
-    record = session.human.records[0] if session.human.records else None
+    records = session.human.records  # the first push, then any pushes again
+    record = records[0] if records else None
     t_push = None if record is None else record.t_start
     at_push = ee[int(np.searchsorted(t, t_push))] if t_push is not None and len(t) else None  # (3,) m world
     planned_at = np.array(case.planned_attractor)
@@ -96,15 +99,16 @@ def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
         found = np.flatnonzero((t >= t_push) & (column > MASS_COMMIT))
         mass_latency = None if len(found) == 0 else round(float(t[found[0]] - t_push), 3)
         hits = [c for c in session.corrections if c["to"] == case.intended]
-        commit_latency = round(hits[0]["t_detected"] - hits[0]["t_push_start"], 3) if hits else None
+        commit_latency = round(hits[0]["t_detected"] - t_push, 3) if hits else None  # from the first push
     outcome = _outcome(case, session.actions, corrections, final_error)
     return case_row(case) | {
         "outcome": outcome, "direction": direction, "angle_deg": angle,
         "mass_latency_s": mass_latency, "commit_latency_s": commit_latency,
         "final_error_m": round(final_error, 4),
-        "peak_force_n": None if record is None else round(record.peak_force_n, 2),
-        "impulse_ns": None if record is None else round(record.impulse_ns, 3),
+        "peak_force_n": None if record is None else round(max(r.peak_force_n for r in records), 2),
+        "impulse_ns": None if record is None else round(sum(r.impulse_ns for r in records), 3),
         "push_s": None if record is None or record.t_end is None else round(record.t_end - record.t_start, 3),
+        "pushes": len(records), "repushes": case.repushes,
         "corrections": corrections, "actions": [(a["action"], a["outcome"]) for a in session.actions],
         "sim_time_s": round(session.time_s, 3), "episode_wall_s": round(time.perf_counter() - start, 3),
     }
