@@ -115,6 +115,31 @@ def test_confidence_recovers_no_faster_than_the_ascent_rate():
     assert min(trans[-1], rot[-1]) == monitor.confidence.value
 
 
+@pytest.mark.parametrize("how", ["tracks again", "touched", "never settles"])
+def test_a_settling_reset_keeps_c_at_1_until_the_arm_tracks_again_or_someone_touches_it(how):
+    config = ConfidenceConfig(settle_max_s=1.0)
+    monitor = ConfidenceMonitor(config, DT)
+    monitor.reset(1.0, settle=True)
+    sideways, desired = np.array([0, 0.3, 0, 0, 0, 0]), np.array([0.1, 0, 0, 0, 0, 0])  # far off, after a bump
+    assert all(monitor.update(sideways, desired).value == 1.0 for _ in range(500))       # held at 1
+    if how == "tracks again":
+        assert monitor.update(desired, desired).value == 1.0          # within tolerance: settled, window empty
+    elif how == "touched":
+        monitor.update(sideways, desired, held=True)                  # a person: scored from here on
+    else:
+        for _ in range(int(config.settle_max_s / DT) - 500):
+            monitor.update(sideways, desired)
+    history = [monitor.update(sideways, desired).value for _ in range(int(config.window_s / DT))]
+    assert history[0] > 0.9 and history[-1] == 0.0                    # from now on the error counts
+
+
+def test_without_settling_the_same_error_takes_c_to_0():
+    monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
+    monitor.reset(1.0)
+    sideways, desired = np.array([0, 0.3, 0, 0, 0, 0]), np.array([0.1, 0, 0, 0, 0, 0])
+    assert [monitor.update(sideways, desired).value for _ in range(500)][-1] == 0.0
+
+
 def test_rotation_error_lowers_only_rotational_confidence():
     monitor = ConfidenceMonitor(ConfidenceConfig(), DT)
     for _ in range(500):

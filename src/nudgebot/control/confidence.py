@@ -40,7 +40,8 @@ from nudgebot.errors import NudgebotError
 class ConfidenceConfig:
     """window_s: T, seconds of tracking error averaged; tolerance_*: mean error that normal
     tracking shows and that does not lower c (m/s, rad/s); error_ref_*: the mean error beyond
-    the tolerance at which c reaches 0; ascent_rate_*: fastest rise of c, 1/s (paper table)."""
+    the tolerance at which c reaches 0; ascent_rate_*: fastest rise of c, 1/s (paper table);
+    settle_max_s: longest a settling reset (:meth:`ConfidenceMonitor.reset`) holds c at 1, s."""
 
     window_s: float = 0.3
     tolerance_trans_m_s: float = 0.02
@@ -49,6 +50,7 @@ class ConfidenceConfig:
     error_ref_rot_rad_s: float = 0.3
     ascent_rate_trans_per_s: float = 0.41
     ascent_rate_rot_per_s: float = 0.49
+    settle_max_s: float = 1.0
 
     def __post_init__(self) -> None:
         if not (self.tolerance_trans_m_s >= 0 and self.tolerance_rot_rad_s >= 0):
@@ -57,7 +59,7 @@ class ConfidenceConfig:
                         error_ref_trans_m_s=self.error_ref_trans_m_s,
                         error_ref_rot_rad_s=self.error_ref_rot_rad_s,
                         ascent_rate_trans_per_s=self.ascent_rate_trans_per_s,
-                        ascent_rate_rot_per_s=self.ascent_rate_rot_per_s)
+                        ascent_rate_rot_per_s=self.ascent_rate_rot_per_s, settle_max_s=self.settle_max_s)
 
 
 class Confidence(NamedTuple):
@@ -116,8 +118,16 @@ class ConfidenceMonitor:
                          config.ascent_rate_rot_per_s * self.dt_s))
         self.reset()
 
-    def reset(self, value: float = 1.0) -> None:
-        """Start confident (a new action) with an empty error window."""
+    def reset(self, value: float = 1.0, settle: bool = False) -> None:
+        """Start confident (a new action) with an empty error window.
+
+        ``settle``: c stays 1 and the window empty until the arm tracks its DS again (this sample's
+        errors within the tolerances), someone touches it (``held``), or ``settle_max_s`` has passed —
+        for an action that goes on after a disturbance that meant nothing (a bump): scored on the
+        window, the disturbance's aftermath would take c to 0, the gains with it, and the arm, barely
+        damped, would keep the motion the bump gave it.
+        """
+        self._settle_steps = int(round(self.config.settle_max_s / self.dt_s)) if settle else 0
         self._trans_errors = [0.0] * self._size  # m/s
         self._rot_errors = [0.0] * self._size    # rad/s
         self._trans_sum = self._rot_sum = 0.0
@@ -157,6 +167,13 @@ class ConfidenceMonitor:
             rot_error = _segment_error(wx, wy, wz, dwx, dwy, dwz)
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
             raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
+        if self._settle_steps:  # after a settling reset (rare): confident, the window untouched
+            (tol_t, _, _), (tol_r, _, _) = self._limits
+            self._settle_steps = 0 if (held or (trans_error <= tol_t and rot_error <= tol_r)) else (
+                self._settle_steps - 1)
+            if self._settle_steps:
+                self.last_error = (trans_error, rot_error)
+                return Confidence(1.0, 1.0, 1.0)
         head = self._head
         size = self._size
         self._trans_sum = trans_sum = self._trans_sum + (trans_error - self._trans_errors[head])

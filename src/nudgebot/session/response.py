@@ -1,7 +1,7 @@
 """The session's side of correction detection: step the watch, and act on its verdict (docs/design.md).
 
 A bump, or an interaction mapped back to the executing action, returns the belief to that action's own
-DS; one mapped to another action is a correction: recorded, told to the planner, and executed — the arm
+DS (a bump the confidence too: the action goes on as if untouched); one mapped to another action is a correction: recorded, told to the planner, and executed — the arm
 converging to the corrected action's own attractor, the one its completion is checked against.
 """
 
@@ -33,6 +33,12 @@ class CorrectionResponse:
             # a bump, or a push that ended where the action was going: its own attractor, which completion checks
             self.belief.reset_to(run.ds)
             self._estimate = run.ds
+            if outcome is Outcome.BUMP:
+                # nothing meant: the action goes on confident until the arm tracks it again. Left to climb
+                # back at the ascent rate from where the bump put it (near 0), the gains stayed near zero for
+                # seconds, the arm drifted where the bump sent it, and the stall watch failed the action
+                # (docs/sweep.md)
+                self.monitor.reset(1.0, settle=True)
             return
         push = self.human.records[-1] if self.human.records else None
         correction = correction_record(t, inter, push, run.executing.text, target.text)
