@@ -10,7 +10,7 @@ def test_after_a_bump_that_is_dismissed_the_planned_move_completes():
     # 10.8 N for 0.21 s, mostly down: c fell to 0 and stayed low, the arm sank and the move stalled
     row = run_case(case_by_id(0, "bump-130"))
     assert row["outcome"] == "ok" and row["corrections"] == [], row
-    assert row["actions"] == [("move 'box 0'", "succeeded")] and row["final_error_m"] <= 0.05
+    assert row["actions"] == [["move 'box 0'", "succeeded"]] and row["final_error_m"] <= 0.05
 
 
 def test_a_person_who_let_go_too_early_pushes_again_and_gets_the_intended_action():

@@ -91,7 +91,7 @@ def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
         heading = _unit(planned_at - at_push)  # the planned motion's direction at the onset (a linear DS)
         direction = [round(float(v), 4) for v in toward]
         angle = round(math.degrees(math.acos(float(np.clip(toward @ heading, -1.0, 1.0)))), 2)
-    corrections = [(c["from"], c["to"]) for c in session.corrections]
+    corrections = [[c["from"], c["to"]] for c in session.corrections]  # lists: a row is as JSON reads it back
     mass_latency = commit_latency = None
     if case.kind == "push" and t_push is not None:
         item = SemanticAction.parse_text(case.intended).item
@@ -109,12 +109,12 @@ def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
         "impulse_ns": None if record is None else round(sum(r.impulse_ns for r in records), 3),
         "push_s": None if record is None or record.t_end is None else round(record.t_end - record.t_start, 3),
         "pushes": len(records), "repushes": case.repushes,
-        "corrections": corrections, "actions": [(a["action"], a["outcome"]) for a in session.actions],
+        "corrections": corrections, "actions": [[a["action"], a["outcome"]] for a in session.actions],
         "sim_time_s": round(session.time_s, 3), "episode_wall_s": round(time.perf_counter() - start, 3),
     }
 
 
-def _outcome(case: Case, actions: list[dict], corrections: list[tuple[str, str]], final_error_m: float) -> str:
+def _outcome(case: Case, actions: list[dict], corrections: list[list[str]], final_error_m: float) -> str:
     done = [a for a in actions if a["outcome"] == "succeeded"]
     if case.kind == "bump":
         if corrections:
