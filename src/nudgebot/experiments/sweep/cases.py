@@ -10,7 +10,9 @@ be offered whose attractor is at least 10 cm from the rest pose (so there is a m
 A push aims at the action the simulated person pushes toward — the planned verb on another object if
 that is offered, else a move over it — whose attractor is at least 20 cm from the planned one, with a
 peak force of 8–25 N; a bump is a contact of 0.05–0.25 s of up to 30 N in a uniformly random
-direction. Either starts at a random time during the motion.
+direction. Either starts at a random time during the motion. The person who pushes lets go once the
+robot heads their way by itself, and pushes again, up to twice, if it then does not come
+(``CaseConfig.repushes``; docs/sweep.md says why).
 """
 
 from __future__ import annotations
