@@ -297,6 +297,11 @@ class Session:
             # a bump, or a push that ended where the action was going: its own attractor, which completion checks
             self.belief.reset_to(run.ds)
             self._estimate = run.ds
+            if outcome is Outcome.BUMP:
+                # nothing meant: the action goes on confident until the arm tracks it again; left to climb
+                # back from near 0 at the ascent rate, the gains stayed low, the arm drifted where the bump
+                # sent it and the stall watch failed the action (docs/sweep.md)
+                self.monitor.reset(1.0, settle=True)
             return
         push = self.person.records[-1] if self.person is not None and self.person.records else None
         correction = correction_record(t, inter, push, run.executing.text, target.text)
