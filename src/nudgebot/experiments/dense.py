@@ -126,14 +126,14 @@ class TrialResult:
 
 def _run(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None):
     """Run a scenario mapping headless until idle (or ``duration_s``); the closed session. ``human``: the
-    simulated person's HumanConfig (default: SessionConfig's)."""
+    simulated person's HumanConfig (default: HumanConfig())."""
     from nudgebot.session.config import SessionConfig
     from nudgebot.sim.build import build_session
+    from nudgebot.sim.human import HumanConfig
 
     scenario = scenario_from_mapping(mapping, name=name or f"dense-{seed}")
-    config = SessionConfig(belief_worker=belief_worker) if human is None else SessionConfig(
-        belief_worker=belief_worker, human=human)
-    session = build_session(scenario, EventLog(None), seed=seed, config=config)
+    session = build_session(scenario, EventLog(None), seed=seed, config=SessionConfig(belief_worker=belief_worker),
+                            human_config=HumanConfig() if human is None else human)
     try:
         session.run(duration_s, until_idle=True)
     finally:
