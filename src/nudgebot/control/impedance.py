@@ -14,6 +14,7 @@ instead of lagging behind it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
@@ -121,7 +122,12 @@ def impedance_wrench_scalar(twist: Sequence[float], twist_desired: Sequence[floa
     if feedforward is not None:
         ffx, ffy, ffz, ffmx, ffmy, ffmz = feedforward
         fx, fy, fz, mx, my, mz = fx + ffx, fy + ffy, fz + ffz, mx + ffmx, my + ffmy, mz + ffmz
-    return bounded3((fx, fy, fz), config.max_force_n) + bounded3((mx, my, mz), config.max_torque_nm), g_trans, g_rot
+    # bounded3 only when a limit is exceeded: the 1 kHz path skips the calls
+    if math.sqrt(fx * fx + fy * fy + fz * fz) > config.max_force_n:
+        fx, fy, fz = bounded3((fx, fy, fz), config.max_force_n)
+    if math.sqrt(mx * mx + my * my + mz * mz) > config.max_torque_nm:
+        mx, my, mz = bounded3((mx, my, mz), config.max_torque_nm)
+    return (fx, fy, fz, mx, my, mz), g_trans, g_rot
 
 
 def wrench_to_joint_torques(jacobian: np.ndarray, wrench: np.ndarray) -> np.ndarray:

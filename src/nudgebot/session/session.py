@@ -83,6 +83,7 @@ class Session:
         self.dt = robot.timestep_s
         self.controller = CompliantController(config.confidence, config.impedance, config.start_ramp_s, self.dt)
         self.monitor = self.controller.monitor
+        self._ramp_at, self._command = self.controller.ramp, self.controller.command  # bound once: 1 kHz
         # its own stream: in a worker the generator lives in another process
         belief_rng = self.rng.spawn(1)[0]
         self.belief = (BeliefWorker if config.belief_worker else BeliefFilter)(config.belief, belief_rng)
@@ -210,7 +211,7 @@ class Session:
             running = self._running
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
-        ramp = self.controller.ramp(t)
+        ramp = self._ramp_at(t)
         if slow:
             # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
             # raised; only during an interaction does the arm track its estimate, else the executing
@@ -229,7 +230,7 @@ class Session:
                 self.controller.inertia = robot.task_inertia()
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
         gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
-        command, desired, confidence, g_trans, g_rot = self.controller.command(
+        command, desired, confidence, g_trans, g_rot = self._command(
             self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
         wrench = ZERO_WRENCH
         if self.physics is not None:  # the simulated person's push, or the viewer's checked drag
