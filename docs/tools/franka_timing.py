@@ -86,7 +86,7 @@ def measure(planner: str, seconds: float, host: str, folder: Path) -> dict:
         options, backend = "", planner
         if planner == "served":
             model, backend = served_model(folder, 8031), "openai"
-            options = 'options = { base_url = "http://127.0.0.1:8031/v1", model = "smollm2", timeout_s = 120.0 }\n'
+            options = 'base_url = "http://127.0.0.1:8031/v1"\nmodel = "smollm2"\ntimeout_s = 120.0\n'
         scenario = folder / f"{planner}.toml"
         scenario.write_text(SCENARIO.format(backend=backend, replies=json.dumps(TASK), options=options,
                                             seconds=seconds))

@@ -8,6 +8,7 @@ connection or any other error — the loop stops after a complete control cycle 
 
 from __future__ import annotations
 
+import gc
 import signal
 import threading
 from typing import Callable
@@ -48,6 +49,11 @@ def run_on_arm(session: Session, duration_s: float | None = None,
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, on_sigterm)
     error = None
+    # no cyclic garbage collection inside a control cycle: everything built so far is frozen out of it,
+    # and the loop's own garbage is acyclic (reference counting frees it)
+    gc.freeze()
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         session.run(duration_s, until_idle=until_idle, progress=progress)
     except KeyboardInterrupt:
@@ -55,6 +61,9 @@ def run_on_arm(session: Session, duration_s: float | None = None,
     except NudgebotError as exc:  # the connection lost, the arm's reflex, a bad state
         reason["text"], error = f"stopped: {exc}", exc
     finally:
+        if collecting:
+            gc.enable()
+        gc.unfreeze()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
         session.events.listeners.remove(on_event)

@@ -211,7 +211,7 @@ class FrankaRobot(Robot):
         w, x, y, z = quat_from_column_major(pose)
         c, s = self._tool_turn  # q ⊗ (c, 0, 0, s): the tool frame turned about its z axis
         self._quat[:] = (w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s)
-        self._jac_t.flat[:] = self._model.zero_jacobian(state)
+        self._jac_t[:] = np.reshape(self._model.zero_jacobian(state), (7, 6))
         jac = self._jac_t.T  # (6, 7) view
         np.dot(jac, self._qd, out=self._twist)
         self._time_s = state.time.to_sec() - self._t0_s

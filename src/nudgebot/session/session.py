@@ -212,6 +212,21 @@ class Session:
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
+        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
+        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
+        command, desired, confidence, g_trans, g_rot = self._command(
+            self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
+        wrench = ZERO_WRENCH
+        if self.physics is not None:  # the simulated person's push, or the viewer's checked drag
+            if self.person is not None:
+                wrench = self.person.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
+            if self.user_force is not None:
+                wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
+            if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
+                self._force_applied = self.physics.apply_external_wrench_unchecked(wrench)
+        # the command goes out first: a real arm's cycle ends there. The belief update and the checks act on
+        # this tick's state and take effect from the next command on
+        robot.send_wrench_unchecked(command)
         if slow:
             # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
             # raised; only during an interaction does the arm track its estimate, else the executing
@@ -228,21 +243,6 @@ class Session:
                     self._estimate = estimate.action
             if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
                 self.controller.inertia = robot.task_inertia()
-        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
-        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
-        command, desired, confidence, g_trans, g_rot = self._command(
-            self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
-        wrench = ZERO_WRENCH
-        if self.physics is not None:  # the simulated person's push, or the viewer's checked drag
-            if self.person is not None:
-                wrench = self.person.force(t, self.dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
-            if self.user_force is not None:
-                wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
-            if self._force_applied or (wrench is not ZERO_WRENCH and wrench.any()):
-                self._force_applied = self.physics.apply_external_wrench_unchecked(wrench)
-        # the command goes out first: a real arm's cycle ends there; the checks act on this tick's state and
-        # take effect from the next command on
-        robot.send_wrench_unchecked(command)
         if self.person is not None and step % self._hand_every == 0:
             self._update_hand(t)
         if slow:
