@@ -174,9 +174,8 @@ class FrankaRobot(Robot):
         """A copy of the latest state (the one read at connect, before the loop); it does not wait (the
         control loop's ``read_unchecked`` does)."""
         self._require_state()
-        s = RobotState(self._position, self._quat, self._twist, self._jac_t.T, self._q, self._qd, self._time_s)
-        return RobotState(s.ee_position.copy(), s.ee_quat.copy(), s.ee_twist.copy(), s.jacobian.copy(), s.q.copy(),
-                          s.qd.copy(), s.time_s)
+        return RobotState(self._position.copy(), self._quat.copy(), self._twist.copy(), self._jac_t.T.copy(),
+                          self._q.copy(), self._qd.copy(), self._time_s)
 
     def read_unchecked(self) -> RobotState:
         """Wait for the FR3's next state (``readOnce``) and fill the robot's buffers from it (views,

@@ -21,6 +21,7 @@ from typing import NamedTuple, Sequence
 
 from nudgebot._checks import check_nonnegative, positive_fields
 from nudgebot.errors import NudgebotError
+from nudgebot.geometry import bounded3
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 
 __all__ = ["FR3_JOINT_LOWER_RAD", "FR3_JOINT_UPPER_RAD", "FR3_JOINT_SPEED_RAD_S", "FR3_TORQUE_LIMITS_NM",
@@ -126,13 +127,8 @@ class LimitBands(NamedTuple):
 
 def saturate_wrench(wrench: Sequence[float], max_force_n: float, max_moment_nm: float) -> list[float]:
     """The wrench (6 floats [f N, m N·m]) with its force and its moment each scaled down to the limit
-    if longer (the direction kept)."""
-    fx, fy, fz, mx, my, mz = wrench
-    f = math.sqrt(fx * fx + fy * fy + fz * fz)
-    m = math.sqrt(mx * mx + my * my + mz * mz)
-    sf = max_force_n / f if f > max_force_n else 1.0
-    sm = max_moment_nm / m if m > max_moment_nm else 1.0
-    return [fx * sf, fy * sf, fz * sf, mx * sm, my * sm, mz * sm]
+    if longer (the direction kept): the robot's own bound, whatever the controller sent."""
+    return [*bounded3(wrench[:3], max_force_n), *bounded3(wrench[3:], max_moment_nm)]
 
 
 def limit_torques(tau: list[float], q: Sequence[float], qd: Sequence[float], bands: LimitBands) -> bool:

@@ -253,7 +253,7 @@ class Session:
                 if self._running is not None:
                     self._check_completion(t, state)
         if record:
-            force = wrench[:3] if self.physics is not None else self._external_force()
+            force = wrench[:3] if self.physics is not None else self.external_force()
             self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
         if self.physics is not None:
             self.physics.step()
@@ -414,7 +414,7 @@ class Session:
             return {}
         return self._dictionary.mass_per_object(est.mass)
 
-    def _external_force(self) -> np.ndarray:
+    def external_force(self) -> np.ndarray:
         """(3,) N world: the force others apply at the end effector, as the arm estimates it (zeros if it cannot)."""
         estimate = self.robot.external_wrench_estimate()
         return np.zeros(3) if estimate is None else estimate[:3]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from nudgebot.control.impedance import damping_gains
 from nudgebot.session.session import Session
 
@@ -17,8 +15,7 @@ def session_snapshot(session: Session, max_particles: int = 200) -> dict:
     gains = c.trans * float(damping_gains(c.trans, c.rot, session.config.impedance)[0])  # c·D(c), N·s/m
     world = session.world
     links = session.robot.link_positions()  # (L, 3) m world, or None
-    wrench = session.robot.external_wrench_estimate()
-    force = np.zeros(3) if wrench is None else wrench[:3]  # (3,) N world
+    force = session.external_force()  # (3,) N world
     return {
         "t": round(session.time_s, 3),
         "ee_position": state.ee_position.round(4).tolist(), "ee_quat": state.ee_quat.round(4).tolist(),
