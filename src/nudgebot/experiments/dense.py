@@ -124,7 +124,7 @@ class TrialResult:
     corrected_completed: bool = False
 
 
-def _run(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None):
+def run_mapping(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None):
     """Run a scenario mapping headless until idle (or ``duration_s``); the closed session. ``human``: the
     simulated person's HumanConfig (default: HumanConfig())."""
     from nudgebot.session.config import SessionConfig
@@ -162,7 +162,7 @@ def no_person_trial(seed: int, length: int = 4, belief_worker: bool = False,
     actions = planned_sequence(scene, rng, length)
     mapping = {"objects": scene_mapping(scene), "run": {"seed": seed},
                "planner": {"backend": "scripted", "replies": [a.reply for a in actions]}}
-    session = _run(mapping, seed, 15.0 * length, belief_worker)
+    session = run_mapping(mapping, seed, 15.0 * length, belief_worker)
     return _result(session, seed, len(actions))
 
 
@@ -180,5 +180,5 @@ def push_trial(seed: int, force_n: float = 15.0, belief_worker: bool = False,
     mapping = {"objects": scene_mapping(scene), "run": {"seed": seed},
                "planner": {"backend": "scripted", "replies": [action.reply]},
                "human": {"push": [{"when": action.text, "to": target, "force_n": force_n, "after_s": 0.5}]}}
-    session = _run(mapping, seed, 25.0, belief_worker)
+    session = run_mapping(mapping, seed, 25.0, belief_worker)
     return _result(session, seed, 1, pushed_to=target)

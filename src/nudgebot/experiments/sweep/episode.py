@@ -21,7 +21,7 @@ import traceback
 
 import numpy as np
 
-from nudgebot.experiments.dense import _run
+from nudgebot.experiments.dense import run_mapping
 from nudgebot.experiments.sweep.cases import Case, case_by_id, parse_case_id
 from nudgebot.sim.human import HumanConfig
 from nudgebot.task.actions import SemanticAction
@@ -73,7 +73,7 @@ def _unit(vector: np.ndarray) -> np.ndarray:
 def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
     """Run the case's episode; its row (see the module docstring)."""
     start = time.perf_counter()
-    session = _run(scenario_mapping(case), case.session_seed, duration_s, belief_worker=False,
+    session = run_mapping(scenario_mapping(case), case.session_seed, duration_s, belief_worker=False,
                    human=HumanConfig(repushes=case.repushes), name=case.case_id)
     trace = session.trace
     t = trace.column("t")                                                                   # (T,) s
