@@ -89,6 +89,7 @@ def test_mean_scoring_ranks_by_mean_token_log_probability():
     assert reply.text in HOLDING and scores[reply.text] == max(scores.values())
     assert all(s < 0 for s in scores.values())             # a mean of log-probabilities
     assert reply.meta["prompt_new_tokens"] == reply.meta["prompt_tokens"]   # each once: no neutral pass
+    assert reply.meta["neutral_logprob"] is None
 
 
 def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
@@ -98,6 +99,10 @@ def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
     # a difference of two log-probabilities: not the plain total, and of either sign
     assert any(abs(scores[c] - totals[c]) > 1e-3 for c in HOLDING)
     assert reply.meta["prompt_new_tokens"] > reply.meta["prompt_tokens"]   # the neutral turn too
+    neutral = reply.meta["neutral_logprob"]     # the discount, given so any λ can be re-ranked offline
+    assert set(neutral) == set(HOLDING) and all(v < 0 for v in neutral.values())
+    for choice in HOLDING:
+        assert scores[choice] == pytest.approx(totals[choice] - neutral[choice], abs=2e-4)
 
 
 def _assert_discount_scaled(full, scaled, weight: float) -> None:

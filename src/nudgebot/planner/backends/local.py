@@ -301,6 +301,9 @@ class LocalBackend(Backend):
         best = int(np.argmax(ranking))
         return choices[best], {"scores": dict(zip(choices, (round(r, 4) for r in ranking))),
                                "total_logprob": dict(zip(choices, (round(t, 4) for t in totals))),
+                               # what "pmi" discounts: any λ's ranking can be rebuilt from these two
+                               "neutral_logprob": (dict(zip(choices, (round(sum(lp), 4) for lp in neutral)))
+                                                   if pmi else None),
                                "scoring": self.scoring, "prompt_new_tokens": new,
                                "pmi_weight": weight if self.scoring == "pmi" else None,
                                "scored_tokens": sum(map(len, seqs))}

@@ -1,0 +1,178 @@
+"""Choose the embedded backend's ranking weights (λ, hinted λ) on a development set.
+
+The development set is the recall experiment's generator run from another seed
+(default 1000; the reported table uses seed 0), with generated kitchens and
+histories. The script checks that none of its histories is one of the reported
+ones, runs every trial once through the embedded model (memory hint, memory
+off, and the control without the correction) and keeps, per query, each valid
+reply's log-probability after the chat and after the content-free prompt. The
+ranking under any λ is rebuilt from those two numbers, so one model pass gives
+the whole grid:
+
+- hinted λ (prompts that state a remembered correction): the one with the
+  highest hint recall;
+- λ (every other prompt): the one with the largest recall gain of memory off
+  over the control, i.e. how much the correction in the history, not the
+  model's prior, moves the choice.
+
+Ties go to the larger λ (the discount is what keeps a small model from
+repeating its earlier replies). Usage, from the repository root:
+
+    PYTHONPATH=src python docs/tools/ranking_dev.py --out runs/ranking-dev
+    PYTHONPATH=src python docs/tools/ranking_dev.py --from runs/ranking-dev/dev.jsonl   # tables only
+
+``--held-out`` runs the reported trials (seed 0, 20 per n) the same way, and
+``--from FILE --at λ λ_hint`` prints a run's rates at given weights (what
+``nudgebot eval recall --memory hint off --control`` reports with those weights).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from nudgebot.experiments.recall import RecallConfig, generate_trials, run_recall_modes
+from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
+
+GRID = (0.0, 0.25, 0.5, 0.75, 1.0)
+HELD_OUT_SEED, HELD_OUT_TRIALS = 0, 20      # `nudgebot eval recall`'s defaults: the reported table
+
+
+class Recorder(Backend):
+    """The embedded backend, keeping the meta of its last reply (the query's scores)."""
+
+    name = "local"
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner, self.last_meta, self.last_hinted = inner, None, False
+
+    def complete(self, request: PlannerRequest) -> BackendReply:
+        reply = self.inner.complete(request)
+        self.last_meta, self.last_hinted = reply.meta, request.hinted
+        return reply
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def history_key(trial, control: bool) -> str:
+    return json.dumps([[state.to_dict(), reply] for state, reply in trial.history(control)], sort_keys=True)
+
+
+def chosen(row: dict, weight: float, hint_weight: float) -> str:
+    """The reply ranked first under λ = ``weight`` (``hint_weight`` for a prompt with a hint)."""
+    totals, neutral = row["total_logprob"], row["neutral_logprob"]
+    w = hint_weight if row["hinted"] else weight
+    return max(totals, key=lambda c: totals[c] - w * neutral[c])
+
+
+def rates(rows: list[dict], mode: str, weight: float, hint_weight: float, ns: list[int]) -> list[float]:
+    out = []
+    for n in ns:
+        hits = [chosen(r, weight, hint_weight) == r["corrected_reply"]
+                for r in rows if r["mode"] == mode and r["n"] == n]
+        out.append(float(np.mean(hits)) if hits else float("nan"))
+    return out
+
+
+def tables(rows: list[dict]) -> dict:
+    """λ first (memory off and the control carry no hint), then the hinted λ given that λ."""
+    ns = sorted({r["n"] for r in rows})
+    plain = {w: {mode: rates(rows, mode, w, w, ns) for mode in ("off", "control")} for w in GRID}
+    plain_best = max(GRID, key=lambda w: (np.mean(plain[w]["off"]) - np.mean(plain[w]["control"]), w))
+    hint = {w: rates(rows, "hint", plain_best, w, ns) for w in GRID}
+    hint_best = max(GRID, key=lambda w: (np.mean(hint[w]), w))
+    hinted = [r["hinted"] for r in rows if r["mode"] == "hint"]
+    return {"ns": ns, "trials_per_n": sum(1 for r in rows if r["mode"] == "off" and r["n"] == ns[0]),
+            "hinted_share": float(np.mean(hinted)) if hinted else None,
+            "grid": {str(w): {"hint": hint[w], **plain[w]} for w in GRID},
+            "hint_pmi_weight": hint_best, "pmi_weight": plain_best}
+
+
+def print_tables(result: dict, stream=sys.stdout) -> None:
+    ns = result["ns"]
+    head = " ".join(f"n={n:<3}" for n in ns)
+    for mode, label in (("off", "memory off: recall"), ("control", "control (no correction)"),
+                        ("hint", f"memory hint: recall, λ = {result['pmi_weight']}, the rows the hinted λ")):
+        stream.write(f"\n{label} ({result['trials_per_n']} trials per n)\n  λ      {head}  mean\n")
+        for weight, by_mode in result["grid"].items():
+            values = by_mode[mode]
+            stream.write(f"  {float(weight):<5}  " + " ".join(f"{v:5.0%}" for v in values)
+                         + f"  {np.mean(values):5.1%}\n")
+    stream.write(f"\nchosen: hint_pmi_weight = {result['hint_pmi_weight']}, pmi_weight = {result['pmi_weight']}\n")
+
+
+def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool = False) -> list[dict]:
+    from nudgebot.planner.backends.local import LocalBackend
+
+    config = RecallConfig(ns=ns, trials=trials, control=True)
+    dev = generate_trials(config, np.random.default_rng(seed))
+    if not held_out:
+        reported = generate_trials(RecallConfig(ns=(0, 5, 10, 15), trials=HELD_OUT_TRIALS),
+                                   np.random.default_rng(HELD_OUT_SEED))
+        keys = {history_key(t, c) for group in reported.values() for t in group for c in (False, True)}
+        shared = sum(history_key(t, c) in keys for group in dev.values() for t in group for c in (False, True))
+        if shared:
+            raise SystemExit(f"{shared} development histories are also in the reported table; pick another --seed")
+    out.mkdir(parents=True, exist_ok=True)
+    recorder = Recorder(LocalBackend())
+    rows: list[dict] = []
+    with (out / "dev.jsonl").open("w", encoding="utf-8") as log:
+        def on_result(mode: str, result: dict) -> None:
+            trial = dev[result["n"]][result["trial"] - 1]
+            meta = recorder.last_meta or {}
+            row = {"mode": mode, "n": result["n"], "trial": result["trial"], "hinted": recorder.last_hinted,
+                   "corrected_reply": trial.corrected.reply, "total_logprob": meta.get("total_logprob"),
+                   "neutral_logprob": meta.get("neutral_logprob"), "chosen_at_default": result["chosen"]}
+            rows.append(row)
+            log.write(json.dumps(row) + "\n")
+            log.flush()
+            sys.stderr.write(f"\rranking-dev: n={result['n']} trial {result['trial']}/{trials} {mode:<7}")
+
+        try:
+            run_recall_modes(recorder, config, ("hint", "off"), np.random.default_rng(seed), trials=dev,
+                             on_result=on_result)
+        finally:
+            recorder.close()
+            sys.stderr.write("\n")
+    return rows
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/ranking-dev"))
+    parser.add_argument("--seed", type=int, default=1000, help="development seed (the reported table uses 0)")
+    parser.add_argument("--trials", type=int, default=10, help="trials per n")
+    parser.add_argument("--n", type=int, nargs="+", default=[0, 5, 10, 15])
+    parser.add_argument("--from", dest="source", type=Path, help="recompute the tables from a dev.jsonl")
+    parser.add_argument("--held-out", action="store_true", help="run the reported trials (seed 0, 20 per n)")
+    parser.add_argument("--at", type=float, nargs=2, metavar=("λ", "λ_HINT"),
+                        help="with --from: the rates at these weights")
+    args = parser.parse_args()
+    if args.source:
+        rows = [json.loads(line) for line in args.source.read_text().splitlines() if line.strip()]
+        out = args.source.parent
+    elif args.held_out:
+        rows, out = run(args.out, HELD_OUT_SEED, HELD_OUT_TRIALS, (0, 5, 10, 15), held_out=True), args.out
+    else:
+        rows, out = run(args.out, args.seed, args.trials, tuple(args.n)), args.out
+    if args.at:
+        ns = sorted({r["n"] for r in rows})
+        weight, hint_weight = args.at
+        at = {mode: rates(rows, mode, weight, hint_weight, ns) for mode in ("hint", "off", "control")}
+        print(f"λ = {weight}, hinted λ = {hint_weight}; n = {ns}")
+        for mode, values in at.items():
+            print(f"  {mode:<8} " + " ".join(f"{v:5.0%}" for v in values))
+        return 0
+    result = tables(rows)
+    (out / "choice.json").write_text(json.dumps(result, indent=2) + "\n")
+    print_tables(result)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
