@@ -65,6 +65,8 @@ def test_config_is_checked() -> None:
         FrankaConfig(posture_q=(0.0,) * 7)  # joint 4 must be negative on the FR3
     with pytest.raises(NudgebotError, match="speed_fraction"):
         FrankaConfig(speed_fraction=1.5)
+    with pytest.raises(NudgebotError, match=r"FrankaConfig\.limit_resistance: expected a number in \[0, 1\]"):
+        FrankaConfig(limit_resistance=-0.1)
     with pytest.raises(NudgebotError, match="host"):
         FrankaRobot("")
 
@@ -86,6 +88,14 @@ def test_limits_clip_and_push_away_from_joint_limits() -> None:
     tau = [0.0] * 7
     limit_torques(tau, near_upper, [0.0] * 7, bands)
     assert tau[0] < 0.0 and tau[1:] == [0.0] * 6
+    tau = [0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # N·m, driving joint 2 toward its upper limit ...
+    near_upper[1] = 1.7837 - 0.075  # ... from halfway into its margin
+    limit_torques(tau, near_upper, [0.0] * 7, bands)
+    spring = 0.5 * 87.0 / 0.15 * (1.7837 - 0.15 - near_upper[1])
+    assert tau[1] == pytest.approx(20.0 * (1.0 - 0.9 * 0.5) + spring)  # η9 = 0.1: 55 % of the command is left
+    tau = [0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    limit_torques(tau, near_upper, [0.0] * 7, LimitBands.of(FrankaConfig(limit_resistance=1.0)))
+    assert tau[1] == pytest.approx(20.0 + spring)
     fast = [0.0] * 7
     fast[4] = 5.0  # rad/s: above 80 % of joint 5's 5.26 rad/s
     tau = [0.0] * 7

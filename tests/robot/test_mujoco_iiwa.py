@@ -395,6 +395,34 @@ def test_limit_torque_is_the_clipped_spring_on_every_joint(robot: MujocoRobot):
         np.testing.assert_allclose(robot.send_torques(np.zeros(7)).joint_torques, want, rtol=1e-12, atol=1e-12)
 
 
+def drive_joint_toward_its_limit(robot: MujocoRobot, joint: int, sign: float, steps: int = 3000) -> float:
+    """Command, through ``send_wrench``, 0.75 of ``joint``'s torque limit toward its ``sign`` limit, with
+    joint damping (20/40 of each torque limit per rad/s); returns the least gap (rad) to that hard limit."""
+    lo, hi = robot.joint_limits
+    limit = hi[joint] if sign > 0 else lo[joint]
+    gap = np.inf
+    for _ in range(steps):
+        s = robot.read()
+        tau = -0.5 * TORQUE_LIMITS_NM * s.qd  # N·m
+        tau[joint] += sign * 0.75 * TORQUE_LIMITS_NM[joint]
+        robot.send_wrench(np.linalg.lstsq(s.jacobian.T, tau, rcond=None)[0])  # Jᵀ w = τ, the wrench that asks it
+        robot.step()
+        gap = min(gap, sign * (limit - robot.read().q[joint]))
+    return float(gap)
+
+
+@pytest.mark.parametrize(("joint", "sign"), [(3, -1.0), (5, 1.0)], ids=["elbow folding", "wrist bending"])
+def test_a_command_into_a_joint_limit_stops_short_of_it(joint, sign):
+    """η9 = 0.1 (the default): three quarters of the torque limit, held into a limit, balances the spring
+    inside the 0.15 rad margin, 0.05 rad short (docs/design.md "Joint-limit resistance"); with the
+    resistance off (η9 = 1) the same command outpushes the spring (half the limit) to the hard limit."""
+    resisted, unresisted = MujocoRobot(), MujocoRobot(limit_resistance=1.0)
+    resisted.connect()
+    unresisted.connect()
+    assert drive_joint_toward_its_limit(resisted, joint, sign) > 0.04
+    assert drive_joint_toward_its_limit(unresisted, joint, sign) < 0.005
+
+
 @pytest.mark.parametrize("site_quat", [None, (0.9, 0.1, -0.3, 0.3)], ids=["unrotated site", "rotated site"])
 def test_the_ee_quaternion_is_the_sites(site_quat):
     """An unrotated EE site reads its body's quaternion, a rotated one converts its own matrix: either
@@ -444,6 +472,8 @@ def test_other_bad_input_raises_nudgebot_error(robot: MujocoRobot, tmp_path, mon
         MujocoRobot(load_model(xml="<mujoco/>"))
     with pytest.raises(NudgebotError, match="MjModel"):
         MujocoRobot("iiwa14.xml")
+    with pytest.raises(NudgebotError, match=r"MujocoRobot\.limit_resistance: expected a number in \[0, 1\]"):
+        MujocoRobot(limit_resistance=1.5)
     with pytest.raises(NudgebotError, match="joint limits"):
         robot.set_joint_positions(np.full(7, 3.1))
     with pytest.raises(NudgebotError, match="force_world"):

@@ -5,7 +5,8 @@ Every command :class:`nudgebot.robot.franka.FrankaRobot` sends passes, in order:
 
     w  ← saturate_wrench(w)                      force ≤ max_force_n, moment ≤ max_moment_nm
     τ  = Jᵀ w + τ_null                           (τ_null: weak posture term in J's null space)
-    τ += limit_torques(q, q̇)                     springs out of the last margin before each joint limit,
+    τ += limit_torques(τ, q, q̇)                  the resistance η9 to τ driving a joint deeper into the
+                                                 last margin before its limit, springs out of that margin,
                                                  dampers above a fraction of each joint's speed limit
     τ  ← clip(τ, ±τ_max)                         the FR3's joint torque limits
     τ  ← limit_rate(τ, τ_previous)               libfranka's kMaxTorqueRate, 1000 N·m/s
@@ -22,6 +23,7 @@ from typing import NamedTuple, Sequence
 from nudgebot._checks import check_nonnegative, positive_fields
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import bounded3
+from nudgebot.robot.limits import JOINT_LIMIT_RESISTANCE, check_limit_resistance, resistance_torque
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 
 __all__ = ["FR3_JOINT_LOWER_RAD", "FR3_JOINT_UPPER_RAD", "FR3_JOINT_SPEED_RAD_S", "FR3_TORQUE_LIMITS_NM",
@@ -51,6 +53,8 @@ class FrankaConfig:
     (N·m·s/rad): the null-space posture term toward ``posture_q`` (7,) rad (None: the joints at
     connect), refreshed every ``posture_period_cycles``. limit_margin_rad: width of the spring band
     before each joint limit, of stiffness ``limit_torque_fraction`` × τ_max per margin.
+    limit_resistance (η9, in [0, 1]): of a commanded torque driving a joint deeper into that band,
+    the fraction left at the limit (1: no resistance; nudgebot.robot.limits.resistance_torque).
     speed_fraction: above this fraction of a joint's speed limit, a damper of
     ``speed_damping_fraction`` × τ_max per rad/s of excess speed. max_torque_rate_nm_s: per joint.
     observer: the momentum observer's configuration (used while the arm reports no external
@@ -71,6 +75,7 @@ class FrankaConfig:
     posture_period_cycles: int = 40
     limit_margin_rad: float = 0.15
     limit_torque_fraction: float = 0.5
+    limit_resistance: float = JOINT_LIMIT_RESISTANCE
     speed_fraction: float = 0.8
     speed_damping_fraction: float = 0.5
     max_torque_rate_nm_s: float = MAX_TORQUE_RATE_NM_S
@@ -83,6 +88,7 @@ class FrankaConfig:
             raise NudgebotError(f"FrankaConfig.tool_yaw_rad: expected a finite angle in rad, got {self.tool_yaw_rad!r}")
         positive_fields(self, "max_force_n", "max_moment_nm", "limit_margin_rad", "limit_torque_fraction",
                         "speed_fraction", "speed_damping_fraction", "max_torque_rate_nm_s", "compute_budget_s")
+        check_limit_resistance("FrankaConfig", self.limit_resistance)
         check_nonnegative("FrankaConfig", posture_stiffness=self.posture_stiffness,
                           posture_damping=self.posture_damping)
         for name, size in (("collision_torque_nm", 7), ("collision_force_n", 6)):
@@ -115,6 +121,8 @@ class LimitBands(NamedTuple):
     speed_soft_rad_s: list[float]  # the damper acts above this speed
     speed_damping_nms_rad: list[float]
     torque_limit_nm: list[float]
+    margin_rad: float  # width of the spring band
+    limit_resistance: float  # η9
 
     @classmethod
     def of(cls, config: FrankaConfig) -> "LimitBands":
@@ -122,7 +130,8 @@ class LimitBands(NamedTuple):
         return cls([lo + margin for lo in FR3_JOINT_LOWER_RAD], [hi - margin for hi in FR3_JOINT_UPPER_RAD],
                    [config.limit_torque_fraction * t / margin for t in FR3_TORQUE_LIMITS_NM],
                    [config.speed_fraction * v for v in FR3_JOINT_SPEED_RAD_S],
-                   [config.speed_damping_fraction * t for t in FR3_TORQUE_LIMITS_NM], list(FR3_TORQUE_LIMITS_NM))
+                   [config.speed_damping_fraction * t for t in FR3_TORQUE_LIMITS_NM], list(FR3_TORQUE_LIMITS_NM),
+                   margin, config.limit_resistance)
 
 
 def saturate_wrench(wrench: Sequence[float], max_force_n: float, max_moment_nm: float) -> list[float]:
@@ -132,17 +141,18 @@ def saturate_wrench(wrench: Sequence[float], max_force_n: float, max_moment_nm: 
 
 
 def limit_torques(tau: list[float], q: Sequence[float], qd: Sequence[float], bands: LimitBands) -> bool:
-    """Add the joint-limit springs and speed dampers to ``tau`` (7 floats N·m, in place), then clip it to
-    the torque limits. q rad, qd rad/s (7 floats each). Returns whether any torque was clipped."""
-    lo_soft, hi_soft, k_limit, speed_soft, k_speed, tau_max = bands
+    """Resist the part of ``tau`` (7 floats N·m, in place) that drives a joint deeper into its spring band
+    (η9), add the joint-limit springs and speed dampers, then clip it to the torque limits. q rad, qd
+    rad/s (7 floats each). Returns whether any torque was clipped."""
+    lo_soft, hi_soft, k_limit, speed_soft, k_speed, tau_max, margin, keep = bands
     clipped = False
     for j in range(7):
         t = tau[j]
         qj = q[j]
         if qj < lo_soft[j]:
-            t += k_limit[j] * (lo_soft[j] - qj)
+            t += resistance_torque(t, qj, lo_soft[j], hi_soft[j], margin, keep) + k_limit[j] * (lo_soft[j] - qj)
         elif qj > hi_soft[j]:
-            t += k_limit[j] * (hi_soft[j] - qj)
+            t += resistance_torque(t, qj, lo_soft[j], hi_soft[j], margin, keep) + k_limit[j] * (hi_soft[j] - qj)
         v = qd[j]
         if v > speed_soft[j]:
             t -= k_speed[j] * (v - speed_soft[j])

@@ -20,9 +20,11 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   torque limit per margin), computed only while a joint is near its margin
   (checked every 20 ms with a band no joint under 4 rad/s crosses between
   checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
-  MuJoCo's joint limits (stiffened in the MJCF) back it up.
+  MuJoCo's joint limits (stiffened in the MJCF) back it up. Plus the resistance
+  η9 (``nudgebot.robot.limits``) to ``Jᵀ w + τ_null`` driving a joint deeper in.
 
-``send_torques(τ)`` applies τ + τ_limit, clipped, with no compensation added.
+``send_torques(τ)`` applies τ + the limit spring, clipped, with no compensation
+added (τ may hold gravity compensation, so it is not resisted).
 
 Stepping runs ``mj_step2`` then ``mj_step1``, so after ``step()`` kinematics,
 Jacobian and ``qfrc_bias`` belong to the new ``qpos``; the last command is held
@@ -40,9 +42,9 @@ import numpy as np
 from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
+from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
-from nudgebot.robot.limits import joints_outside, soft_limit_torque
 from nudgebot.robot.posture import null_space_torque
 
 __all__ = ["MujocoRobot"]
@@ -52,7 +54,6 @@ _LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
 # module globals: one attribute lookup less per call at 1 kHz
 _step1, _step2, _jac_site, _mat2quat = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat
 _dot = np.dot
-
 
 
 class MujocoRobot(Robot):
@@ -72,6 +73,7 @@ class MujocoRobot(Robot):
         posture_damping: float = 2.0,  # N·m·s/rad, null space only
         null_space_period_steps: int = 40,
         limit_margin_rad: float = 0.15,
+        limit_resistance: float = limits.JOINT_LIMIT_RESISTANCE,  # η9, in [0, 1]; 1: none
     ) -> None:
         if model is not None and not isinstance(model, mujoco.MjModel):
             raise NudgebotError(f"model must be a mujoco.MjModel (or None for the iiwa14), got {type(model)}")
@@ -94,6 +96,8 @@ class MujocoRobot(Robot):
             raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
         if not 0.0 < limit_margin_rad < 0.5:
             raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {limit_margin_rad}")
+        self._keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
+        self._margin = float(limit_margin_rad)
         self._kp = float(posture_stiffness)
         self._kd = float(posture_damping)
         self._ns_period = int(null_space_period_steps)
@@ -140,6 +144,7 @@ class MujocoRobot(Robot):
         self._zeros7 = np.zeros(7)
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._tau_lim = np.zeros(7)  # (7,) N·m
+        self._command = np.zeros(7)  # (7,) N·m, Jᵀ w + τ_null while near a limit
         self._near_joints: list[int] = []  # joints in the near-limit band at the last check (none: skip τ_limit)
         self._aux_due = 0  # step count of the next near-limit check
         self._null_due = 0  # ... and of the next τ_null refresh
@@ -322,7 +327,8 @@ class MujocoRobot(Robot):
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
         if self._near_joints:
-            tau += self._limit_torque()
+            np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
+            tau += self._limit_torque(self._command)
 
     def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
         """Clip ``tau`` (7,) into ctrl and report what was applied.
@@ -350,15 +356,18 @@ class MujocoRobot(Robot):
     def _refresh_aux(self, *, with_null_space: bool) -> None:
         """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
         self._aux_due = self._steps + _LIMIT_CHECK_STEPS
-        self._near_joints = joints_outside(self._qpos.tolist(), self._lo_band_list, self._hi_band_list)
+        self._near_joints = limits.joints_outside(self._qpos.tolist(), self._lo_band_list, self._hi_band_list)
         if with_null_space and self._steps >= self._null_due:
             self._null_due = self._steps + self._ns_period
             self._refresh_null_space()
 
-    def _limit_torque(self) -> np.ndarray:
+    def _limit_torque(self, command: np.ndarray | None = None) -> np.ndarray:
         """τ_limit (7,) N·m into ``_tau_lim``, for the joints in the band at the last check only: the band
-        keeps every other joint out of its margin."""
-        return soft_limit_torque(self._qpos, self._near_joints, *self._soft_lists, out=self._tau_lim)
+        keeps every other joint out of its margin. With ``command`` (7,) N·m, its resistance is added."""
+        q, joints, (lo_soft, hi_soft, k_lim) = self._qpos, self._near_joints, self._soft_lists
+        tau = limits.soft_limit_torque(q, joints, lo_soft, hi_soft, k_lim, out=self._tau_lim)
+        return tau if command is None else limits.add_resistance(command, q, joints, lo_soft, hi_soft, self._margin,
+                                                                 self._keep, tau)
 
     def _refresh_null_space(self) -> None:
         self._refresh_jacobian()
