@@ -42,7 +42,7 @@ def test_joints_not_listed_get_no_torque_even_outside_the_range():
     assert tau[0] == 0.0 and tau[1] == 0.5 * STIFFNESS[1]
 
 
-# -- the resistance η9 (docs/design.md "Joint-limit resistance") ----------------------------------------------
+# -- the resistance η9 (docs/design.md "Joint-limit resistance (η9)") ---------------------------------------
 
 LOW_SOFT, HIGH_SOFT, MARGIN = -1.0, 1.0, 0.2  # rad: the hard limits at ±1.2
 torques = st.floats(-100.0, 100.0)

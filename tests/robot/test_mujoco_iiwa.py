@@ -414,7 +414,7 @@ def drive_joint_toward_its_limit(robot: MujocoRobot, joint: int, sign: float, st
 @pytest.mark.parametrize(("joint", "sign"), [(3, -1.0), (5, 1.0)], ids=["elbow folding", "wrist bending"])
 def test_a_command_into_a_joint_limit_stops_short_of_it(joint, sign):
     """η9 = 0.1 (the default): three quarters of the torque limit, held into a limit, balances the spring
-    inside the 0.15 rad margin, 0.05 rad short (docs/design.md "Joint-limit resistance"); with the
+    inside the 0.15 rad margin, 0.05 rad short (docs/design.md "Joint-limit resistance (η9)"); with the
     resistance off (η9 = 1) the same command outpushes the spring (half the limit) to the hard limit."""
     resisted, unresisted = MujocoRobot(), MujocoRobot(limit_resistance=1.0)
     resisted.connect()

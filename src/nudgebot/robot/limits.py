@@ -1,7 +1,7 @@
 """Joint-limit margins of a torque-controlled arm: a spring that pushes a joint back out of the margin
 inside its limit, the resistance (the paper's η9) that takes most of a commanded torque driving a joint
 deeper into that margin, and the cheap check of which joints are near one (plain floats: on 7 joints
-they cost less than a few numpy calls, at the control rate). docs/design.md "Joint-limit resistance"."""
+they cost less than a few numpy calls, at the control rate). docs/design.md "Joint-limit resistance (η9)"."""
 
 from __future__ import annotations
 
