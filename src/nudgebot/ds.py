@@ -107,6 +107,12 @@ class DSAction:
         """
         return np.array(self.velocity_scalar(position, orientation))
 
+    def same_attractor(self, other: "DSAction", tolerance: float = 1e-9) -> bool:
+        """The same attractor pose (the gains aside): positions within ``tolerance`` m, orientations
+        within ``tolerance`` of each other as rotations (q and −q are one)."""
+        return (bool(np.all(np.abs(self.position - other.position) <= tolerance))
+                and 1.0 - abs(float(np.dot(self.orientation, other.orientation))) <= tolerance)
+
     def velocity_scalar(self, position: np.ndarray, orientation: np.ndarray) -> tuple[float, ...]:
         """:meth:`velocity_unchecked` as a tuple of 6 floats [m/s, rad/s] world (no array built)."""
         px, py, pz = position.tolist()

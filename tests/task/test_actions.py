@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import average_quat, quat_angle
@@ -140,3 +142,44 @@ def test_holding_after_an_action():
     assert holding_after(stove, "cooking pot") is None
     assert holding_after(tilt, "cooking pot") == "cooking pot"
     assert holding_after(SemanticAction(Verb.MOVE, "beans"), None) is None
+
+
+def _states(seed: int, steps: int):
+    """The kitchen's states along a random valid action sequence (scene_after each step)."""
+    from nudgebot.task.state import scene_after
+
+    rng = np.random.default_rng(seed)
+    scene = kitchen()
+    yield scene
+    for _ in range(steps):
+        options = valid_actions(scene)
+        scene = scene_after(scene, options[int(rng.integers(len(options)))])
+        yield scene
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_dictionary_is_a_bijection_in_every_state_a_random_sequence_reaches(seed):
+    for scene in _states(seed, 8):
+        dictionary = ActionDictionary(scene)
+        for action in valid_actions(scene):
+            assert action in dictionary
+            name = dictionary.canonical(action)
+            assert dictionary.to_semantic(dictionary.to_ds(action)) == name
+            assert dictionary.to_semantic(dictionary.to_ds(name)) == name
+        ds = dictionary.ds
+        assert not any(ds[i].same_attractor(ds[j]) for i in range(len(ds)) for j in range(i))
+        assert set(dictionary.aliases.values()) <= set(dictionary.semantic)
+
+
+def test_a_pot_standing_on_the_stove_is_moved_over_under_one_name():
+    from nudgebot.task.state import scene_after
+
+    scene = scene_after(kitchen().with_holdings(robot="cooking pot"), SemanticAction(Verb.PLACE, "on the stove"))
+    dictionary = ActionDictionary(scene)
+    over_pot, over_stove = SemanticAction(Verb.MOVE, "cooking pot"), SemanticAction(Verb.MOVE, "on the stove")
+    assert dictionary.to_ds(over_pot).same_attractor(dictionary.to_ds(over_stove))
+    name = dictionary.canonical(over_stove)
+    assert {over_pot, over_stove} == {name, *dictionary.aliases} & {over_pot, over_stove}
+    assert (over_pot in dictionary.semantic) != (over_stove in dictionary.semantic)  # the planner sees one
+    assert dictionary.to_semantic(dictionary.to_ds(over_stove)) == dictionary.to_semantic(dictionary.to_ds(over_pot))

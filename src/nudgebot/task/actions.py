@@ -171,6 +171,11 @@ class ActionDictionary:
     :func:`pose_distance_sq` (paper: argmin ‖x*_i − x̂*‖). ``reachable(position (3,), orientation (4,))
     -> bool``, if given, keeps only the actions whose attractor the arm can reach (the simulated iiwa's:
     :func:`nudgebot.robot.reach.reachable`); :attr:`unreachable` lists the others.
+
+    Two valid actions with the same attractor are one motion (``move`` over a pot that stands on the
+    stove is ``move`` over the stove): the first in :func:`valid_actions` order is the action's one
+    name, the planner is offered only it, and :attr:`aliases` maps each other name to it, so the
+    dictionary is a bijection between its actions and their attractors in every state.
     """
 
     def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
@@ -184,9 +189,18 @@ class ActionDictionary:
         if reachable is not None:
             self.unreachable = tuple(a for a, ds in pairs if not reachable(ds.position, ds.orientation))
             pairs = [(a, ds) for a, ds in pairs if a not in self.unreachable]
-        self.semantic: tuple[SemanticAction, ...] = tuple(a for a, _ in pairs)
-        self.ds: tuple[DSAction, ...] = tuple(ds for _, ds in pairs)
+        self.aliases: dict[SemanticAction, SemanticAction] = {}  # another name -> the action's one name
+        kept: list[tuple[SemanticAction, DSAction]] = []
+        for action, ds in pairs:
+            same = next((name for name, other in kept if other.same_attractor(ds)), None)
+            if same is None:
+                kept.append((action, ds))
+            else:
+                self.aliases[action] = same
+        self.semantic: tuple[SemanticAction, ...] = tuple(a for a, _ in kept)
+        self.ds: tuple[DSAction, ...] = tuple(ds for _, ds in kept)
         self._index = {a: i for i, a in enumerate(self.semantic)}
+        self._index.update({alias: self._index[name] for alias, name in self.aliases.items()})
         self.arrays = DSActionSet(
             np.array([d.position for d in self.ds]).reshape(-1, 3),
             np.array([d.orientation for d in self.ds]).reshape(-1, 4),
@@ -201,7 +215,12 @@ class ActionDictionary:
         return len(self.semantic)
 
     def __contains__(self, action: object) -> bool:
+        """A valid action now, by its name or another name of the same motion (:attr:`aliases`)."""
         return action in self._index
+
+    def canonical(self, action: SemanticAction) -> SemanticAction:
+        """The one name of ``action``'s motion (itself unless it is an alias)."""
+        return self.aliases.get(action, action)
 
     def index(self, action: SemanticAction) -> int:
         try:
