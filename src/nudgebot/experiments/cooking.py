@@ -85,15 +85,18 @@ class TaskPerson(SimulatedHuman):
         if wanted is None or action == wanted or self.attractor_of is None:
             return
         target = self.attractor_of(wanted)
-        if target is None:  # the step is not possible from here; nothing to push toward
-            return
+        if target is None or target == self.attractor_of(action):  # not possible from here, or another
+            return                                                  # name of the same motion (an alias)
         rule = PushRule(when=action, to=wanted.item, force_n=self.force_n, after_s=self.after_s)
         self.arm(rule, t, target.position, target.orientation)
 
     def on_action_completed(self, action: SemanticAction, t: float) -> None:
         self._finish(t)
         self._acting = False
-        if action == self.wanted:
+        wanted = self.wanted
+        if wanted is not None and (action == wanted or (
+                self.attractor_of is not None and self.attractor_of(wanted) is not None
+                and self.attractor_of(wanted) == self.attractor_of(action))):
             self.progress += 1
 
     def hand_goal(self, t: float) -> str | None:

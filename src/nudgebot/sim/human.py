@@ -3,10 +3,14 @@
 A push behaves like a person guiding an arm: they want the hand of the robot to
 move toward the target pose at a comfortable speed, push (and twist, if the
 wanted orientation differs) in proportion to how far the robot's motion falls
-short of that, ramp up over a few hundred milliseconds, never exceed their peak
-force, and let go once they feel the robot heading there by itself (its own
-commanded motion points at the target) or it has arrived. A bump is a fixed push
-of a given short duration, toward the target or in a given direction.
+short of that — more firmly near the target, so a robot heading for another
+attractor a few centimetres away meets a real force; they ramp up over a few hundred
+milliseconds, never exceed their peak force, and let go once they feel the
+robot heading there by itself: far from the target, its own commanded motion
+points at it; near it (within ``arrived_m``), where a direction no longer tells
+two attractors apart, the motion would end at the target itself (docs/design.md
+"A person tells near attractors apart"). A bump is a fixed push of a given
+short duration, toward the target or in a given direction.
 
 The hand moves at a steady speed from a rest pose toward the object named by
 the current waypoint, for the hand-intent filter.
@@ -39,13 +43,33 @@ def _aligned(commanded, wanted, wanted_size: float, done: float, min_speed: floa
     return wanted_size < done or (speed > min_speed and along >= cos_limit * speed * wanted_size)
 
 
+def guide_gain(distance_m: float, far_n_s_m: float, near_n_s_m: float, radius_m: float) -> float:
+    """Force per m/s of shortfall (N·s/m) at ``distance_m`` from the target: ``far_n_s_m`` from
+    ``radius_m`` out, rising linearly to ``near_n_s_m`` at the target (a person guides precisely there)."""
+    if distance_m >= radius_m:
+        return far_n_s_m
+    return near_n_s_m + (far_n_s_m - near_n_s_m) * distance_m / radius_m
+
+
+def destination_miss_m(commanded, to_target, rate_per_s: float) -> float:
+    """How far (m) from the target a motion ``commanded`` (3 floats, m/s world) ends, read as a DS of rate
+    ``rate_per_s`` (1/s) from a pose ``to_target`` (3 floats, m world) short of the target: the motion
+    ``A (x − x*)`` with ``A = −rate`` ends at ``x* = x + commanded / rate``."""
+    return norm3(commanded[0] / rate_per_s - to_target[0], commanded[1] / rate_per_s - to_target[1],
+                 commanded[2] / rate_per_s - to_target[2])
+
+
 @dataclass(frozen=True)
 class HumanConfig:
     """guide_speed_m_s: the speed the person tries to move the robot at, slowing down near the target
     at approach_rate_per_s (speed per metre left, as a DS does); guide_gain_n_s_m: force per
-    m/s of shortfall; satisfied_*: they let go once the robot's own commanded motion points at the
-    target (within the angle) and they barely need to push any more (below the force), for the hold
-    time — the robot has taken over; release_s: force ramp-down time; repushes: how many times a person
+    m/s of shortfall, rising within arrived_m to hold_gain_n_s_m at the target (:func:`guide_gain`: near
+    the target the person makes the robot move as they mean, a robot bound elsewhere meets a real force);
+    satisfied_*: far from the target (arrived_m or more) they let go once the robot's own commanded
+    motion points at it (within the angle) and they barely need to push any more (below the force),
+    for the hold time — the robot has taken over; within arrived_m, once the commanded motion, read at
+    their own approach rate, would end within agree_m of the target (a robot bound for an attractor a
+    few cm off keeps being held); release_s: force ramp-down time; repushes: how many times a person
     who let go pushes again when the robot then does not come to their target (heading more than
     repush_angle_deg off it, or slower than repush_speed_share of the speed they would guide it at, for
     repush_after_s, farther than arrived_m); 0: one push only; hand_*: the reaching hand."""
@@ -61,6 +85,8 @@ class HumanConfig:
     satisfied_force_n: float = 3.0
     satisfied_hold_s: float = 0.25
     arrived_m: float = 0.05
+    agree_m: float = 0.01
+    hold_gain_n_s_m: float = 500.0
     release_s: float = 0.2
     repushes: int = 0
     repush_angle_deg: float = 35.0
@@ -71,8 +97,15 @@ class HumanConfig:
     hand_height_m: float = 0.12
 
     def __post_init__(self) -> None:
-        positive_fields(self, "guide_speed_m_s", "guide_gain_n_s_m", "satisfied_hold_s", "arrived_m", "release_s",
-                        "hand_speed_m_s", "repush_after_s", "repush_speed_share")
+        positive_fields(self, "guide_speed_m_s", "approach_rate_per_s", "guide_gain_n_s_m", "satisfied_hold_s",
+                        "arrived_m", "agree_m", "release_s", "hand_speed_m_s", "repush_after_s",
+                        "repush_speed_share")
+        if not self.hold_gain_n_s_m >= self.guide_gain_n_s_m:
+            raise NudgebotError(f"HumanConfig.hold_gain_n_s_m: expected at least guide_gain_n_s_m "
+                                f"({self.guide_gain_n_s_m} N·s/m), got {self.hold_gain_n_s_m}")
+        if self.agree_m >= self.arrived_m:
+            raise NudgebotError(f"HumanConfig.agree_m: expected less than arrived_m ({self.arrived_m} m), "
+                                f"got {self.agree_m} m")
         if isinstance(self.repushes, bool) or not isinstance(self.repushes, int) or self.repushes < 0:
             raise NudgebotError(f"HumanConfig.repushes: expected an integer >= 0, got {self.repushes!r}")
 
@@ -203,7 +236,7 @@ class SimulatedHuman:
             turn = None if push.target_wxyz is None else orientation_error_floats(push.target_wxyz, ee_quat.tolist())
             inv, speed = max(distance, 1e-9), min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
             wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
-            gain = cfg.guide_gain_n_s_m
+            gain = guide_gain(distance, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m)
             needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
             effortless = norm3(*needed) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
@@ -241,8 +274,8 @@ class SimulatedHuman:
     def _wants_again(self, t: float, push: _ActivePush, ee_position: np.ndarray, heading) -> bool:
         """After letting go: the robot has not come toward the target for ``repush_after_s`` (its commanded
         motion, 6 floats, more than ``repush_angle_deg`` off it, or slower than ``repush_speed_share`` of
-        the speed the person would guide it at: stopping short), farther than ``arrived_m`` from it, and
-        the person has pushes left."""
+        the speed the person would guide it at: stopping short; within ``arrived_m``, bound for a point
+        more than ``agree_m`` from it), and the person has pushes left."""
         cfg = self.config
         if push.repushes >= cfg.repushes:
             return False
@@ -251,8 +284,12 @@ class SimulatedHuman:
         to_target = (tx - px, ty - py, tz - pz)  # m world
         distance = norm3(*to_target)
         wanted_m_s = min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
-        if distance < cfg.arrived_m or _aligned(heading[:3], to_target, distance, 0.0,
-                                                cfg.repush_speed_share * wanted_m_s, self._cos_repush):
+        if distance < cfg.arrived_m:  # near: coming means bound for the target itself (as _satisfied)
+            coming = destination_miss_m(heading[:3], to_target, cfg.approach_rate_per_s) <= cfg.agree_m
+        else:
+            coming = _aligned(heading[:3], to_target, distance, 0.0, cfg.repush_speed_share * wanted_m_s,
+                              self._cos_repush)
+        if coming:
             push.away_since = None
             return False
         if push.away_since is None:
@@ -268,8 +305,8 @@ class SimulatedHuman:
         heading: 6 floats, the robot's commanded twist.
         """
         cfg, cos_limit = self.config, self._cos_satisfied
-        if distance < cfg.arrived_m:
-            ok = norm3(*heading[:3]) <= cfg.satisfied_speed_m_s  # the robot means to stay
+        if distance < cfg.arrived_m:  # the robot's own motion must end at the target, not merely near it
+            ok = destination_miss_m(heading[:3], to_target, cfg.approach_rate_per_s) <= cfg.agree_m
         else:
             ok = effortless and _aligned(heading[:3], to_target, distance, 0.0, cfg.satisfied_speed_m_s, cos_limit)
         if turn is not None:

@@ -274,7 +274,7 @@ class ActionDictionary:
             if index is not None and distances[index] <= distances[best] + verb_margin_m:
                 where = self.arrays.position
                 if not np.allclose(where[index], where[best], atol=1e-6):
-                    return same_verb
+                    return self.semantic[index]  # the motion's one name, if same_verb is an alias
         return nearest
 
     def mass_per_object(self, mass_per_action: np.ndarray) -> dict[str, float]:
