@@ -141,3 +141,60 @@ def test_push_events_tell_each_start_and_end_once():
     assert abs(t_end - t_start - 0.05) <= 2 * DT and abs(ended["peak_force_n"] - 10.0) < 1e-6
     assert ended["impulse_ns"] > 0 and human.push_events() == []
 
+
+
+def test_near_the_target_the_person_holds_on_while_the_robot_is_bound_for_an_attractor_a_few_cm_off():
+    # the demo's case: over the pot, the robot bound for place 'on the stove' 5 cm below the untilt the
+    # person wants; its motion there is slow (0.025 m/s), and a direction alone cannot tell the two apart
+    from nudgebot.session.correction import CorrectionConfig
+
+    rule = PushRule(WHEN, "cooking pot", force_n=15.0, after_s=0.0)
+    aim, wrong = np.array([0.36, 0.42, 0.20]), np.array([0.36, 0.42, 0.15])
+    human = armed(rule, aim=aim)
+    position = aim + [0.0, 0.0, -0.005]
+    heading = np.concatenate((0.5 * (wrong - position), np.zeros(3)))   # a DS of rate 0.5/s bound for `wrong`
+    forces = [np.linalg.norm(human.force(k * DT, DT, position, LEVEL, heading, tuple(heading))[:3])
+              for k in range(2000)]
+    assert human.records[0].t_end is None and human.pushing            # 2 s on, still holding
+    assert min(forces[300:]) > CorrectionConfig().contact_force_n      # a force the arm feels as contact
+    # the robot's own motion now ends at the aim: the person lets go
+    heading = np.concatenate((0.5 * (aim - position), np.zeros(3)))
+    t = 2.0
+    while human.records[0].t_end is None:
+        human.force(t, DT, position, LEVEL, heading, tuple(heading))
+        t += DT
+        assert t < 3.0, "the person never let go of a robot bound for their aim"
+
+
+def test_a_robot_near_the_aim_but_bound_for_another_point_is_pushed_again():
+    rule = PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0)
+    human = SimulatedHuman((rule,), (), HumanConfig(repushes=1))
+    position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])
+    human.arm(rule, 0.0, aim, None)
+    t = _let_go(human, position, aim)
+    near = aim + [0.0, 0.0, 0.01]
+    bound_elsewhere = (0.0, 0.0, 0.5 * (0.25 - near[2]), 0.0, 0.0, 0.0)  # to a point 5 cm above the aim
+    for k in range(600):
+        human.force(t + k * DT, DT, near, LEVEL, np.zeros(6), bound_elsewhere)
+    assert len(human.records) == 2
+
+
+def test_the_guiding_gain_rises_near_the_target_and_a_dss_end_is_read_from_its_motion():
+    from nudgebot.sim.human import destination_miss_m, guide_gain
+
+    assert guide_gain(0.2, 120.0, 500.0, 0.05) == 120.0 and guide_gain(0.05, 120.0, 500.0, 0.05) == 120.0
+    assert guide_gain(0.0, 120.0, 500.0, 0.05) == 500.0 and guide_gain(0.025, 120.0, 500.0, 0.05) == 310.0
+    to_target = (0.0, 0.0, 0.03)                                           # the target 3 cm above
+    assert destination_miss_m((0.0, 0.0, 0.015), to_target, 0.5) == pytest.approx(0.0)
+    assert destination_miss_m((0.0, 0.0, -0.01), to_target, 0.5) == pytest.approx(0.05)
+    assert destination_miss_m((0.0, 0.0, 0.0), to_target, 0.5) == pytest.approx(0.03)  # staying put
+
+
+@pytest.mark.parametrize("fields, message", [({"agree_m": 0.05}, "agree_m"),
+                                             ({"hold_gain_n_s_m": 50.0}, "hold_gain_n_s_m"),
+                                             ({"approach_rate_per_s": 0.0}, "approach_rate_per_s")])
+def test_human_config_names_what_it_expected(fields, message):
+    from nudgebot.errors import NudgebotError
+
+    with pytest.raises(NudgebotError, match=message):
+        HumanConfig(**fields)

@@ -183,3 +183,34 @@ def test_a_pot_standing_on_the_stove_is_moved_over_under_one_name():
     assert {over_pot, over_stove} == {name, *dictionary.aliases} & {over_pot, over_stove}
     assert (over_pot in dictionary.semantic) != (over_stove in dictionary.semantic)  # the planner sees one
     assert dictionary.to_semantic(dictionary.to_ds(over_stove)) == dictionary.to_semantic(dictionary.to_ds(over_pot))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), offset=st.tuples(*[st.floats(-0.06, 0.06)] * 3))
+def test_a_correction_is_always_a_name_the_planner_is_offered(seed, offset):
+    # planned by any valid name (an alias too), an estimate near any attractor: the correction is the
+    # motion's one name, which the planner's valid-action list holds
+    rng = np.random.default_rng(seed)
+    for scene in _states(seed, 6):
+        dictionary = ActionDictionary(scene)
+        options = valid_actions(scene)
+        planned = options[int(rng.integers(len(options)))]
+        near = dictionary.ds[int(rng.integers(len(dictionary)))]
+        target = dictionary.correction_target(near.position + np.array(offset), near.orientation, planned,
+                                              verb_margin_m=0.1)
+        assert target in dictionary.semantic
+
+
+def test_a_same_verb_correction_onto_an_alias_is_given_its_one_name():
+    from nudgebot.task.state import scene_after
+
+    on_stove = scene_after(kitchen().with_holdings(robot="cooking pot"), SemanticAction(Verb.PLACE, "on the stove"))
+    scene = scene_after(on_stove, SemanticAction(Verb.PICK, "gallon of water"))
+    dictionary = ActionDictionary(scene)
+    over_stove = SemanticAction(Verb.MOVE, "on the stove")
+    assert over_stove in dictionary.aliases                              # move 'cooking pot' names it
+    place = dictionary.to_ds(SemanticAction(Verb.PLACE, "on the stove"))
+    estimate = place.position + np.array([0.0, 0.0, 0.02])               # nearest: the place
+    target = dictionary.correction_target(estimate, place.orientation, SemanticAction(Verb.MOVE, "beans"),
+                                          verb_margin_m=0.1)
+    assert target == dictionary.canonical(over_stove) == SemanticAction(Verb.MOVE, "cooking pot")

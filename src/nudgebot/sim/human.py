@@ -85,7 +85,7 @@ class HumanConfig:
     satisfied_force_n: float = 3.0
     satisfied_hold_s: float = 0.25
     arrived_m: float = 0.05
-    agree_m: float = 0.01
+    agree_m: float = 0.015
     hold_gain_n_s_m: float = 500.0
     release_s: float = 0.2
     repushes: int = 0
