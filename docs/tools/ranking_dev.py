@@ -15,8 +15,9 @@ the whole grid:
   over the control, i.e. how much the correction in the history, not the
   model's prior, moves the choice.
 
-Ties go to the larger λ (the discount is what keeps a small model from
-repeating its earlier replies). Usage, from the repository root:
+Ties go to the λ with the larger mean margin (the corrected reply's score
+minus the best other reply's, over the rows the rate counts), the choice
+furthest from flipping. Usage, from the repository root:
 
     PYTHONPATH=src python docs/tools/ranking_dev.py --out runs/ranking-dev
     PYTHONPATH=src python docs/tools/ranking_dev.py --from runs/ranking-dev/dev.jsonl   # tables only
@@ -70,6 +71,19 @@ def chosen(row: dict, weight: float, hint_weight: float) -> str:
     return max(totals, key=lambda c: totals[c] - w * neutral[c])
 
 
+def margin(row: dict, weight: float, hint_weight: float) -> float:
+    """The corrected reply's ranking score minus the best other reply's (> 0: it is chosen)."""
+    totals, neutral = row["total_logprob"], row["neutral_logprob"]
+    w = hint_weight if row["hinted"] else weight
+    score = {c: totals[c] - w * neutral[c] for c in totals}
+    right = row["corrected_reply"]
+    return score[right] - max(v for c, v in score.items() if c != right)
+
+
+def mean_margin(rows: list[dict], mode: str, weight: float, hint_weight: float) -> float:
+    return float(np.mean([margin(r, weight, hint_weight) for r in rows if r["mode"] == mode]))
+
+
 def rates(rows: list[dict], mode: str, weight: float, hint_weight: float, ns: list[int]) -> list[float]:
     out = []
     for n in ns:
@@ -83,13 +97,16 @@ def tables(rows: list[dict]) -> dict:
     """λ first (memory off and the control carry no hint), then the hinted λ given that λ."""
     ns = sorted({r["n"] for r in rows})
     plain = {w: {mode: rates(rows, mode, w, w, ns) for mode in ("off", "control")} for w in GRID}
-    plain_best = max(GRID, key=lambda w: (np.mean(plain[w]["off"]) - np.mean(plain[w]["control"]), w))
+    plain_best = max(GRID, key=lambda w: (np.mean(plain[w]["off"]) - np.mean(plain[w]["control"]),
+                                          mean_margin(rows, "off", w, w)))
     hint = {w: rates(rows, "hint", plain_best, w, ns) for w in GRID}
-    hint_best = max(GRID, key=lambda w: (np.mean(hint[w]), w))
+    hint_best = max(GRID, key=lambda w: (np.mean(hint[w]), mean_margin(rows, "hint", plain_best, w)))
     hinted = [r["hinted"] for r in rows if r["mode"] == "hint"]
-    return {"ns": ns, "trials_per_n": sum(1 for r in rows if r["mode"] == "off" and r["n"] == ns[0]),
+    return {"ns": ns, "trials_per_n": [sum(1 for r in rows if r["mode"] == "off" and r["n"] == n) for n in ns],
             "hinted_share": float(np.mean(hinted)) if hinted else None,
             "grid": {str(w): {"hint": hint[w], **plain[w]} for w in GRID},
+            "hint_margin": {str(w): mean_margin(rows, "hint", plain_best, w) for w in GRID},
+            "off_margin": {str(w): mean_margin(rows, "off", w, w) for w in GRID},
             "hint_pmi_weight": hint_best, "pmi_weight": plain_best}
 
 
@@ -98,11 +115,13 @@ def print_tables(result: dict, stream=sys.stdout) -> None:
     head = " ".join(f"n={n:<3}" for n in ns)
     for mode, label in (("off", "memory off: recall"), ("control", "control (no correction)"),
                         ("hint", f"memory hint: recall, λ = {result['pmi_weight']}, the rows the hinted λ")):
-        stream.write(f"\n{label} ({result['trials_per_n']} trials per n)\n  λ      {head}  mean\n")
+        trials = "/".join(map(str, result["trials_per_n"]))
+        stream.write(f"\n{label} ({trials} trials at n = {'/'.join(map(str, ns))})\n  λ      {head}  mean\n")
         for weight, by_mode in result["grid"].items():
             values = by_mode[mode]
+            extra = {"hint": result["hint_margin"], "off": result["off_margin"]}.get(mode)
             stream.write(f"  {float(weight):<5}  " + " ".join(f"{v:5.0%}" for v in values)
-                         + f"  {np.mean(values):5.1%}\n")
+                         + f"  {np.mean(values):5.1%}" + (f"  margin {extra[weight]:+.2f}" if extra else "") + "\n")
     stream.write(f"\nchosen: hint_pmi_weight = {result['hint_pmi_weight']}, pmi_weight = {result['pmi_weight']}\n")
 
 
