@@ -1,4 +1,5 @@
-"""The paper's multi-step task, "cooking beans" (its Fig. 1 and Fig. 3), and a person who knows it.
+"""A multi-step task (a task file, docs/tasks.md; by default the paper's "cooking beans", its Fig. 1
+and Fig. 3), and a person who knows it.
 
 The person wants the steps done in order. Whenever the robot starts an action
 that is not the step they want next, they push (and if need be twist) the
@@ -10,29 +11,17 @@ through its hand-intent filter and the planner reads in its prompt.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from nudgebot.scenario import PlannerSettings, PushRule, RunSettings, Scenario
 from nudgebot.sim.human import HumanConfig, SimulatedHuman
-from nudgebot.task.actions import SemanticAction, Verb
-from nudgebot.task.scene import kitchen
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.task_file import Task, TaskStep, builtin_tasks, load_task
 
+__all__ = ["COOKING_BEANS", "COOKING_TASK", "TaskPerson", "TaskStep", "cooking_scenario", "cooking_session",
+           "task_scenario"]
 
-@dataclass(frozen=True)
-class TaskStep:
-    wanted: SemanticAction          # what the person wants the robot to do
-    hand_toward: str | None         # where the person's own hand goes meanwhile (None: at rest)
-    note: str                       # what the step is for, for the report
-
-
-COOKING_BEANS = (
-    TaskStep(SemanticAction(Verb.PICK, "cooking pot"), "beans", "fetch the pot"),
-    TaskStep(SemanticAction(Verb.PLACE, "on the stove"), "beans", "the pot goes on the stove"),
-    TaskStep(SemanticAction(Verb.PICK, "gallon of water"), "cooking pot", "the person adds the beans"),
-    TaskStep(SemanticAction(Verb.TILT, "cooking pot"), None, "pour the water"),
-    TaskStep(SemanticAction(Verb.UNTILT, "cooking pot"), "cooking pot", "stop pouring; the person stirs"),
-    TaskStep(SemanticAction(Verb.PLACE, "on the counter"), "on the counter", "put the gallon back"),
-)
+# The built-in task file src/nudgebot/tasks/cooking_beans.toml: the default of `nudgebot demo --task`.
+COOKING_TASK: Task = load_task(builtin_tasks()["cooking_beans"])
+COOKING_BEANS: tuple[TaskStep, ...] = COOKING_TASK.steps
 
 
 def cooking_session(scenario: Scenario, events, steps: tuple[TaskStep, ...] = COOKING_BEANS, **build_options):
@@ -48,9 +37,15 @@ def cooking_session(scenario: Scenario, events, steps: tuple[TaskStep, ...] = CO
 
 
 def cooking_scenario(duration_s: float = 240.0, seed: int = 0) -> Scenario:
-    """The kitchen with nothing held; the person's behaviour comes from :class:`TaskPerson`."""
-    return Scenario(scene=kitchen(), planner=PlannerSettings(backend="local", memory="hint"), pushes=(), hand=(),
-                    run=RunSettings(duration_s=duration_s, seed=seed), name="cooking_beans")
+    """The cooking task's kitchen with nothing held; the person's behaviour comes from :class:`TaskPerson`."""
+    return task_scenario(COOKING_TASK, duration_s, seed)
+
+
+def task_scenario(task: Task, duration_s: float = 240.0, seed: int = 0, memory: str = "hint") -> Scenario:
+    """A scenario of ``task``'s scene (its holdings included) on the embedded model; no scripted pushes
+    or hand: the person's behaviour comes from :class:`TaskPerson`. Named after the task."""
+    return Scenario(scene=task.scene, planner=PlannerSettings(backend="local", memory=memory), pushes=(), hand=(),
+                    run=RunSettings(duration_s=duration_s, seed=seed), name=task.name.replace(" ", "_"))
 
 
 class TaskPerson(SimulatedHuman):

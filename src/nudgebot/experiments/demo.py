@@ -1,9 +1,11 @@
-"""`nudgebot demo`: the cooking task end to end, episode after episode, learning from corrections.
+"""`nudgebot demo`: a task (by default the cooking task) end to end, episode after episode, learning
+from corrections.
 
 Each episode is a fresh kitchen and a fresh session; the planner — its chat
 history and correction memory, and the loaded model — carries over, so episode
 2 is the same task with what episode 1 taught. Every interaction goes to
-``DIR/history.jsonl`` before the robot acts on it.
+``DIR/history.jsonl`` before the robot acts on it. Beside the corrections, each episode records what
+the planner proposed by itself for every step (:mod:`nudgebot.experiments.proposals`).
 """
 
 from __future__ import annotations
@@ -15,12 +17,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.cooking import COOKING_BEANS, TaskPerson, TaskStep, cooking_scenario
+from nudgebot.experiments.cooking import COOKING_TASK, TaskPerson, task_scenario
+from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures
+from nudgebot.experiments.task_reach import check_task_reach
 from nudgebot.planner.history import History
 from nudgebot.planner.planner import Planner
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
+from nudgebot.task.task_file import Task
 
 # An episode whose planner fails this many times in a row ends (the robot holds meanwhile).
 MAX_PLANNER_FAILURES = 3
@@ -36,6 +41,7 @@ class Episode:
     planner_failed: bool = False      # ended by MAX_PLANNER_FAILURES: later episodes would fail the same way
     wall_time_s: float = 0.0
     trace_path: str = ""
+    proposals: tuple[StepProposal, ...] = ()   # the planner's first proposal per step
 
 
 class LiveView:
@@ -70,8 +76,9 @@ class LiveView:
 
 def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
              steps: int | None = None, seed: int = 0, episode_time_s: float = 600.0, backend_options=None,
-             stream=sys.stdout, plots: bool = True) -> dict:
-    """Run the episodes; writes history, events, summary.json and report.md into ``out_dir``."""
+             stream=sys.stdout, plots: bool = True, task: Task = COOKING_TASK) -> dict:
+    """Run ``task``'s first ``steps`` steps (None: all) ``episodes`` times; writes history, events,
+    summary.json and report.md into ``out_dir``. A step the simulated arm cannot reach is refused first."""
     from nudgebot.planner.backends import create
     from nudgebot.session.session import SessionConfig
     from nudgebot.sim.build import build_session
@@ -80,15 +87,20 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
         raise NudgebotError(f"--episodes expected >= 1, got {episodes}")
     if not episode_time_s > 0:
         raise NudgebotError(f"--episode-time expected > 0 s, got {episode_time_s}")
-    task: tuple[TaskStep, ...] = COOKING_BEANS if steps is None else COOKING_BEANS[:steps]
-    if not task:
-        raise NudgebotError(f"--steps expected 1–{len(COOKING_BEANS)}, got {steps}")
+    if not isinstance(task, Task):
+        raise NudgebotError(f"--task: expected a Task, got {type(task).__name__}")
+    if steps is not None:
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= len(task.steps):
+            raise NudgebotError(f"--steps expected 1–{len(task.steps)}, got {steps}")
+        task = task.first(steps)
+    check_task_reach(task, where=f"task {task.name!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("history.jsonl", "report.md", "summary.json"):
         (out / stale).unlink(missing_ok=True)
-    scenario = cooking_scenario(episode_time_s, seed)
-    stream.write(f"nudgebot demo: {len(task)} steps × {episodes} episode(s), backend {backend_name}, memory {memory}\n")
+    scenario = task_scenario(task, episode_time_s, seed, memory)
+    stream.write(f"nudgebot demo: {task.name}, {len(task.steps)} steps × {episodes} episode(s), "
+                 f"backend {backend_name}, memory {memory}\n")
     if backend_name == "local":
         stream.write("  loading the embedded model (the first prompt takes a few seconds) …\n")
     stream.flush()
@@ -105,7 +117,7 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
             episode = Episode(number)
             results.append(episode)
             try:
-                interrupted = _run_episode(episode, scenario, planner, task, out, config, seed, stream,
+                interrupted = _run_episode(episode, scenario, planner, task.steps, out, config, seed, stream,
                                            build_session)
             except KeyboardInterrupt:   # while the episode's session was being built
                 episode.ended_because, interrupted = "interrupted (Ctrl-C)", True
@@ -121,7 +133,7 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         from nudgebot.experiments.report import write_report
 
-        write_report(out, summary, results, task, plots=plots)
+        write_report(out, summary, results, task.steps, plots=plots)
     if interrupted:
         raise KeyboardInterrupt
     return summary
@@ -133,9 +145,11 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
     events_path.unlink(missing_ok=True)
     events = EventLog(events_path)
     person = TaskPerson(task)
-    session = build_session(replace(scenario, name=f"cooking_beans episode {episode.number}"), events,
+    session = build_session(replace(scenario, name=f"{scenario.name} episode {episode.number}"), events,
                             config=config, seed=seed, planner=planner, human=person)
     person.attractor_of = session.attractor
+    proposals = ProposalLog(task, lambda: person.progress)
+    events.listeners.append(proposals)
     view = LiveView(episode.number, stream)
     events.listeners.append(view)
     failures = {"n": 0}
@@ -170,6 +184,7 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
         episode.summary = summarize(session)
         episode.summary["wall_time_s"] = round(episode.wall_time_s, 3)
         episode.steps_done = person.progress
+        episode.proposals = proposals.proposals
         episode.completed = person.done
         if not episode.ended_because:
             episode.ended_because = "task completed" if person.done else f"time limit ({scenario.run.duration_s:.0f} s)"
@@ -178,16 +193,20 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
         episode.trace_path = str(trace_path)
         session.close()
         events.close()
+    figures = proposal_figures(episode.proposals)
     stream.write(f"episode {episode.number}: {episode.ended_because}; {person.progress}/{len(task)} steps, "
-                 f"{len(episode.summary['corrections'])} correction(s), {episode.wall_time_s:.1f} s wall\n")
+                 f"{len(episode.summary['corrections'])} correction(s), right unaided "
+                 f"{figures['unaided_share']:.0%}, right at first proposal {figures['first_proposal_share']:.0%}, "
+                 f"{episode.wall_time_s:.1f} s wall\n")
     return interrupted
 
 
-def _summary(results: list[Episode], task, backend_name: str, memory: str, interrupted: bool) -> dict:
+def _summary(results: list[Episode], task: Task, backend_name: str, memory: str, interrupted: bool) -> dict:
     episodes = []
     for ep in results:
         s = ep.summary
         pushes = s.get("pushes", [])
+        proposals = ep.proposals or tuple(StepProposal(i, step.wanted.text) for i, step in enumerate(task.steps))
         episodes.append({
             "episode": ep.number,
             "completed": ep.completed,
@@ -203,12 +222,17 @@ def _summary(results: list[Episode], task, backend_name: str, memory: str, inter
             "sim_time_s": s.get("sim_time_s"),
             "wall_time_s": round(ep.wall_time_s, 3),
             "pot_on_stove": _pot_on_stove(s),
+            **proposal_figures(proposals),
         })
     # each wanted action occurs once in the task, so a correction's target names its step
     first = {c["to"] for c in episodes[0]["corrections"]} if episodes else set()
     repeated = [sorted(first & {c["to"] for c in e["corrections"]}) for e in episodes[1:]]
-    return {"task": [step.wanted.text for step in task], "backend": backend_name, "memory": memory,
-            "episodes": episodes, "corrections_per_episode": [len(e["corrections"]) for e in episodes],
+    return {"task_name": task.name, "task": [step.wanted.text for step in task.steps], "backend": backend_name,
+            "memory": memory, "episodes": episodes,
+            "corrections_per_episode": [len(e["corrections"]) for e in episodes],
+            "steps_done_per_episode": [e["steps_done"] for e in episodes],
+            "unaided_share_per_episode": [e["unaided_share"] for e in episodes],
+            "first_proposal_share_per_episode": [e["first_proposal_share"] for e in episodes],
             "repeated_corrections": repeated, "interrupted": interrupted,
             "wall_time_s": round(sum(e["wall_time_s"] for e in episodes), 3)}
 

@@ -1,4 +1,5 @@
-"""The demo's report: transcript, per-episode figures, Fig. 3 e–g per correction, learning curve."""
+"""The demo's report: transcript, per-episode figures, what the planner proposed by itself per step,
+Fig. 3 e–g per correction, learning curve."""
 
 from __future__ import annotations
 
@@ -58,17 +59,19 @@ def _transcript(events_path: Path) -> list[str]:
 
 def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -> Path:
     """Write ``out/report.md`` (and its figures); safe to call on a partial run."""
-    lines = ["# nudgebot demo: cooking beans", "",
+    lines = [f"# nudgebot demo: {summary.get('task_name', 'cooking beans')}", "",
              f"Backend `{summary['backend']}`, memory `{summary['memory']}`. "
              f"The person wants: {', '.join(step.wanted.text for step in task)}.", ""]
     if summary.get("interrupted"):
         lines += ["**The run was interrupted; this report is partial.**", ""]
-    lines += ["| episode | completed | steps | corrections | pushes | peak force (N) | impulse (N·s) | "
-              "sim time (s) | wall time (s) |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += ["| episode | completed | steps | corrections | right unaided | right at first proposal | pushes | "
+              "peak force (N) | impulse (N·s) | sim time (s) | wall time (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in summary["episodes"]:
         effort = e["human_effort"]
         lines.append(f"| {e['episode']} | {'yes' if e['completed'] else 'no — ' + e['ended_because']} | "
-                     f"{e['steps_done']}/{len(task)} | {len(e['corrections'])} | {effort['pushes']} | "
+                     f"{e['steps_done']}/{len(task)} | {len(e['corrections'])} | {share(e.get('unaided_share'))} | "
+                     f"{share(e.get('first_proposal_share'))} | {effort['pushes']} | "
                      f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {_seconds(e['sim_time_s'])} | "
                      f"{e['wall_time_s']:.1f} |")
     lines.append("")
@@ -76,6 +79,7 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
         lines.append(f"Episode {i} repeated {len(repeated)} of episode 1's corrections"
                      + (f": {', '.join(repeated)}." if repeated else "."))
     lines.append("")
+    lines += proposal_table(summary["episodes"])
     if plots and summary["episodes"]:
         lines += [f"![learning curve]({_learning_curve(summary, out / 'learning_curve.png').name})", ""]
     for episode, e in zip(episodes, summary["episodes"]):
@@ -99,6 +103,37 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def proposal_table(episodes: list[dict]) -> list[str]:
+    """Per step, each episode's first proposal, where it came from, whether the prompt had a memory hint,
+    and the wanted action's rank among the valid replies by the backend's scores."""
+    if not episodes or not episodes[0].get("proposals"):
+        return []
+    lines = ["### What the planner proposed by itself", "",
+             "Its first proposal while the person wanted each step (before any correction of that step); "
+             "*unaided*: the wanted action, from the model, with no memory hint in the prompt; rank: the "
+             "wanted action's place among the valid replies by the backend's scores (1 = best; — when the "
+             "backend gives none).", "",
+             "| step | wanted | " + " | ".join(f"episode {e['episode']}: proposal (from, hint, rank)" for e in episodes)
+             + " |", "|---|---|" + "---|" * len(episodes)]
+    for i, first in enumerate(episodes[0]["proposals"]):
+        cells = []
+        for e in episodes:
+            p = e["proposals"][i]
+            if p["proposal"] is None:
+                cells.append("not reached")
+                continue
+            mark = "✔ unaided" if p["unaided"] else ("✔" if p["right"] else "✘")
+            rank = "—" if p["rank"] is None else f"{p['rank']}/{p['choices']}"
+            cells.append(f"{mark} {p['proposal']} ({p['source']}, {'hint' if p['hinted'] else 'no hint'}, {rank})")
+        lines.append(f"| {i + 1} | {first['wanted']} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def share(value: float | None) -> str:
+    """A share for a table: "67 %"; "—" when there is none."""
+    return "—" if value is None else f"{value:.0%}"
 
 
 def _seconds(value: float | None) -> str:

@@ -67,6 +67,9 @@ class Decision(NamedTuple):
     latency_s: wall time of the whole query, retries included.
     error: why there is no action, or None.
     source: "llm" or "memory" (override mode).
+    hinted: the prompt carried a correction-memory hint (hint mode).
+    scores: the backend's ranking score per valid reply (``# Verb ; item &``), higher is better, when
+        the backend reports them (the embedded model's ``meta["scores"]``); None otherwise.
     """
 
     action: SemanticAction | None
@@ -76,6 +79,17 @@ class Decision(NamedTuple):
     latency_s: float
     error: str | None
     source: str
+    hinted: bool = False
+    scores: dict[str, float] | None = None
+
+
+def _scores(meta: Any) -> dict[str, float] | None:
+    """The backend meta's ``scores`` (reply -> number), or None if it has none of that shape."""
+    scores = meta.get("scores") if isinstance(meta, dict) else None
+    if not isinstance(scores, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in scores.values()):
+        return None
+    return {str(k): float(v) for k, v in scores.items()}
 
 
 def _json_safe(value: Any) -> Any:
@@ -225,7 +239,8 @@ class Planner:
         if action is None and error is None:
             error = f"no valid action after {len(attempts)} attempt(s): {attempts[-1][1]}; holding"
         self._push(messages)
-        return self._finish(state, prompt, messages, action, reply, attempts, error, "llm", meta, start)
+        return self._finish(state, prompt, messages, action, reply, attempts, error, "llm", meta, start,
+                            hint is not None)
 
     @property
     def prefetches(self) -> bool:
@@ -264,11 +279,12 @@ class Planner:
 
     def _finish(self, state: PlannerState, prompt: str, messages: list[dict], action: SemanticAction | None,
                 reply: str, attempts: list[tuple[str, str]], error: str | None, source: str, meta: Any,
-                start: float) -> Decision:
+                start: float, hinted: bool = False) -> Decision:
         index = self._index
         self._index += 1
         record = {"type": "interaction", "index": index, "backend": getattr(self.backend, "name", "backend"),
-                  "memory_mode": self.memory_mode, "source": source, "state": state.to_dict(), "prompt": prompt,
+                  "memory_mode": self.memory_mode, "source": source, "hinted": hinted, "state": state.to_dict(),
+                  "prompt": prompt,
                   "messages": messages, "reply": reply, "action": None if action is None else action.text,
                   "attempts": [list(a) for a in attempts], "error": error, "meta": meta,
                   "latency_s": time.perf_counter() - start}
@@ -276,7 +292,8 @@ class Planner:
             self._log(record)  # durable before the robot can act on the action
         except NudgebotError as exc:
             action, error = None, f"{exc}; holding"
-        return Decision(action, reply, prompt, attempts, time.perf_counter() - start, error, source)
+        return Decision(action, reply, prompt, attempts, time.perf_counter() - start, error, source, hinted,
+                        _scores(meta))
 
     # ------------------------------------------------------------ feedback
 

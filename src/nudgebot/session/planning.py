@@ -107,7 +107,8 @@ class PlannerLink:
             self.next_query_s = None if finished else t + self._replan_after_hold_s
             return None
         self.events.emit("planner_reply", t, reply=decision.reply[:2000], action=decision.action,
-                         source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt)
+                         source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt,
+                         hinted=decision.hinted, scores=decision.scores)
         return decision.action, asked
 
     def close(self) -> None:
