@@ -1,4 +1,5 @@
-"""`nudgebot demo`: the main job."""
+"""`nudgebot demo`: the main job. ``--task`` runs any task file (docs/tasks.md); ``--compare-memory`` runs
+it with memory off and with the hint, side by side."""
 
 from __future__ import annotations
 
@@ -10,6 +11,12 @@ from nudgebot.errors import NudgebotError
 
 def _demo(args) -> int:
     from nudgebot.experiments.demo import run_demo
+    from nudgebot.experiments.task_reach import check_task_reach
+    from nudgebot.task.task_file import resolve_task
+
+    task = check_task_reach(resolve_task(args.task), where=args.task)  # before the model loads
+    if args.compare_memory and args.memory is not None:
+        raise NudgebotError(f"--memory {args.memory}: not with --compare-memory, which runs memory off and hint")
 
     options = ranking_options(args)
     if args.backend == "scripted":
@@ -22,13 +29,25 @@ def _demo(args) -> int:
         options["max_tokens"] = args.max_tokens
     elif args.backend == "local" and args.model:
         options["model_path"] = args.model
+    common = dict(episodes=args.episodes, backend_name=args.backend, steps=args.steps, seed=args.seed,
+                  episode_time_s=args.episode_time, backend_options=options, plots=not args.no_plots, task=task)
     try:
-        summary = run_demo(args.out, episodes=args.episodes, backend_name=args.backend, memory=args.memory,
-                           steps=args.steps, seed=args.seed, episode_time_s=args.episode_time,
-                           backend_options=options, plots=not args.no_plots)
+        if args.compare_memory:
+            from nudgebot.experiments.compare_memory import run_compare_memory
+
+            comparison = run_compare_memory(args.out, **common)
+        else:
+            summary = run_demo(args.out, memory=args.memory or "hint", **common)
     except KeyboardInterrupt:
         print(f"nudgebot: interrupted; the history and a partial report are in {args.out}", file=sys.stderr)
         return 130
+    if args.compare_memory:
+        for row in comparison["rows"]:
+            print(f"memory {row['memory']}: corrections per episode {row['corrections_per_episode']}, steps done "
+                  f"{row['steps_done_per_episode']}, right unaided {row['unaided_share_per_episode']}, "
+                  f"right at first proposal {row['first_proposal_share_per_episode']}")
+        print(f"Report: {args.out}/report.md")
+        return 0
     counts = summary["corrections_per_episode"]
     done = sum(e["completed"] for e in summary["episodes"])
     print(f"{done}/{len(counts)} episode(s) completed the task; corrections per episode: {counts}; "
@@ -39,10 +58,17 @@ def _demo(args) -> int:
 def register(subparsers) -> None:
     from nudgebot.planner.backends import BACKEND_NAMES
 
-    parser = subparsers.add_parser("demo", help="the cooking task end to end, learning across episodes")
+    parser = subparsers.add_parser("demo", help="a task (the cooking task by default) end to end, learning "
+                                               "across episodes")
+    parser.add_argument("--task", default="cooking_beans",
+                        help="a task file (.toml, docs/tasks.md) or a built-in task's name (default: cooking_beans)")
+    parser.add_argument("--compare-memory", action="store_true",
+                        help="run the task with memory off and with memory hint into OUT/memory-off and "
+                             "OUT/memory-hint, and compare them in OUT/report.md")
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--backend", choices=sorted(BACKEND_NAMES), default="local")
-    parser.add_argument("--memory", choices=["off", "hint", "override"], default="hint")
+    parser.add_argument("--memory", choices=["off", "hint", "override"], default=None,
+                        help="correction memory (default hint)")
     parser.add_argument("--out", default="demo-out", help="folder for the report (default: demo-out)")
     parser.add_argument("--steps", type=int, default=None, help="only the first N steps of the task")
     parser.add_argument("--seed", type=int, default=0)

@@ -208,7 +208,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         with path.open("rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError:
-        raise NudgebotError(f"{path}: file not found; expected a TOML scene or scenario file") from None
+        raise NudgebotError(f"{path}: file not found; expected a TOML scene, scenario or task file") from None
     except tomllib.TOMLDecodeError as error:
         raise NudgebotError(f"{path}: invalid TOML: {error}") from None
     except OSError as error:
