@@ -314,3 +314,18 @@ def test_scripted_backend_order_exhaustion_and_repeat():
         ScriptedBackend("abc")
     with pytest.raises(NudgebotError, match=r"replies\[1\]"):
         ScriptedBackend(["a", 3])
+
+
+def test_a_decision_reads_out_the_backends_scores_and_whether_the_prompt_had_a_hint():
+    scores = {"# Place ; on the stove &": -1.5, "# Place ; on the counter &": -0.5, "odd": "not a number"}
+    p = Planner(OddBackend("# Place ; on the counter &", {"scores": scores}), scene=SCENE, memory_mode="hint")
+    decision = p.decide(STATE)
+    assert decision.hinted is False and decision.scores is None   # one score is not a number: none read out
+    p = Planner(OddBackend("# Place ; on the counter &", {"scores": {k: v for k, v in scores.items() if k != "odd"}}),
+                scene=SCENE, memory_mode="hint")
+    assert p.decide(STATE).scores == {"# Place ; on the stove &": -1.5, "# Place ; on the counter &": -0.5}
+    _remember(p)
+    assert p.decide(STATE).hinted is True
+    scripted, _ = planner(["# Place ; on the stove &"])
+    decision = scripted.decide(STATE)
+    assert decision.scores is None and decision.hinted is False

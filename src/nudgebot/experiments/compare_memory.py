@@ -55,9 +55,10 @@ def comparison(task: Task, runs: dict[str, dict]) -> dict:
                      "first_proposal_share_per_episode": s["first_proposal_share_per_episode"],
                      "ranks_per_episode": [e["ranks"] for e in s["episodes"]],
                      "interrupted": s["interrupted"], "wall_time_s": s["wall_time_s"]})
-    backend = next(iter(runs.values()))["backend"] if runs else None
-    return {"task_name": task.name, "task": [step.wanted.text for step in task.steps], "backend": backend,
-            "rows": rows}
+    first = next(iter(runs.values()), {})
+    # the steps as run (``--steps`` may cut the task)
+    steps = first.get("task", [step.wanted.text for step in task.steps])
+    return {"task_name": task.name, "task": steps, "backend": first.get("backend"), "rows": rows}
 
 
 def comparison_report(summary: dict) -> list[str]:

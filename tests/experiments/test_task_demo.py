@@ -1,0 +1,116 @@
+"""Any task file through the demo: the arm's reach checked at load, the planner's own proposals per step,
+memory off and hint side by side, and bad files refused on the command line."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nudgebot.errors import NudgebotError
+from nudgebot.experiments.compare_memory import run_compare_memory
+from nudgebot.experiments.demo import run_demo
+from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures, rank_of
+from nudgebot.experiments.task_reach import check_task_reach
+from nudgebot.task.actions import SemanticAction
+from nudgebot.task.task_file import load_task, resolve_task, task_from_mapping
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "tasks"
+STOVE = SemanticAction.parse_text("place 'on the stove'")
+
+
+def test_a_step_the_simulated_arm_cannot_reach_is_refused_naming_it():
+    # the kitchen's cutting board lies inside the band, but too near the shoulder for a hand pointing down
+    task = task_from_mapping({"scene": "kitchen", "steps": [{"action": "pick 'cooking pot'"},
+                                                            {"action": "place 'on the stove'"},
+                                                            {"action": "pick 'cutting board'"}]})
+    with pytest.raises(NudgebotError, match=r"^t\.toml: steps\[2\]\.action: pick 'cutting board' is out of the "
+                                            r"arm's reach"):
+        check_task_reach(task, where="t.toml")
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")) + ["cooking_beans"], ids=str)
+def test_the_shipped_tasks_are_within_the_simulated_arms_reach(path):
+    task = resolve_task(str(path))
+    assert check_task_reach(task) is task
+
+
+def test_rank_of_the_wanted_reply_among_the_scored_ones():
+    assert rank_of(STOVE, {"# Place ; on the stove &": -1.0, "# Move ; beans &": -0.5, "# Pick ; x &": -3}) == (2, 3)
+    assert rank_of(STOVE, {"# Place ; on the stove &": -1.0, "# Move ; beans &": -1.0}) == (1, 2)  # a tie
+    assert rank_of(STOVE, {"# Move ; beans &": -1.0}) == (None, 1)
+    assert rank_of(STOVE, None) == (None, None)
+
+
+def test_the_proposal_log_keeps_the_first_reply_of_each_step():
+    task = resolve_task("cooking_beans").first(3)
+    progress = {"n": 0}
+    log = ProposalLog(task.steps, lambda: progress["n"])
+    reply = {"type": "planner_reply", "t": 0.0, "source": "llm", "hinted": False}
+    log({**reply, "action": "move 'beans'", "scores": {"# Pick ; cooking pot &": -2.0, "# Move ; beans &": -1.0}})
+    log({**reply, "action": "pick 'cooking pot'"})      # a second decision of the same step: ignored
+    progress["n"] = 1
+    log({"type": "action_completed", "t": 1.0, "action": "pick 'cooking pot'"})
+    log({**reply, "action": "place 'on the stove'", "hinted": True})
+    first, second, third = log.proposals
+    assert (first.proposal, first.rank, first.choices, first.right) == ("move 'beans'", 2, 2, False)
+    assert second.right and not second.unaided and second.rank is None
+    assert third.proposal is None and not third.right
+    figures = proposal_figures(log.proposals)
+    assert figures["unaided_share"] == 0.0 and figures["first_proposal_share"] == round(1 / 3, 4)
+    assert figures["ranks"] == [2, None, None]
+    with pytest.raises(NudgebotError, match="StepProposal.source"):
+        StepProposal(0, "x", "x", "oracle")
+
+
+def test_the_demo_tells_what_the_planner_proposed_by_itself_from_what_memory_gave_it(tmp_path):
+    # a planner that always proposes the same wrong action: episode 2's right first proposals come from memory
+    summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", steps=3,
+                       backend_options={"replies": ["# Move ; in the sink &"], "repeat_last": True},
+                       episode_time_s=120, plots=False)
+    first, second = summary["episodes"]
+    assert [p["proposal"] for p in first["proposals"]] == ["move 'in the sink'"] * 3
+    assert [p["source"] for p in second["proposals"]] == ["memory"] * 3
+    assert [p["right"] for p in second["proposals"]] == [True] * 3
+    assert summary["unaided_share_per_episode"] == [0.0, 0.0]
+    assert summary["first_proposal_share_per_episode"] == [0.0, 1.0]
+    assert first["ranks"] == [None] * 3   # the scripted backend ranks nothing
+    report = (tmp_path / "report.md").read_text()
+    assert "What the planner proposed by itself" in report and "| 1 | pick 'cooking pot' | ✘ move 'in the sink'" in report
+
+
+def test_compare_memory_runs_off_and_hint_into_their_folders_and_puts_them_side_by_side(tmp_path):
+    task = load_task(EXAMPLES / "rinse_and_boil.toml")
+    summary = run_compare_memory(tmp_path, task=task, episodes=1, backend_name="scripted", steps=2,
+                                 backend_options={"replies": ["# Pick ; cooking pot &", "# Move ; beans &"],
+                                                  "repeat_last": True},
+                                 episode_time_s=120, plots=False, stream=open("/dev/null", "w"))
+    assert [row["memory"] for row in summary["rows"]] == ["off", "hint"]
+    for mode in ("off", "hint"):
+        run = json.loads((tmp_path / f"memory-{mode}" / "summary.json").read_text())
+        assert run["memory"] == mode and run["task_name"] == "rinse and boil"
+        assert run["steps_done_per_episode"] == [2] and run["corrections_per_episode"] == [1]
+        assert run["unaided_share_per_episode"] == [0.5]
+    assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    report = (tmp_path / "report.md").read_text()
+    assert "| off | [1] | 2/2 | 50% | 50% |" in report and "| hint | [1] | 2/2 | 50% | 50% |" in report
+    assert "| 2 | place 'in the sink' | — | — |" in report
+
+
+@pytest.mark.parametrize("body, field", [
+    ('scene = "kitchen"\nstep = 1\n', "task: unknown field(s) ['step']"),
+    ('scene = "kitchen"\n[[steps]]\naction = "pick \'cooking pot\'"\n[[steps]]\naction = "fly \'beans\'"\n',
+     "steps[1].action: unknown action 'fly'"),
+    ('scene = "kitchen"\n[[steps]]\naction = "pick \'cutting board\'"\n', "steps[0].action: pick 'cutting board' "
+     "is out of the arm's reach"),
+])
+def test_a_bad_task_file_on_the_command_line_is_one_line_and_exit_2(tmp_path, body, field):
+    path = tmp_path / "bad.toml"
+    path.write_text(body)
+    result = subprocess.run([sys.executable, "-m", "nudgebot", "demo", "--task", str(path), "--out",
+                             str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"nudgebot: error: {path}: {field}"), result.stderr
+    assert not (tmp_path / "out").exists()
