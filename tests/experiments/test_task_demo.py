@@ -83,7 +83,7 @@ def test_the_demo_tells_what_the_planner_proposed_by_itself_from_what_memory_gav
 def test_compare_memory_runs_off_and_hint_into_their_folders_and_puts_them_side_by_side(tmp_path):
     task = load_task(EXAMPLES / "rinse_and_boil.toml")
     summary = run_compare_memory(tmp_path, task=task, episodes=1, backend_name="scripted", steps=2,
-                                 backend_options={"replies": ["# Pick ; cooking pot &", "# Move ; beans &"],
+                                 backend_options={"replies": ["# Pick ; cooking pot &", "# Move ; on the counter &"],
                                                   "repeat_last": True},
                                  episode_time_s=120, plots=False, stream=open("/dev/null", "w"))
     assert [row["memory"] for row in summary["rows"]] == ["off", "hint"]
