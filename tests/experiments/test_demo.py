@@ -17,7 +17,8 @@ def test_memory_override_means_episode_2_repeats_none_of_episode_1s_corrections(
     assert len(first["corrections"]) == 3
     assert summary["repeated_corrections"] == [[]]
     assert len(second["corrections"]) == 0
-    assert first["pot_on_stove"] and second["pot_on_stove"]
+    assert first["ends_as_planned"] and second["ends_as_planned"]   # the pot on the stove, hand empty
+    assert first["corrected_steps"] == [0, 1, 2] and second["corrected_steps"] == []
 
 
 def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
@@ -27,7 +28,7 @@ def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
     assert saved == json.loads(json.dumps(summary))
     episode = saved["episodes"][0]
     assert episode["completed"], episode["ended_because"]
-    assert episode["steps_done"] == 2 and episode["pot_on_stove"]
+    assert episode["steps_done"] == 2 and episode["ends_as_planned"]
     assert episode["wall_time_s"] > 0 and episode["sim_time_s"] > 1
     assert [a["action"] for a in episode["actions"] if a["outcome"] == "succeeded"][-1] == "place 'on the stove'"
     report = (tmp_path / "report.md").read_text()

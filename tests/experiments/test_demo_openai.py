@@ -36,7 +36,7 @@ def test_an_episode_completes_with_every_decision_from_the_server(model_server, 
     episode = summary["episodes"][0]
     assert summary["backend"] == "openai"
     assert episode["completed"], episode["ended_because"]
-    assert episode["pot_on_stove"]
+    assert episode["ends_as_planned"]
     decided = [record for record in _interactions(tmp_path) if record["action"] is not None]
     assert decided
     for record in decided:       # every decision came from the server, as JSON under its grammar

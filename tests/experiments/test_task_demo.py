@@ -64,6 +64,20 @@ def test_the_proposal_log_keeps_the_first_reply_of_each_step():
         StepProposal(0, "x", "x", "oracle")
 
 
+def test_the_proposal_log_puts_each_correction_at_the_step_wanted_then():
+    # rinse and boil wants pick 'cooking pot' twice: the step, not the action, names a correction
+    task = resolve_task("examples/tasks/rinse_and_boil.toml")
+    twice = [i for i, step in enumerate(task.steps) if step.wanted == task.steps[0].wanted]
+    assert len(twice) == 2
+    progress = {"n": 0}
+    log = ProposalLog(task.steps, lambda: progress["n"])
+    for index in twice:
+        progress["n"] = index
+        log({"type": "correction_detected", "t": float(index), "to": task.steps[index].wanted.text})
+    log({"type": "planner_reply", "t": 9.0, "action": "x", "source": "llm"})   # not a correction
+    assert log.corrected_steps == twice
+
+
 def test_the_demo_tells_what_the_planner_proposed_by_itself_from_what_memory_gave_it(tmp_path):
     # a planner that always proposes the same wrong action: episode 2's right first proposals come from memory
     summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", steps=3,

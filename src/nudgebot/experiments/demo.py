@@ -25,6 +25,7 @@ from nudgebot.planner.planner import Planner
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
+from nudgebot.task.scene import Scene
 from nudgebot.task.task_file import Task
 
 # An episode whose planner fails this many times in a row ends (the robot holds meanwhile).
@@ -42,6 +43,7 @@ class Episode:
     wall_time_s: float = 0.0
     trace_path: str = ""
     proposals: tuple[StepProposal, ...] = ()   # the planner's first proposal per step
+    corrected_steps: tuple[int, ...] = ()      # the step (index) each correction was made at
 
 
 class LiveView:
@@ -185,6 +187,7 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
         episode.summary["wall_time_s"] = round(episode.wall_time_s, 3)
         episode.steps_done = person.progress
         episode.proposals = proposals.proposals
+        episode.corrected_steps = tuple(proposals.corrected_steps)
         episode.completed = person.done
         if not episode.ended_because:
             episode.ended_because = "task completed" if person.done else f"time limit ({scenario.run.duration_s:.0f} s)"
@@ -221,12 +224,14 @@ def _summary(results: list[Episode], task: Task, backend_name: str, memory: str,
             "time_to_complete_s": s.get("sim_time_s") if ep.completed else None,
             "sim_time_s": s.get("sim_time_s"),
             "wall_time_s": round(ep.wall_time_s, 3),
-            "pot_on_stove": _pot_on_stove(s),
+            "ends_as_planned": _ends_as_planned(s, task.states[-1]),
+            "corrected_steps": list(ep.corrected_steps),
             **proposal_figures(proposals),
         })
-    # each wanted action occurs once in the task, so a correction's target names its step
-    first = {c["to"] for c in episodes[0]["corrections"]} if episodes else set()
-    repeated = [sorted(first & {c["to"] for c in e["corrections"]}) for e in episodes[1:]]
+    # a correction belongs to the step the person wanted then (a task may want one action twice)
+    first = set(episodes[0]["corrected_steps"]) if episodes else set()
+    repeated = [[f"step {i + 1}: {task.steps[i].wanted.text}" for i in sorted(first & set(e["corrected_steps"]))]
+                for e in episodes[1:]]
     return {"task_name": task.name, "task": [step.wanted.text for step in task.steps], "backend": backend_name,
             "memory": memory, "episodes": episodes,
             "corrections_per_episode": [len(e["corrections"]) for e in episodes],
@@ -237,8 +242,11 @@ def _summary(results: list[Episode], task: Task, backend_name: str, memory: str,
             "wall_time_s": round(sum(e["wall_time_s"] for e in episodes), 3)}
 
 
-def _pot_on_stove(summary: dict) -> bool:
+def _ends_as_planned(summary: dict, planned: Scene, tolerance_m: float = 1e-3) -> bool:
+    """Whether the episode left every object where the task's steps put it and the robot holding what
+    they leave it holding (``planned``: the scene after the last step)."""
     positions = summary.get("object_positions", {})
-    pot, stove = positions.get("cooking pot"), positions.get("on the stove")
-    held = summary.get("holdings", {}).get("robot") == "cooking pot"
-    return bool(pot and stove and not held and sum((a - b) ** 2 for a, b in zip(pot, stove)) < 1e-6)
+    if summary.get("holdings", {}).get("robot") != planned.robot_holding:
+        return False
+    return all(name in positions and sum((a - b) ** 2 for a, b in zip(positions[name], planned[name].position))
+               <= tolerance_m ** 2 for name in (o.name for o in planned.objects))

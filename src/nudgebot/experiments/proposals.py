@@ -68,15 +68,18 @@ def rank_of(wanted: SemanticAction, scores: dict[str, float] | None) -> tuple[in
 
 
 class ProposalLog:
-    """An event listener that keeps the first ``planner_reply`` per step of ``steps``;
-    ``progress()`` gives the index of the step the person wants now."""
+    """An event listener that keeps the first ``planner_reply`` per step of ``steps`` and the step of
+    every correction; ``progress()`` gives the index of the step the person wants now."""
 
     def __init__(self, steps: tuple[TaskStep, ...], progress: Callable[[], int]) -> None:
         self.steps = steps
         self.progress = progress
         self._first: dict[int, StepProposal] = {}
+        self.corrected_steps: list[int] = []    # the step the person wanted at each correction, in order
 
     def __call__(self, event: dict) -> None:
+        if event["type"] == "correction_detected":
+            self.corrected_steps.append(self.progress())
         if event["type"] != "planner_reply":
             return
         index = self.progress()
