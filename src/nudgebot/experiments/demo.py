@@ -244,9 +244,9 @@ def _summary(results: list[Episode], task: Task, backend_name: str, memory: str,
 
 def _ends_as_planned(summary: dict, planned: Scene, tolerance_m: float = 1e-3) -> bool:
     """Whether the episode left every object where the task's steps put it and the robot holding what
-    they leave it holding (``planned``: the scene after the last step)."""
+    they leave it holding (``planned``: the scene after the last step; a held object moves with the hand)."""
     positions = summary.get("object_positions", {})
     if summary.get("holdings", {}).get("robot") != planned.robot_holding:
         return False
     return all(name in positions and sum((a - b) ** 2 for a, b in zip(positions[name], planned[name].position))
-               <= tolerance_m ** 2 for name in (o.name for o in planned.objects))
+               <= tolerance_m ** 2 for name in (o.name for o in planned.objects) if name != planned.robot_holding)
