@@ -123,8 +123,11 @@ def test_pmi_weight_scales_the_content_free_discount():
 def test_a_prompt_with_a_remembered_correction_is_scored_with_the_hint_weight(scorer):
     plain = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING))
     hinted = scorer.complete(PlannerRequest(SYSTEM, (FIRST,), HOLDING, hinted=True))
-    assert (plain.meta["pmi_weight"], hinted.meta["pmi_weight"]) == (1.0, 0.25)   # the defaults
-    _assert_discount_scaled(plain, hinted, 0.25)
+    assert (plain.meta["pmi_weight"], hinted.meta["pmi_weight"]) == (0.75, 0.5)   # the defaults
+    for reply, weight in ((plain, 0.75), (hinted, 0.5)):
+        totals, neutral = reply.meta["total_logprob"], reply.meta["neutral_logprob"]
+        for choice in HOLDING:
+            assert reply.meta["scores"][choice] == pytest.approx(totals[choice] - weight * neutral[choice], abs=2e-4)
 
 
 def test_only_the_decision_tokens_of_each_choice_are_scored(scorer):

@@ -16,10 +16,10 @@ def add_ranking_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scoring", choices=SCORINGS, default=None,
                         help="local backend: how the valid replies are ranked (default: pmi)")
     parser.add_argument("--pmi-weight", type=float, default=None, metavar="λ",
-                        help="local backend, pmi scoring: weight of the content-free discount in [0, 1] (default: 1)")
+                        help="local backend, pmi scoring: weight of the content-free discount in [0, 1] (default: 0.75)")
     parser.add_argument("--hint-pmi-weight", type=float, default=None, metavar="λ",
                         help="local backend, pmi scoring: λ for a prompt that states a remembered correction "
-                             "(default: 0.25)")
+                             "(default: 0.5)")
 
 
 def ranking_options(args: argparse.Namespace) -> dict[str, Any]:

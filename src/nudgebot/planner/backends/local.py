@@ -14,14 +14,14 @@ once, at construction, so a missing file or package fails early.
   Only each choice's decision tokens are scored, up to the one that tells it
   apart from the others (:func:`decision_prefixes`): the rest is forced.
   ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
-  ``pmi_weight`` (λ, default 1: classic pmi) times log p(choice | same history,
+  ``pmi_weight`` (λ; 1 is classic pmi) times log p(choice | same history,
   content-free last prompt); ``"mean"`` by mean token log-probability,
   ``"total"`` by their sum (λ = 0). The discount cancels a small model's pull
   towards repeating its earlier replies. Two weights: ``pmi_weight`` (λ,
-  default 1) in general, ``hint_pmi_weight`` (default 0.25) for a prompt that
+  default 0.75) in general, ``hint_pmi_weight`` (default 0.5) for a prompt that
   states a remembered correction (``PlannerRequest.hinted``), where discounting
   the spelled-out answer against the content-free prior would turn "place" into
-  the rarer "move"; how they were chosen: docs/ranking.md. Both are flags
+  the rarer "move"; both chosen on a development set (docs/ranking.md). Both are flags
   (``--pmi-weight``, ``--hint-pmi-weight``); ``--scoring`` picks another ranking.
   The reply is the best choice alone.
 - ``"grammar"``: greedy generation under a GBNF grammar: one short free
@@ -68,8 +68,8 @@ WEIGHTS = ("q8_0", "original")
 _N_SEQ = 64                     # KV-cache sequences: the prompt + up to 63 choices per batch
 _PREFETCH_CHUNK = 32            # tokens per prefetch step: complete() waits at most one step for the lock
 _NEUTRAL = "Choose the next action."   # the content-free last prompt of "pmi" scoring
-PMI_WEIGHT = 1.0                # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
-HINT_PMI_WEIGHT = 0.25          # λ when the prompt states a remembered correction
+PMI_WEIGHT = 0.75               # λ of "pmi": log p(c | chat) − λ log p(c | content-free prompt)
+HINT_PMI_WEIGHT = 0.5           # λ when the prompt states a remembered correction
 _KEEP_FRACTION = 0.5            # after a trim the prompt fills at most this much of n_ctx
 
 
