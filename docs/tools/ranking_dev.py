@@ -165,8 +165,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("runs/ranking-dev"))
     parser.add_argument("--seed", type=int, default=1000, help="development seed (the reported table uses 0)")
-    parser.add_argument("--trials", type=int, default=10, help="trials per n")
-    parser.add_argument("--n", type=int, nargs="+", default=[0, 5, 10, 15])
+    parser.add_argument("--trials", type=int, default=8, help="trials per n")
+    parser.add_argument("--n", type=int, nargs="+", default=[0, 5, 10])
     parser.add_argument("--from", dest="source", type=Path, help="recompute the tables from a dev.jsonl")
     parser.add_argument("--held-out", action="store_true", help="run the reported trials (seed 0, 20 per n)")
     parser.add_argument("--at", type=float, nargs=2, metavar=("λ", "λ_HINT"),
