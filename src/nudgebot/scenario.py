@@ -13,11 +13,7 @@ from typing import Any, Mapping
 
 from nudgebot.errors import NudgebotError
 from nudgebot.task.actions import ActionDictionary, SemanticAction
-from nudgebot.task.scene import (
-    Scene,
-    load_toml,
-    scene_from_mapping,
-)
+from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
 
 MEMORY_MODES = ("off", "hint", "override")
 MAX_HUMAN_FORCE_N = 100.0
@@ -245,10 +241,7 @@ def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Sc
 
 def builtin_scenarios() -> dict[str, Path]:
     """The scenario files shipped in the package, by name."""
-    import importlib.resources
-
-    folder = importlib.resources.files("nudgebot") / "scenarios"
-    return {Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")}
+    return packaged_toml_files("scenarios")
 
 
 def load_builtin_scenario(name: str) -> Scenario:
@@ -267,9 +260,4 @@ def resolve_scenario(text: str) -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; every problem is a one-line NudgebotError."""
-    path = Path(path)
-    data = load_toml(path)
-    try:
-        return scenario_from_mapping(data, name=path.stem)
-    except NudgebotError as error:
-        raise NudgebotError(f"{path}: {error}") from None
+    return load_toml_file(path, scenario_from_mapping)

@@ -16,11 +16,13 @@ import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, TypeVar
 
 import numpy as np
 
 from nudgebot.errors import NudgebotError
+
+T = TypeVar("T")
 
 CATEGORIES = ("A", "B", "C")
 # A reachable band for the iiwa 14 (0.82 m reach from the shoulder at z = 0.36 m),
@@ -213,6 +215,24 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise NudgebotError(f"{path}: invalid TOML: {error}") from None
     except OSError as error:
         raise NudgebotError(f"{path}: cannot read: {error.strerror}") from None
+
+
+def load_toml_file(path: str | Path, parse: Callable[..., T]) -> T:
+    """``parse(table, name=file stem)`` of a TOML file; its NudgebotError is prefixed with the path."""
+    path = Path(path)
+    data = load_toml(path)
+    try:
+        return parse(data, name=path.stem)
+    except NudgebotError as error:
+        raise NudgebotError(f"{path}: {error}") from None
+
+
+def packaged_toml_files(folder: str) -> dict[str, Path]:
+    """The ``.toml`` files in the package folder ``nudgebot/<folder>``, by stem (built-in scenarios, tasks)."""
+    import importlib.resources
+
+    entries = (importlib.resources.files("nudgebot") / folder).iterdir()
+    return {Path(str(entry)).stem: Path(str(entry)) for entry in entries if str(entry).endswith(".toml")}
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 from nudgebot.errors import NudgebotError
 from nudgebot.task.actions import ActionDictionary, SemanticAction, valid_actions
-from nudgebot.task.scene import Scene, load_toml, scene_from_mapping
+from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
 
 TASK_KEYS = {"name", "scene", "objects", "robot", "steps"}
@@ -173,20 +173,12 @@ def task_from_mapping(data: Mapping[str, Any], name: str = "task") -> Task:
 
 def load_task(path: str | Path) -> Task:
     """Load and check a task file; every problem is a one-line NudgebotError starting with the path."""
-    path = Path(path)
-    data = load_toml(path)
-    try:
-        return task_from_mapping(data, name=path.stem)
-    except NudgebotError as error:
-        raise NudgebotError(f"{path}: {error}") from None
+    return load_toml_file(path, task_from_mapping)
 
 
 def builtin_tasks() -> dict[str, Path]:
     """The task files shipped in the package, by name."""
-    import importlib.resources
-
-    folder = importlib.resources.files("nudgebot") / "tasks"
-    return {Path(str(entry)).stem: Path(str(entry)) for entry in folder.iterdir() if str(entry).endswith(".toml")}
+    return packaged_toml_files("tasks")
 
 
 def resolve_task(text: str) -> Task:
