@@ -125,11 +125,17 @@ def print_tables(result: dict, stream=sys.stdout) -> None:
     stream.write(f"\nchosen: hint_pmi_weight = {result['hint_pmi_weight']}, pmi_weight = {result['pmi_weight']}\n")
 
 
-def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool = False) -> list[dict]:
+def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool = False,
+        only: tuple[int, ...] | None = None, threads: int = 2) -> list[dict]:
+    """Run the trials of ``ns`` (only those of ``only``, if given: the same trials, so several
+    processes can share one set) and keep each query's scores in ``out/dev.jsonl``."""
     from nudgebot.planner.backends.local import LocalBackend
 
     config = RecallConfig(ns=ns, trials=trials, control=True)
     dev = generate_trials(config, np.random.default_rng(seed))
+    if only:
+        config = RecallConfig(ns=only, trials=trials, control=True)
+        dev = {n: dev[n] for n in only}
     if not held_out:
         reported = generate_trials(RecallConfig(ns=(0, 5, 10, 15), trials=HELD_OUT_TRIALS),
                                    np.random.default_rng(HELD_OUT_SEED))
@@ -138,7 +144,7 @@ def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool =
         if shared:
             raise SystemExit(f"{shared} development histories are also in the reported table; pick another --seed")
     out.mkdir(parents=True, exist_ok=True)
-    recorder = Recorder(LocalBackend())
+    recorder = Recorder(LocalBackend(n_threads=threads))
     rows: list[dict] = []
     with (out / "dev.jsonl").open("w", encoding="utf-8") as log:
         def on_result(mode: str, result: dict) -> None:
@@ -167,18 +173,26 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1000, help="development seed (the reported table uses 0)")
     parser.add_argument("--trials", type=int, default=8, help="trials per n")
     parser.add_argument("--n", type=int, nargs="+", default=[0, 5, 10])
-    parser.add_argument("--from", dest="source", type=Path, help="recompute the tables from a dev.jsonl")
+    parser.add_argument("--from", dest="source", type=Path, nargs="+",
+                        help="recompute the tables from dev.jsonl files (of one set)")
     parser.add_argument("--held-out", action="store_true", help="run the reported trials (seed 0, 20 per n)")
+    parser.add_argument("--only-n", type=int, nargs="+", help="run only these n of the set (its other trials skipped)")
+    parser.add_argument("--threads", type=int, default=2, help="llama.cpp threads")
     parser.add_argument("--at", type=float, nargs=2, metavar=("λ", "λ_HINT"),
                         help="with --from: the rates at these weights")
     args = parser.parse_args()
     if args.source:
-        rows = [json.loads(line) for line in args.source.read_text().splitlines() if line.strip()]
-        out = args.source.parent
+        rows = [json.loads(line) for source in args.source for line in source.read_text().splitlines()
+                if line.strip()]
+        out = args.source[0].parent
     elif args.held_out:
-        rows, out = run(args.out, HELD_OUT_SEED, HELD_OUT_TRIALS, (0, 5, 10, 15), held_out=True), args.out
+        rows = run(args.out, HELD_OUT_SEED, HELD_OUT_TRIALS, (0, 5, 10, 15), held_out=True,
+                   only=tuple(args.only_n or ()), threads=args.threads)
+        out = args.out
     else:
-        rows, out = run(args.out, args.seed, args.trials, tuple(args.n)), args.out
+        rows = run(args.out, args.seed, args.trials, tuple(args.n), only=tuple(args.only_n or ()),
+                   threads=args.threads)
+        out = args.out
     if args.at:
         ns = sorted({r["n"] for r in rows})
         weight, hint_weight = args.at
