@@ -101,8 +101,9 @@ def test_pmi_scoring_ranks_by_the_gain_over_a_content_free_prompt():
     assert reply.meta["prompt_new_tokens"] > reply.meta["prompt_tokens"]   # the neutral turn too
     neutral = reply.meta["neutral_logprob"]     # the discount, given so any λ can be re-ranked offline
     assert set(neutral) == set(HOLDING) and all(v < 0 for v in neutral.values())
+    weight = reply.meta["pmi_weight"]
     for choice in HOLDING:
-        assert scores[choice] == pytest.approx(totals[choice] - neutral[choice], abs=2e-4)
+        assert scores[choice] == pytest.approx(totals[choice] - weight * neutral[choice], abs=2e-4)
 
 
 def _assert_discount_scaled(full, scaled, weight: float) -> None:
