@@ -126,9 +126,10 @@ def print_tables(result: dict, stream=sys.stdout) -> None:
 
 
 def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool = False,
-        only: tuple[int, ...] | None = None, threads: int = 2) -> list[dict]:
-    """Run the trials of ``ns`` (only those of ``only``, if given: the same trials, so several
-    processes can share one set) and keep each query's scores in ``out/dev.jsonl``."""
+        only: tuple[int, ...] | None = None, threads: int = 2, first_trial: int = 1) -> list[dict]:
+    """Run the trials of ``ns`` (only those of ``only``, if given, from trial ``first_trial`` on: the
+    same trials, so several processes can share one set) and keep each query's scores in
+    ``out/dev.jsonl``."""
     from nudgebot.planner.backends.local import LocalBackend
 
     config = RecallConfig(ns=ns, trials=trials, control=True)
@@ -136,6 +137,9 @@ def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool =
     if only:
         config = RecallConfig(ns=only, trials=trials, control=True)
         dev = {n: dev[n] for n in only}
+    if first_trial > 1:
+        dev = {n: group[first_trial - 1:] for n, group in dev.items()}
+        config = RecallConfig(ns=config.ns, trials=trials - first_trial + 1, control=True)
     if not held_out:
         reported = generate_trials(RecallConfig(ns=(0, 5, 10, 15), trials=HELD_OUT_TRIALS),
                                    np.random.default_rng(HELD_OUT_SEED))
@@ -150,13 +154,14 @@ def run(out: Path, seed: int, trials: int, ns: tuple[int, ...], held_out: bool =
         def on_result(mode: str, result: dict) -> None:
             trial = dev[result["n"]][result["trial"] - 1]
             meta = recorder.last_meta or {}
-            row = {"mode": mode, "n": result["n"], "trial": result["trial"], "hinted": recorder.last_hinted,
+            number = result["trial"] + first_trial - 1
+            row = {"mode": mode, "n": result["n"], "trial": number, "hinted": recorder.last_hinted,
                    "corrected_reply": trial.corrected.reply, "total_logprob": meta.get("total_logprob"),
                    "neutral_logprob": meta.get("neutral_logprob"), "chosen_at_default": result["chosen"]}
             rows.append(row)
             log.write(json.dumps(row) + "\n")
             log.flush()
-            sys.stderr.write(f"\rranking-dev: n={result['n']} trial {result['trial']}/{trials} {mode:<7}")
+            sys.stderr.write(f"\rranking-dev: n={result['n']} trial {number}/{trials} {mode:<7}")
 
         try:
             run_recall_modes(recorder, config, ("hint", "off"), np.random.default_rng(seed), trials=dev,
@@ -178,6 +183,7 @@ def main() -> int:
     parser.add_argument("--held-out", action="store_true", help="run the reported trials (seed 0, 20 per n)")
     parser.add_argument("--only-n", type=int, nargs="+", help="run only these n of the set (its other trials skipped)")
     parser.add_argument("--threads", type=int, default=2, help="llama.cpp threads")
+    parser.add_argument("--first-trial", type=int, default=1, help="start at this trial of each n (from 1)")
     parser.add_argument("--at", type=float, nargs=2, metavar=("λ", "λ_HINT"),
                         help="with --from: the rates at these weights")
     args = parser.parse_args()
@@ -187,11 +193,11 @@ def main() -> int:
         out = args.source[0].parent
     elif args.held_out:
         rows = run(args.out, HELD_OUT_SEED, HELD_OUT_TRIALS, (0, 5, 10, 15), held_out=True,
-                   only=tuple(args.only_n or ()), threads=args.threads)
+                   only=tuple(args.only_n or ()), threads=args.threads, first_trial=args.first_trial)
         out = args.out
     else:
         rows = run(args.out, args.seed, args.trials, tuple(args.n), only=tuple(args.only_n or ()),
-                   threads=args.threads)
+                   threads=args.threads, first_trial=args.first_trial)
         out = args.out
     if args.at:
         ns = sorted({r["n"] for r in rows})
