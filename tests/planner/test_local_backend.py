@@ -187,8 +187,14 @@ def test_a_long_chat_is_trimmed_to_the_context():
             assert reply.meta["prompt_tokens"] <= 512
             chat.append({"role": "assistant", "content": reply.text})
         assert reply.meta["dropped_messages"] > 0
+        # another chat, as long in messages but short in tokens, asked next: it fits, so nothing of it
+        # is dropped (the trim of the chat before does not carry over to it)
+        turn = {"role": "assistant", "content": EMPTY[0]}
+        other = (user("Choose."), turn) * len(chat) + (user("Choose the next action."),)
+        after_long = backend.complete(PlannerRequest(SYSTEM, other, EMPTY))
     finally:
         backend.close()
+    assert after_long.meta["dropped_messages"] == 0
 
 
 def test_chatml_matches_the_template_inside_the_gguf(scorer):

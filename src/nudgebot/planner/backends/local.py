@@ -142,6 +142,7 @@ class LocalBackend(Backend):
         self.prefetch_error: str | None = None  # why the last prefetch failed (the decision then says so too)
         self._pieces: dict[tuple[str, str], list[int]] = {}
         self._trim = 0                  # leading messages dropped to fit n_ctx (even number)
+        self._trimmed_chat: tuple = ()  # the earlier messages of the chat ``_trim`` was counted on
 
     # -- Backend -----------------------------------------------------------
 
@@ -213,8 +214,12 @@ class LocalBackend(Backend):
     def _chat_pieces(self, request: PlannerRequest,
                      reserve: int) -> tuple[list[int], list[list[int]], list[int]]:
         """System piece, kept message pieces, assistant header; old turns dropped to fit."""
-        if self._trim >= len(request.messages):          # a shorter chat: a new session
+        # the trim carries over only within one growing chat: another chat (a new session, the next
+        # recall trial) starts from none, so a prompt never depends on the chats asked before it
+        earlier = request.messages[:-1]
+        if self._trim >= len(request.messages) or earlier[:len(self._trimmed_chat)] != self._trimmed_chat:
             self._trim = 0
+        self._trimmed_chat = earlier
         limit = self._n_ctx - reserve
         head = self.chat_tokens("system", request.system)
         pieces = [self.chat_tokens(m["role"], m["content"]) for m in request.messages]
