@@ -64,18 +64,22 @@ def history_key(trial, control: bool) -> str:
     return json.dumps([[state.to_dict(), reply] for state, reply in trial.history(control)], sort_keys=True)
 
 
-def chosen(row: dict, weight: float, hint_weight: float) -> str:
-    """The reply ranked first under λ = ``weight`` (``hint_weight`` for a prompt with a hint)."""
+def scores(row: dict, weight: float, hint_weight: float) -> dict[str, float]:
+    """Each reply's ranking score under λ = ``weight`` (``hint_weight`` for a prompt with a hint)."""
     totals, neutral = row["total_logprob"], row["neutral_logprob"]
     w = hint_weight if row["hinted"] else weight
-    return max(totals, key=lambda c: totals[c] - w * neutral[c])
+    return {c: totals[c] - w * neutral[c] for c in totals}
+
+
+def chosen(row: dict, weight: float, hint_weight: float) -> str:
+    """The reply ranked first (see :func:`scores`)."""
+    score = scores(row, weight, hint_weight)
+    return max(score, key=score.get)
 
 
 def margin(row: dict, weight: float, hint_weight: float) -> float:
     """The corrected reply's ranking score minus the best other reply's (> 0: it is chosen)."""
-    totals, neutral = row["total_logprob"], row["neutral_logprob"]
-    w = hint_weight if row["hinted"] else weight
-    score = {c: totals[c] - w * neutral[c] for c in totals}
+    score = scores(row, weight, hint_weight)
     right = row["corrected_reply"]
     return score[right] - max(v for c, v in score.items() if c != right)
 

@@ -49,3 +49,10 @@ def finite_vector(value: object, size: int, what: str) -> np.ndarray:
 def plain_floats(values) -> list[float]:
     """Plain rounded floats for messages (no numpy reprs)."""
     return [round(float(v), 3) for v in values]
+
+
+def check_keys(table, allowed: set[str], where: str) -> None:
+    """A NudgebotError naming ``where`` if ``table`` (a parsed file's table) has keys outside ``allowed``."""
+    unknown = set(table) - allowed
+    if unknown:
+        raise NudgebotError(f"{where}: unknown field(s) {sorted(unknown)}; expected some of {sorted(allowed)}")

@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
-from nudgebot.task.actions import ActionDictionary, SemanticAction
+from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in
 from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
 
 MEMORY_MODES = ("off", "hint", "override")
@@ -35,12 +36,6 @@ def _number(table: Mapping[str, Any], key: str, where: str, default: float | Non
     if maximum is not None and value > maximum:
         raise NudgebotError(f"{where}.{key}: expected a number <= {maximum:g}, got {value!r}")
     return float(value)
-
-
-def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    unknown = set(table) - allowed
-    if unknown:
-        raise NudgebotError(f"{where}: unknown field(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
 
 
 @dataclass(frozen=True)
@@ -99,18 +94,6 @@ class Scenario:
     gripper: bool = False
 
 
-def _parse_action(text: Any, where: str, scene: Scene) -> SemanticAction:
-    if not isinstance(text, str):
-        raise NudgebotError(f"{where}: expected an action like \"move 'on the counter'\", got {text!r}")
-    try:
-        action = SemanticAction.parse_text(text)
-    except NudgebotError as error:
-        raise NudgebotError(f"{where}: {error}") from None
-    if action.item not in scene:
-        raise NudgebotError(f"{where}: unknown object {action.item!r}; expected one of {sorted(scene.names)}")
-    return action
-
-
 def _object_name(value: Any, where: str, scene: Scene) -> str:
     if not isinstance(value, str) or value not in scene:
         raise NudgebotError(f"{where}: unknown object {value!r}; expected one of {sorted(scene.names)}")
@@ -125,8 +108,8 @@ def _pushes(raw: Any, scene: Scene) -> tuple[PushRule, ...]:
         where = f"human.push[{i}]"
         if not isinstance(table, Mapping):
             raise NudgebotError(f"{where}: expected a table with when, to, force_n")
-        _check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s", "direction"}, where)
-        when = _parse_action(table.get("when"), f"{where}.when", scene)
+        check_keys(table, {"when", "to", "force_n", "after_s", "duration_s", "ramp_s", "direction"}, where)
+        when = parse_action_in(table.get("when"), f"{where}.when", scene)
         direction = _direction(table, where) if "direction" in table else None
         # a bump with a direction aims nowhere: its object names the push, by default the action's own
         to = _object_name(table.get("to", when.item if direction else None), f"{where}.to", scene)
@@ -165,7 +148,7 @@ def _hand(raw: Any, scene: Scene) -> tuple[HandWaypoint, ...]:
         where = f"human.hand[{i}]"
         if not isinstance(table, Mapping):
             raise NudgebotError(f"{where}: expected a table with at_s, toward")
-        _check_keys(table, {"at_s", "toward"}, where)
+        check_keys(table, {"at_s", "toward"}, where)
         waypoints.append(HandWaypoint(_number(table, "at_s", where, minimum=0.0),
                                       _object_name(table.get("toward"), f"{where}.toward", scene)))
     return tuple(sorted(waypoints, key=lambda w: w.at_s))
@@ -189,14 +172,14 @@ def _planner(raw: Any) -> PlannerSettings:
         raise NudgebotError(f"planner.memory: expected one of {list(MEMORY_MODES)}, got {memory!r}")
     options = {k: v for k, v in raw.items() if k not in {"backend", "replies", "memory"}}
     allowed = {"model", "base_url", "api_key_env", "timeout_s", "model_path", "method"}
-    _check_keys(options, allowed, "planner")
+    check_keys(options, allowed, "planner")
     return PlannerSettings(backend, tuple(replies), memory, options)
 
 
 def _run(raw: Any) -> RunSettings:
     if not isinstance(raw, Mapping):
         raise NudgebotError("run: expected a table [run]")
-    _check_keys(raw, {"duration_s", "seed", "belief_hz", "particles"}, "run")
+    check_keys(raw, {"duration_s", "seed", "belief_hz", "particles"}, "run")
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise NudgebotError(f"run.seed: expected an integer >= 0, got {seed!r}")
@@ -213,15 +196,15 @@ def _run(raw: Any) -> RunSettings:
 def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Scenario:
     if not isinstance(data, Mapping):
         raise NudgebotError("scenario: expected a TOML table")
-    _check_keys(data, {"scene", "objects", "robot", "human", "planner", "run"}, "scenario")
+    check_keys(data, {"scene", "objects", "robot", "human", "planner", "run"}, "scenario")
     human = data.get("human", {})
     if not isinstance(human, Mapping):
         raise NudgebotError("human: expected a table [human]")
-    _check_keys(human, {"holding", "push", "hand"}, "human")
+    check_keys(human, {"holding", "push", "hand"}, "human")
     robot = data.get("robot", {})
     gripper = False
     if isinstance(robot, Mapping):
-        _check_keys(robot, {"holding", "hand"}, "robot")
+        check_keys(robot, {"holding", "hand"}, "robot")
         gripper = robot.get("hand", False)
         if not isinstance(gripper, bool):
             raise NudgebotError(f"robot.hand: expected true (the arm has a hand that grasps) or false, got {gripper!r}")

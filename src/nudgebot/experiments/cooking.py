@@ -89,9 +89,10 @@ class TaskPerson(SimulatedHuman):
         self._finish(t)
         self._acting = False
         wanted = self.wanted
-        if wanted is not None and (action == wanted or (
-                self.attractor_of is not None and self.attractor_of(wanted) is not None
-                and self.attractor_of(wanted) == self.attractor_of(action))):
+        if wanted is None:
+            return
+        aim = None if action == wanted or self.attractor_of is None else self.attractor_of(wanted)
+        if action == wanted or (aim is not None and aim == self.attractor_of(action)):  # or another name of it
             self.progress += 1
 
     def hand_goal(self, t: float) -> str | None:

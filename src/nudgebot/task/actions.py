@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -281,3 +281,17 @@ class ActionDictionary:
         """Sum posterior mass (K,) over actions on the same object."""
         sums = np.bincount(self.object_of_action, weights=mass_per_action, minlength=len(self.objects))
         return {name: float(m) for name, m in zip(self.objects, sums)}
+
+
+def parse_action_in(text: Any, where: str, scene: Scene, example: str = "move 'on the counter'") -> SemanticAction:
+    """A file's action text (``"place 'on the stove'"``) as a SemanticAction on an object of ``scene``;
+    else a NudgebotError naming ``where``."""
+    if not isinstance(text, str):
+        raise NudgebotError(f"{where}: expected an action like \"{example}\", got {text!r}")
+    try:
+        action = SemanticAction.parse_text(text)
+    except NudgebotError as error:
+        raise NudgebotError(f"{where}: {error}") from None
+    if action.item not in scene:
+        raise NudgebotError(f"{where}: unknown object {action.item!r}; expected one of {sorted(scene.names)}")
+    return action

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
-from nudgebot.task.actions import ActionDictionary, SemanticAction, valid_actions
+from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in, valid_actions
 from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
 
@@ -135,19 +136,8 @@ def _steps(raw: Any, scene: Scene) -> tuple[TaskStep, ...]:
         where = f"steps[{i}]"
         if not isinstance(table, Mapping):
             raise NudgebotError(f"{where}: expected a table with action, hand, note")
-        unknown = set(table) - STEP_KEYS
-        if unknown:
-            raise NudgebotError(f"{where}: unknown field(s) {sorted(unknown)}; expected some of {sorted(STEP_KEYS)}")
-        text = table.get("action")
-        if not isinstance(text, str):
-            raise NudgebotError(f"{where}.action: expected an action like \"place 'on the stove'\", got {text!r}")
-        try:
-            action = SemanticAction.parse_text(text)
-        except NudgebotError as error:
-            raise NudgebotError(f"{where}.action: {error}") from None
-        if action.item not in scene:
-            raise NudgebotError(f"{where}.action: unknown object {action.item!r}; "
-                                f"expected one of {sorted(scene.names)}")
+        check_keys(table, STEP_KEYS, where)
+        action = parse_action_in(table.get("action"), f"{where}.action", scene, example="place 'on the stove'")
         hand = _text(table, "hand", where)
         if hand is not None and hand not in scene:
             raise NudgebotError(f"{where}.hand: unknown object {hand!r}; expected one of {sorted(scene.names)}")
@@ -160,9 +150,7 @@ def task_from_mapping(data: Mapping[str, Any], name: str = "task") -> Task:
     naming the field."""
     if not isinstance(data, Mapping):
         raise NudgebotError("task: expected a TOML table")
-    unknown = set(data) - TASK_KEYS
-    if unknown:
-        raise NudgebotError(f"task: unknown field(s) {sorted(unknown)}; expected some of {sorted(TASK_KEYS)}")
+    check_keys(data, TASK_KEYS, "task")
     robot = data.get("robot", {})
     if isinstance(robot, Mapping) and set(robot) - {"holding"}:
         raise NudgebotError(f"robot: unknown field(s) {sorted(set(robot) - {'holding'})}; expected holding")
