@@ -7,6 +7,9 @@ simulator is a Python 1 kHz loop on a shared machine (pytest -s shows them).
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -30,6 +33,7 @@ from nudgebot.robot.franka_safety import (  # noqa: E402
     limit_torques,
     saturate_wrench,
 )
+from nudgebot.robot.realtime import is_realtime, thread_policy  # noqa: E402
 
 # franky-sim's start pose: the FR3's EE (the Franka Hand's fingertip centre), base frame
 START_POSITION_M = (0.554, 0.0, 0.521)
@@ -304,6 +308,42 @@ def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
     again.disconnect()
     assert again.timing.errors == 0
     assert stop_franka_server(server) == 0  # and the server shuts down cleanly on SIGTERM
+
+
+def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(start_franka_server) -> None:
+    """libfranka raises the connecting thread to SCHED_FIFO 99 where it may; a browser or worker started
+    from a raised thread then spins at that priority and stalls the machine."""
+    server = start_franka_server()
+    own = thread_policy()
+    robot = FrankaRobot(server.host)
+    robot.connect()
+    seen: dict = {}
+    running, stop = threading.Event(), threading.Event()
+
+    def loop() -> None:
+        seen["before"] = thread_policy()
+        robot.read_unchecked()   # torque control starts in this thread
+        robot.send_wrench_unchecked(np.zeros(6))
+        seen["loop"] = thread_policy()
+        seen["child"] = subprocess.run(
+            [sys.executable, "-c", "import os; print(os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK)"],
+            capture_output=True, text=True, check=True).stdout.strip()
+        running.set()
+        stop.wait(30)
+        seen["after"] = thread_policy()
+
+    thread = threading.Thread(target=loop)
+    thread.start()
+    try:
+        assert running.wait(60)
+        assert thread_policy() == own                     # the connecting thread has its own policy back
+    finally:
+        robot.disconnect()                                # from another thread than the loop's
+        stop.set()
+        thread.join()
+    assert seen["child"] == str(own.policy)               # an ordinary child, whatever the loop runs at
+    assert seen["after"] == seen["before"]                # the loop's thread is lowered again
+    print(f"\nloop thread while controlling: {seen['loop']} (real time: {is_realtime(seen['loop'])})")
 
 
 def test_refused_connection_names_the_host(unused_loopback_address) -> None:

@@ -2,7 +2,8 @@
 
 ``connect()`` opens the connection (``pylibfranka.Robot(host, RealtimeConfig.kIgnore)``), sets the
 collision thresholds high enough for a person to push, loads libfranka's dynamics model and starts
-torque control. From then on the FR3's clock drives the loop: ``read_unchecked()`` waits for the
+torque control. Of the threads, only the loop's runs at the real-time priority libfranka grants
+(:mod:`nudgebot.robot.realtime`). From then on the FR3's clock drives the loop: ``read_unchecked()`` waits for the
 next state (``readOnce``, one per millisecond) and ``send_wrench_unchecked(w)`` answers it
 (``writeOnce(Torques)``) with, per joint (7,) N·m (the shaping in :mod:`nudgebot.robot.franka_safety`)::
 
@@ -47,6 +48,7 @@ from nudgebot.robot.franka_safety import (
 )
 from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
+from nudgebot.robot.realtime import LoopScheduling
 
 __all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause", "quat_from_column_major"]
 
@@ -96,6 +98,7 @@ class FrankaRobot(Robot):
         self._model = None  # pylibfranka.Model
         self._control = None  # pylibfranka.ActiveControlBase while torque control runs
         self._started = False  # torque control was started since connect
+        self._scheduling = LoopScheduling()  # libfranka's real-time policy: the loop's thread only
         self._state = None  # the latest pylibfranka.RobotState
         self._observer = MomentumObserver(config.observer)
         self._observer_gain = config.observer.gain_per_s  # 1/s
@@ -129,7 +132,8 @@ class FrankaRobot(Robot):
             return
         lib = self._lib = import_pylibfranka()
         try:
-            robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
+            with self._scheduling.connecting():
+                robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
         except Exception as exc:  # e.g. NetworkException: refused, unknown host
             raise NudgebotError(f"FrankaRobot: cannot connect to {self.host}: {one_line_cause(exc)}") from None
         try:
@@ -169,6 +173,7 @@ class FrankaRobot(Robot):
                 robot.stop()
             except Exception:
                 self._errors += 1
+        self._scheduling.lower()
 
     def read(self) -> RobotState:
         """A copy of the latest state (the one read at connect, before the loop); it does not wait (the
@@ -344,6 +349,7 @@ class FrankaRobot(Robot):
         """A libfranka exception during control: counted; the motion has ended."""
         self._errors += 1
         self._control = None
+        self._scheduling.lower()
         errors = ""
         state = self._state
         if state is not None and state.last_motion_errors:
@@ -363,9 +369,11 @@ class FrankaRobot(Robot):
         if self._started:
             raise NudgebotError(f"FrankaRobot at {self.host}: torque control has ended; connect again to restart it")
         self._started = True
+        self._scheduling.raise_loop_thread()
         try:
             self._control = self._robot.start_torque_control()
         except Exception as exc:
+            self._scheduling.lower()
             raise NudgebotError(f"FrankaRobot: cannot start torque control on {self.host}: "
                                 f"{one_line_cause(exc)}") from None
         return self._control
