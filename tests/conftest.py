@@ -9,6 +9,7 @@ one a test may kill.
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -21,6 +22,7 @@ import pytest
 
 from child_processes import PREEXEC
 from franka_sim import start_franka_server, stop_franka_server, unused_loopback_address  # noqa: F401 (fixtures)
+from nudgebot.robot.realtime import ThreadPolicy, is_realtime, set_thread_policy, thread_policy
 
 
 class ModelServer(NamedTuple):
@@ -72,6 +74,17 @@ def _stop(server: ModelServer) -> None:
     if server.process.poll() is None:
         server.process.kill()
     server.process.wait(timeout=30)
+
+
+@pytest.fixture(autouse=True)
+def no_real_time_left_behind() -> Iterator[None]:
+    """A test that leaves the main thread real-time (libfranka raises a connecting thread) makes every
+    later child real-time too: a browser spinning at that priority stalls the machine."""
+    yield
+    policy = thread_policy()
+    if is_realtime(policy):
+        set_thread_policy(ThreadPolicy(os.SCHED_OTHER, 0))
+        pytest.fail(f"the test left the main thread at real-time {policy}; it is lowered again")
 
 
 @pytest.fixture
