@@ -108,7 +108,9 @@ def test_a_lost_arm_stops_cleanly_writes_the_summary_and_fails(tmp_path, start_f
     process = subprocess.Popen([sys.executable, "-m", "nudgebot", "run", str(path), "--robot", f"franka:{server.host}",
                                 "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = 0
-    while not (out / "events.jsonl").exists() or "action_started" not in (out / "events.jsonl").read_text():
+    # the arm is lost mid-control: once the server has seen the loop cycle (an action starts before the
+    # first cycle, so its event alone does not say torque control runs)
+    while "motion running" not in server.log.read_text():
         deadline += 1
         assert deadline < 1200 and process.poll() is None, process.communicate()
         subprocess.run(["sleep", "0.1"])

@@ -21,7 +21,8 @@ reported torque. A real FR3's torque sensors sit on the link side of the gears, 
 friction does not reach, so the frictionless simulation is the one whose ``tau_J`` reads as the
 sensors would.
 
-Prints ``listening on HOST`` once the socket is bound, and exits with code 0 on SIGTERM.
+Prints ``listening on HOST`` once the socket is bound, ``motion running`` once a client's motion has
+run for 100 physics steps (0.1 s: its control loop is cycling), and exits with code 0 on SIGTERM.
 It runs in its own process: libfranka's connect blocks without releasing the GIL, so a server in
 the client's process would never answer.
 """
@@ -48,6 +49,20 @@ def _parse(argv: list[str]) -> argparse.Namespace:
                         help="lead the end effector to this point, m world")
     parser.add_argument("--force", type=float, default=15.0, help="the guide's largest force, N")
     return parser.parse_args(argv)
+
+
+class _MotionAnnouncer:
+    """Pre-step callback: prints ``motion running`` once, after ``steps`` physics steps of a motion."""
+
+    def __init__(self, robot_server, steps: int = 100) -> None:
+        self._server = robot_server
+        self._left = steps
+
+    def __call__(self, sim) -> None:
+        if self._left > 0 and self._server.current_motion_id != 0:
+            self._left -= 1
+            if self._left == 0:
+                print("motion running", flush=True)
 
 
 class _ScriptedPush:
@@ -134,6 +149,7 @@ def main(argv: list[str]) -> int:
             if body < 0:
                 print(f"no body named {HAND_BODY!r} in franky-sim's model", file=sys.stderr)
                 return 2
+            sim.register_pre_step_callback(_MotionAnnouncer(server.robot_servers[0]))
             if args.push is not None:
                 sim.register_pre_step_callback(
                     _ScriptedPush(server.robot_servers[0], body, tuple(args.push), args.onset, args.duration))
