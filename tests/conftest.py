@@ -9,7 +9,6 @@ one a test may kill.
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
 import sys
@@ -22,7 +21,8 @@ import pytest
 
 from child_processes import PREEXEC
 from franka_sim import start_franka_server, stop_franka_server, unused_loopback_address  # noqa: F401 (fixtures)
-from nudgebot.robot.realtime import ThreadPolicy, is_realtime, set_thread_policy, thread_policy
+from nudgebot.robot.realtime import is_realtime, set_thread_policy, thread_policy
+from realtime_rights import ORDINARY
 
 
 class ModelServer(NamedTuple):
@@ -83,7 +83,7 @@ def no_real_time_left_behind() -> Iterator[None]:
     yield
     policy = thread_policy()
     if is_realtime(policy):
-        set_thread_policy(ThreadPolicy(os.SCHED_OTHER, 0))
+        set_thread_policy(ORDINARY)
         pytest.fail(f"the test left the main thread at real-time {policy}; it is lowered again")
 
 

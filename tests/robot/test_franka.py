@@ -34,6 +34,7 @@ from nudgebot.robot.franka_safety import (  # noqa: E402
     saturate_wrench,
 )
 from nudgebot.robot.realtime import is_realtime, thread_policy  # noqa: E402
+from realtime_rights import realtime_permitted  # noqa: E402
 
 # franky-sim's start pose: the FR3's EE (the Franka Hand's fingertip centre), base frame
 START_POSITION_M = (0.554, 0.0, 0.521)
@@ -341,9 +342,10 @@ def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(
         robot.disconnect()                                # from another thread than the loop's
         stop.set()
         thread.join()
+    # where this process may use real time, libfranka grants it and the loop's thread, only it, runs at it
+    assert is_realtime(seen["loop"]) == realtime_permitted()
     assert seen["child"] == str(own.policy)               # an ordinary child, whatever the loop runs at
     assert seen["after"] == seen["before"]                # the loop's thread is lowered again
-    print(f"\nloop thread while controlling: {seen['loop']} (real time: {is_realtime(seen['loop'])})")
 
 
 def test_refused_connection_names_the_host(unused_loopback_address) -> None:

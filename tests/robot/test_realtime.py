@@ -12,11 +12,10 @@ import threading
 import pytest
 
 from nudgebot.robot.realtime import LoopScheduling, ThreadPolicy, is_realtime, set_thread_policy, thread_policy
+from realtime_rights import FIFO_1, ORDINARY, realtime_permitted
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "sched_getscheduler"), reason="Linux scheduling calls")
 
-FIFO_1 = ThreadPolicy(getattr(os, "SCHED_FIFO", 1), 1)   # the lowest real-time priority: harmless here
-ORDINARY = ThreadPolicy(getattr(os, "SCHED_OTHER", 0), 0)
 CHILD_POLICY = [sys.executable, "-c", "import os; print(os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK)"]
 
 
@@ -36,10 +35,6 @@ def in_thread(work):
     if "error" in out:
         raise out["error"]
     return out["value"]
-
-
-def realtime_permitted() -> bool:
-    return in_thread(lambda: set_thread_policy(FIFO_1))
 
 
 def child_policy() -> int:
@@ -116,6 +111,11 @@ def test_an_ordinary_grant_changes_nothing() -> None:
     with scheduling.connecting():
         pass
     assert scheduling.granted == ORDINARY
-    in_thread(scheduling.raise_loop_thread)
+
+    def loop() -> ThreadPolicy:
+        scheduling.raise_loop_thread()
+        return thread_policy()
+
+    assert in_thread(loop) == ORDINARY
     scheduling.lower()
     assert thread_policy() == ORDINARY

@@ -91,9 +91,12 @@ class TaskPerson(SimulatedHuman):
         wanted = self.wanted
         if wanted is None:
             return
-        aim = None if action == wanted or self.attractor_of is None else self.attractor_of(wanted)
-        if action == wanted or (aim is not None and aim == self.attractor_of(action)):  # or another name of it
+        if action == wanted:
             self.progress += 1
+        elif self.attractor_of is not None:
+            aim = self.attractor_of(wanted)
+            if aim is not None and aim == self.attractor_of(action):  # another name of the same motion
+                self.progress += 1
 
     def hand_goal(self, t: float) -> str | None:
         # While the robot works on a step the person already moves on to what comes next,

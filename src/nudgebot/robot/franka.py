@@ -3,8 +3,8 @@
 ``connect()`` opens the connection (``pylibfranka.Robot(host, RealtimeConfig.kIgnore)``), sets the
 collision thresholds high enough for a person to push, loads libfranka's dynamics model and starts
 torque control. Of the threads, only the loop's runs at the real-time priority libfranka grants
-(:mod:`nudgebot.robot.realtime`). From then on the FR3's clock drives the loop: ``read_unchecked()`` waits for the
-next state (``readOnce``, one per millisecond) and ``send_wrench_unchecked(w)`` answers it
+(:mod:`nudgebot.robot.realtime`). From then on the FR3's clock drives the loop: ``read_unchecked()``
+waits for the next state (``readOnce``, one per millisecond) and ``send_wrench_unchecked(w)`` answers it
 (``writeOnce(Torques)``) with, per joint (7,) N·m (the shaping in :mod:`nudgebot.robot.franka_safety`)::
 
     τ = rate_limit(clip(Jᵀ sat(w) + τ_null + τ_limit))        no gravity: the FR3 adds it
