@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "nudgebot.commands.bench",
     "nudgebot.commands.serve_model",
     "nudgebot.commands.sweep",
+    "nudgebot.commands.calibrate",
 )
 
 

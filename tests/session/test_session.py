@@ -178,4 +178,4 @@ def test_a_scripted_run_is_the_same_every_time():
     assert first.actions == second.actions
     assert np.array_equal(first.robot.read().ee_position, second.robot.read().ee_position)
     started = [e for e in first.events.events if e["type"] == "action_started"]
-    assert started[0]["t"] == 0.0
+    assert started[0]["t"] == SessionConfig().contact.tare_s  # the first action waits for the force estimate's tare

@@ -9,7 +9,8 @@ def _run(args) -> int:
 
     scenario = resolve_scenario(args.scenario)
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
-                           backend_name=args.backend, memory_mode=args.memory, robot=args.robot)
+                           backend_name=args.backend, memory_mode=args.memory, robot=args.robot,
+                           calibration=args.calibration)
     done = sum(a["outcome"] == "succeeded" for a in summary["actions"])
     print(f"{summary['scenario']}: {done}/{len(summary['actions'])} actions completed, "
           f"{len(summary['corrections'])} correction(s), {summary['sim_time_s']:.1f} s simulated in "
@@ -42,4 +43,6 @@ def register(subparsers) -> None:
     parser.add_argument("--robot", default="sim", metavar="sim|franka:HOST",
                         help="the simulated iiwa (default), or a Franka FR3 at HOST through libfranka (torque "
                              "control at 1 kHz; the scenario's objects are poses in its base frame)")
+    parser.add_argument("--calibration", default=None, metavar="FILE",
+                        help="a real arm's joint friction, from nudgebot calibrate (default: a prior, uncompensated)")
     parser.set_defaults(func=_run)

@@ -34,6 +34,7 @@ def _view(args: argparse.Namespace) -> int:
 
     kind, host = parse_robot(args.robot)
     if kind == "franka":
+        from nudgebot.real.calibration import franka_config
         from nudgebot.robot.franka import FrankaRobot
         from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
         from nudgebot.viewer.arm_runner import ArmRunner
@@ -42,9 +43,12 @@ def _view(args: argparse.Namespace) -> int:
             raise NudgebotError("nudgebot view --robot franka:HOST needs a scenario file: its objects are poses in "
                                 "the arm's base frame (docs/real-arms.md)")
         scenario = resolve_scenario(args.scenario)
-        runner = ArmRunner(scenario, FrankaRobot(host), reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
+        arm = FrankaRobot(host, franka_config(args.calibration, sys.stderr))
+        runner = ArmRunner(scenario, arm, reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
                            arm_name="FR3", backend=args.backend, memory=args.memory, seed=args.seed)
     else:
+        if args.calibration is not None:
+            raise NudgebotError("--calibration applies to a real arm (--robot franka:HOST)")
         if args.scenario is None:
             from nudgebot.experiments.cooking import cooking_scenario, cooking_session
 
@@ -97,5 +101,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--memory", choices=MEMORY_MODES, default=None,
                         help="correction memory mode (default: the scenario's)")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    parser.add_argument("--calibration", default=None, metavar="FILE",
+                        help="with --robot franka:HOST: the arm's joint friction, from nudgebot calibrate")
     parser.add_argument("--no-browser", action="store_true", help="only print the URL")
     parser.set_defaults(func=_view)

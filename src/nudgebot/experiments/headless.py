@@ -23,12 +23,16 @@ from nudgebot.sim.build import build_session
 def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = None, plots: bool = False,
                  duration_s: float | None = None, backend_name: str | None = None,
                  memory_mode: str | None = None, progress: bool = True, robot: str = "sim",
-                 notice: TextIO = sys.stderr) -> dict:
+                 notice: TextIO = sys.stderr, calibration: str | Path | None = None) -> dict:
     """Run a scenario headless in the simulated kitchen (``robot="sim"``) or on a real arm
     (``"franka:HOST"``); writes events.jsonl, history.jsonl, summary.json, trace.json (and figures)
     into ``out_dir``. On a real arm the summary also holds the control timing and why the run ended;
-    an error that ended it is raised once everything is written."""
+    an error that ended it is raised once everything is written. ``calibration``: a real arm's friction
+    file (``nudgebot calibrate``)."""
     kind, host = parse_robot(robot)
+    if calibration is not None and kind != "franka":
+        raise NudgebotError("--calibration applies to a real arm (--robot franka:HOST); the simulated iiwa's "
+                            "friction is its model's")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -43,8 +47,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         from nudgebot.robot.franka_hand_process import HandProcess
         from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 
+        from nudgebot.real.calibration import franka_config
+
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
-        arm = FrankaRobot(host)
+        arm = FrankaRobot(host, franka_config(calibration, notice))
         arm.connect()  # a refused connection or a wrong host: one line, before any file is written
         if scenario.gripper:  # its own process, started before torque control: the arm never waits for it
             try:

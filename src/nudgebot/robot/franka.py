@@ -17,8 +17,14 @@ libfranka's matrices are column-major: ``O_T_EE`` (16,) is read as ``T[r, c] = O
 The external wrench is the FR3's own estimate (``O_F_ext_hat_K``, from its joint torque sensors)
 when it reports one; otherwise (franky-sim reports zeros) a momentum observer
 (:mod:`nudgebot.robot.momentum_observer`) on libfranka's model: ``mass``, ``coriolis``, ``gravity``
-and the measured joint torques ``tau_J``. It is updated after each command is out, so the time from
+and the measured joint torques ``tau_J``, less the joints' friction band (:mod:`nudgebot.robot.friction`:
+what friction may explain is not a person). It is updated after each command is out, so the time from
 state to command stays short; so is the null-space posture term (every ``posture_period_cycles``).
+
+A payload (:meth:`FrankaRobot.set_payload`, the held object's mass) is carried by the command — its weight
+``m g`` at the EE point is added as ``Jᵀ [0, 0, m g]`` — and taken out of either estimate. libfranka's own
+load cannot change while torque control runs (``setLoad`` is refused during a motion), so the payload
+goes into the model here instead.
 
 ``timing`` reads out the control timing: cycles, cycles whose compute (state in → command out)
 exceeded ``compute_budget_s``, the largest wall-clock gap between states, states the arm sent that
@@ -38,6 +44,7 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.fr3_kinematics import fr3_link_origins
+from nudgebot.robot.friction import FrictionBand, friction_compensation
 from nudgebot.robot.franka_safety import (
     CONTROL_PERIOD_S,
     FrankaConfig,
@@ -102,6 +109,8 @@ class FrankaRobot(Robot):
         self._state = None  # the latest pylibfranka.RobotState
         self._observer = MomentumObserver(config.observer)
         self._observer_gain = config.observer.gain_per_s  # 1/s
+        self._friction = FrictionBand(config.friction, config.observer.gain_per_s)
+        self._payload_n = 0.0  # N, the weight of what the hand holds beyond libfranka's load
         self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
         # the state's buffers (read_unchecked hands out views of them)
         self._q = np.zeros(7)  # (7,) rad
@@ -116,9 +125,14 @@ class FrankaRobot(Robot):
         self._qd_list: list[float] = [0.0] * 7
         self._last_tau: list[float] = [0.0] * 7  # N·m, the previous command (the rate limit's reference)
         self._tau_null: list[float] = [0.0] * 7  # N·m, held between refreshes
+        # N·m, added to every wrench command: τ_null, the friction compensation and the payload's weight,
+        # computed after each command for the next
+        self._tau_extra: list[float] = [0.0] * 7
+        self._tau_wrench = np.zeros(7)  # (7,) N·m, Jᵀ w of the last wrench command
         self._posture: list[float] = [0.0] * 7  # rad
         self._own_estimate = False  # the arm reports O_F_ext_hat_K
-        self._residual = np.zeros(7)  # (7,) N·m, the observer's τ_ext
+        self._residual = np.zeros(7)  # (7,) N·m, the observer's τ_ext beyond the friction band
+        self._raw_residual = np.zeros(7)  # (7,) N·m, the observer's residual less the payload, before the band
         self._gravity_fixed = False  # the arm reports no base acceleration (O_ddP_O): standard gravity put in
         self._reset_timing()
 
@@ -150,7 +164,9 @@ class FrankaRobot(Robot):
         self._posture = list(first.q) if c.posture_q is None else list(c.posture_q)
         self._gravity_fixed = not any(first.O_ddP_O)
         self._tau_null = [0.0] * 7
+        self._tau_extra = [0.0] * 7
         self._observer.reset()
+        self._friction.reset()
         self._residual.fill(0.0)
         self._reset_timing()
         self._started = False
@@ -226,8 +242,8 @@ class FrankaRobot(Robot):
         self._require_state()
         w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
         applied = saturate_wrench(w.tolist(), self.config.max_force_n, self.config.max_moment_nm)
-        tau = self._jac_t.dot(applied).tolist()
-        tau = [t + n for t, n in zip(tau, self._tau_null)]
+        self._tau_wrench = tau = self._jac_t.dot(applied)
+        tau = [t + n for t, n in zip(tau.tolist(), self._tau_extra)]
         clipped = self._command(tau)
         return self._report(tau, applied, clipped, with_null=True)
 
@@ -236,15 +252,16 @@ class FrankaRobot(Robot):
         (a tuple, list or (6,) array), is not checked; nothing is reported."""
         c = self.config
         applied = saturate_wrench(wrench_world, c.max_force_n, c.max_moment_nm)
-        tau = self._jac_t.dot(applied).tolist()
-        null = self._tau_null
-        self._command([t + n for t, n in zip(tau, null)])
+        self._tau_wrench = tau = self._jac_t.dot(applied)
+        extra = self._tau_extra
+        self._command([t + n for t, n in zip(tau.tolist(), extra)])
 
     def send_torques(self, tau: np.ndarray) -> Applied:
         """Command joint torques (7,) N·m beyond the FR3's own gravity compensation (limit springs,
         clipping and the rate limit still apply)."""
         self._require_state()
         t = finite_vector(tau, 7, "tau (N·m)").tolist()
+        self._tau_wrench = np.zeros(7)  # joint torques are the caller's: no friction break-away added
         clipped = self._command(t)
         return self._report(t, None, clipped, with_null=False)
 
@@ -255,8 +272,18 @@ class FrankaRobot(Robot):
         if state is None:
             return None
         if self._own_estimate:
-            return np.array(state.O_F_ext_hat_K)
+            wrench = np.array(state.O_F_ext_hat_K)
+            wrench[2] += self._payload_n  # the payload's weight (0, 0, −m g) acts on the arm: not a person
+            return wrench
         return external_wrench(self._jac_t.T, self._residual, self.config.observer.wrench_damping)
+
+    def set_payload(self, mass_kg: float) -> None:
+        """What the hand holds weighs ``mass_kg`` (kg, ≥ 0; 0: nothing): the command carries its weight at
+        the EE point and the force estimate leaves it out."""
+        if not (isinstance(mass_kg, (int, float)) and math.isfinite(mass_kg) and 0.0 <= mass_kg <= 3.0):
+            raise NudgebotError(f"FrankaRobot.set_payload: expected a mass in kg within 0..3 (the FR3's payload), "
+                                f"got {mass_kg!r}")
+        self._payload_n = float(mass_kg) * -STANDARD_GRAVITY_M_S2[2]
 
     def task_inertia(self) -> np.ndarray | None:
         """Λ (6, 6) base frame at the EE: (J M⁻¹ Jᵀ + ε I)⁻¹ from libfranka's mass matrix of the latest
@@ -274,6 +301,11 @@ class FrankaRobot(Robot):
         if self._state is None:
             return None
         return fr3_link_origins(self._q_list)
+
+    joint_residual = property(lambda self: self._raw_residual.copy(),
+                              doc="(7,) N·m: the momentum observer's residual less the payload, before the friction "
+                                  "band (what friction and a person together exert; zeros while the arm reports "
+                                  "an estimate of its own).")
 
     @property
     def timing(self) -> ControlTiming:
@@ -315,6 +347,11 @@ class FrankaRobot(Robot):
             self._refresh_posture()
             ext = state.O_F_ext_hat_K
             self._own_estimate = any(ext)
+        extra = friction_compensation(self._qd, self._tau_wrench, self.config.friction)
+        extra += self._tau_null
+        if self._payload_n:
+            extra += self._payload_tau()
+        self._tau_extra = extra.tolist()
         if self._own_estimate:
             return
         model = self._model
@@ -324,10 +361,19 @@ class FrankaRobot(Robot):
         dt = self._period_s
         if dt * self._observer_gain >= 1.0:  # a long gap: the momentum integral restarts from this state
             self._observer.reset()
+            self._friction.reset()
             dt = CONTROL_PERIOD_S
         residual = self._observer.update(mass, np.array(model.coriolis(state)), np.array(model.gravity(state)),
                                          np.array(state.tau_J), self._qd, dt)
-        self._residual[:] = residual
+        self._friction.update(self._qd, dt)
+        if self._payload_n:  # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
+            residual = residual + self._payload_tau()
+        self._raw_residual[:] = residual
+        self._residual[:] = self._friction.external(residual)
+
+    def _payload_tau(self) -> np.ndarray:
+        """Jᵀ [0, 0, m g] (7,) N·m: the joint torques that carry the payload's weight at the EE point."""
+        return self._jac_t[:, 2] * self._payload_n
 
     def _refresh_posture(self) -> None:
         c = self.config
@@ -339,7 +385,7 @@ class FrankaRobot(Robot):
         """What was sent: the torques, and the EE wrench they exert beyond the posture and limit terms."""
         torques = np.array(tau)
         if wrench is None or clipped:
-            rhs = torques - np.array(self._tau_null) if with_null else torques
+            rhs = torques - np.array(self._tau_extra) if with_null else torques
             w = np.linalg.lstsq(self._jac_t, rhs, rcond=None)[0]
         else:
             w = np.array(wrench)

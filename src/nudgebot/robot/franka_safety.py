@@ -23,10 +23,11 @@ from typing import NamedTuple, Sequence
 from nudgebot._checks import check_nonnegative, positive_fields
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import bounded3
+from nudgebot.robot.friction import JointFriction
 from nudgebot.robot.limits import JOINT_LIMIT_RESISTANCE, check_limit_resistance, resistance_torque
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 
-__all__ = ["FR3_JOINT_LOWER_RAD", "FR3_JOINT_UPPER_RAD", "FR3_JOINT_SPEED_RAD_S", "FR3_TORQUE_LIMITS_NM",
+__all__ = ["FR3_FRICTION_PRIOR", "FR3_JOINT_LOWER_RAD", "FR3_JOINT_UPPER_RAD", "FR3_JOINT_SPEED_RAD_S", "FR3_TORQUE_LIMITS_NM",
            "MAX_TORQUE_RATE_NM_S", "FrankaConfig", "LimitBands", "limit_rate", "limit_torques", "saturate_wrench"]
 
 # The FR3's datasheet limits, joints 1..7.
@@ -38,6 +39,13 @@ FR3_TORQUE_LIMITS_NM = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 # torque control (start_torque_control / writeOnce) applies no rate limiter, so the adapter applies this one.
 MAX_TORQUE_RATE_NM_S = 1000.0 - 1e-3
 CONTROL_PERIOD_S = 0.001  # libfranka's kDeltaT: the FR3 sends one state per millisecond
+
+# The friction an FR3's joints may have before it is identified on the arm (`nudgebot calibrate`): Coulomb
+# friction up to twice the larger of Gaz et al.'s identified Panda values and franky-sim's joint
+# frictionloss, no viscous term assumed (docs/real-arms.md "Contact on an imperfect model").
+FR3_FRICTION_PRIOR = JointFriction(coulomb_nm=(0.6, 0.9, 0.7, 1.3, 0.9, 0.35, 0.6), viscous_nms_rad=(0.0,) * 7,
+                                   margin_nm=(0.3,) * 7, spread=1.0, sticking_rad_s=0.02,
+                                   source="prior (not identified on this arm)")
 
 _PERSON_THRESHOLDS_NM = (100.0,) * 7
 _PERSON_THRESHOLDS_N = (100.0,) * 6
@@ -58,7 +66,8 @@ class FrankaConfig:
     speed_fraction: above this fraction of a joint's speed limit, a damper of
     ``speed_damping_fraction`` × τ_max per rad/s of excess speed. max_torque_rate_nm_s: per joint.
     observer: the momentum observer's configuration (used while the arm reports no external
-    wrench of its own). compute_budget_s: a cycle whose compute (state in → command out) takes
+    wrench of its own). friction: the joints' friction band (nudgebot.robot.friction), taken out of the
+    observer's residual: the prior FR3_FRICTION_PRIOR until ``nudgebot calibrate`` identifies the arm's. compute_budget_s: a cycle whose compute (state in → command out) takes
     longer counts as slow. tool_yaw_rad: the end-effector frame nudgebot reads is ``O_T_EE`` turned
     by this angle about its own z axis; π makes the FR3's ready pose (hand down, fingers along the
     base's y axis) the actions' "pointing down" orientation, which joint 7 then reaches without
@@ -80,6 +89,7 @@ class FrankaConfig:
     speed_damping_fraction: float = 0.5
     max_torque_rate_nm_s: float = MAX_TORQUE_RATE_NM_S
     observer: MomentumObserverConfig = field(default_factory=MomentumObserverConfig)
+    friction: JointFriction = FR3_FRICTION_PRIOR
     compute_budget_s: float = 0.5e-3
     tool_yaw_rad: float = math.pi
 
@@ -107,6 +117,8 @@ class FrankaConfig:
             raise NudgebotError(f"FrankaConfig.limit_margin_rad: expected < 0.3 rad, got {self.limit_margin_rad}")
         if not self.speed_fraction < 1.0:
             raise NudgebotError(f"FrankaConfig.speed_fraction: expected < 1, got {self.speed_fraction}")
+        if not isinstance(self.friction, JointFriction) or self.friction.n_joints != 7:
+            raise NudgebotError(f"FrankaConfig.friction: expected a JointFriction of 7 joints, got {self.friction!r}")
         if not isinstance(self.observer, MomentumObserverConfig):
             raise NudgebotError(f"FrankaConfig.observer: expected a MomentumObserverConfig, got "
                                 f"{type(self.observer).__name__}")

@@ -8,6 +8,7 @@ from nudgebot.belief.filter import BeliefConfig
 from nudgebot.control.confidence import ConfidenceConfig
 from nudgebot.control.impedance import ImpedanceConfig
 from nudgebot.errors import NudgebotError
+from nudgebot.session.contact import ContactConfig
 from nudgebot.session.correction import CorrectionConfig
 
 
@@ -38,12 +39,13 @@ class SessionConfig:
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
     belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
     correction: CorrectionConfig = field(default_factory=CorrectionConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)  # the force estimate's tare and thresholds
 
     def __post_init__(self) -> None:
         if not 100.0 <= self.belief_hz <= 1000.0:
             raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
         for name, kind in (("confidence", ConfidenceConfig), ("impedance", ImpedanceConfig), ("belief", BeliefConfig),
-                           ("correction", CorrectionConfig)):
+                           ("correction", CorrectionConfig), ("contact", ContactConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise NudgebotError(f"SessionConfig.{name}: expected a {kind.__name__}, got "
                                     f"{type(getattr(self, name)).__name__}")

@@ -16,9 +16,15 @@ with no contact for ``hold_s``, the interaction is *over* and the caller maps
 the belief's estimate to the nearest dictionary action: a different one is a
 correction, and either way the arm then tracks that action's own attractor.
 
-Contact comes from the arm's external-force estimate with hysteresis (holding a
-compliant arm in place takes little force, so a touch in progress ends only
-below ``contact_release_n``).
+Contact comes from the arm's external-force estimate, less its tared bias, with hysteresis
+(holding a compliant arm in place takes little force, so a touch in progress ends only below the
+release threshold); the thresholds are set by the estimate's noise floor, never below
+``contact_force_n`` and ``contact_release_n`` (:mod:`nudgebot.session.contact`).
+
+An interaction that moves nothing — the hand stays within ``idle_move_m`` and so does the belief's
+estimate, for ``idle_s`` — is no person steering the arm: it ends (*idle*), the steady force that
+started it is taken into the bias, and the action goes on. So a force the estimate cannot explain
+(an unmodelled payload, a drifting sensor) never freezes the arm.
 """
 
 from __future__ import annotations
@@ -30,16 +36,19 @@ from typing import NamedTuple
 
 import numpy as np
 
-from nudgebot._checks import check_nonnegative
+from nudgebot._checks import check_nonnegative, check_positive
 from nudgebot.errors import NudgebotError
+from nudgebot.session.contact import ContactConfig, ForceBaseline
 
 
 @dataclass(frozen=True)
 class CorrectionConfig:
     """high: confidence at which an interaction has recovered; hold_s: how long c must stay above it;
     min_push_s: shorter active contact is a bump; release_s: no contact for this long, the person has
-    let go; contact_force_n / contact_release_n: external force (N) that starts / ends a touch;
-    push_error_m_s: without a force estimate, tracking error (m/s) that counts as a push."""
+    let go; contact_force_n / contact_release_n: the smallest external force (N) that starts / ends a
+    touch (the tared noise floor may raise both); push_error_m_s: without a force estimate, tracking
+    error (m/s) that counts as a push; idle_s, idle_move_m: an interaction in which neither the hand nor
+    the belief's estimate moved more than idle_move_m (m) for idle_s (s) ends as idle."""
 
     high: float = 0.9
     hold_s: float = 0.3
@@ -48,6 +57,8 @@ class CorrectionConfig:
     contact_force_n: float = 2.0
     contact_release_n: float = 0.5
     push_error_m_s: float = 0.08
+    idle_s: float = 2.0
+    idle_move_m: float = 0.01
 
     def __post_init__(self) -> None:
         if not 0.0 < self.high <= 1.0:
@@ -57,6 +68,7 @@ class CorrectionConfig:
                                 f"{self.contact_release_n} and {self.contact_force_n} N")
         check_nonnegative("CorrectionConfig", hold_s=self.hold_s, min_push_s=self.min_push_s,
                           release_s=self.release_s, push_error_m_s=self.push_error_m_s)
+        check_positive("CorrectionConfig", idle_s=self.idle_s, idle_move_m=self.idle_move_m)
 
 
 @dataclass
@@ -69,6 +81,8 @@ class Interaction:
     impulse_ns: float = 0.0    # its integral over the interaction
     quiet_s: float = 0.0       # time since the last contact
     recovered_s: float = 0.0   # time c has stayed >= high without contact
+    idle_s: float = 0.0        # time neither the hand nor the estimate has moved idle_move_m
+    anchor: tuple | None = None  # (hand (3,) m, estimate's attractor (3,) m) when they last moved
 
 
 class Outcome(enum.Enum):
@@ -76,6 +90,7 @@ class Outcome(enum.Enum):
     STARTED = "started"    # an interaction began (someone touched the robot)
     BUMP = "bump"          # it was a bump: dismiss it, return the belief to the planned action
     OVER = "over"          # it is over: map the estimate to an action (a different one is a correction)
+    IDLE = "idle"          # it moved nothing for idle_s: no person; dismiss it, the force goes into the bias
 
 
 class Verdict(NamedTuple):
@@ -84,13 +99,14 @@ class Verdict(NamedTuple):
 
 
 class CorrectionWatch:
-    """State: the interaction in progress, contact (with hysteresis)."""
+    """State: the interaction in progress, contact (with hysteresis), the force estimate's baseline."""
 
-    def __init__(self, config: CorrectionConfig = CorrectionConfig()) -> None:
+    def __init__(self, config: CorrectionConfig = CorrectionConfig(), contact: ContactConfig = ContactConfig()) -> None:
         self.config = config
+        self.baseline = ForceBaseline(contact, config.contact_force_n, config.contact_release_n)
         self.interaction: Interaction | None = None
         self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
-        self.force_n = 0.0      # the last estimated external force (N), 0 when the arm cannot tell
+        self.force_n = 0.0      # the last estimated external force (N) less the bias, 0 when the arm cannot tell
 
     def reset(self) -> None:
         """A new action: no interaction (contact is physical and carries over)."""
@@ -110,24 +126,40 @@ class CorrectionWatch:
     def in_contact(self, wrench_estimate: np.ndarray | None, tracking_error_m_s: float) -> bool:
         """Is someone pushing the robot? ``wrench_estimate`` (6,) [N, N·m] world, or None if the arm
         cannot tell (then the tracking error, m/s, decides). Updates :attr:`touching`."""
-        cfg = self.config
+        cfg, baseline = self.config, self.baseline
         if wrench_estimate is None:
             self.touching, self.force_n = False, 0.0
             return tracking_error_m_s > cfg.push_error_m_s
-        threshold = cfg.contact_release_n if self.touching else cfg.contact_force_n
-        self.force_n = math.sqrt(float(np.dot(wrench_estimate[:3], wrench_estimate[:3])))
+        threshold = baseline.off_n if self.touching else baseline.on_n
+        force = baseline.corrected(wrench_estimate)
+        self.force_n = math.sqrt(float(np.dot(force, force)))
         self.touching = self.force_n > threshold
         return self.touching
 
-    def update(self, t: float, dt: float, confidence: float, contact: bool) -> Verdict:
+    def between_actions(self, t: float, dt: float, wrench_estimate: np.ndarray | None) -> None:
+        """No action runs (or the tare is not over): the baseline tares, then follows a slow drift."""
+        baseline = self.baseline
+        if not baseline.tared:
+            baseline.tare_sample(t, wrench_estimate)
+        else:
+            baseline.follow(wrench_estimate, dt)
+
+    def update(self, t: float, dt: float, confidence: float, contact: bool, hand_m: np.ndarray | None = None,
+               estimate_m: np.ndarray | None = None) -> Verdict:
         """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`,
-        whose force estimate the interaction's effort accumulates)."""
+        whose force estimate the interaction's effort accumulates); ``hand_m`` (3,) m and ``estimate_m``
+        (3,) m, the hand's position and the belief's attractor, tell an interaction that moves nothing."""
         cfg, inter = self.config, self.interaction
         if inter is None:
             if not contact:  # low confidence alone is no person: the arm's own lag, or c climbing back
                 return Verdict(Outcome.NONE, None)
             inter = self.interaction = Interaction(t, peak_force_n=self.force_n)
+            if hand_m is not None and estimate_m is not None:
+                inter.anchor = (hand_m.copy(), estimate_m.copy())
             return Verdict(Outcome.STARTED, inter)
+        if self._idle(inter, dt, hand_m, estimate_m):
+            self.interaction = None
+            return Verdict(Outcome.IDLE, inter)
         inter.peak_force_n = max(inter.peak_force_n, self.force_n)
         inter.impulse_ns += self.force_n * dt
         if contact:
@@ -144,6 +176,21 @@ class CorrectionWatch:
             return Verdict(Outcome.NONE, inter)
         self.interaction = None
         return Verdict(Outcome.OVER, inter)
+
+    def _idle(self, inter: Interaction, dt: float, hand_m: np.ndarray | None, estimate_m: np.ndarray | None) -> bool:
+        """Advance the interaction's idle time; True once it has moved nothing for ``idle_s``."""
+        if hand_m is None or estimate_m is None:
+            return False
+        if inter.anchor is None:
+            inter.anchor = (hand_m.copy(), estimate_m.copy())
+            return False
+        limit = self.config.idle_move_m
+        hand0, estimate0 = inter.anchor
+        if math.dist(hand_m, hand0) > limit or math.dist(estimate_m, estimate0) > limit:
+            inter.anchor, inter.idle_s = (hand_m.copy(), estimate_m.copy()), 0.0
+            return False
+        inter.idle_s += dt
+        return inter.idle_s >= self.config.idle_s
 
 
 def correction_record(t: float, interaction: Interaction, push, from_text: str, to_text: str) -> dict:

@@ -20,7 +20,7 @@ EVENT_TYPES = frozenset({
     "session_started", "session_ended",
     "planner_query", "planner_reply", "reply_rejected", "planner_error", "hold",
     "action_started", "action_completed", "action_failed", "action_stalled",
-    "correction_started", "correction_detected", "correction_dismissed",
+    "contact_tared", "correction_started", "correction_detected", "correction_dismissed",
     "push_started", "push_ended",
     "object_attached", "object_released",
     "human_intent",

@@ -95,11 +95,12 @@ class Session:
         self._reachable = reachable  # actions the arm cannot reach: not offered
         self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._running: _Running | None = None
-        self.watch = CorrectionWatch(config.correction)
+        self.watch = CorrectionWatch(config.correction, config.contact)
         self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
                                             tolerance_rad=config.complete_angle_rad))
-        self.planning = PlannerLink(planner, events, config.first_query_s, config.replan_after_hold_s,
-                                    config.pace_planner)
+        # the first action waits for the force estimate's tare (nudgebot.session.contact)
+        self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
+                                    config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
@@ -247,8 +248,11 @@ class Session:
             self._update_hand(t)
         if slow:
             self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
+            if self._running is None or not self.watch.baseline.tared:
+                self._between_actions(t, self._belief_every * self.dt)
             if self._running is not None:
-                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0])
+                self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0],
+                                       state.ee_position)
                 self.world.follow_hand(state.ee_position)
                 if self._running is not None:
                     self._check_completion(t, state)
@@ -279,17 +283,29 @@ class Session:
             self._start(*chosen, t)
 
     # -- corrections (docs/design.md) ------------------------------------------------------------------
-    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float) -> None:
+    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float, hand_m: np.ndarray) -> None:
         """Called every ``dt`` s while an action runs: step the watch with confidence ``c`` and the windowed
-        tracking error (m/s, the contact fallback of an arm without a force estimate), and act on its verdict."""
-        run = self._running
-        contact = self.watch.in_contact(self.robot.external_wrench_estimate(), tracking_error)
-        outcome, inter = self.watch.update(t, dt, c, contact)
+        tracking error (m/s, the contact fallback of an arm without a force estimate) and the hand's position
+        hand_m (3,) m, and act on its verdict."""
+        run, estimate = self._running, self.robot.external_wrench_estimate()
+        contact = self.watch.in_contact(estimate, tracking_error)
+        outcome, inter = self.watch.update(t, dt, c, contact, hand_m,
+                                           self._estimate.position)
         if outcome is Outcome.STARTED:
             self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
-                             contact=contact)
+                             contact=contact, force_n=round(self.watch.force_n, 2))
             return
         if outcome is Outcome.NONE:
+            return
+        if outcome is Outcome.IDLE:
+            # nothing moved: no person steers the arm. The steady force goes into the bias and the action
+            # goes on (docs/design.md "Contact means a person")
+            self.watch.baseline.absorb(estimate)
+            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3),
+                             reason="nothing moved", force_n=round(self.watch.force_n, 2))
+            self.belief.reset_to(run.ds)
+            self._estimate = run.ds
+            self.monitor.reset(1.0, settle=True)
             return
         target = run.executing if outcome is Outcome.BUMP else self._dictionary.correction_target(
             self._estimate.position, self._estimate.orientation, run.executing)
@@ -317,6 +333,16 @@ class Session:
         # so gains barely change), with no soft start since the robot is already moving
         self.monitor.reset(1.0)
         self._prefetch_next()  # the next prompt now reports the correction
+
+    def _between_actions(self, t: float, dt: float) -> None:
+        """The force estimate's tare at the start, then its slow drift while the arm holds."""
+        baseline = self.watch.baseline
+        was_tared = baseline.tared
+        self.watch.between_actions(t, dt, self.robot.external_wrench_estimate())
+        if baseline.tared and not was_tared:
+            self.events.emit("contact_tared", t, bias_n=[round(float(v), 3) for v in baseline.bias],
+                             noise_n=round(baseline.noise_n, 3), on_n=round(baseline.on_n, 3),
+                             off_n=round(baseline.off_n, 3))
 
     # -- action lifecycle ----------------------------------------------------------------------------------
     def _hold(self, ds: DSAction) -> None:
