@@ -20,7 +20,12 @@ from typing import Callable, Iterator, NamedTuple
 import pytest
 
 from child_processes import PREEXEC
-from franka_sim import start_franka_server, stop_franka_server, unused_loopback_address  # noqa: F401 (fixtures)
+from franka_sim import (  # noqa: F401 (fixtures)
+    fr3_calibration,
+    start_franka_server,
+    stop_franka_server,
+    unused_loopback_address,
+)
 from nudgebot.robot.realtime import is_realtime, set_thread_policy, thread_policy
 from realtime_rights import ORDINARY
 

@@ -71,14 +71,14 @@ def _stop(server: FrankaServer) -> int | None:
 @pytest.fixture
 def start_franka_server(tmp_path) -> Iterator[Callable[..., FrankaServer]]:
     """A function starting a simulated FR3 (keyword arguments: ``push`` (3,) N, ``onset_s``, ``duration_s``,
-    ``joint_friction``; or ``guide_to`` (3,) m with ``force_n``: a person leading the hand there) and
+    ``joint_friction``, ``payload_kg``; or ``guide_to`` (3,) m with ``force_n``: a person leading the hand there) and
     returning it once it listens; every server is stopped after the test."""
     started: list[FrankaServer] = []
 
     def start(push: Sequence[float] | None = None, onset_s: float = 1.0, duration_s: float = 1.0,
               joint_friction: bool = True, guide_to: Sequence[float] | None = None,
-              force_n: float = 15.0) -> FrankaServer:
-        extra: list[str] = ["--onset", str(onset_s)]
+              force_n: float = 15.0, payload_kg: float = 0.0) -> FrankaServer:
+        extra: list[str] = ["--onset", str(onset_s), "--payload", str(payload_kg)]
         if push is not None:
             extra += ["--push", *map(str, push), "--duration", str(duration_s)]
         if guide_to is not None:
@@ -109,3 +109,26 @@ def stop_franka_server() -> Callable[[FrankaServer], int | None]:
 def unused_loopback_address() -> str:
     """A loopback address from the same counter, on which nothing is started."""
     return next(_addresses)
+
+
+@pytest.fixture(scope="session")
+def fr3_calibration(tmp_path_factory) -> Path:
+    """A calibration file of franky-sim's FR3 as it ships (joint friction on): ``nudgebot calibrate`` run
+    once against a server of its own."""
+    folder = tmp_path_factory.mktemp("fr3-calibration")
+    server = None
+    for _ in range(_ATTEMPTS):
+        server = _launch(folder, next(_addresses), [])
+        if server is not None:
+            break
+    if server is None:
+        raise RuntimeError(f"no free loopback address for franka_server.py after {_ATTEMPTS} tries")
+    path = folder / "fr3.toml"
+    try:
+        done = subprocess.run([sys.executable, "-m", "nudgebot", "calibrate", "--robot", f"franka:{server.host}",
+                               "--out", str(path), "--duration", "10"], capture_output=True, text=True, timeout=300)
+    finally:
+        _stop(server)
+    if done.returncode != 0:
+        raise RuntimeError(f"nudgebot calibrate failed ({done.returncode}): {done.stderr[-2000:]}")
+    return path

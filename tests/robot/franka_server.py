@@ -1,7 +1,7 @@
 """A simulated Franka FR3 (franky-sim's MuJoCo simulator) behind the libfranka protocol, for the tests.
 
     python franka_server.py --host 127.0.0.21 [--push FX FY FZ --onset S --duration S] [--no-joint-friction]
-                            [--guide-to X Y Z --force N --onset S]
+                            [--guide-to X Y Z --force N --onset S] [--payload KG]
 
 Serves one FR3 (and its Franka Hand) on ``--host`` (a loopback address; libfranka's port 1337).
 ``--push`` is a scripted person: a force (3,) N, world axes, on the hand body (``robot0_hand``,
@@ -13,6 +13,8 @@ so the push lands at the same point of a test however long connecting took.
 force toward the point (3,) m, world, for the end effector (the hand's TCP, 0.1034 m along its z
 axis), bounded by ``--force`` N, released over 0.2 s once the hand has stayed within 2 cm of it,
 slowly, for 0.3 s.
+
+``--payload KG`` hangs a mass from the hand: its weight (0, 0, −KG · 9.81) N at the TCP, from the start.
 
 ``--no-joint-friction`` zeroes MuJoCo's Coulomb friction (``dof_frictionloss``) at the seven arm
 joints. franky-sim reports as ``tau_J`` the torque it applies (command plus gravity), not a
@@ -48,6 +50,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--guide-to", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
                         help="lead the end effector to this point, m world")
     parser.add_argument("--force", type=float, default=15.0, help="the guide's largest force, N")
+    parser.add_argument("--payload", type=float, default=0.0, help="a mass hung from the hand, kg")
     return parser.parse_args(argv)
 
 
@@ -83,8 +86,8 @@ class _ScriptedPush:
             self._steps = 0
         t_s = 1e-3 * self._steps  # franky-sim steps at 1 ms
         self._steps += 1
-        on = self._window[0] <= t_s < self._window[1]
-        sim.data.xfrc_applied[self._body, :3] = self._force if on else (0.0, 0.0, 0.0)
+        if self._window[0] <= t_s < self._window[1]:
+            sim.data.xfrc_applied[self._body, :3] += self._force
 
 
 class _Guide:
@@ -129,7 +132,33 @@ class _Guide:
                 force *= self._limit / size
             if self._released_at is not None:
                 force *= max(0.0, 1.0 - (t_s - self._released_at) / self.RELEASE_S)
-        data.xfrc_applied[self._body, :3] = force
+        data.xfrc_applied[self._body, :3] += force
+
+
+class _ClearForces:
+    """Pre-step callback, first of all: no force on the hand until the others add theirs this step."""
+
+    def __init__(self, hand_body: int) -> None:
+        self._body = hand_body
+
+    def __call__(self, sim) -> None:
+        sim.data.xfrc_applied[self._body] = 0.0
+
+
+class _Payload:
+    """Pre-step callback: a mass's weight at the hand's TCP (as a force at the body's CoM plus its moment)."""
+
+    def __init__(self, hand_body: int, mass_kg: float) -> None:
+        import numpy as np
+
+        self._np, self._body = np, hand_body
+        self._weight = np.array([0.0, 0.0, -9.81 * mass_kg])
+
+    def __call__(self, sim) -> None:
+        data = sim.data
+        tcp = data.xpos[self._body] + _Guide.TCP_M * data.xmat[self._body].reshape(3, 3)[:, 2]
+        data.xfrc_applied[self._body, :3] += self._weight
+        data.xfrc_applied[self._body, 3:] += self._np.cross(tcp - data.xipos[self._body], self._weight)
 
 
 def main(argv: list[str]) -> int:
@@ -149,6 +178,7 @@ def main(argv: list[str]) -> int:
             if body < 0:
                 print(f"no body named {HAND_BODY!r} in franky-sim's model", file=sys.stderr)
                 return 2
+            sim.register_pre_step_callback(_ClearForces(body))
             sim.register_pre_step_callback(_MotionAnnouncer(server.robot_servers[0]))
             if args.push is not None:
                 sim.register_pre_step_callback(
@@ -156,6 +186,8 @@ def main(argv: list[str]) -> int:
             if args.guide_to is not None:
                 sim.register_pre_step_callback(
                     _Guide(server.robot_servers[0], body, args.guide_to, args.force, args.onset))
+            if args.payload:
+                sim.register_pre_step_callback(_Payload(body, args.payload))
 
             def stop(signum, frame) -> None:
                 server.running = False  # the loop ends after this tick; the with blocks close the sockets

@@ -129,6 +129,10 @@ class Robot(abc.ABC):
         """
         return None
 
+    def set_payload(self, mass_kg: float) -> None:
+        """What the hand holds weighs ``mass_kg`` (kg; 0: nothing): an arm that can carries its weight and
+        leaves it out of its force estimate. Default: nothing to do (an arm without a payload model)."""
+
     def link_positions(self) -> np.ndarray | None:
         """(L, 3) m world: the arm's link origins from the base to the flange, for viewers; None if unknown."""
         return None

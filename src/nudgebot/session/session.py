@@ -102,6 +102,7 @@ class Session:
         self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
                                     config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
+        self._sync_payload()
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
         self._estimate_last = None
@@ -334,6 +335,11 @@ class Session:
         self.monitor.reset(1.0)
         self._prefetch_next()  # the next prompt now reports the correction
 
+    def _sync_payload(self) -> None:
+        """Tell the arm what its hand holds weighs (the held object's ``mass_kg``, 0 for nothing)."""
+        held = self.world.robot_holding
+        self.robot.set_payload(self.world.scene[held].mass_kg if held is not None else 0.0)
+
     def _between_actions(self, t: float, dt: float) -> None:
         """The force estimate's tare at the start, then its slow drift while the arm holds."""
         baseline = self.watch.baseline
@@ -398,6 +404,8 @@ class Session:
         run = self._running
         held = self.world.robot_holding
         effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
+        if effect is not None:
+            self._sync_payload()
         if effect == "attached":
             self.events.emit("object_attached", t, object=self.world.robot_holding)
         elif effect == "released":

@@ -34,12 +34,14 @@ WORKSPACE_Z_RANGE_M = (-0.2, 0.5)
 
 @dataclass(frozen=True)
 class SceneObject:
-    """One perceived object. position: (3,) m, robot base frame."""
+    """One perceived object. position: (3,) m, robot base frame; mass_kg: what it weighs in the hand (0:
+    unknown or negligible), so the arm carries it and its weight is not read as a push."""
 
     name: str
     category: str
     position: tuple[float, float, float]
     heavy: bool = False
+    mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -58,6 +60,9 @@ class SceneObject:
         object.__setattr__(self, "position", tuple(float(v) for v in position))
         if not isinstance(self.heavy, bool):
             raise NudgebotError(f"object {self.name!r}: heavy expected true or false, got {self.heavy!r}")
+        if not (isinstance(self.mass_kg, (int, float)) and not isinstance(self.mass_kg, bool)
+                and math.isfinite(self.mass_kg) and 0.0 <= self.mass_kg <= 20.0):
+            raise NudgebotError(f"object {self.name!r}: mass_kg expected a number of kg in 0..20, got {self.mass_kg!r}")
         check_reachable(self.position, f"object {self.name!r}: position")
 
     @property
@@ -175,14 +180,16 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
         field_where = f"{where}: objects[{i}]"
         if not isinstance(raw, Mapping):
             raise NudgebotError(f"{field_where}: expected a table with name, category, position")
-        unknown = set(raw) - {"name", "category", "position", "heavy"}
+        unknown = set(raw) - {"name", "category", "position", "heavy", "mass_kg"}
         if unknown:
-            raise NudgebotError(f"{field_where}: unknown field(s) {sorted(unknown)}; expected name, category, position, heavy")
+            raise NudgebotError(f"{field_where}: unknown field(s) {sorted(unknown)}; expected name, category, position, "
+                                f"heavy, mass_kg")
         for key in ("name", "category", "position"):
             if key not in raw:
                 raise NudgebotError(f"{field_where}: missing field {key!r}")
         try:
-            obj = SceneObject(raw["name"], raw["category"], raw["position"], raw.get("heavy", False))
+            obj = SceneObject(raw["name"], raw["category"], raw["position"], raw.get("heavy", False),
+                              raw.get("mass_kg", 0.0))
         except NudgebotError as error:
             raise NudgebotError(f"{field_where}: {error}") from None
         objects[obj.name] = obj
