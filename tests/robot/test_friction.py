@@ -88,7 +88,7 @@ def test_compensation_never_exceeds_the_least_friction_and_follows_the_motion(qd
 
 def test_compensation_of_a_still_joint_points_where_the_controller_pushes_and_vanishes_with_it():
     still = np.zeros(3)
-    comp = friction_compensation(still, np.array([1.0, -1.0, 0.0]), FRICTION)
+    comp = friction_compensation(still, np.array([1.0, -1.0, 0.0]), FRICTION)  # q̈ the command would give
     assert comp[0] > 0.0 and comp[1] < 0.0 and comp[2] == 0.0
     assert np.all(friction_compensation(still, np.zeros(3), FRICTION) == 0.0)
 

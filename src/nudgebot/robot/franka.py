@@ -347,17 +347,19 @@ class FrankaRobot(Robot):
             self._refresh_posture()
             ext = state.O_F_ext_hat_K
             self._own_estimate = any(ext)
-        extra = friction_compensation(self._qd, self._tau_wrench, self.config.friction)
-        extra += self._tau_null
+        model = self._model
+        mass = np.reshape(model.mass(state), (7, 7))  # symmetric: column-major is row-major
+        friction = self.config.friction
+        extra = np.array(self._tau_null)
+        if friction.spread < 1.0:  # sticking joints break away toward M⁻¹ Jᵀ w
+            extra += friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench), friction)
         if self._payload_n:
             extra += self._payload_tau()
         self._tau_extra = extra.tolist()
         if self._own_estimate:
             return
-        model = self._model
         if self._gravity_fixed:
             state.O_ddP_O = STANDARD_GRAVITY_M_S2  # libfranka's gravity() takes gravity from the state
-        mass = np.reshape(model.mass(state), (7, 7))
         dt = self._period_s
         if dt * self._observer_gain >= 1.0:  # a long gap: the momentum integral restarts from this state
             self._observer.reset()

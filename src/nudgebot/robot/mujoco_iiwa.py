@@ -23,8 +23,20 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   MuJoCo's joint limits (stiffened in the MJCF) back it up. Plus the resistance
   η9 (``nudgebot.robot.limits``) to ``Jᵀ w + τ_null`` driving a joint deeper in.
 
+- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`):
+  the joints have Coulomb friction (``frictionloss``) and viscous damping in the
+  MJCF, as a real arm's do; the command adds back what the friction model is
+  sure of, as a real arm's identified model would.
+
 ``send_torques(τ)`` applies τ + the limit spring, clipped, with no compensation
 added (τ may hold gravity compensation, so it is not resisted).
+
+The external-wrench estimate is a real arm's by default (``force_estimate="observer"``):
+a momentum observer (:mod:`nudgebot.robot.momentum_observer`) on MuJoCo's model of
+the arm without its friction — mass matrix, ``qfrc_bias``, the actuator torques —
+less the friction band, mapped to the EE point. So the session meets the lag, the
+friction and the blind spots a real arm's estimate has. ``force_estimate="exact"``
+reports the applied external wrench instead (the idealised check).
 
 Stepping runs ``mj_step2`` then ``mj_step1``, so after ``step()`` kinematics,
 Jacobian and ``qfrc_bias`` belong to the new ``qpos``; the last command is held
@@ -44,10 +56,18 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
+from nudgebot.robot.friction import FrictionBand, JointFriction, friction_compensation
 from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
+from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
 from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["MujocoRobot"]
+__all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
+
+FORCE_ESTIMATES = ("observer", "exact")
+# The friction model the arm's controller and estimate use: the MJCF's own frictionloss and damping, known
+# as an identification on the arm would know them (docs/design.md "Contact means a person").
+FRICTION_SPREAD = 0.05
+FRICTION_MARGIN_NM = 0.1
 
 _BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
 _LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
@@ -74,6 +94,8 @@ class MujocoRobot(Robot):
         null_space_period_steps: int = 40,
         limit_margin_rad: float = 0.15,
         limit_resistance: float = limits.JOINT_LIMIT_RESISTANCE,  # η9, in [0, 1]; 1: none
+        force_estimate: str = "observer",
+        observer: MomentumObserverConfig = MomentumObserverConfig(),
     ) -> None:
         if model is not None and not isinstance(model, mujoco.MjModel):
             raise NudgebotError(f"model must be a mujoco.MjModel (or None for the iiwa14), got {type(model)}")
@@ -96,6 +118,15 @@ class MujocoRobot(Robot):
             raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
         if not 0.0 < limit_margin_rad < 0.5:
             raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {limit_margin_rad}")
+        if force_estimate not in FORCE_ESTIMATES:
+            raise NudgebotError(f"force_estimate: expected one of {FORCE_ESTIMATES}, got {force_estimate!r}")
+        self.force_estimate = force_estimate
+        self.friction = JointFriction(tuple(m.dof_frictionloss[self._dsl].tolist()),
+                                      tuple(m.dof_damping[self._dsl].tolist()), (FRICTION_MARGIN_NM,) * 7,
+                                      FRICTION_SPREAD, source="the model's frictionloss and damping")
+        self._observer = MomentumObserver(observer) if force_estimate == "observer" else None
+        self._band = FrictionBand(self.friction, observer.gain_per_s)
+        self._wrench_damping = observer.wrench_damping
         self._keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
         self._margin = float(limit_margin_rad)
         self._kp = float(posture_stiffness)
@@ -118,6 +149,11 @@ class MujocoRobot(Robot):
         self._qvel = d.qvel[self._dsl]  # (7,) rad/s
         self._bias = d.qfrc_bias[self._dsl]  # (7,) N·m
         self._ctrl = d.ctrl[self._asl]  # (7,) N·m
+        self._actuator_force = d.actuator_force[self._asl]  # (7,) N·m, what the motors applied last step
+        self._mass_full = np.zeros((m.nv, m.nv))  # (nv, nv) kg·m², the observer's M
+        self._tau_w = np.zeros((1, m.nv))  # (1, nv) N·m, Jᵀ w of the command
+        self._qdd_w = np.zeros((1, m.nv))  # (1, nv) rad/s², M⁻¹ Jᵀ w
+        self._residual = np.zeros(7)  # (7,) N·m, the observer's external torque beyond the friction band
         self._ee_pos = d.site_xpos[self._site]  # (3,) world
         self._ee_mat = d.site_xmat[self._site]  # (9,) world
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
@@ -154,6 +190,8 @@ class MujocoRobot(Robot):
         self._ext_active = False
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
+        self._observe = self._observe_step if self._observer is not None else None
+        self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
 
     # -- properties ---------------------------------------------------------
 
@@ -249,6 +287,10 @@ class MujocoRobot(Robot):
         mujoco.mj_forward(self._m, self._d)
         self._jac_fresh = False
         self._aux_due = self._null_due = self._steps  # posture/limit terms recomputed at the new q
+        if self._observer is not None:  # a teleport: the momentum integral restarts at the new state
+            self._observer.reset()
+            self._band.reset()
+            self._residual[:] = 0.0
 
     def apply_external_force(self, force_world: np.ndarray, torque_world: np.ndarray | None = None) -> None:
         """Set the human's force (3,) N and moment (3,) N·m, world, acting at the EE point.
@@ -291,8 +333,12 @@ class MujocoRobot(Robot):
         return regularised_inertia(jac @ self._minv_jt.T)
 
     def external_wrench_estimate(self) -> np.ndarray:
-        """In simulation the estimate is exact: the applied external wrench (6,) world."""
-        return self._ext.copy()
+        """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
+        the applied external wrench itself (``force_estimate="exact"``)."""
+        if self._observer is None:
+            return self._ext.copy()
+        self._refresh_jacobian()
+        return external_wrench(self._jac, self._residual, self._wrench_damping)
 
     def step(self, n: int = 1) -> None:
         """Advance physics by n × timestep (1 ms), holding the last command."""
@@ -304,17 +350,30 @@ class MujocoRobot(Robot):
         # disagrees, except for a reset in the very first step from t = 0,
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
+        observe = self._observe
         for _ in range(n):
             if self._ext_active:
                 self._push_external()
             _step2(m, d)
             _step1(m, d)
+            if observe is not None:
+                observe()
         self._steps += n
         self._jac_fresh = False
         if abs(d.time - t0 - n * self._dt) > self._half_dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------
+
+    def _observe_step(self) -> None:
+        """One observer sample after a physics step: the motors' torque over the step, M and C q̇ + g of the
+        new state (``qfrc_bias``; so Cᵀ q̇ − g = Ṁ q̇ − qfrc_bias, the observer's own identity)."""
+        mujoco.mj_fullM(self._m, self._d, self._mass_full)
+        dsl, qd = self._dsl, self._qvel
+        residual = self._observer.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force,
+                                         qd, self._dt)
+        self._band.update(qd, self._dt)
+        self._residual[:] = self._band.external(residual)
 
     def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
@@ -326,6 +385,10 @@ class MujocoRobot(Robot):
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
+        if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ Jᵀ w
+            self._tau_w[0, self._dsl] = _dot(w, self._jac)
+            mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
+            tau += friction_compensation(self._qvel, self._qdd_w[0, self._dsl], self.friction)
         if self._near_joints:
             np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
             tau += self._limit_torque(self._command)

@@ -22,16 +22,18 @@ __all__ = ["build_session"]
 def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | None = None, seed: int | None = None,
                   backend_name: str | None = None, memory_mode: str | None = None, history=None,
                   repeat_last: bool = False, backend=None, planner: Planner | None = None,
-                  human: SimulatedHuman | None = None, human_config: HumanConfig = HumanConfig()) -> Session:
+                  human: SimulatedHuman | None = None, human_config: HumanConfig = HumanConfig(),
+                  force_estimate: str = "observer") -> Session:
     """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
-    is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``.
+    is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``;
+    ``force_estimate`` is the simulated arm's (nudgebot.robot.mujoco_iiwa: "observer" or "exact").
     Without ``config`` the scenario's belief rate and particle count apply."""
     if config is None:
         config = scenario_config(scenario)
     if planner is None:
         planner = scenario_planner(scenario, backend_name, memory_mode, history, repeat_last, backend)
     rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
-    world = KitchenWorld(scenario.scene)
+    world = KitchenWorld(scenario.scene, force_estimate=force_estimate)
     if human is None:
         check_push_aims(scenario.pushes, scenario.scene)
         human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)

@@ -43,12 +43,14 @@ def build_kitchen_model(scene: Scene) -> mujoco.MjModel:
 
 
 class KitchenWorld(ObjectWorld):
-    """The simulated iiwa (``robot``, also the physics stepper) and the objects as markers it can be seen with."""
+    """The simulated iiwa (``robot``, also the physics stepper) and the objects as markers it can be seen with.
+    ``force_estimate``: the arm's external-force estimate, ``"observer"`` (a real arm's) or ``"exact"``."""
 
-    def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry()) -> None:
+    def __init__(self, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
+                 force_estimate: str = "observer") -> None:
         super().__init__(scene, geometry)
         self.model = build_kitchen_model(scene)
-        self.robot = MujocoRobot(self.model)
+        self.robot = MujocoRobot(self.model, force_estimate=force_estimate)
         self.robot.connect()
         self._mocap = {o.name: int(self.model.body_mocapid[self.model.body(marker_name(o.name)).id])
                        for o in scene.objects}

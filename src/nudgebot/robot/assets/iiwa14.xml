@@ -14,6 +14,10 @@
   - armature stands in for the reflected rotor inertia; besides being
     physical it keeps the tiny wrist links stable under Cartesian damping at
     1 kHz with the explicit control loop.
+  - joint friction: Coulomb (frictionloss) 0.25 N·m on joints 1-4, 0.15 on 5,
+    0.1 on 6-7, and viscous damping 0.5 / 0.2 N·m·s/rad: what the links of a
+    torque-controlled arm still feel (docs/design.md "Contact means a person":
+    the values and their source).
 
   No meshes, no collisions (every geom has contype = conaffinity = 0): the
   arm and the table plane are visual only, which keeps stepping fast.
@@ -46,7 +50,7 @@
       <geom contype="0" conaffinity="0" group="1" material="iiwa_grey"/>
       <!-- stiffer-than-default limit constraint (5 ms, still 5 × timestep): a
            hard push at speed overshoots a limit by < 0.01 rad, not 0.03 -->
-      <joint type="hinge" axis="0 0 1" limited="true" damping="0.5" solreflimit="0.005 1"/>
+      <joint type="hinge" axis="0 0 1" limited="true" damping="0.5" frictionloss="0.25" solreflimit="0.005 1"/>
       <motor gear="1" ctrllimited="true"/>
       <default class="iiwa_link">
         <geom type="capsule" material="iiwa_orange"/>
@@ -96,21 +100,21 @@
               <!-- URDF rpy (-pi/2, pi, 0) -->
               <body name="iiwa_link5" pos="0 0.1845 0" quat="0 0 0.70710678118654757 0.70710678118654757">
                 <inertial pos="0.0001 0.021 0.076" mass="3.5" diaginertia="0.01 0.0087 0.00449"/>
-                <joint name="iiwa_joint5" range="-2.96705972839 2.96705972839" armature="0.1" damping="0.2"/>
+                <joint name="iiwa_joint5" range="-2.96705972839 2.96705972839" armature="0.1" damping="0.2" frictionloss="0.15"/>
                 <geom class="iiwa_link" fromto="0 0 0 0 0 0.2155" size="0.062"/>
                 <geom class="iiwa_housing" fromto="0 0 0.17 0 0 0.19" size="0.066" material="iiwa_silver"/>
 
                 <!-- URDF rpy (pi/2, 0, 0) -->
                 <body name="iiwa_link6" pos="0 0 0.2155" quat="0.70710678118654757 0.70710678118654757 0 0">
                   <inertial pos="0 0.0006 0.0004" mass="1.8" diaginertia="0.0049 0.0047 0.0036"/>
-                  <joint name="iiwa_joint6" range="-2.09439510239 2.09439510239" armature="0.05" damping="0.2"/>
+                  <joint name="iiwa_joint6" range="-2.09439510239 2.09439510239" armature="0.05" damping="0.2" frictionloss="0.1"/>
                   <geom class="iiwa_housing" fromto="0 0 -0.065 0 0 0.065" size="0.065" material="iiwa_orange"/>
                   <geom class="iiwa_link" fromto="0 0 0 0 0.081 0" size="0.055" material="iiwa_grey"/>
 
                   <!-- URDF rpy (-pi/2, pi, 0) -->
                   <body name="iiwa_link7" pos="0 0.081 0" quat="0 0 0.70710678118654757 0.70710678118654757">
                     <inertial pos="0 0 0.02" mass="1.2" diaginertia="0.001 0.001 0.001"/>
-                    <joint name="iiwa_joint7" range="-3.05432619099 3.05432619099" armature="0.05" damping="0.2"/>
+                    <joint name="iiwa_joint7" range="-3.05432619099 3.05432619099" armature="0.05" damping="0.2" frictionloss="0.1"/>
                     <geom class="iiwa_housing" fromto="0 0 0 0 0 0.045" size="0.045" material="iiwa_silver"/>
                     <!-- flange centre, 1.306 m above the base when straight; z points out of the flange -->
                     <site name="ee" pos="0 0 0.045" size="0.012" rgba="0.1 0.6 1 1" group="1"/>
