@@ -71,6 +71,9 @@ def test_an_interaction_that_moves_nothing_ends_as_idle_and_one_that_moves_does_
     outcomes = [moving.update(t, 0.01, 0.2, True, hand + [0.0, 0.02 * t, 0.0], estimate).outcome
                 for t in np.arange(0.0, 3.0, 0.01)]
     assert Outcome.IDLE not in outcomes
+    let_go = CorrectionWatch(config)  # no contact after the start: the arm converging, c recovering
+    outcomes = [let_go.update(t, 0.01, 0.2, t == 0.0, hand, estimate).outcome for t in np.arange(0.0, 3.0, 0.01)]
+    assert Outcome.IDLE not in outcomes
 
 
 @pytest.mark.parametrize("kwargs", [dict(tare_s=0.0), dict(settle_s=0.5), dict(on_noise_factor=1.0),

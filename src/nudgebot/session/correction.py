@@ -12,7 +12,8 @@ session lets the belief leave the planned action.
 One whose active push lasted less than ``min_push_s`` before the person let go
 for ``release_s`` is a *bump* and is dismissed (the caller returns the belief
 to the planned action); otherwise, once confidence has stayed above ``high``
-with no contact for ``hold_s``, the interaction is *over* and the caller maps
+with no contact for ``hold_s`` (or the arm has come to rest at the estimate's attractor for
+that long), the interaction is *over* and the caller maps
 the belief's estimate to the nearest dictionary action: a different one is a
 correction, and either way the arm then tracks that action's own attractor.
 
@@ -21,8 +22,8 @@ Contact comes from the arm's external-force estimate, less its tared bias, with 
 release threshold); the thresholds are set by the estimate's noise floor, never below
 ``contact_force_n`` and ``contact_release_n`` (:mod:`nudgebot.session.contact`).
 
-An interaction that moves nothing — the hand stays within ``idle_move_m`` and so does the belief's
-estimate, for ``idle_s`` — is no person steering the arm: it ends (*idle*), the steady force that
+An interaction whose contact moves nothing — the force estimate stays above its threshold while the hand
+stays within ``idle_move_m`` and so does the belief's estimate, for ``idle_s`` — is no person steering the arm: it ends (*idle*), the steady force that
 started it is taken into the bias, and the action goes on. So a force the estimate cannot explain
 (an unmodelled payload, a drifting sensor) never freezes the arm.
 """
@@ -80,7 +81,7 @@ class Interaction:
     peak_force_n: float = 0.0  # largest estimated external force so far (0 without an estimate)
     impulse_ns: float = 0.0    # its integral over the interaction
     quiet_s: float = 0.0       # time since the last contact
-    recovered_s: float = 0.0   # time c has stayed >= high without contact
+    recovered_s: float = 0.0   # time c has stayed >= high, or the arm settled at the estimate, without contact
     idle_s: float = 0.0        # time neither the hand nor the estimate has moved idle_move_m
     anchor: tuple | None = None  # (hand (3,) m, estimate's attractor (3,) m) when they last moved
 
@@ -145,10 +146,12 @@ class CorrectionWatch:
             baseline.follow(wrench_estimate, dt)
 
     def update(self, t: float, dt: float, confidence: float, contact: bool, hand_m: np.ndarray | None = None,
-               estimate_m: np.ndarray | None = None) -> Verdict:
+               estimate_m: np.ndarray | None = None, settled: bool = False) -> Verdict:
         """One step of ``dt`` s at sim time ``t`` with confidence c and contact (see :meth:`in_contact`,
         whose force estimate the interaction's effort accumulates); ``hand_m`` (3,) m and ``estimate_m``
-        (3,) m, the hand's position and the belief's attractor, tell an interaction that moves nothing."""
+        (3,) m, the hand's position and the belief's attractor, tell an interaction that moves nothing;
+        ``settled``: the arm has come to rest at the estimate's attractor (the person let it arrive where
+        they pushed it: over like a recovered confidence)."""
         cfg, inter = self.config, self.interaction
         if inter is None:
             if not contact:  # low confidence alone is no person: the arm's own lag, or c climbing back
@@ -157,7 +160,7 @@ class CorrectionWatch:
             if hand_m is not None and estimate_m is not None:
                 inter.anchor = (hand_m.copy(), estimate_m.copy())
             return Verdict(Outcome.STARTED, inter)
-        if self._idle(inter, dt, hand_m, estimate_m):
+        if self._idle(inter, dt, contact, hand_m, estimate_m):
             self.interaction = None
             return Verdict(Outcome.IDLE, inter)
         inter.peak_force_n = max(inter.peak_force_n, self.force_n)
@@ -171,15 +174,21 @@ class CorrectionWatch:
             # a bump: too short to mean anything; the belief returns to the planned action
             self.interaction = None
             return Verdict(Outcome.BUMP, inter)
-        inter.recovered_s = inter.recovered_s + dt if (confidence >= cfg.high and not contact) else 0.0
+        recovered = (confidence >= cfg.high or settled) and not contact
+        inter.recovered_s = inter.recovered_s + dt if recovered else 0.0
         if inter.recovered_s < cfg.hold_s:
             return Verdict(Outcome.NONE, inter)
         self.interaction = None
         return Verdict(Outcome.OVER, inter)
 
-    def _idle(self, inter: Interaction, dt: float, hand_m: np.ndarray | None, estimate_m: np.ndarray | None) -> bool:
-        """Advance the interaction's idle time; True once it has moved nothing for ``idle_s``."""
+    def _idle(self, inter: Interaction, dt: float, contact: bool, hand_m: np.ndarray | None,
+              estimate_m: np.ndarray | None) -> bool:
+        """Advance the interaction's idle time: contact that moves neither the hand nor the estimate. True
+        once that has lasted ``idle_s`` (no contact: the arm is converging, confidence recovering)."""
         if hand_m is None or estimate_m is None:
+            return False
+        if not contact:
+            inter.anchor, inter.idle_s = (hand_m.copy(), estimate_m.copy()), 0.0
             return False
         if inter.anchor is None:
             inter.anchor = (hand_m.copy(), estimate_m.copy())

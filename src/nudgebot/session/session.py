@@ -253,7 +253,7 @@ class Session:
                 self._between_actions(t, self._belief_every * self.dt)
             if self._running is not None:
                 self._watch_correction(t, self._belief_every * self.dt, confidence.value, self.monitor.mean_error[0],
-                                       state.ee_position)
+                                       state)
                 self.world.follow_hand(state.ee_position)
                 if self._running is not None:
                     self._check_completion(t, state)
@@ -284,14 +284,17 @@ class Session:
             self._start(*chosen, t)
 
     # -- corrections (docs/design.md) ------------------------------------------------------------------
-    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float, hand_m: np.ndarray) -> None:
-        """Called every ``dt`` s while an action runs: step the watch with confidence ``c`` and the windowed
-        tracking error (m/s, the contact fallback of an arm without a force estimate) and the hand's position
-        hand_m (3,) m, and act on its verdict."""
+    def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
+        """Called every ``dt`` s while an action runs: step the watch with confidence ``c``, the windowed
+        tracking error (m/s, the contact fallback of an arm without a force estimate) and the arm's state
+        (where the hand is, whether it has come to rest at the estimate's attractor), and act on its verdict."""
         run, estimate = self._running, self.robot.external_wrench_estimate()
         contact = self.watch.in_contact(estimate, tracking_error)
-        outcome, inter = self.watch.update(t, dt, c, contact, hand_m,
-                                           self._estimate.position)
+        cfg, target = self.config, self._estimate.position
+        hand_m = state.ee_position
+        settled = (math.dist(hand_m, target) < cfg.complete_position_m
+                   and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
+        outcome, inter = self.watch.update(t, dt, c, contact, hand_m, target, settled)
         if outcome is Outcome.STARTED:
             self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
                              contact=contact, force_n=round(self.watch.force_n, 2))
