@@ -5,7 +5,7 @@ current end-effector pose, the measured twist and the confidence ``c``:
 
 1. predict: zero dynamics plus Gaussian noise whose scale moves from the
    table's low value (c = 1) to its high value (c = 0) — read as one window of
-   a bank of normals drawn at construction (``belief_math.noise_window``);
+   a bank of normals drawn at construction (:func:`nudgebot.belief.kernels.noise_window`);
 2. weigh: ``log wᵢ = −‖v − vᵢ‖²/σ_v² − ‖ω − ωᵢ‖²/σ_ω²`` with ``ẋᵢ = Aᵢ d(x, x*ᵢ)``,
    normalised in log space (no underflow, no NaN);
 3. estimate: weighted mean (Markley's quaternion average), posterior mass per
@@ -81,7 +81,7 @@ class BeliefConfig:
                 raise NudgebotError(f"BeliefConfig.{name}: expected low < high < 0, got {(low, high)}")
 
 
-# Rows of the particle state (10, N) (POS, QUAT, A_P, A_O, ONE from belief_math): attractor
+# Rows of the particle state (10, N) (POS, QUAT, A_P, A_O, ONE from nudgebot.belief.kernels): attractor
 # position, attractor quaternion, A_p, A_o, and ones. Row-major by quantity keeps every
 # per-quantity operation on contiguous memory.
 MAX_ABS_POSITION_M = 1e3

@@ -23,7 +23,7 @@ TORQUE_LIMITS_NM = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # 
 
 # Home: EE at (0.5, 0.0, 0.35) m, flange z axis pointing straight down, elbow
 # up, all joints ≥ 17° inside their limits. Solved once by damped least
-# squares; tests/sim/test_robot.py checks the pose.
+# squares; tests/robot/test_mujoco_iiwa.py checks the pose.
 HOME_Q = np.array([0.0, 0.4784134, 0.0, -1.7896341, 0.0, 0.8735452, 0.0])  # (7,) rad
 
 _ASSET = "assets/iiwa14.xml"
