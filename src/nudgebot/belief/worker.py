@@ -5,9 +5,9 @@ its own rate and receives the DS estimate from the belief whenever it is ready. 
 :meth:`BeliefWorker.update` hands the observation to a child process that owns a
 :class:`~nudgebot.belief.filter.BeliefFilter` and returns the estimate of the *previous*
 update, which the child computed while the control loop went on (on a second
-core). The control loop then spends ~40 µs per belief period on the filter instead
-of the whole update; the estimate it tracks is one belief period (10 ms at 100 Hz)
-older than with an in-process filter.
+core). The control loop then spends a message's round trip per belief period on the
+filter instead of the whole update (docs/performance.md); the estimate it tracks is
+one belief period (10 ms at 100 Hz) older than with an in-process filter.
 
 Everything stays deterministic: the child processes messages in order and the main
 process waits for each result it needs, so a run gives the same numbers however the
@@ -142,8 +142,8 @@ def _shut_down(conn, process: subprocess.Popen) -> None:
 
 class _Channel:
     """Length-prefixed messages over two pipe descriptors: the parent holds the child's stdout (read)
-    and stdin (write), the child its own stdin and stdout. Raw reads and writes: about 10 µs less
-    per message than multiprocessing's Connection, which the control loop pays every belief period."""
+    and stdin (write), the child its own stdin and stdout. Raw reads and writes: cheaper per message
+    than multiprocessing's Connection (docs/performance.md), which the control loop pays every belief period."""
 
     def __init__(self, read_fd: int, write_fd: int) -> None:
         self._read_fd, self._write_fd = read_fd, write_fd
@@ -180,7 +180,7 @@ class _Channel:
 
     def wait_readable(self, spin_s: float) -> None:
         """Poll for up to ``spin_s`` before a blocking read: a writer whose reader is polling does not
-        have to wake a sleeping process, which costs it ~15 µs per message on a virtual machine."""
+        have to wake a sleeping process, a cost per message (docs/performance.md)."""
         deadline = time.perf_counter() + spin_s
         while not select.select([self._read_fd], [], [], 0.0)[0] and time.perf_counter() < deadline:
             pass

@@ -15,8 +15,8 @@ stretched out. A path that crosses the base axis (within ``AXIS_CLEARANCE_M``) i
 refused outright: there joint 1 is undetermined; over the grid the arm stalled on
 such a path (directly behind the base at 0.5 m height), or took twice as long.
 
-It is a kinematic walk of 1 cm steps on the bare arm model, a few milliseconds per
-attractor; results are cached. tests/robot/test_reach.py checks, at points behind the
+It is a kinematic walk of 1 cm steps on the bare arm model, cheap next to an episode
+(docs/performance.md); results are cached. tests/robot/test_reach.py checks, at points behind the
 base and at the height limits, that what it accepts the closed loop reaches in a
 time bounded by the distance (docs/tools/reach_grid.py: the whole grid).
 """

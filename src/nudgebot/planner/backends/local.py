@@ -9,8 +9,8 @@ once, at construction, so a missing file or package fails early.
 - ``"score"`` (default): the log-probability of every choice as the
   assistant's reply. The prompt's new tokens and all choices go into one
   llama.cpp batch (the choices form a prefix tree whose KV cells are shared
-  between sequences and dropped afterwards; see ``choice_batch``): every
-  llama.cpp call costs ~0.1 s here, whatever its size.
+  between sequences and dropped afterwards; see ``choice_batch``): a
+  llama.cpp call has a fixed cost whatever its size (docs/performance.md).
   Only each choice's decision tokens are scored, up to the one that tells it
   apart from the others (:func:`decision_prefixes`): the rest is forced.
   ``scoring="pmi"`` (default) ranks by log p(choice | chat) minus
@@ -87,7 +87,7 @@ class LocalBackend(Backend):
         pmi_weight: λ in [0, 1] of ``"pmi"`` scoring (0 = ``"total"``, 1 = classic pmi).
         hint_pmi_weight: λ for a request whose prompt states a remembered correction.
         weights: ``"q8_0"`` (a cached Q8_0 copy of the file) or ``"original"``.
-        extra_buffers: llama.cpp's weight repacking (off: it crashes on AMX here).
+        extra_buffers: llama.cpp's weight repacking (off: its AMX kernel can crash; docs/performance.md).
     """
 
     name = "local"
