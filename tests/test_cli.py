@@ -1,4 +1,5 @@
 import json
+import math
 import subprocess
 import sys
 
@@ -25,6 +26,7 @@ def test_malformed_toml_is_one_line_and_exit_2(tmp_path):
     assert result.returncode == 2 and "invalid TOML" in result.stderr and result.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_run_writes_events_summary_and_figures(tmp_path):
     out = tmp_path / "out"
     result = nudgebot("run", "push_to_stove", "--out", str(out), "--plots")
@@ -34,7 +36,9 @@ def test_run_writes_events_summary_and_figures(tmp_path):
                 "sim_time_s", "wall_time_s", "real_time_factor"):
         assert key in summary
     assert summary["corrections"][0]["to"] == "place 'on the stove'"
-    assert summary["real_time_factor"] > 0 and summary["sim_time_s"] > 1.0
+    assert summary["sim_time_s"] > 1.0 and summary["wall_time_s"] > 0
+    assert summary["real_time_factor"] == pytest.approx(summary["sim_time_s"] / summary["wall_time_s"], rel=0.01,
+                                                        abs=0.01)  # both rounded
     assert (out / "events.jsonl").stat().st_size > 0
     for name in ("session.png", "correction_1.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -45,10 +49,9 @@ def test_bench_belief_prints_one_json_object():
     assert result.returncode == 0, result.stderr
     figures = json.loads(result.stdout)
     assert figures["particles"] == 200
-    assert figures["nudgebot_hz"] > 0 and figures["pfilter_hz"] > 0 and figures["pfilter_per_particle_hz"] > 0
-    # the headline is pfilter with whole-array callbacks: far faster than building a DSAction per
-    # particle (about 30x at 200 particles), so this holds even on a loaded machine
-    assert figures["pfilter_hz"] > figures["pfilter_per_particle_hz"]
+    for key in ("nudgebot_hz", "pfilter_hz", "pfilter_per_particle_hz", "ratio", "ratio_vs_per_particle"):
+        assert math.isfinite(figures[key]) and figures[key] > 0, key
+    # how the rates compare is the benchmark's result (docs/benchmarks.md), not a property of the code
     # each ratio is of the unrounded rates, rounded (to 0.01 and 0.1): it differs from the ratio of the
     # printed rates (rounded to 0.1 Hz, and 0.01 Hz per particle) by at most its own rounding plus theirs
     ours = figures["nudgebot_hz"]

@@ -18,7 +18,8 @@ def test_velocity_points_to_the_attractor_and_vanishes_there():
     np.testing.assert_allclose(v[:3], [-0.1, 0, 0])
 
 
-@pytest.mark.parametrize("seed", range(10))
+# three seeds in the quick run, all ten in the full one (each integrates for about a second)
+@pytest.mark.parametrize("seed", [*range(3), *(pytest.param(seed, marks=pytest.mark.slow) for seed in range(3, 10))])
 def test_euler_integration_converges_from_random_starts(seed):
     rng = np.random.default_rng(seed)
     action = DSAction.from_scalar_gains(rng.uniform(-0.5, 0.5, 3), random_quat(rng),

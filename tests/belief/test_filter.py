@@ -29,6 +29,7 @@ def test_weights_sum_to_one_and_estimate_is_finite():
         assert belief.weights.sum() == pytest.approx(1.0)
         assert est.mass.sum() == pytest.approx(1.0)
         assert 1.0 <= est.ess <= belief.config.particles + 1e-9
+        assert est.ess == pytest.approx(1.0 / float(np.sum(belief.weights ** 2)), rel=1e-9)
         assert np.all(np.isfinite(belief.particles))
 
 
@@ -347,5 +348,9 @@ def test_weights_too_small_to_square_still_give_a_finite_ess(observe_rotation):
         low, high = ((low + high) / 2, high) if best_log_w((low + high) / 2) > -400.0 else (low, (low + high) / 2)
     assert -410.0 < best_log_w(low) < -390.0
     est = belief.update(position, orientation, low * direction, 1.0)
-    assert 1.0 <= est.ess <= 200.0
+    weights = belief.weights  # (N,) the normalised weights of this weighing
+    assert np.all(np.isfinite(weights)) and np.all(weights >= 0.0)
     assert belief.weights.sum() == pytest.approx(1.0) and np.all(np.isfinite(est.mass))
+    # the ESS the weights imply, from the normalised weights (whose squares do not underflow)
+    assert est.ess == pytest.approx(1.0 / float(np.sum(weights ** 2)), rel=1e-9)
+    assert 1.0 <= est.ess <= 200.0

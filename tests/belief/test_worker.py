@@ -1,5 +1,11 @@
 """The belief filter in a child process: the same numbers as in-process, one update later."""
 
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -134,18 +140,48 @@ def test_a_child_that_cannot_start_is_one_clear_error(monkeypatch):
         BeliefWorker(CONFIG, np.random.default_rng(0))
 
 
+def worker_children() -> set[int]:
+    """Pids of this process's belief-worker children (Linux /proc)."""
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            command = (entry / "cmdline").read_bytes()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == os.getpid() and b"nudgebot.belief.worker" in command:
+            pids.add(int(entry.name))
+    return pids
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="finds the child through /proc")
 def test_the_time_spent_waiting_for_the_child_is_counted(dictionary):
-    """Two updates back to back: the second waits for the first's answer, which takes the child a
-    whole update to compute (milliseconds at 20,000 particles); the wait is counted, and only then."""
-    worker = BeliefWorker(BeliefConfig(particles=20_000), np.random.default_rng(3))
+    """An update whose previous answer is not there yet waits for it, and that wait is counted; an
+    update with nothing in flight waits for nothing. The child is held stopped (SIGSTOP) until the
+    main thread must be waiting, so the answer cannot come early whatever the machine's load."""
+    before_start = worker_children()
+    worker = BeliefWorker(CONFIG, np.random.default_rng(3))
     try:
+        (child,) = worker_children() - before_start
         planned, seen = observations(dictionary, 3)
         worker.set_candidates(dictionary.arrays)
         worker.reset_to(planned)
         before = worker.wait_s
-        worker.update(*seen[0])
-        assert worker.wait_s == before  # nothing to wait for yet
-        worker.update(*seen[1])
-        assert worker.wait_s > before
+        os.kill(child, signal.SIGSTOP)
+        try:
+            worker.update(*seen[0])  # sent; the stopped child cannot answer it
+            assert worker.wait_s == before  # nothing was in flight: nothing to wait for
+            held_s = 0.3
+            resume = threading.Timer(held_s, os.kill, (child, signal.SIGCONT))
+            start = time.perf_counter()
+            resume.start()
+            worker.update(*seen[1])  # needs the first answer: waits until the child runs again
+            elapsed = time.perf_counter() - start
+        finally:
+            os.kill(child, signal.SIGCONT)
+        waited = worker.wait_s - before
+        # the wait lies inside the call, and the call could not return before the child resumed
+        assert 0.0 < waited <= elapsed and elapsed >= held_s
+        assert worker.update(*seen[2]) is not None
     finally:
         worker.close()

@@ -1,8 +1,11 @@
 """The belief benchmark's pfilter model: its whole-array observation against the per-particle reference."""
 
+import math
+
 import numpy as np
 import pytest
 
+from nudgebot.errors import NudgebotError
 from nudgebot.experiments.bench_belief import bench_belief, make_pfilter, observe_twists
 
 pytest.importorskip("pfilter")
@@ -30,5 +33,20 @@ def test_both_pfilter_variants_update_without_degenerate_weights(vectorised):
 
 def test_the_headline_fields_name_the_whole_array_pfilter():
     figures = bench_belief(50, seconds=0.05)
-    assert set(figures) >= {"pfilter_hz", "ratio", "pfilter_per_particle_hz", "ratio_vs_per_particle"}
-    assert figures["ratio"] == pytest.approx(figures["nudgebot_hz"] / figures["pfilter_hz"], rel=0.02)
+    assert figures["particles"] == 50
+    rates = ("nudgebot_hz", "pfilter_hz", "pfilter_per_particle_hz")
+    for key in rates + ("ratio", "ratio_vs_per_particle"):
+        assert math.isfinite(figures[key]) and figures[key] > 0, key
+    ours = figures["nudgebot_hz"]
+    # each ratio is of the unrounded rates, rounded: within its rounding plus the rates' (0.05, 0.005 Hz)
+    for ratio, theirs, ratio_rounding, rate_rounding in ((figures["ratio"], figures["pfilter_hz"], 0.005, 0.05),
+                                                          (figures["ratio_vs_per_particle"],
+                                                           figures["pfilter_per_particle_hz"], 0.05, 0.005)):
+        slack = ratio_rounding + 1.01 * (ours / theirs) * (0.05 / ours + rate_rounding / theirs)
+        assert abs(ratio - ours / theirs) <= slack
+    assert "whole-array" in figures["pfilter_callbacks"] and "replenishment" in figures["model"]
+
+
+def test_bad_particle_counts_are_refused():
+    with pytest.raises(NudgebotError, match="--particles expected >= 2"):
+        bench_belief(1, seconds=0.01)

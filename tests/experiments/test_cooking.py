@@ -2,6 +2,8 @@
 
 from dataclasses import replace
 
+import pytest
+
 from nudgebot.experiments.cooking import TaskPerson, TaskStep, cooking_scenario
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.session.events import EventLog
@@ -13,6 +15,7 @@ TILT = SemanticAction(Verb.TILT, "cooking pot")
 UNTILT = SemanticAction(Verb.UNTILT, "cooking pot")
 
 
+@pytest.mark.slow
 def test_a_person_holding_the_arm_in_place_corrects_a_move_away_to_untilt():
     # after pouring, the planner sends the gallon to the counter; the person wants it kept over the
     # pot, level: the correction is a hold (the arm is already there), not a long push

@@ -7,6 +7,7 @@ import pytest
 from nudgebot.experiments.demo import run_demo
 
 
+@pytest.mark.slow
 def test_memory_override_means_episode_2_repeats_none_of_episode_1s_corrections(tmp_path):
     # a planner that always proposes the same wrong action: the person corrects every step
     summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", steps=3,
@@ -21,6 +22,7 @@ def test_memory_override_means_episode_2_repeats_none_of_episode_1s_corrections(
     assert first["corrected_steps"] == [0, 1, 2] and second["corrected_steps"] == []
 
 
+@pytest.mark.slow
 def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
     pytest.importorskip("llama_cpp")
     summary = run_demo(tmp_path, episodes=1, backend_name="local", memory="hint", steps=2, episode_time_s=150)
@@ -39,6 +41,7 @@ def test_shortened_demo_on_the_embedded_model_writes_a_real_report(tmp_path):
     assert len(history) >= 2
 
 
+@pytest.mark.slow
 def test_a_backend_that_fails_mid_episode_ends_it_cleanly(tmp_path):
     # two good replies, then the scripted backend has nothing left: every later query fails
     summary = run_demo(tmp_path, episodes=1, backend_name="scripted", memory="off",
@@ -50,6 +53,7 @@ def test_a_backend_that_fails_mid_episode_ends_it_cleanly(tmp_path):
     assert (tmp_path / "report.md").exists() and (tmp_path / "summary.json").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_a_readable_history_and_a_partial_report(tmp_path):
     import signal
     import subprocess

@@ -12,6 +12,9 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # a model server and whole episodes through it
 
 def _demo(url: str, out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "nudgebot", "demo", "--backend", "openai", "--base-url", url,

@@ -20,6 +20,7 @@ def test_generated_layouts_are_dense_clusters_of_20_to_40_objects(seed):
     assert {o.category for o in scene.objects} == {"A", "B", "C"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_with_nobody_there_every_action_completes_without_an_interaction(seed):
     result = no_person_trial(seed)

@@ -78,6 +78,7 @@ def test_the_proposal_log_puts_each_correction_at_the_step_wanted_then():
     assert log.corrected_steps == twice
 
 
+@pytest.mark.slow
 def test_the_demo_tells_what_the_planner_proposed_by_itself_from_what_memory_gave_it(tmp_path):
     # a planner that always proposes the same wrong action: episode 2's right first proposals come from memory
     summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", steps=3,
@@ -94,6 +95,7 @@ def test_the_demo_tells_what_the_planner_proposed_by_itself_from_what_memory_gav
     assert "What the planner proposed by itself" in report and "| 1 | pick 'cooking pot' | ✘ move 'in the sink'" in report
 
 
+@pytest.mark.slow
 def test_compare_memory_runs_off_and_hint_into_their_folders_and_puts_them_side_by_side(tmp_path):
     task = load_task(EXAMPLES / "rinse_and_boil.toml")
     summary = run_compare_memory(tmp_path, task=task, episodes=1, backend_name="scripted", steps=2,

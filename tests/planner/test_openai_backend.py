@@ -51,6 +51,7 @@ def no_key(monkeypatch):
     return NO_KEY_ENV
 
 
+@pytest.mark.slow
 def test_completes_a_decision_through_the_server(server_url, no_key):
     backend = OpenAIBackend(model="smollm2", base_url=server_url, api_key_env=no_key,
                             timeout_s=120, max_retries=0, max_tokens=96)
@@ -69,6 +70,7 @@ def test_completes_a_decision_through_the_server(server_url, no_key):
         backend.close()
 
 
+@pytest.mark.slow
 def test_a_long_action_list_of_long_names_is_served(server_url, no_key):
     # the request form a grammar-based server once refused (a deep grammar) must work for dense scenes
     backend = OpenAIBackend(model="smollm2", base_url=server_url, api_key_env=no_key,
@@ -82,6 +84,7 @@ def test_a_long_action_list_of_long_names_is_served(server_url, no_key):
         backend.close()
 
 
+@pytest.mark.slow
 def test_a_reasoning_cut_off_by_max_tokens_still_gives_a_valid_action(server_url, no_key):
     backend = OpenAIBackend(model="smollm2", base_url=server_url, api_key_env=no_key,
                             timeout_s=300, max_retries=0, max_tokens=6, structured="json_object")
@@ -107,6 +110,7 @@ def test_the_schema_has_only_flat_constructs():
     assert list(alone["properties"]) == alone["required"] == ["action"]
 
 
+@pytest.mark.slow
 def test_a_server_that_goes_away_is_named_in_the_error(start_model_server, no_key):
     server = start_model_server()
     backend = OpenAIBackend(model="smollm2", base_url=server.url, api_key_env=no_key,
@@ -124,6 +128,7 @@ def test_a_server_that_goes_away_is_named_in_the_error(start_model_server, no_ke
         backend.close()
 
 
+@pytest.mark.slow
 def test_plain_text_mode_returns_the_raw_reply(server_url, no_key):
     backend = OpenAIBackend(model="smollm2", base_url=server_url, api_key_env=no_key,
                             timeout_s=120, max_retries=0, structured="none", max_tokens=24)
@@ -134,6 +139,7 @@ def test_plain_text_mode_returns_the_raw_reply(server_url, no_key):
         backend.close()
 
 
+@pytest.mark.slow
 def test_api_key_never_leaks(server_url, monkeypatch, caplog, free_port):
     monkeypatch.setenv("NUDGEBOT_TEST_KEY", SECRET)
     caplog.set_level(logging.DEBUG)

@@ -198,6 +198,7 @@ def mutated(draw):
 REPLIES = st.one_of(st.text(max_size=200), NOISE, composed(), mutated())
 
 
+@pytest.mark.slow
 def test_fuzz_never_returns_an_invalid_action_and_never_raises():
     examples = []
 

@@ -142,6 +142,7 @@ def test_rate_limit_is_libfrankas() -> None:
 # -- against the simulated FR3 ------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None:
     server = start_franka_server()
     robot = FrankaRobot(server.host)
@@ -155,6 +156,7 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
             wall[i] = time.perf_counter()
             times[i] = state.time_s
             robot.send_wrench_unchecked((0.0,) * 6)  # the session's wrench: a tuple of floats
+        in_loop = robot.timing  # the counters over the n reads above, before the reads below add theirs
         robot.read_unchecked()  # the loop's read: waits for the next state
         first = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))
@@ -172,8 +174,9 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
     # the arm's clock: one state per millisecond; states the loop did not read are counted, not lost
     steps = np.round(np.diff(times) / 1e-3).astype(int)
     assert steps.min() >= 1
-    assert int(steps.sum()) == n - 1 + timing.missed_states
-    assert timing.cycles == n + 1 and timing.errors == 0
+    assert int(steps.sum()) == n - 1 + in_loop.missed_states
+    assert timing.missed_states >= in_loop.missed_states  # counted on: the reads after the loop add their own
+    assert in_loop.cycles == n and timing.cycles == n + 1 and timing.errors == 0
     print(f"\nFR3 sim: {n} states over {times[-1] - times[0]:.3f} s of the arm's clock, {wall[-1] - wall[0]:.3f} s "
           f"wall; wall-clock gaps {gap_figures(wall)}; missed {timing.missed_states}; compute > 0.5 ms in "
           f"{timing.slow_cycles} of {timing.cycles} cycles "
@@ -181,6 +184,7 @@ def test_connects_and_reads_states_at_the_arms_pace(start_franka_server) -> None
           f"max {timing.max_compute_s * 1e3:.2f} ms)")
 
 
+@pytest.mark.slow
 def test_holds_its_pose_under_zero_wrench(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
@@ -201,6 +205,7 @@ def test_holds_its_pose_under_zero_wrench(start_franka_server) -> None:
           f"{gap_figures(np.array(stamps))}")
 
 
+@pytest.mark.slow
 def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
@@ -240,6 +245,7 @@ def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> No
     np.testing.assert_allclose(travelled, moved, atol=0.1 * np.linalg.norm(moved))
 
 
+@pytest.mark.slow
 def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
     push = np.array([15.0, -10.0, 0.0])  # N base frame, on the hand, from 1 s to 3 s of the motion
     server = start_franka_server(push=push, onset_s=1.0, duration_s=2.0, joint_friction=False)
@@ -271,6 +277,7 @@ def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
           f"after {after[:, :3].mean(axis=0).round(2).tolist()} N")
 
 
+@pytest.mark.slow
 def test_send_wrench_reports_clipping_and_the_rate_limit(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaRobot(server.host) as robot:
@@ -290,6 +297,7 @@ def test_send_wrench_reports_clipping_and_the_rate_limit(start_franka_server) ->
         assert robot.task_inertia().shape == (6, 6)
 
 
+@pytest.mark.slow
 def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
     server = start_franka_server()
     robot = FrankaRobot(server.host)
@@ -311,6 +319,7 @@ def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
     assert stop_franka_server(server) == 0  # and the server shuts down cleanly on SIGTERM
 
 
+@pytest.mark.slow
 def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(start_franka_server) -> None:
     """libfranka raises the connecting thread to SCHED_FIFO 99 where it may; a browser or worker started
     from a raised thread then spins at that priority and stalls the machine."""
@@ -357,6 +366,7 @@ def test_refused_connection_names_the_host(unused_loopback_address) -> None:
         FrankaRobot("no.such.host.invalid").connect()
 
 
+@pytest.mark.slow
 def test_the_hand_opens_and_closes(start_franka_server) -> None:
     server = start_franka_server()
     with FrankaHand(server.host) as hand:
@@ -370,6 +380,7 @@ def test_the_hand_opens_and_closes(start_franka_server) -> None:
         hand.open()
 
 
+@pytest.mark.slow
 def test_a_lost_arm_ends_the_loop_with_an_error(start_franka_server, stop_franka_server) -> None:
     server = start_franka_server()
     robot = FrankaRobot(server.host)

@@ -1,6 +1,8 @@
 """The inline executor: the call runs at once; its result or its exception is held in a done future."""
 
+import inspect
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -22,4 +24,13 @@ def test_an_exception_is_held_for_result():
     assert future.done()
     with pytest.raises(ValueError, match="no"):
         future.result()
-    InlineExecutor().shutdown(wait=False, cancel_futures=True)  # the thread pool's signature, a no-op
+
+
+def test_shutdown_takes_the_thread_pools_arguments_and_leaves_done_futures_alone():
+    executor = InlineExecutor()
+    future = executor.submit(lambda: 7)
+    assert (inspect.signature(InlineExecutor.shutdown).parameters.keys()
+            == inspect.signature(ThreadPoolExecutor.shutdown).parameters.keys())
+    assert executor.shutdown(wait=False, cancel_futures=True) is None
+    # nothing ran in the background, so nothing is cancelled: the future holds its result
+    assert future.done() and not future.cancelled() and future.result() == 7

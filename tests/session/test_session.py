@@ -11,8 +11,10 @@ from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 
-# the belief filter in a worker process (the default) and inside the control loop
-BELIEF_PLACES = pytest.mark.parametrize("belief_worker", [True, False], ids=["worker", "in-loop"])
+# the belief filter in a worker process (the default) and inside the control loop; the quick run
+# takes the in-loop filter only (tests/belief/test_worker.py checks the worker gives its numbers)
+BELIEF_PLACES = pytest.mark.parametrize("belief_worker", [pytest.param(True, marks=pytest.mark.slow), False],
+                                        ids=["worker", "in-loop"])
 
 
 def build(mapping, **kwargs):
@@ -89,6 +91,7 @@ def test_planner_that_fails_leaves_the_robot_holding_still():
     assert np.linalg.norm(session.robot.read().ee_twist[:3]) < 1e-3
 
 
+@pytest.mark.slow
 def test_an_action_already_done_is_not_offered_again():
     # after moving over the sink the arm is at that attractor: offering it again would be a no-op
     replies = ["# Move ; in the sink &", "# Move ; in the sink &", "# Move ; on the stove &"]
@@ -118,6 +121,7 @@ def _watch_planner(session):
     return prefetched, asked
 
 
+@pytest.mark.slow
 def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds():
     session = build({}, backend=_Prefetching(["# Pick ; cooking pot &", "# Place ; on the stove &"]))
     prefetched, asked = _watch_planner(session)
@@ -129,6 +133,7 @@ def test_the_state_prefetched_during_an_action_is_the_one_asked_when_it_succeeds
     assert asked[1].robot_holding == "cooking pot" and asked[2].robot_holding is None
 
 
+@pytest.mark.slow
 def test_after_a_correction_the_prefetched_state_reports_it():
     session = build({"robot": {"holding": "cooking pot"},
                      "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
@@ -141,6 +146,7 @@ def test_after_a_correction_the_prefetched_state_reports_it():
     assert prefetched[0].correction is None  # before the push, success as planned was expected
 
 
+@pytest.mark.slow
 def test_prefetches_when_the_person_approaches_something_keep_the_next_state_and_name_the_approach():
     session = build({"human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}},
                     backend=_Prefetching(["# Pick ; cooking pot &"]))
@@ -152,6 +158,7 @@ def test_prefetches_when_the_person_approaches_something_keep_the_next_state_and
     assert prefetched[-1].human_approaching == "beans" and prefetched[-1] == asked[1]
 
 
+@pytest.mark.slow
 def test_no_prefetch_for_a_backend_that_does_nothing_with_it():
     session = build({"planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
                      "human": {"hand": [{"at_s": 0.0, "toward": "beans"}]}})
@@ -161,6 +168,7 @@ def test_no_prefetch_for_a_backend_that_does_nothing_with_it():
     assert prefetched == [] and session.expected_next_state is None
 
 
+@pytest.mark.slow
 def test_a_scripted_run_is_the_same_every_time():
     """The scripted backend answers inside the loop, in sim time: runs with one seed agree exactly, however
     long its replies take on the wall clock (here 30 ms each, which a planner thread would let pass)."""

@@ -181,6 +181,7 @@ def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5)
     pytest.fail(f"the page took no drag in {attempts} presses on the handle\n{event_log(runner)}")
 
 
+@pytest.mark.slow
 def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
     from selenium.webdriver.common.by import By
 

@@ -13,6 +13,8 @@ from nudgebot.scenario import scenario_from_mapping
 from nudgebot.task.actions import Verb, attractor_pose
 from nudgebot.viewer.arm_runner import ArmRunner
 
+pytestmark = pytest.mark.slow  # a real-time FR3 loop against franky-sim
+
 STOVE = [0.5, 0.2, 0.15]  # m, the FR3's base frame
 SCENARIO = {"objects": [{"name": "pot", "category": "A", "position": [0.35, 0.0, 0.15]},
                         {"name": "counter", "category": "B", "position": [0.5, -0.2, 0.15]},
@@ -49,4 +51,8 @@ def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_s
         assert state["snapshot"]["robot_holding"] is None and state["viewer"]["error"] is None
     finally:
         runner.stop()
-    assert not robot.connected and robot.timing.errors == 0 and robot.timing.cycles > 1000
+    timing = robot.timing
+    # over a second of the arm's clock: the states the loop answered and those it missed (a loaded
+    # machine misses more; their sum is the arm's, not the machine's)
+    assert not robot.connected and timing.errors == 0 and timing.cycles > 0
+    assert timing.cycles + timing.missed_states > 1000

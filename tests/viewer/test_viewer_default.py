@@ -19,6 +19,7 @@ def _with_view_command(monkeypatch) -> None:
         monkeypatch.setattr(cli, "COMMAND_MODULES", cli.COMMAND_MODULES + ("nudgebot.commands.view",))
 
 
+@pytest.mark.slow
 def test_on_the_cooking_task_the_person_corrects_and_a_finished_script_is_not_a_planner_failure():
     # one wrong reply: the person wants the pot first, pushes the robot there, and then the script is done
     scripted = replace(cooking_scenario(), planner=PlannerSettings(backend="scripted",
@@ -53,6 +54,7 @@ def test_a_planner_that_fails_is_not_reported_as_finished(carry_pot):
         runner.stop()
 
 
+@pytest.mark.slow
 def test_the_default_view_runs_the_cooking_task_past_its_first_action(monkeypatch, capsys):
     pytest.importorskip("llama_cpp", reason="llama-cpp-python is not installed")
     _with_view_command(monkeypatch)

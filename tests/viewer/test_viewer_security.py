@@ -258,6 +258,7 @@ def page_text(driver) -> str:
     return driver.execute_script("return document.body ? document.body.innerText : '';")
 
 
+@pytest.mark.slow
 def test_other_pages_in_the_browser_cannot_command_the_viewer(viewer):
     runner, server = viewer
     wait_for(lambda: "action_started" in event_types(runner), what="the first action")

@@ -29,6 +29,7 @@ def ray_sweep(tmp_path_factory):
     return out, summary, rows
 
 
+@pytest.mark.slow
 def test_a_small_sweep_on_local_ray_names_each_case_and_counts_its_outcomes(ray_sweep):
     out, summary, rows = ray_sweep
     assert not ray.is_initialized()                                  # the instance it started is shut down
@@ -43,6 +44,7 @@ def test_a_small_sweep_on_local_ray_names_each_case_and_counts_its_outcomes(ray_
     assert push["layout"]["intended"] and push["peak_force_n"] > 0 and push["final_error_m"] >= 0
 
 
+@pytest.mark.slow
 def test_the_same_cases_run_serially_give_the_same_rows(ray_sweep, tmp_path):
     _, _, ray_rows = ray_sweep
     summary, rows = run_sweep(0, CASES, tmp_path, EngineConfig(serial=True))
@@ -60,6 +62,7 @@ def fake_episode(seed, case):
             "case_wall_s": 0.0}
 
 
+@pytest.mark.slow
 def test_a_crashing_worker_and_a_raising_case_are_error_rows_and_the_sweep_goes_on(tmp_path):
     cases = ["push-0", "push-1", "push-2", "push-3", "bump-0"]
     summary, rows = run_sweep(0, cases, tmp_path, EngineConfig(workers=2), episode=fake_episode)
