@@ -159,7 +159,8 @@ def test_with_a_hand_a_pick_grasps_and_a_place_opens_without_stalling_the_loop(t
     assert summary["hand"][1]["width_m"] > 0.07  # open: the fingers apart again
     assert summary["object_positions"]["pot"] == list(STOVE)
     control = summary["control"]
-    # the fingers move for about a second each: a loop that waited on them would stall that long at once;
-    # in their own process they leave the loop's longest gap far below that, however loaded the machine
-    assert control["errors"] == 0 and control["max_gap_s"] < 0.5
+    # the fingers move for 0.5-1 s each: a loop that waited on them would stall that long at once; in their
+    # own process they leave the loop's longest gap well under half of it (the bound is the hand's, not
+    # the machine's: a loaded machine's gaps stay far shorter than a finger motion)
+    assert control["errors"] == 0 and control["max_gap_s"] < 0.25
     print(f"\nFR3 pick and place with the hand: {summary['hand']}; control {control}")
