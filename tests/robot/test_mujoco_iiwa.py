@@ -8,6 +8,7 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, RobotState
+from nudgebot.robot.friction import friction_compensation
 from nudgebot.robot.iiwa14 import EE_SITE, HOME_Q, TORQUE_LIMITS_NM, iiwa14_spec, iiwa14_xml, load_model
 from nudgebot.robot.mujoco_iiwa import MujocoRobot
 
@@ -18,6 +19,17 @@ D_LOW = np.ones(6)
 @pytest.fixture
 def robot() -> MujocoRobot:
     r = MujocoRobot()
+    r.connect()
+    return r
+
+
+@pytest.fixture
+def ideal_robot() -> MujocoRobot:
+    """The idealised arm: the shipped model with its joints' Coulomb friction zeroed (nothing to compensate),
+    for the checks of the command's exact mathematics."""
+    model = load_model()
+    model.dof_frictionloss[:] = 0.0
+    r = MujocoRobot(model)
     r.connect()
     return r
 
@@ -285,7 +297,8 @@ def test_force_spike_leaves_the_arm_stable(robot: MujocoRobot, direction: list[f
     assert settled_at[0] is not None
 
 
-def test_torques_above_limits_come_back_clipped(robot: MujocoRobot):
+def test_torques_above_limits_come_back_clipped(ideal_robot: MujocoRobot):
+    robot = ideal_robot
     applied = robot.send_torques(2.0 * TORQUE_LIMITS_NM * np.array([1, -1, 1, -1, 1, -1, 1]))
     assert isinstance(applied, Applied) and applied.clipped
     assert np.allclose(applied.joint_torques, TORQUE_LIMITS_NM * np.array([1, -1, 1, -1, 1, -1, 1]))
@@ -317,12 +330,13 @@ def test_constant_push_along_y_moves_the_ee_along_y(robot: MujocoRobot):
     assert dp[1] > 2 * abs(dp[0]) and dp[1] > 2 * abs(dp[2])
 
 
-def test_external_force_acts_at_the_ee_point(robot: MujocoRobot):
+def test_external_force_acts_at_the_ee_point(ideal_robot: MujocoRobot):
     """A human wrench at the EE cancelled by the same wrench commanded: no motion.
 
     Would fail if the force were applied at the link's CoM or origin (the
     moment would not cancel) or in the wrong frame.
     """
+    robot = ideal_robot
     f, m = np.array([30.0, -20.0, 40.0]), np.array([1.0, -2.0, 0.5])
     s0 = robot.read()
     robot.apply_external_force(f, m)
@@ -492,7 +506,8 @@ def test_other_bad_input_raises_nudgebot_error(robot: MujocoRobot, tmp_path, mon
         robot.read()
 
 
-def test_a_wrench_of_task_inertia_times_a_gives_the_end_effector_acceleration_a(robot: MujocoRobot):
+def test_a_wrench_of_task_inertia_times_a_gives_the_end_effector_acceleration_a(ideal_robot: MujocoRobot):
+    robot = ideal_robot
     # from rest (J̇q̇ = 0), τ = Jᵀ Λ a + compensation accelerates the EE at a (up to the regularisation)
     accel = np.array([0.3, -0.2, 0.1, 0.0, 0.5, -0.4])  # (6,) m/s², rad/s² world
     inertia = robot.task_inertia()
@@ -502,3 +517,39 @@ def test_a_wrench_of_task_inertia_times_a_gives_the_end_effector_acceleration_a(
     robot.step()
     measured = robot.read().ee_twist / robot.timestep_s
     np.testing.assert_allclose(measured, accel, rtol=0.05, atol=0.02)
+
+
+def test_the_command_adds_the_friction_compensation_of_the_models_own_friction(robot: MujocoRobot):
+    """The shipped arm has joint friction; its command is the ideal one plus friction_compensation at the
+    joints' speeds, breaking away toward M⁻¹ Jᵀ w."""
+    assert robot.friction.coulomb_nm == tuple(robot.model.dof_frictionloss[:7].tolist())
+    assert min(robot.friction.coulomb_nm) > 0.0
+    w = np.array([4.0, -2.0, 3.0, 0.1, -0.2, 0.3])
+    s = robot.read()
+    applied = robot.send_wrench(w)
+    tau_w = s.jacobian.T @ w
+    mass = np.zeros((robot.model.nv, robot.model.nv))
+    mujoco.mj_fullM(robot.model, robot.data, mass)
+    comp = friction_compensation(s.qd, np.linalg.solve(mass[:7, :7], tau_w), robot.friction)
+    assert np.all(np.abs(comp) > 0.0)
+    np.testing.assert_allclose(applied.joint_torques, tau_w + robot.data.qfrc_bias[:7] + comp, atol=1e-6)
+
+
+def test_the_observer_estimate_reads_a_steady_push_and_nothing_at_rest(robot: MujocoRobot):
+    """The default estimate is the momentum observer's less the friction band: zero with nobody there,
+    the push (to within the band) once it has settled."""
+    for _ in range(300):
+        robot.send_wrench(np.zeros(6))
+        robot.step()
+    assert np.all(robot.external_wrench_estimate() == 0.0)
+    robot.apply_external_force(np.array([0.0, 15.0, 0.0]))
+    for _ in range(300):
+        robot.send_wrench(np.zeros(6))
+        robot.step()
+    estimate = robot.external_wrench_estimate()[:3]
+    assert np.linalg.norm(estimate - [0.0, 15.0, 0.0]) < 3.0
+
+
+def test_a_bad_force_estimate_is_refused():
+    with pytest.raises(NudgebotError, match="force_estimate"):
+        MujocoRobot(force_estimate="perfect")

@@ -43,10 +43,11 @@ def _view(args: argparse.Namespace) -> int:
             raise NudgebotError("nudgebot view --robot franka:HOST needs a scenario file: its objects are poses in "
                                 "the arm's base frame (docs/real-arms.md)")
         scenario = resolve_scenario(args.scenario)
-        arm = FrankaRobot(host, franka_config(args.calibration, sys.stderr))
-        runner = ArmRunner(scenario, arm, reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
+        config, uncalibrated = franka_config(args.calibration)
+        runner = ArmRunner(scenario, FrankaRobot(host, config), reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
                            arm_name="FR3", backend=args.backend, memory=args.memory, seed=args.seed)
     else:
+        uncalibrated = None
         if args.calibration is not None:
             raise NudgebotError("--calibration applies to a real arm (--robot franka:HOST)")
         if args.scenario is None:
@@ -63,6 +64,8 @@ def _view(args: argparse.Namespace) -> int:
         if warning is not None:
             print(f"nudgebot view: warning: {warning}", file=sys.stderr, flush=True)
         runner.start()
+        if uncalibrated:  # once connected: a refused connection stays one line
+            print(f"nudgebot view: {uncalibrated}", file=sys.stderr, flush=True)
         print(f"nudgebot view: {scenario.name} with the {args.backend or scenario.planner.backend} planner "
               f"at {server.url}  (Ctrl-C to stop)", flush=True)
         if not args.no_browser:

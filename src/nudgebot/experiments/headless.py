@@ -50,8 +50,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         from nudgebot.real.calibration import franka_config
 
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
-        arm = FrankaRobot(host, franka_config(calibration, notice))
+        config, uncalibrated = franka_config(calibration)
+        arm = FrankaRobot(host, config)
         arm.connect()  # a refused connection or a wrong host: one line, before any file is written
+        if uncalibrated:
+            notice.write(f"nudgebot: {uncalibrated}\n")
         if scenario.gripper:  # its own process, started before torque control: the arm never waits for it
             try:
                 hand = HandProcess(host)

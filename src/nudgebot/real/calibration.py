@@ -132,14 +132,12 @@ def load_calibration(path: str | Path) -> JointFriction:
     return load_toml_file(path, _parse)
 
 
-def franka_config(calibration: str | Path | None, notice=None):
-    """The FR3's configuration with the friction of ``calibration`` (a file), or the prior with a notice
-    on ``notice`` (a text stream) that the arm is not calibrated."""
+def franka_config(calibration: str | Path | None):
+    """The FR3's configuration with the friction of ``calibration`` (a file), or with the prior; and the
+    notice to print once connected when the arm is not calibrated (else None)."""
     from nudgebot.robot.franka_safety import FrankaConfig
 
     if calibration is not None:
-        return FrankaConfig(friction=load_calibration(calibration))
-    if notice is not None:
-        notice.write("nudgebot: no --calibration: the FR3's joint friction is a prior, so the arm compensates none "
-                     "of it and may stop short of its targets (nudgebot calibrate --robot franka:HOST --out FILE)\n")
-    return FrankaConfig()
+        return FrankaConfig(friction=load_calibration(calibration)), None
+    return FrankaConfig(), ("no --calibration: the FR3's joint friction is a prior, so the arm compensates none of "
+                            "it and may stop short of its targets (nudgebot calibrate --robot franka:HOST --out FILE)")
