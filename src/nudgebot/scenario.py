@@ -13,8 +13,12 @@ from typing import Any, Mapping
 
 from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
-from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in
-from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
+from nudgebot.files import load_toml_file
+from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in, valid_actions
+from nudgebot.task.scene import Scene, packaged_toml_files, scene_from_mapping
+from nudgebot.task.state import scene_after
+
+SCENARIO_FILE = "a TOML scenario file (docs/scenarios.md)"
 
 MEMORY_MODES = ("off", "hint", "override")
 MAX_HUMAN_FORCE_N = 100.0
@@ -95,6 +99,8 @@ class Scenario:
 
 
 def _object_name(value: Any, where: str, scene: Scene) -> str:
+    if value is None:
+        raise NudgebotError(f"{where}: missing; expected an object name, one of {sorted(scene.names)}")
     if not isinstance(value, str) or value not in scene:
         raise NudgebotError(f"{where}: unknown object {value!r}; expected one of {sorted(scene.names)}")
     return value
@@ -158,21 +164,25 @@ def _planner(raw: Any) -> PlannerSettings:
     if not isinstance(raw, Mapping):
         raise NudgebotError("planner: expected a table [planner]")
     from nudgebot.planner.backends import BACKEND_NAMES
+    from nudgebot.planner.backends.options import check_file_options
 
     backend = raw.get("backend", "scripted")
-    if backend not in BACKEND_NAMES:
+    if not isinstance(backend, str) or backend not in BACKEND_NAMES:
         raise NudgebotError(f"planner.backend: expected one of {sorted(BACKEND_NAMES)}, got {backend!r}")
     replies = raw.get("replies", [])
     if not isinstance(replies, list) or not all(isinstance(r, str) for r in replies):
         raise NudgebotError("planner.replies: expected an array of strings like \"# Move ; on the counter &\"")
+    for i, reply in enumerate(replies):
+        if not reply.replace("\n", " ").replace("\t", " ").isprintable():
+            raise NudgebotError(f"planner.replies[{i}]: expected printable text (line breaks and tabs aside), "
+                                f"got {reply!r}")
     if backend == "scripted" and not replies:
         raise NudgebotError("planner.replies: the scripted backend needs at least one reply")
     memory = raw.get("memory", "hint")
-    if memory not in MEMORY_MODES:
+    if not isinstance(memory, str) or memory not in MEMORY_MODES:
         raise NudgebotError(f"planner.memory: expected one of {list(MEMORY_MODES)}, got {memory!r}")
-    options = {k: v for k, v in raw.items() if k not in {"backend", "replies", "memory"}}
-    allowed = {"model", "base_url", "api_key_env", "timeout_s", "model_path", "method"}
-    check_keys(options, allowed, "planner")
+    options = check_file_options(backend, {k: v for k, v in raw.items() if k not in {"backend", "replies", "memory"}},
+                                 "planner")
     return PlannerSettings(backend, tuple(replies), memory, options)
 
 
@@ -212,14 +222,39 @@ def scenario_from_mapping(data: Mapping[str, Any], name: str = "scenario") -> Sc
     tables = {k: v for k, v in data.items() if k in {"scene", "objects", "human"}}
     scene = scene_from_mapping({**tables, **({"robot": robot} if "robot" in data else {})}, where="scenario")
     ActionDictionary(scene)  # every attractor of the first state must be reachable
+    planner = _planner(data.get("planner", {"backend": "local"}))
+    pushes = _pushes(human.get("push", []), scene)
+    if planner.backend == "scripted":
+        _check_scripted_pushes(scene, planner.replies, pushes)
     return Scenario(
         scene=scene,
-        planner=_planner(data.get("planner", {"backend": "local"})),
-        pushes=_pushes(human.get("push", []), scene),
+        planner=planner,
+        pushes=pushes,
         hand=_hand(human.get("hand", []), scene),
         run=_run(data.get("run", {})),
         name=name,
         gripper=gripper)
+
+
+def _check_scripted_pushes(scene: Scene, replies: tuple[str, ...], pushes: tuple[PushRule, ...]) -> None:
+    """Follow the script, each valid reply assumed to succeed: a push toward the object the robot holds
+    when the push's action starts would follow the hand itself and never end, so it is refused. The
+    walk stops at the first push, since a correction changes what comes after."""
+    from nudgebot.planner.parsing import parse_reply
+
+    for j, reply in enumerate(replies):
+        action = parse_reply(reply, valid_actions(scene)).action
+        if action is None:
+            continue  # rejected at run time; the state stays
+        for i, rule in enumerate(pushes):
+            if rule.when == action:
+                if rule.duration_s is None and rule.to == scene.robot_holding:  # a bump ends by itself
+                    raise NudgebotError(
+                        f"human.push[{i}].to: {rule.to!r} is what the robot holds when it starts "
+                        f"{action.text} (planner.replies[{j}]): a push toward its own held object never ends; "
+                        "expected another object")
+                return
+        scene = scene_after(scene, action)
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -243,4 +278,4 @@ def resolve_scenario(text: str) -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; every problem is a one-line NudgebotError."""
-    return load_toml_file(path, scenario_from_mapping)
+    return load_toml_file(path, scenario_from_mapping, SCENARIO_FILE)

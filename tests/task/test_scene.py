@@ -36,7 +36,8 @@ def test_scene_file_round_trip(tmp_path):
     ('scene = "kitchen"\n[robot]\nholding = "beans"\n', "only category-A items can be held"),
     ('scene = "kitchen"\n[[objects]]\nname = "x"\n', "missing field"),
     ('objects = 3\n', "objects expected an array"),
-    ('', "expected scene"),
+    ('', "the file is empty; expected a TOML scene file"),
+    ('# only a comment\n', "expected scene"),
     ('scene = [\n', "invalid TOML"),
 ])
 def test_malformed_scene_files_name_the_field(tmp_path, body, message):

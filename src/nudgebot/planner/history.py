@@ -27,7 +27,10 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from nudgebot.errors import NudgebotError
+from nudgebot.files import MAX_JSON_LINES_BYTES, check_nesting, read_user_file, shown
 from nudgebot.planner.memory import CorrectionMemory
+
+HISTORY_FILE = "a history.jsonl written by a session (docs/history.md)"
 
 # Keys whose values are secrets wherever they appear in a record (backend meta included).
 _SECRET_KEY = re.compile(r"(api[_-]?key|secret|password|passwd|authorization|bearer|credential|^token$|^key$|access[_-]?token)",
@@ -145,12 +148,8 @@ class History:
         Warns (:class:`HistoryWarning`) once per skipped line.
         """
         path = Path(path)
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            raise NudgebotError(f"history {path}: file not found; expected a history written by a session") from None
-        except OSError as error:
-            raise NudgebotError(f"history {path}: cannot read: {error.strerror}") from None
+        data = read_user_file(path, HISTORY_FILE, max_bytes=MAX_JSON_LINES_BYTES, allow_empty=True)
+        where = f"history {shown(path)}"
         lines = data.split(b"\n")
         torn_last = not data.endswith(b"\n")
         if not torn_last:
@@ -164,12 +163,14 @@ class History:
                 record = json.loads(raw.decode("utf-8"))
                 if not isinstance(record, dict) or not isinstance(record.get("type"), str):
                     raise ValueError("expected a JSON object with a string 'type'")
-            except (UnicodeDecodeError, ValueError) as error:
+                check_nesting(record, "the record", "a record")
+            except (UnicodeDecodeError, ValueError, RecursionError, NudgebotError) as error:
                 last = number == len(lines) and torn_last
-                reason = (f"torn last line (the process stopped mid-write?): {error}" if last
-                          else f"corrupt line: {error}")
+                why = "nested too deep" if isinstance(error, RecursionError) else shown(error)
+                reason = (f"torn last line (the process stopped mid-write?): {why}" if last
+                          else f"corrupt line: {why}")
                 skipped.append((number, reason))
-                warnings.warn(f"history {path}: skipped line {number}: {reason}", HistoryWarning, stacklevel=3)
+                warnings.warn(f"{where}: skipped line {number}: {reason}", HistoryWarning, stacklevel=3)
                 continue
             records.append(record)
         return records, skipped
@@ -190,8 +191,9 @@ class History:
                     continue
                 history.memory.apply_record(record)
             except NudgebotError as error:
-                skipped.append((-1, f"malformed {record['type']} record: {error}"))
-                warnings.warn(f"history {history.path}: skipped a malformed {record['type']} record: {error}",
+                skipped.append((-1, f"malformed {shown(record['type'])} record: {error}"))
+                warnings.warn(f"history {shown(history.path)}: skipped a malformed {shown(record['type'])} record: "
+                              f"{error}",
                               HistoryWarning, stacklevel=2)
                 continue
             history.records.append(record)

@@ -286,6 +286,8 @@ class ActionDictionary:
 def parse_action_in(text: Any, where: str, scene: Scene, example: str = "move 'on the counter'") -> SemanticAction:
     """A file's action text (``"place 'on the stove'"``) as a SemanticAction on an object of ``scene``;
     else a NudgebotError naming ``where``."""
+    if text is None:
+        raise NudgebotError(f"{where}: missing; expected an action like \"{example}\"")
     if not isinstance(text, str):
         raise NudgebotError(f"{where}: expected an action like \"{example}\", got {text!r}")
     try:

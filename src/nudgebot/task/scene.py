@@ -13,16 +13,14 @@ A :class:`Scene` is an immutable snapshot; the simulator owns the changing one.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping, TypeVar
+from typing import Any, Mapping
 
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-
-T = TypeVar("T")
+from nudgebot.files import load_toml, shown
 
 CATEGORIES = ("A", "B", "C")
 # A reachable band for the iiwa 14 (0.82 m reach from the shoulder at z = 0.36 m),
@@ -30,6 +28,7 @@ CATEGORIES = ("A", "B", "C")
 WORKSPACE_MIN_RADIUS_M = 0.2
 WORKSPACE_MAX_RADIUS_M = 0.75
 WORKSPACE_Z_RANGE_M = (-0.2, 0.5)
+MAX_NAME_LENGTH = 80
 
 
 @dataclass(frozen=True)
@@ -42,10 +41,7 @@ class SceneObject:
     heavy: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise NudgebotError(f"object name: expected a non-empty string, got {self.name!r}")
-        if any(ch in self.name for ch in "#;&'\""):
-            raise NudgebotError(f"object {self.name!r}: name must not contain any of # ; & ' \"")
+        check_object_name(self.name)
         if self.category not in CATEGORIES:
             raise NudgebotError(f"object {self.name!r}: category expected one of A, B, C, got {self.category!r}")
         position = tuple(self.position) if isinstance(self.position, (list, tuple, np.ndarray)) else None
@@ -64,6 +60,23 @@ class SceneObject:
     def position_array(self) -> np.ndarray:
         """(3,) m, base frame."""
         return np.array(self.position)
+
+
+def check_object_name(name: object, what: str = "object name") -> None:
+    """Raise unless ``name`` can name an object: a string of printable characters (no control
+    characters, NUL or line breaks; the terminal, the prompt and the simulator show it), at most
+    ``MAX_NAME_LENGTH`` long, without surrounding spaces or the reply's delimiters ``# ; & ' "``."""
+    if not isinstance(name, str) or not name.strip():
+        raise NudgebotError(f"{what}: expected a non-empty string, got {name!r}")
+    if not name.isprintable():
+        raise NudgebotError(f"{what}: expected printable characters only (no control characters), got {name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise NudgebotError(f"{what}: expected at most {MAX_NAME_LENGTH} characters, got {len(name)}: "
+                            f"{name[:MAX_NAME_LENGTH]!r}…")
+    if name != name.strip():
+        raise NudgebotError(f"{what}: expected no spaces at its start or end, got {name!r}")
+    if any(ch in name for ch in "#;&'\""):
+        raise NudgebotError(f"object {name!r}: name must not contain any of # ; & ' \"")
 
 
 def check_reachable(position, what: str) -> None:
@@ -165,12 +178,13 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
     objects: dict[str, SceneObject] = {}
     base = data.get("scene")
     if base is not None:
-        if base not in BUILT_IN_SCENES:
+        if not isinstance(base, str) or base not in BUILT_IN_SCENES:
             raise NudgebotError(f"{where}: scene expected one of {sorted(BUILT_IN_SCENES)}, got {base!r}")
         objects = {o.name: o for o in BUILT_IN_SCENES[base]().objects}
     raw_objects = data.get("objects", [])
     if not isinstance(raw_objects, list):
         raise NudgebotError(f"{where}: objects expected an array of tables [[objects]], got {type(raw_objects).__name__}")
+    given: dict[str, int] = {}  # name: index of its [[objects]] entry
     for i, raw in enumerate(raw_objects):
         field_where = f"{where}: objects[{i}]"
         if not isinstance(raw, Mapping):
@@ -185,6 +199,10 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
             obj = SceneObject(raw["name"], raw["category"], raw["position"], raw.get("heavy", False))
         except NudgebotError as error:
             raise NudgebotError(f"{field_where}: {error}") from None
+        if obj.name in given:
+            raise NudgebotError(f"{field_where}.name: {obj.name!r} is objects[{given[obj.name]}]'s name too; "
+                                "expected unique names")
+        given[obj.name] = i
         objects[obj.name] = obj
     if not objects:
         raise NudgebotError(f"{where}: expected scene = \"kitchen\" or at least one [[objects]] entry")
@@ -203,30 +221,6 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
         raise NudgebotError(f"{where}: {error}") from None
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file, turning every failure into a one-line NudgebotError."""
-    path = Path(path)
-    try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError:
-        raise NudgebotError(f"{path}: file not found; expected a TOML scene, scenario or task file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise NudgebotError(f"{path}: invalid TOML: {error}") from None
-    except OSError as error:
-        raise NudgebotError(f"{path}: cannot read: {error.strerror}") from None
-
-
-def load_toml_file(path: str | Path, parse: Callable[..., T]) -> T:
-    """``parse(table, name=file stem)`` of a TOML file; its NudgebotError is prefixed with the path."""
-    path = Path(path)
-    data = load_toml(path)
-    try:
-        return parse(data, name=path.stem)
-    except NudgebotError as error:
-        raise NudgebotError(f"{path}: {error}") from None
-
-
 def packaged_toml_files(folder: str) -> dict[str, Path]:
     """The ``.toml`` files in the package folder ``nudgebot/<folder>``, by stem (built-in scenarios, tasks)."""
     import importlib.resources
@@ -235,6 +229,9 @@ def packaged_toml_files(folder: str) -> dict[str, Path]:
     return {Path(str(entry)).stem: Path(str(entry)) for entry in entries if str(entry).endswith(".toml")}
 
 
+SCENE_FILE = 'a TOML scene file: scene = "kitchen" and/or [[objects]] tables (docs/scenarios.md)'
+
+
 def load_scene(path: str | Path) -> Scene:
     """Load a scene from a TOML file (see docs/scenarios.md)."""
-    return scene_from_mapping(load_toml(path), where=str(path))
+    return scene_from_mapping(load_toml(path, SCENE_FILE), where=shown(Path(path)))

@@ -17,10 +17,12 @@ from typing import Any, Mapping
 
 from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
+from nudgebot.files import load_toml_file
 from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in, valid_actions
-from nudgebot.task.scene import Scene, load_toml_file, packaged_toml_files, scene_from_mapping
+from nudgebot.task.scene import Scene, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
 
+TASK_FILE = "a TOML task file (docs/tasks.md)"
 TASK_KEYS = {"name", "scene", "objects", "robot", "steps"}
 STEP_KEYS = {"action", "hand", "note"}
 
@@ -39,8 +41,8 @@ class TaskStep:
             raise NudgebotError(f"TaskStep.wanted: expected a SemanticAction, got {type(self.wanted).__name__}")
         if self.hand_toward is not None and (not isinstance(self.hand_toward, str) or not self.hand_toward.strip()):
             raise NudgebotError(f"TaskStep.hand_toward: expected an object name or None, got {self.hand_toward!r}")
-        if not isinstance(self.note, str):
-            raise NudgebotError(f"TaskStep.note: expected a string, got {self.note!r}")
+        if not isinstance(self.note, str) or not self.note.isprintable():
+            raise NudgebotError(f"TaskStep.note: expected a line of printable text, got {self.note!r}")
 
 
 @dataclass(frozen=True)
@@ -52,8 +54,8 @@ class Task:
     steps: tuple[TaskStep, ...]
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise NudgebotError(f"name: expected a non-empty string, got {self.name!r}")
+        if not isinstance(self.name, str) or not self.name.strip() or not self.name.isprintable():
+            raise NudgebotError(f"name: expected a non-empty string of printable text on one line, got {self.name!r}")
         if not isinstance(self.scene, Scene):
             raise NudgebotError(f"scene: expected a Scene, got {type(self.scene).__name__}")
         steps = tuple(self.steps) if isinstance(self.steps, (list, tuple)) else None
@@ -123,8 +125,8 @@ def check_step(scene: Scene, action: SemanticAction, where: str, previous: Seman
 
 def _text(table: Mapping[str, Any], key: str, where: str) -> str | None:
     value = table.get(key)
-    if value is not None and (not isinstance(value, str) or not value.strip()):
-        raise NudgebotError(f"{where}.{key}: expected a non-empty string, got {value!r}")
+    if value is not None and (not isinstance(value, str) or not value.strip() or not value.isprintable()):
+        raise NudgebotError(f"{where}.{key}: expected a non-empty string of printable text on one line, got {value!r}")
     return value
 
 
@@ -161,7 +163,7 @@ def task_from_mapping(data: Mapping[str, Any], name: str = "task") -> Task:
 
 def load_task(path: str | Path) -> Task:
     """Load and check a task file; every problem is a one-line NudgebotError starting with the path."""
-    return load_toml_file(path, task_from_mapping)
+    return load_toml_file(path, task_from_mapping, TASK_FILE)
 
 
 def builtin_tasks() -> dict[str, Path]:
