@@ -2,7 +2,9 @@
 
 Each command lives in its own module exposing ``register(subparsers)``, which
 adds its parser and sets ``func(args) -> int``. Any :class:`NudgebotError`
-becomes one line on stderr and exit code 2; Ctrl-C exits with 130.
+becomes one line on stderr and exit code 2; Ctrl-C exits with 130; a run or demo that did nothing
+(the planner never gave a usable action, no episode completed) exits with 3
+(:mod:`nudgebot.commands.exit_codes`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import importlib
 import sys
 
 from nudgebot import __version__
+from nudgebot.commands.exit_codes import BAD_INPUT, INTERRUPTED
 from nudgebot.errors import NudgebotError
 
 # Modules whose ``register`` adds a command; imported lazily so `nudgebot --help` stays fast.
@@ -46,11 +49,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except NudgebotError as error:
-        print(f"nudgebot: error: {error}", file=sys.stderr)
-        return 2
+        print(f"nudgebot: error: {one_line(str(error))}", file=sys.stderr)
+        return BAD_INPUT
     except KeyboardInterrupt:
         print("nudgebot: interrupted", file=sys.stderr)
-        return 130
+        return INTERRUPTED
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line, whatever it quotes: line breaks become spaces, other control characters
+    their escapes."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in " ".join(text.split()))
 
 
 if __name__ == "__main__":

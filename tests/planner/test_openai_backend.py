@@ -178,14 +178,18 @@ def test_credentials_in_the_url_are_not_shown(no_key):
 
 
 @pytest.mark.parametrize("options, match", [
-    ({"structured": "xml"}, "structured must be one of auto, json_schema, json_object, none"),
-    ({"timeout_s": 0}, "timeout_s must be > 0"),
-    ({"max_retries": -1}, "max_retries must be an integer >= 0"),
-    ({"model": ""}, "model must be a non-empty"),
+    ({"structured": "xml"}, "openai backend: structured expected one of auto, json_schema, json_object, none"),
+    ({"timeout_s": 0}, "openai backend: timeout_s: expected a number of seconds > 0"),
+    ({"timeout_s": "20"}, "openai backend: timeout_s: expected a number of seconds > 0"),
+    ({"max_retries": -1}, "openai backend: max_retries: expected an integer >= 0"),
+    ({"model": ""}, "openai backend: model: expected a non-empty line of text"),
+    ({"base_url": 5}, "openai backend: base_url: expected a non-empty line of text"),
+    ({"base_url": "ftp://host/v1"}, "openai backend: base_url: expected an http:// or https:// URL"),
+    ({"api_key_env": 5}, "openai backend: api_key_env: expected the name of an environment variable"),
 ])
 def test_bad_options_name_what_is_expected(no_key, options, match):
     with pytest.raises(NudgebotError, match=match):
-        OpenAIBackend(base_url="http://127.0.0.1:9/v1", api_key_env=no_key, **options)
+        OpenAIBackend(**{"base_url": "http://127.0.0.1:9/v1", "api_key_env": no_key, **options})
 
 
 def test_closed_backend_refuses(no_key):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from nudgebot.commands.exit_codes import INTERRUPTED, NOTHING_DONE, OK
 from nudgebot.commands.ranking_flags import add_ranking_flags, ranking_options
 from nudgebot.errors import NudgebotError
 
@@ -24,8 +25,10 @@ def _demo(args) -> int:
             raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
         options = {"replies": args.reply, "repeat_last": args.repeat_last}
     elif args.backend == "openai":
+        from nudgebot.planner.backends.options import check_timeout_s
+
         options = {k: v for k, v in (("model", args.model), ("base_url", args.base_url)) if v}
-        options["timeout_s"] = args.timeout
+        options["timeout_s"] = check_timeout_s(args.timeout, "--timeout")
         options["max_tokens"] = args.max_tokens
     elif args.backend == "local" and args.model:
         options["model_path"] = args.model
@@ -40,19 +43,35 @@ def _demo(args) -> int:
             summary = run_demo(args.out, memory=args.memory or "hint", **common)
     except KeyboardInterrupt:
         print(f"nudgebot: interrupted; the history and a partial report are in {args.out}", file=sys.stderr)
-        return 130
+        return INTERRUPTED
     if args.compare_memory:
         for row in comparison["rows"]:
             print(f"memory {row['memory']}: corrections per episode {row['corrections_per_episode']}, steps done "
                   f"{row['steps_done_per_episode']}, right unaided {row['unaided_share_per_episode']}, "
                   f"right at first proposal {row['first_proposal_share_per_episode']}")
         print(f"Report: {args.out}/report.md")
-        return 0
+        if not any(any(row["completed_per_episode"]) for row in comparison["rows"]):
+            print("nudgebot: no episode completed the task, with memory off or hint; see the report for why",
+                  file=sys.stderr)
+            return NOTHING_DONE
+        return OK
     counts = summary["corrections_per_episode"]
     done = sum(e["completed"] for e in summary["episodes"])
     print(f"{done}/{len(counts)} episode(s) completed the task; corrections per episode: {counts}; "
           f"{summary['wall_time_s']:.1f} s. Report: {args.out}/report.md")
-    return 0
+    if not done:
+        print(f"nudgebot: {nothing_done(summary['episodes'])}", file=sys.stderr)
+        return NOTHING_DONE
+    return OK
+
+
+def nothing_done(episodes: list[dict]) -> str:
+    """Why a demo completed no episode, in one line: each episode's end (the planner's error among them)."""
+    why = "; ".join(f"episode {e['episode']}: {' '.join(str(e['ended_because']).split())}"
+                    for e in episodes) or "no episode ran"
+    if not any(e["actions"] for e in episodes):
+        return f"the planner never produced a usable action ({why})"
+    return f"no episode completed the task ({why})"
 
 
 def register(subparsers) -> None:
@@ -77,7 +96,8 @@ def register(subparsers) -> None:
     parser.add_argument("--model", default=None, help="model name (openai) or GGUF path (local)")
     parser.add_argument("--base-url", default=None, help="OpenAI-compatible server URL (openai backend)")
     parser.add_argument("--timeout", type=float, default=120.0,
-                        help="seconds per planner request (openai backend; a CPU server needs more than a cloud one)")
+                        help="seconds a decision may take, the client's retries included (openai backend; a CPU "
+                             "server needs more than a cloud one)")
     parser.add_argument("--max-tokens", type=int, default=200,
                         help="reply length bound (openai backend); a reasoning cut off here is followed by "
                              "a request for the action alone")

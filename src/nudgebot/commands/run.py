@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+
+from nudgebot.commands.exit_codes import NOTHING_DONE, OK
+
 
 def _run(args) -> int:
     from nudgebot.experiments.headless import run_scenario
@@ -24,7 +28,11 @@ def _run(args) -> int:
     for c in summary["corrections"]:
         print(f"  corrected {c['from']} → {c['to']}: detected {c['t_detected'] - c['t_push_start']:.2f} s after "
               f"the push began; peak {c['peak_force_n']:.1f} N, impulse {c['impulse_ns']:.2f} N·s")
-    return 0
+    if not summary["actions"]:
+        why = summary.get("planner_problem") or "it was never asked"
+        print(f"nudgebot: the planner never produced a usable action: {why}", file=sys.stderr)
+        return NOTHING_DONE
+    return OK
 
 
 def register(subparsers) -> None:

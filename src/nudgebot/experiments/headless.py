@@ -20,6 +20,26 @@ from nudgebot.session.summary import summarize
 from nudgebot.sim.build import build_session
 
 
+class PlannerProblems:
+    """An event listener keeping the latest reason the planner gave no action: a failed decision's
+    error (one that did not merely find the script used up, when there is one) or a rejected reply's."""
+
+    def __init__(self) -> None:
+        self.last: str | None = None
+        self._finished: str | None = None
+
+    def __call__(self, event: dict) -> None:
+        if event["type"] == "planner_error":
+            if event.get("finished"):
+                self._finished = str(event.get("error"))
+            else:
+                self.last = str(event.get("error"))
+        elif event["type"] == "reply_rejected":
+            self.last = f"reply {str(event.get('reply'))[:80]!r} rejected: {event.get('reason')}"
+        if self.last is None:
+            self.last = self._finished
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = None, plots: bool = False,
                  duration_s: float | None = None, backend_name: str | None = None,
                  memory_mode: str | None = None, progress: bool = True, robot: str = "sim",
@@ -57,6 +77,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
             notice.write("nudgebot: the scenario's [[human.*]] sections are ignored on a real arm "
                          "(its person is real)\n")
     events = EventLog(events_path)
+    problems = PlannerProblems()
+    events.listeners.append(problems)
     history = History(out / "history.jsonl")
     ended, error = "", None
     try:
@@ -86,6 +108,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         if line is not None:
             line.done()
         summary = summarize(session)
+        summary["planner_problem"] = problems.last
         session.close()
         if hand is not None:
             hand.close()  # after the commands queued have run

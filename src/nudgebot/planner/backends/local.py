@@ -108,6 +108,10 @@ class LocalBackend(Backend):
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
                 raise NudgebotError(f"{label} must be a number in [0, 1]; got {value!r}")
         self.pmi_weight, self.hint_pmi_weight = float(pmi_weight), float(hint_pmi_weight)
+        if model_path is not None and (not isinstance(model_path, (str, os.PathLike)) or not str(model_path)):
+            raise NudgebotError(f"local backend: model_path expected a GGUF file's path, got {model_path!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise NudgebotError(f"local backend: seed expected an integer, got {seed!r}")
         path = Path(model_path) if model_path is not None else find_smollm2_gguf()
         if not path.is_file():
             raise NudgebotError(f"model file not found: {path} (pass a GGUF file, or "

@@ -29,12 +29,15 @@ from urllib.parse import urlsplit, urlunsplit
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
+from nudgebot.planner.backends.options import (check_api_key_env, check_base_url, check_count, check_model,
+                                               check_number, check_timeout_s)
 
 STRUCTURED_MODES = ("auto", "json_schema", "json_object", "none")
 _AUTO_ORDER = ("json_schema", "json_object", "none")
 # Statuses by which servers say "I do not understand this response_format".
 _UNSUPPORTED_STATUSES = (400, 404, 415, 422, 501)
 _PLACEHOLDER_KEY = "not-needed"   # local servers ignore the key but the client wants one
+_SUBSTRING_REDACTION = 16         # characters: a secret this long is redacted even inside a word
 _DEFAULT_URL = "https://api.openai.com/v1"
 _JSON_HINT = ('\n\nAnswer with a JSON object {"reasoning": "<one or two sentences>", '
               '"action": "<exactly one of the available actions, in the form # Verb ; item &>"}.')
@@ -48,8 +51,10 @@ class OpenAIBackend(Backend):
         base_url: server root such as ``http://127.0.0.1:8080/v1``; None = OpenAI.
         api_key_env: environment variable holding the key. When it is unset and
             ``base_url`` is given, a placeholder key is sent (local servers need none).
-        timeout_s: per-request timeout in seconds.
-        max_retries: the client's own retries on connection errors and 429/5xx.
+        timeout_s: the whole time one decision may take, s: every request of a ``complete`` call (retries,
+            format fallbacks, the follow-up for a cut reply) and of the planner's follow-ups after a
+            rejected reply share it.
+        max_retries: retries on a lost connection and on 408/409/429/5xx, within ``timeout_s``.
         structured: one of ``STRUCTURED_MODES`` (see the module docstring).
         temperature: sampling temperature; 0 for repeatable decisions.
         max_tokens: reply length bound (small local models can ramble). A JSON reply cut off
@@ -62,17 +67,18 @@ class OpenAIBackend(Backend):
                  api_key_env: str = "OPENAI_API_KEY", timeout_s: float = 30.0,
                  max_retries: int = 2, structured: str = "auto",
                  temperature: float = 0.0, max_tokens: int = 200) -> None:
-        if structured not in STRUCTURED_MODES:
-            raise NudgebotError(f"structured must be one of {', '.join(STRUCTURED_MODES)}; "
+        where = "openai backend"
+        if not isinstance(structured, str) or structured not in STRUCTURED_MODES:
+            raise NudgebotError(f"{where}: structured expected one of {', '.join(STRUCTURED_MODES)}, "
                                 f"got {structured!r}")
-        if not model:
-            raise NudgebotError("model must be a non-empty model name, e.g. 'gpt-4o'")
-        if not timeout_s > 0:
-            raise NudgebotError(f"timeout_s must be > 0 seconds; got {timeout_s!r}")
-        if int(max_retries) != max_retries or max_retries < 0:
-            raise NudgebotError(f"max_retries must be an integer >= 0; got {max_retries!r}")
-        if int(max_tokens) != max_tokens or max_tokens < 1:
-            raise NudgebotError(f"max_tokens must be an integer >= 1; got {max_tokens!r}")
+        check_model(model, f"{where}: model")
+        if base_url is not None:
+            check_base_url(base_url, f"{where}: base_url")
+        check_api_key_env(api_key_env, f"{where}: api_key_env")
+        timeout_s = check_timeout_s(timeout_s, f"{where}: timeout_s")
+        max_retries = check_count(max_retries, f"{where}: max_retries", 0)
+        max_tokens = check_count(max_tokens, f"{where}: max_tokens", 1)
+        temperature = check_number(temperature, f"{where}: temperature", 0.0, 2.0)
         try:
             import openai
         except ImportError as error:
@@ -88,15 +94,18 @@ class OpenAIBackend(Backend):
         self._secret = key
         self.model = model
         self.base_url = base_url
-        self.url = _without_credentials(base_url or _DEFAULT_URL)   # safe to print
+        self.url = self._redact(_without_credentials(base_url or _DEFAULT_URL))   # safe to print
         self.structured = structured
         self.temperature = float(temperature)
         self.max_tokens = int(max_tokens)
         self.timeout_s = float(timeout_s)
+        self.max_retries = int(max_retries)
         self._working_mode: str | None = None if structured == "auto" else structured
         self.replies = 0       # answers received: a connection error after one means the server went away
-        self._client = openai.OpenAI(base_url=base_url, api_key=key,
-                                     timeout=float(timeout_s), max_retries=int(max_retries))
+        # (messages sent, reply text, deadline) of the last request: a follow-up shares its deadline
+        self._last: tuple[tuple, str, float] | None = None
+        # the client's own retries would multiply the timeout: ours stop at the decision's deadline
+        self._client = openai.OpenAI(base_url=base_url, api_key=key, timeout=self.timeout_s, max_retries=0)
 
     # -- Backend -----------------------------------------------------------
 
@@ -104,13 +113,14 @@ class OpenAIBackend(Backend):
         if self._client is None:
             raise NudgebotError("this OpenAI backend is closed; create a new one")
         start = time.perf_counter()
+        deadline = self._deadline(request)
         modes = (self._working_mode,) if self._working_mode else _AUTO_ORDER
         if not request.choices:          # nothing to restrict the reply to
             modes = ("none",)
         tried: list[str] = []
         for mode in modes:
             try:
-                response = self._call(request, mode)
+                response = self._call(request, mode, deadline)
             except self._openai.APIStatusError as error:
                 if (self.structured == "auto" and self._working_mode is None
                         and _rejects_format(error) and mode != "none"):
@@ -126,11 +136,13 @@ class OpenAIBackend(Backend):
                 # max_tokens ended the reasoning before the action: ask for the action alone
                 cut = _content(response)
                 try:
-                    response = self._call(request, mode, action_only=True)
+                    response = self._call(request, mode, deadline, action_only=True)
                 except self._openai.APIStatusError as error:
                     raise self._status_error(error) from None
                 self.replies += 1
-            return self._reply(response, mode, tried, time.perf_counter() - start, cut)
+            reply = self._reply(response, mode, tried, time.perf_counter() - start, cut)
+            self._last = (tuple(request.messages), reply.text, deadline)
+            return reply
         raise NudgebotError(f"the planner server at {self.url} accepted no request format "
                             f"({'; '.join(tried)})")
 
@@ -141,19 +153,50 @@ class OpenAIBackend(Backend):
 
     # -- helpers -----------------------------------------------------------
 
-    def _call(self, request: PlannerRequest, mode: str, action_only: bool = False) -> Any:
-        """One request; transport and server failures become NudgebotError, HTTP statuses pass through."""
-        try:
-            return self._create(request, mode, action_only)
-        except self._openai.APIStatusError:
-            raise
-        except self._openai.APIConnectionError as error:   # includes timeouts
-            raise self._connection_error(error) from None
-        except self._openai.OpenAIError as error:
-            raise NudgebotError(f"the planner server at {self.url} failed: "
-                                f"{self._redact(_describe(error))}") from None
+    def _deadline(self, request: PlannerRequest) -> float:
+        """When the decision ``request`` belongs to must be over (time.monotonic() s): ``timeout_s``
+        from now, or the previous request's deadline when this one follows it up (the planner's retry
+        after a rejected reply: the same chat, that reply, and one more user message)."""
+        last = self._last
+        messages = tuple(request.messages)
+        if (last is not None and len(messages) >= 2 and messages[:-2] == last[0]
+                and messages[-2] == {"role": "assistant", "content": last[1]}):
+            return last[2]
+        return time.monotonic() + self.timeout_s
 
-    def _create(self, request: PlannerRequest, mode: str, action_only: bool) -> Any:
+    def _call(self, request: PlannerRequest, mode: str, deadline: float, action_only: bool = False) -> Any:
+        """One request, retried on a lost connection, 429 or 5xx (up to ``max_retries`` times) while
+        ``deadline`` allows; transport and server failures become NudgebotError, HTTP statuses pass
+        through."""
+        for attempt in range(self.max_retries + 1):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise self._timeout_error()
+            try:
+                return self._create(request, mode, action_only, remaining)
+            except self._openai.APIStatusError as error:
+                if not (_retryable(error) and self._backoff(attempt, deadline)):
+                    raise
+            except self._openai.APITimeoutError:
+                raise self._timeout_error() from None
+            except self._openai.APIConnectionError as error:
+                if not self._backoff(attempt, deadline):
+                    raise self._connection_error(error) from None
+            except self._openai.OpenAIError as error:
+                raise NudgebotError(f"the planner server at {self.url} failed: "
+                                    f"{self._redact(_describe(error))}") from None
+        raise AssertionError("unreachable: the last attempt raises or returns")
+
+    def _backoff(self, attempt: int, deadline: float) -> bool:
+        """Wait before retry ``attempt + 1`` and return True, or return False if there is none left or
+        the wait would leave no time for it."""
+        wait = min(0.5 * 2 ** attempt, 4.0)
+        if attempt >= self.max_retries or time.monotonic() + wait >= deadline:
+            return False
+        time.sleep(wait)
+        return True
+
+    def _create(self, request: PlannerRequest, mode: str, action_only: bool, timeout_s: float) -> Any:
         system = request.system + (_JSON_HINT if mode != "none" else "")
         kwargs: dict[str, Any] = {
             "model": self.model,
@@ -170,7 +213,7 @@ class OpenAIBackend(Backend):
                 "name": "semantic_action", "strict": True, "schema": schema}}
         elif mode == "json_object":
             kwargs["response_format"] = {"type": "json_object", "schema": schema}
-        return self._client.chat.completions.create(**kwargs)
+        return self._client.chat.completions.create(**kwargs, timeout=timeout_s)
 
     def _reply(self, response: Any, mode: str, tried: list[str], latency_s: float,
                cut: str | None) -> BackendReply:
@@ -196,10 +239,11 @@ class OpenAIBackend(Backend):
             meta["fallbacks"] = tried
         return BackendReply(text=text, latency_s=latency_s, meta=meta)
 
+    def _timeout_error(self) -> NudgebotError:
+        return NudgebotError(f"the planner server at {self.url} did not answer within "
+                             f"{self.timeout_s:g} s (pass a longer timeout for a slow server)")
+
     def _connection_error(self, error: Any) -> NudgebotError:
-        if isinstance(error, self._openai.APITimeoutError):
-            return NudgebotError(f"the planner server at {self.url} did not answer within "
-                                 f"{self.timeout_s:g} s (pass a longer timeout for a slow server)")
         cause = self._redact(_describe(error))
         if self.replies:
             return NudgebotError(f"the planner server at {self.url} went away after {self.replies} "
@@ -215,9 +259,7 @@ class OpenAIBackend(Backend):
                              f"{self._redact(_describe(error))}")
 
     def _redact(self, text: str) -> str:
-        if self._secret and self._secret != _PLACEHOLDER_KEY:
-            text = text.replace(self._secret, "***")
-        return text
+        return redact(text, self._secret if self._secret != _PLACEHOLDER_KEY else "")
 
     def __repr__(self) -> str:   # no key here either
         return (f"OpenAIBackend(model={self.model!r}, url={self.url!r}, "
@@ -282,6 +324,23 @@ def _describe(error: BaseException) -> str:
     if cause is not None and str(cause) and str(cause) not in parts[0]:
         parts.append(str(cause))
     return " ".join(" — ".join(parts).split())
+
+
+def redact(text: str, secret: str) -> str:
+    """``text`` with ``secret`` replaced by ``***`` wherever it stands as a token of its own (not inside
+    a longer word: with the key ``x``, "expected" stays as it is), and, for a secret of
+    ``_SUBSTRING_REDACTION`` characters or more, which no prose contains by chance, wherever it occurs."""
+    if not secret:
+        return text
+    if len(secret) >= _SUBSTRING_REDACTION:
+        return text.replace(secret, "***")
+    return re.sub(rf"(?<![\w-]){re.escape(secret)}(?![\w-])", "***", text)
+
+
+def _retryable(error: Any) -> bool:
+    """A status worth asking again (the server was busy or failed), unless it rejects the request format."""
+    status = getattr(error, "status_code", None)
+    return (status in (408, 409, 429) or (isinstance(status, int) and status >= 500)) and not _rejects_format(error)
 
 
 def _rejects_format(error: Any) -> bool:

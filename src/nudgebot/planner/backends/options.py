@@ -34,16 +34,32 @@ def check_model(value: Any, where: str) -> str:
 def check_base_url(value: Any, where: str) -> str:
     """An ``http://`` or ``https://`` URL with a host."""
     _text(value, where, "http://127.0.0.1:8000/v1")
+    shown = re.sub(r"//[^/]*@", "//", value)  # a password in the URL is not printed
     try:
         parts = urlsplit(value)
         parts.port  # a port that is not a number raises here
     except ValueError as error:
         raise NudgebotError(f"{where}: not a URL ({error}); expected one such as "
-                            f"'http://127.0.0.1:8000/v1', got {value!r}") from None
+                            f"'http://127.0.0.1:8000/v1', got {shown!r}") from None
     if parts.scheme not in ("http", "https") or not parts.hostname:
         raise NudgebotError(f"{where}: expected an http:// or https:// URL with a host, such as "
-                            f"'http://127.0.0.1:8000/v1', got {value!r}")
+                            f"'http://127.0.0.1:8000/v1', got {shown!r}")
     return value
+
+
+def check_count(value: Any, where: str, least: int) -> int:
+    """An integer >= ``least``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise NudgebotError(f"{where}: expected an integer >= {least}, got {value!r}")
+    return value
+
+
+def check_number(value: Any, where: str, low: float, high: float) -> float:
+    """A finite number in [low, high]."""
+    if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+            or not low <= value <= high):
+        raise NudgebotError(f"{where}: expected a number in [{low:g}, {high:g}], got {value!r}")
+    return float(value)
 
 
 def check_api_key_env(value: Any, where: str) -> str:
