@@ -83,3 +83,76 @@ def test_bad_scenarios_are_refused_with_one_line_naming_the_field(tmp_path, old,
 def test_unknown_builtin_names_the_valid_ones():
     with pytest.raises(NudgebotError, match="expected one of"):
         resolve_scenario("no_such_scenario")
+
+
+PAN = '\n[[objects]]\nname = "{name}"\ncategory = "A"\nposition = [0.5, 0.3, 0.0]'
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('backend = "scripted"', 'backend = "openai"\ntimeout_s = "20"', r"planner.timeout_s: expected a number of seconds > 0"),
+    ('backend = "scripted"', 'backend = "openai"\ntimeout_s = 0', r"planner.timeout_s: expected a number of seconds > 0"),
+    ('backend = "scripted"', 'backend = "openai"\nbase_url = 5', r"planner.base_url: expected a non-empty line of text"),
+    ('backend = "scripted"', 'backend = "openai"\nbase_url = "127.0.0.1:8000"',
+     r"planner.base_url: expected an http:// or https:// URL"),
+    ('backend = "scripted"', 'backend = "openai"\nbase_url = "http://u:hunter2@[::1/v1"', r"planner.base_url: not a URL"),
+    ('backend = "scripted"', 'backend = "openai"\napi_key_env = 5', r"planner.api_key_env: expected the name of an "),
+    ('backend = "scripted"', 'backend = "openai"\nmodel = ""', r"planner.model: expected a non-empty line"),
+    ('backend = "scripted"', 'backend = "local"\nmodel_path = 5', r"planner.model_path: expected a non-empty line"),
+    ('backend = "scripted"', 'backend = "local"\nmodel_path = "/no/such/model.gguf"',
+     r"planner.model_path: file not found: '/no/such/model.gguf'; expected a GGUF model file"),
+    ('backend = "scripted"', 'backend = "local"\nmethod = "beam"', r"planner.method: expected one of score, grammar"),
+    ('backend = "scripted"', 'backend = "openai"\nmodel_path = "m.gguf"',
+     r"planner.model_path: an option of the local backend, but planner.backend is 'openai'"),
+    ('backend = "scripted"', 'backend = "scripted"\ntemperature = 1', r"planner: unknown field 'temperature'"),
+    ('replies = ["# Move', 'replies = ["\\u001b[2J# Move', r"planner.replies\[0\]: expected printable text"),
+    ('to = "on the stove"\n', '', r"human.push\[0\].to: missing; expected an object name, one of \["),
+    ("when = \"move 'on the counter'\"\n", '', r"human.push\[0\].when: missing; expected an action like"),
+    ('toward = "beans"\n', '', r"human.hand\[0\].toward: missing; expected an object name"),
+    ('scene = "kitchen"', 'scene = "kitchen"' + PAN.format(name="pan\\u0000"),
+     r"objects\[0\]: object name: expected printable characters only \(no control characters\), got 'pan\\x00'"),
+    ('scene = "kitchen"', 'scene = "kitchen"' + PAN.format(name="\\u001b[31mpan"), r"got '\\x1b\[31mpan'"),
+    ('scene = "kitchen"', 'scene = "kitchen"' + PAN.format(name="pan ") , r"expected no spaces at its start or end"),
+    ('scene = "kitchen"', 'scene = "kitchen"' + PAN.format(name="pan") + PAN.format(name="pan"),
+     r"objects\[1\].name: 'pan' is objects\[0\]'s name too; expected unique names"),
+    ('to = "on the stove"\nforce_n = 15.0\nafter_s = 0.5\nduration_s = 0.15',
+     'to = "cooking pot"\nforce_n = 15.0\nafter_s = 0.5',
+     r"human.push\[0\].to: 'cooking pot' is what the robot holds when it starts move 'on the counter' "
+     r"\(planner.replies\[0\]\): a push toward its own held object never ends"),
+    ('scene = "kitchen"', 'scene = []', r"scene expected one of \['kitchen'\], got \[\]"),
+])
+def test_every_field_is_checked_at_load_with_file_and_field(tmp_path, old, new, message):
+    assert old in GOOD
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(old, new, 1))
+    with pytest.raises(NudgebotError, match=message) as info:
+        load_scenario(path)
+    text = str(info.value)
+    assert text.startswith(f"{path}: ") and "\n" not in text and "\x1b" not in text and "\x00" not in text
+    assert "hunter2" not in text
+
+
+def test_a_bump_toward_the_held_object_and_a_push_after_a_pick_load(tmp_path):
+    path = tmp_path / "ok.toml"
+    path.write_text(GOOD.replace('to = "on the stove"', 'to = "cooking pot"', 1))  # a bump: it ends by itself
+    assert load_scenario(path).pushes[0].to == "cooking pot"
+    # the robot holds nothing when the push's action starts: it picks the pot only later in the script
+    path.write_text(GOOD.replace('[robot]\nholding = "cooking pot"\n', '').replace(
+        'replies = ["# Move ; on the counter &", "# Place ; on the counter &"]',
+        'replies = ["# Move ; on the counter &", "# Pick ; cooking pot &"]').replace(
+        'to = "on the stove"\nforce_n = 15.0\nafter_s = 0.5\nduration_s = 0.15', 'to = "cooking pot"'))
+    assert load_scenario(path).pushes[0].duration_s is None
+
+
+def test_the_backend_options_of_a_file_reach_the_backend_checked(tmp_path, monkeypatch):
+    monkeypatch.delenv("NUDGEBOT_TEST_UNSET_KEY", raising=False)
+    path = tmp_path / "s.toml"
+    path.write_text(GOOD.replace('backend = "scripted"', 'backend = "openai"\nbase_url = "http://127.0.0.1:9/v1"\n'
+                                 'api_key_env = "NUDGEBOT_TEST_UNSET_KEY"\ntimeout_s = 7\nmodel = "m"', 1))
+    settings = load_scenario(path).planner
+    assert settings.options == {"base_url": "http://127.0.0.1:9/v1", "api_key_env": "NUDGEBOT_TEST_UNSET_KEY",
+                                "timeout_s": 7.0, "model": "m"}
+    from nudgebot.planner.backends import create
+
+    backend = create(settings.backend, **settings.options)
+    assert backend.timeout_s == 7.0 and backend.url == "http://127.0.0.1:9/v1"
+    backend.close()

@@ -160,3 +160,20 @@ def test_random_valid_sequences_written_as_task_files_load_and_round_trip(tmp_pa
     loaded = load_task(path)
     assert loaded == task
     assert task_from_mapping(loaded.to_mapping()) == task
+
+
+@pytest.mark.parametrize("body, message", [
+    ('name = "tea\\u001b[2J"\nscene = "kitchen"\n[[steps]]\naction = "pick \'cooking pot\'"\n',
+     r"task.name: expected a non-empty string of printable text on one line, got 'tea\\x1b\[2J'"),
+    ('scene = "kitchen"\n[[steps]]\naction = "pick \'cooking pot\'"\nnote = "a\\nb"\n',
+     r"steps\[0\].note: expected a non-empty string of printable text on one line"),
+    ('scene = "kitchen"\n[[objects]]\nname = "pan\\u0000"\ncategory = "A"\nposition = [0.5, 0.3, 0.0]\n'
+     '[[steps]]\naction = "pick \'cooking pot\'"\n', r"got 'pan\\x00'"),
+    ('scene = "kitchen"\n[[steps]]\nhand = "beans"\n', r"steps\[0\].action: missing; expected an action like"),
+])
+def test_names_and_notes_are_printable(tmp_path, body, message):
+    path = tmp_path / "t.toml"
+    path.write_text(body)
+    with pytest.raises(NudgebotError, match=message) as info:
+        load_task(path)
+    assert str(info.value).startswith(f"{path}: ") and str(info.value).isprintable()
