@@ -76,3 +76,69 @@ def test_usage_errors_exit_2():
     bad_action_time = nudgebot("bench", "planner", "--action-s", "-1")  # refused before any model loads
     assert bad_action_time.returncode == 2 and "action_s: expected 0 to 600 s" in bad_action_time.stderr
     assert len(bad_action_time.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "{file}", "--out", "{out}"],
+    ["demo", "--task", "{file}", "--out", "{out}"],
+    ["view", "{file}", "--no-browser", "--port", "0"],
+])
+@pytest.mark.parametrize("encoding", ["latin-1", "utf-16"])
+def test_a_file_that_is_not_utf8_is_one_line_and_exit_2(tmp_path, command, encoding):
+    path = tmp_path / "bad.toml"
+    path.write_bytes('scene = "kitchen"\n# a café in the kitchen\n'.encode(encoding))
+    result = nudgebot(*[part.format(file=path, out=tmp_path / "out") for part in command], timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith(f"nudgebot: error: {path}: not UTF-8 text")
+    assert "Traceback" not in result.stderr
+    assert "http://" not in result.stdout  # the viewer refused the file before serving anything
+
+
+SCRIPTED_ALL_REJECTED = '''scene = "kitchen"
+[planner]
+backend = "scripted"
+replies = ["# Juggle ; cooking pot &", "# Place ; on the moon &"]
+[run]
+duration_s = 5.0
+'''
+
+
+def test_a_run_whose_replies_were_all_rejected_exits_3_and_says_why(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCRIPTED_ALL_REJECTED)
+    result = nudgebot("run", str(path), "--out", str(tmp_path / "out"), timeout=300)
+    assert result.returncode == 3, result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("nudgebot: the planner never produced a usable action: "), last
+    assert "Juggle" in last or "moon" in last or "no valid action" in last, last
+
+
+def test_a_run_whose_server_is_unreachable_exits_3(tmp_path):
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]  # nothing listens there once closed
+    path = tmp_path / "s.toml"
+    path.write_text(f'scene = "kitchen"\n[planner]\nbackend = "openai"\nbase_url = "http://127.0.0.1:{port}/v1"\n'
+                    'timeout_s = 2\napi_key_env = "NUDGEBOT_TEST_UNSET_KEY"\n[run]\nduration_s = 2.0\n')
+    result = nudgebot("run", str(path), "--out", str(tmp_path / "out"), timeout=300)
+    assert result.returncode == 3, result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("nudgebot: the planner never produced a usable action: ") and "cannot reach" in last, last
+
+
+def test_a_demo_whose_every_decision_failed_exits_3(tmp_path):
+    from http_peer import Peer
+
+    with Peer([(500, {"error": {"message": "the model crashed"}}, 0.0)]) as peer:
+        result = nudgebot("demo", "--backend", "openai", "--base-url", peer.url, "--model", "m", "--task",
+                          "cooking_beans", "--steps", "1", "--episodes", "2", "--episode-time", "20",
+                          "--timeout", "2", "--no-plots", "--out", str(tmp_path / "out"), timeout=300)
+    assert peer.requests >= 3
+    assert result.returncode == 3, (result.stdout[-2000:], result.stderr)
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("nudgebot: the planner never produced a usable action (episode 1: the planner failed "
+                           "3 times in a row"), last
+    assert "HTTP 500" in last and "the model crashed" in last, last
+    assert "0/1 episode(s) completed the task" in result.stdout  # it stopped after the first: the rest would fail alike

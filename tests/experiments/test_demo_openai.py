@@ -63,7 +63,7 @@ def test_a_server_that_dies_mid_run_ends_the_run_with_the_report_written(start_m
         if process.poll() is None:
             process.kill()
             process.wait(timeout=30)
-    assert process.returncode == 0, stderr[-2000:]
+    assert process.returncode == 3, stderr[-2000:]             # no episode completed: not a success
     assert "Traceback" not in stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert len(summary["episodes"]) == 1                       # no second episode against a dead server
@@ -71,4 +71,5 @@ def test_a_server_that_dies_mid_run_ends_the_run_with_the_report_written(start_m
     assert ended.startswith("the planner failed 3 times in a row")
     assert f"the planner server at {server.url} went away" in ended
     assert f"stopping after episode 1: {ended}" in stdout
+    assert stderr.strip().splitlines()[-1] == f"nudgebot: no episode completed the task (episode 1: {ended})"
     assert (tmp_path / "report.md").exists()
