@@ -7,13 +7,13 @@ with one line naming the field — never a flailing arm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
 from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
-from nudgebot.files import load_toml_file
+from nudgebot.files import load_toml_file, shown
 from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in, valid_actions
 from nudgebot.task.scene import Scene, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
@@ -96,6 +96,7 @@ class Scenario:
     run: RunSettings
     name: str = "scenario"
     gripper: bool = False
+    source: str = ""  # the file it was loaded from, as printed (what later checks' messages start with)
 
 
 def _object_name(value: Any, where: str, scene: Scene) -> str:
@@ -278,4 +279,4 @@ def resolve_scenario(text: str) -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; every problem is a one-line NudgebotError."""
-    return load_toml_file(path, scenario_from_mapping, SCENARIO_FILE)
+    return replace(load_toml_file(path, scenario_from_mapping, SCENARIO_FILE), source=shown(Path(path)))

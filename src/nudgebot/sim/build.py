@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nudgebot.errors import NudgebotError
 from nudgebot.planner.planner import Planner
 from nudgebot.robot.reach import reachable
 from nudgebot.scenario import Scenario
@@ -26,14 +27,17 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
     """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
     is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``.
     Without ``config`` the scenario's belief rate and particle count apply."""
+    if human is None:  # before the planner: a bad push is the file's fault, found before a model loads
+        try:
+            check_push_aims(scenario.pushes, scenario.scene)
+        except NudgebotError as error:
+            raise NudgebotError(f"{scenario.source}: {error}" if scenario.source else str(error)) from None
+        human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
     if config is None:
         config = scenario_config(scenario)
     if planner is None:
         planner = scenario_planner(scenario, backend_name, memory_mode, history, repeat_last, backend)
     rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
     world = KitchenWorld(scenario.scene)
-    if human is None:
-        check_push_aims(scenario.pushes, scenario.scene)
-        human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
     return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=human,
                    physics=world.robot, reachable=reachable if config.reach_check else None)
