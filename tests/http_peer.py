@@ -16,7 +16,8 @@ def completion(content: str) -> dict:
 
 
 class Peer:
-    """``answers``: a list of (status, JSON body, delay s), used in order, the last repeated."""
+    """``answers``: a list of (status, body: JSON-ready or raw bytes, delay s), used in order, the last
+    repeated."""
 
     def __init__(self, answers: list[tuple[int, dict, float]]) -> None:
         self.answers = list(answers)
@@ -30,7 +31,7 @@ class Peer:
                 peer.requests += 1
                 status, body, delay = peer.answers[index]
                 time.sleep(delay)
-                data = json.dumps(body).encode()
+                data = body if isinstance(body, bytes) else json.dumps(body).encode()
                 try:
                     self.send_response(status)
                     self.send_header("Content-Type", "application/json")

@@ -99,3 +99,18 @@ def test_a_one_letter_key_is_never_printed_and_expected_stays_expected(key_env):
         backend.close()
     message = str(info.value)
     assert "expected a model" in message and "your key *** is not valid" in message and " x " not in message
+
+
+@pytest.mark.parametrize("status, body, match", [
+    (200, b"<html>not json</html>", "answered something that is not a chat completion"),
+    (200, {"unexpected": True}, r"answered without a reply \(no choices\)"),
+    (401, {"error": {"message": "bad key"}}, r"rejected the API key \(HTTP 401\)"),
+])
+def test_garbage_and_refusals_are_one_nudgebot_error(key_env, status, body, match):
+    with Peer([(status, body, 0.0)]) as peer:
+        backend = OpenAIBackend(model="m", base_url=peer.url, api_key_env=key_env(None), timeout_s=2.0,
+                                max_retries=0, structured="none")
+        with pytest.raises(NudgebotError, match=match) as info:
+            backend.complete(REQUEST)
+        backend.close()
+    assert "\n" not in str(info.value)

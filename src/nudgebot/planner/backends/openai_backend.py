@@ -173,7 +173,14 @@ class OpenAIBackend(Backend):
             if remaining <= 0:
                 raise self._timeout_error()
             try:
-                return self._create(request, mode, action_only, remaining)
+                response = self._create(request, mode, action_only, remaining)
+                if not isinstance(getattr(response, "choices", None), list) or not response.choices:
+                    raise NudgebotError(f"the planner server at {self.url} answered without a reply "
+                                        "(no choices): expected a chat completion")
+                return response
+            except ValueError as error:  # a body that is no chat completion (not JSON, not its fields)
+                raise NudgebotError(f"the planner server at {self.url} answered something that is not a chat "
+                                    f"completion: {self._redact(_describe(error))}") from None
             except self._openai.APIStatusError as error:
                 if not (_retryable(error) and self._backoff(attempt, deadline)):
                     raise
