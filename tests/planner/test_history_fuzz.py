@@ -8,11 +8,13 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import nudgebot.planner.history as history_module
 from file_fuzz import check_loader, json_value, mutated, raw_variants
-from nudgebot.files import shown
+from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.history import History, HistoryWarning
 from nudgebot.planner.planner import Planner
@@ -65,7 +67,7 @@ def test_the_real_history_resumes_whole():
 @FUZZ
 @given(raw_variants([TEXT]))
 def test_fuzz_history_bytes(data):
-    check_loader("history (bytes)", _resume, FOLDER / "h.jsonl", data, prefix=f"history {shown(FOLDER / 'h.jsonl')}")
+    check_loader("history (bytes)", _resume, FOLDER / "h.jsonl", data)
 
 
 @FUZZ
@@ -75,7 +77,7 @@ def test_fuzz_history_mutations(document, torn):
     data = _lines(records if isinstance(records, list) else [document])
     if torn:
         data = data[:-7]
-    check_loader("history (mutated)", _resume, FOLDER / "h.jsonl", data, prefix=f"history {shown(FOLDER / 'h.jsonl')}")
+    check_loader("history (mutated)", _resume, FOLDER / "h.jsonl", data)
 
 
 def test_a_line_nested_too_deep_is_skipped_not_a_crash():
@@ -87,3 +89,14 @@ def test_a_line_nested_too_deep_is_skipped_not_a_crash():
     history.close()
     assert [line for line, _ in history.skipped] == [6] and "nested too deep" in history.skipped[0][1]
     assert history.interaction_count == 2 and any("line 6" in str(w.message) for w in caught)
+
+
+def test_a_history_that_is_a_folder_missing_or_too_large_is_one_line_naming_it(monkeypatch):
+    for path, match in ((FOLDER, "is a folder"), (FOLDER / "none.jsonl", "file not found")):
+        with pytest.raises(NudgebotError, match=f"^{path}: {match}; expected a history.jsonl written by a session"):
+            History.read(path)
+    big = FOLDER / "big.jsonl"
+    big.write_text(TEXT * 3)
+    monkeypatch.setattr(history_module, "MAX_JSON_LINES_BYTES", len(TEXT) * 2)
+    with pytest.raises(NudgebotError, match=f"^{big}: larger than"):
+        History.read(big)
