@@ -27,13 +27,14 @@ from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.friction import JointFriction
 from nudgebot.robot.friction_fit import FrictionFit, fit_friction
-from nudgebot.task.scene import load_toml_file
+from nudgebot.files import load_toml_file
 
 __all__ = ["calibrate_friction", "franka_config", "load_calibration", "write_calibration"]
 
 _KP_NM_RAD = np.array([60.0, 60.0, 60.0, 60.0, 20.0, 20.0, 10.0])  # joint-space stiffness of the excitation
 _KD_NMS_RAD = np.array([6.0, 6.0, 6.0, 6.0, 1.5, 1.5, 0.8])
 _FREQUENCIES_HZ = np.array([0.31, 0.37, 0.43, 0.29, 0.53, 0.47, 0.59])  # per joint, none a multiple of another
+CALIBRATION_FILE = "a calibration file (TOML: a [friction] table, as nudgebot calibrate writes)"
 _KEYS = {"coulomb_nm", "viscous_nms_rad", "margin_nm", "spread", "sticking_rad_s"}
 
 
@@ -129,7 +130,7 @@ def _parse(data, name: str = "calibration") -> JointFriction:
 
 def load_calibration(path: str | Path) -> JointFriction:
     """The joint friction of a calibration file; a NudgebotError naming the file and field otherwise."""
-    return load_toml_file(path, _parse)
+    return load_toml_file(path, _parse, CALIBRATION_FILE)
 
 
 def franka_config(calibration: str | Path | None):
