@@ -385,8 +385,8 @@ class MujocoRobot(Robot):
         self._wrench_row[:6] = w
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
-        if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ Jᵀ w
-            self._tau_w[0, self._dsl] = _dot(w, self._jac)
+        if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
+            np.subtract(tau, self._bias, out=self._tau_w[0, self._dsl])
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
             tau += friction_compensation(self._qvel, self._qdd_w[0, self._dsl], self.friction)
         if self._near_joints:
