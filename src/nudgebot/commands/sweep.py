@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 
 def _one_line_error(prog: str):
@@ -65,7 +66,14 @@ def _sweep(args) -> int:
             raise NudgebotError("expected --pushes N or --bumps M (at least one case), or --case ID")
         case_ids, serial = push_bump_ids(args.pushes, args.bumps), args.serial
     config = EngineConfig(serial=serial, workers=args.workers, address=args.address)
-    summary, rows = run_sweep(args.seed, case_ids, args.out, config)
+    from functools import partial
+
+    from nudgebot.experiments.sweep.episode import run_case_id
+
+    summary, rows = run_sweep(args.seed, case_ids, args.out, config,
+                              episode=partial(run_case_id, force_estimate=args.force_estimate))
+    summary["force_estimate"] = args.force_estimate
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=2))
     write_report(summary, rows, args.out)
     if args.json:
         print(json.dumps(summary))
@@ -96,5 +104,8 @@ def register(subparsers) -> None:
                                                                "process, without Ray (for comparison)")
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="folder for results.jsonl, summary.json, report.md and figures")
+    parser.add_argument("--force-estimate", choices=["observer", "exact"], default="observer",
+                        help="the simulated arm's external-force estimate: a momentum observer less its friction "
+                             "band, as a real arm's (default), or the applied wrench itself (the idealised check)")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object, last on stdout")
     parser.set_defaults(func=_sweep)

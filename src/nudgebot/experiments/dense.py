@@ -124,16 +124,17 @@ class TrialResult:
     corrected_completed: bool = False
 
 
-def run_mapping(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None):
+def run_mapping(mapping: dict, seed: int, duration_s: float, belief_worker: bool, human=None, name: str | None = None,
+                force_estimate: str = "observer"):
     """Run a scenario mapping headless until idle (or ``duration_s``); the closed session. ``human``: the
-    simulated person's HumanConfig (default: HumanConfig())."""
+    simulated person's HumanConfig (default: HumanConfig()); ``force_estimate``: the simulated arm's."""
     from nudgebot.session.config import SessionConfig
     from nudgebot.sim.build import build_session
     from nudgebot.sim.human import HumanConfig
 
     scenario = scenario_from_mapping(mapping, name=name or f"dense-{seed}")
     session = build_session(scenario, EventLog(None), seed=seed, config=SessionConfig(belief_worker=belief_worker),
-                            human_config=HumanConfig() if human is None else human)
+                            human_config=HumanConfig() if human is None else human, force_estimate=force_estimate)
     try:
         session.run(duration_s, until_idle=True)
     finally:

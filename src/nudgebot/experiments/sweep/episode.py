@@ -70,11 +70,12 @@ def _unit(vector: np.ndarray) -> np.ndarray:
     return vector / max(float(np.linalg.norm(vector)), 1e-9)
 
 
-def run_case(case: Case, duration_s: float = EPISODE_S) -> dict:
-    """Run the case's episode; its row (see the module docstring)."""
+def run_case(case: Case, duration_s: float = EPISODE_S, force_estimate: str = "observer") -> dict:
+    """Run the case's episode; its row (see the module docstring). ``force_estimate``: the simulated
+    arm's ("observer", a real arm's; "exact", the applied wrench)."""
     start = time.perf_counter()
     session = run_mapping(scenario_mapping(case), case.session_seed, duration_s, belief_worker=False,
-                   human=HumanConfig(repushes=case.repushes), name=case.case_id)
+                          human=HumanConfig(repushes=case.repushes), name=case.case_id, force_estimate=force_estimate)
     trace = session.trace
     t = trace.column("t")                                                                   # (T,) s
     ee = np.column_stack([trace.column(k) for k in ("ee_x", "ee_y", "ee_z")]).reshape(-1, 3)  # (T, 3) m world
@@ -129,13 +130,13 @@ def _outcome(case: Case, actions: list[dict], corrections: list[list[str]], fina
     return "corrected" if executed and final_error_m <= FINAL_ERROR_M else "incomplete"
 
 
-def run_case_id(seed: int, case_text: str) -> dict:
+def run_case_id(seed: int, case_text: str, force_estimate: str = "observer") -> dict:
     """Generate the case with this id in the sweep with this seed and run it; an error row if anything
     raised (the message, and where: the innermost frame). ``case_wall_s``: the whole call, s."""
     start = time.perf_counter()
     try:
         parse_case_id(case_text)
-        row = run_case(case_by_id(seed, case_text))
+        row = run_case(case_by_id(seed, case_text), force_estimate=force_estimate)
     except Exception as error:  # any failure of one case is that case's row, never the sweep's end
         row = error_row(seed, case_text, describe(error))
     row["case_wall_s"] = round(time.perf_counter() - start, 3)  # generation and episode, as the worker saw it
