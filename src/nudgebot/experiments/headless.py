@@ -95,7 +95,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
             session = build_session(scenario, events, seed=seed, backend_name=backend_name, memory_mode=memory_mode,
                                     history=history)
         else:
-            planner = scenario_planner(scenario, backend_name, memory_mode, history)
+            planner = scenario_planner(scenario, backend_name, memory_mode, history, model_in_child=True)
             world = None if hand is None else HandWorld(scenario.scene, hand)
             session = build_real_session(scenario, arm, events, planner, reachable=fr3_reachable, seed=seed,
                                          world=world)

@@ -56,7 +56,8 @@ class ArmRunner(SimRunner):
         self.ended_because = ""
 
     def _build_on_arm(self, scenario, events, seed=None, backend_name=None, memory_mode=None):
-        planner = scenario_planner(scenario, backend_name, memory_mode)  # before the arm waits on us
+        # before the arm waits on us; an embedded model in a process of its own, off the control loop's
+        planner = scenario_planner(scenario, backend_name, memory_mode, model_in_child=True)
         return build_real_session(scenario, self.robot, events, planner, reachable=self._reachable, seed=seed)
 
     def start(self) -> None:
