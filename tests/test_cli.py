@@ -124,7 +124,7 @@ def test_a_run_whose_server_is_unreachable_exits_3(tmp_path):
         port = sock.getsockname()[1]  # nothing listens there once closed
     path = tmp_path / "s.toml"
     path.write_text(f'scene = "kitchen"\n[planner]\nbackend = "openai"\nbase_url = "http://127.0.0.1:{port}/v1"\n'
-                    'timeout_s = 2\napi_key_env = "NUDGEBOT_TEST_UNSET_KEY"\n[run]\nduration_s = 2.0\n')
+                    'timeout_s = 2\napi_key_env = "NUDGEBOT_TEST_UNSET_KEY"\n[run]\nduration_s = 8.0\n')
     result = nudgebot("run", str(path), "--out", str(tmp_path / "out"), timeout=300)
     assert result.returncode == 3, result.stderr
     last = result.stderr.strip().splitlines()[-1]
