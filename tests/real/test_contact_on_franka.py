@@ -1,6 +1,6 @@
 """The FR3 loop on franky-sim as it ships — joint friction on (frictionloss 0.25–1.14 N·m) — with its
-friction identified by `nudgebot calibrate`: nobody there, a push toward another object, a bump, a
-payload held, in two layouts. franky-sim reports no external wrench, so contact comes from the momentum
+friction identified by `nudgebot calibrate`: nobody there, a push toward another object, a payload
+held, in two layouts (a bump and a 20 N lead: tests/real/test_run_on_franka.py). franky-sim reports no external wrench, so contact comes from the momentum
 observer less the identified friction band."""
 
 from __future__ import annotations
@@ -102,19 +102,10 @@ def test_a_15_n_push_toward_the_stove_is_corrected_within_3_5_s_and_ends_there(t
     server = start_franka_server(guide_to=stove.tolist(), force_n=15.0, onset_s=onset_s)
     _, summary, events = run(tmp_path, server.host, POT_COUNTER, fr3_calibration)
     assert [(c["from"], c["to"]) for c in summary["corrections"]] == [("place 'counter'", "place 'stove'")]
-    started = next(e["t"] for e in events if e["type"] == "action_started")
     detected = next(e["t"] for e in events if e["type"] == "correction_detected")
-    assert detected - (started + onset_s) <= 3.5  # the guide's onset counts from the first motion command
+    assert detected - onset_s <= 3.5  # the guide's onset counts from the first motion command: the first cycle
     assert summary["actions"][-1]["outcome"] == "succeeded"
     assert np.linalg.norm(np.array(summary["ee_position"]) - stove) < 0.06
-
-
-def test_a_bump_is_dismissed_and_the_action_completes(tmp_path, start_franka_server, fr3_calibration):
-    server = start_franka_server(push=[0.0, 20.0, 0.0], onset_s=1.5, duration_s=0.15)
-    _, summary, events = run(tmp_path, server.host, POT_COUNTER, fr3_calibration)
-    assert summary["corrections"] == []
-    assert [a["outcome"] for a in summary["actions"]] == ["succeeded"]
-    assert "correction_detected" not in types(events)
 
 
 @pytest.mark.parametrize("told", [True, False])

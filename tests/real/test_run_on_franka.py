@@ -65,10 +65,10 @@ def events_of(out) -> list[dict]:
 
 
 @pytest.mark.slow
-def test_a_person_leading_the_arm_to_the_stove_corrects_the_place(tmp_path, start_franka_server):
+def test_a_person_leading_the_arm_to_the_stove_corrects_the_place(tmp_path, start_franka_server, fr3_calibration):
     stove = place_attractor(STOVE)  # (3,) m base frame
-    server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0, joint_friction=False)
-    done, out = run(tmp_path, server.host)
+    server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0)  # joint friction on
+    done, out = run(tmp_path, server.host, SCENARIO, "--calibration", str(fr3_calibration))
     assert done.returncode == 0, done.stderr
     assert "[[human.*]] sections are ignored on a real arm" in done.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -93,9 +93,9 @@ def test_a_person_leading_the_arm_to_the_stove_corrects_the_place(tmp_path, star
 
 
 @pytest.mark.slow
-def test_a_bump_is_no_correction(tmp_path, start_franka_server):
-    server = start_franka_server(push=[0.0, 20.0, 0.0], onset_s=1.0, duration_s=0.15, joint_friction=False)
-    done, out = run(tmp_path, server.host)
+def test_a_bump_is_no_correction(tmp_path, start_franka_server, fr3_calibration):
+    server = start_franka_server(push=[0.0, 20.0, 0.0], onset_s=1.0, duration_s=0.15)  # joint friction on
+    done, out = run(tmp_path, server.host, SCENARIO, "--calibration", str(fr3_calibration))
     assert done.returncode == 0, done.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["corrections"] == []
@@ -105,7 +105,7 @@ def test_a_bump_is_no_correction(tmp_path, start_franka_server):
 
 @pytest.mark.slow
 def test_a_lost_arm_stops_cleanly_writes_the_summary_and_fails(tmp_path, start_franka_server, stop_franka_server):
-    server = start_franka_server(joint_friction=False)
+    server = start_franka_server()
     path = tmp_path / "scenario.toml"
     path.write_text(SCENARIO)
     out = tmp_path / "out"
@@ -146,11 +146,12 @@ def test_an_object_out_of_the_fr3s_reach_is_named(tmp_path, unused_loopback_addr
 
 
 @pytest.mark.slow
-def test_with_a_hand_a_pick_grasps_and_a_place_opens_without_stalling_the_loop(tmp_path, start_franka_server):
-    server = start_franka_server(joint_friction=False)
+def test_with_a_hand_a_pick_grasps_and_a_place_opens_without_stalling_the_loop(tmp_path, start_franka_server,
+                                                                                fr3_calibration):
+    server = start_franka_server()  # joint friction on
     scenario = (SCENARIO.replace('[robot]\nholding = "pot"', "[robot]\nhand = true")
                 .replace('replies = ["# Place ; counter &"]', 'replies = ["# Pick ; pot &", "# Place ; stove &"]'))
-    done, out = run(tmp_path, server.host, scenario)
+    done, out = run(tmp_path, server.host, scenario, "--calibration", str(fr3_calibration))
     assert done.returncode == 0, done.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert [(a["action"], a["outcome"]) for a in summary["actions"]] == [("pick 'pot'", "succeeded"),

@@ -92,6 +92,7 @@ def run_fr3_case(case: dict, server: Callable[[list[str]], AbstractContextManage
             return {**row, "outcome": "error", "error": done.stderr.strip().splitlines()[-1:]}
         summary = json.loads((out / "summary.json").read_text())
         events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+        trace = json.loads((out / "trace.json").read_text())
     started = sum(e["type"] == "correction_started" for e in events)
     outcomes = [a["outcome"] for a in summary["actions"]]
     row.update(interactions=started, actions=outcomes, corrections=[c["to"] for c in summary["corrections"]],
@@ -101,9 +102,13 @@ def run_fr3_case(case: dict, server: Callable[[list[str]], AbstractContextManage
         return row
     final = float(np.linalg.norm(np.array(summary["ee_position"]) - np.array(case["aim"])))
     detected = [e["t"] for e in events if e["type"] == "correction_detected"]
-    first = next((e["t"] for e in events if e["type"] == "action_started"), 0.0)
+    onset = case["onset_s"]  # the guide's onset counts from the first motion command: the session's first cycle
+    item = case["target"].split("'")[1]
+    mass = [(row_[0], m[trace["objects"].index(item)]) for row_, m in zip(trace["rows"], trace["mass"]) if m]
+    crossed = next((t for t, m in mass if t >= onset and m > 0.5), None)
     row.update(force_n=case["force_n"], final_error_m=round(final, 4),
-               commit_after_onset_s=round(detected[0] - first - case["onset_s"], 3) if detected else None)
+               mass_after_onset_s=None if crossed is None else round(crossed - onset, 3),
+               commit_after_onset_s=round(detected[0] - onset, 3) if detected else None)
     right = row["corrections"][-1:] == [case["target"]]
     row["outcome"] = "corrected" if right and final < 0.05 else ("wrong_target" if row["corrections"] else "missed")
     return row
@@ -113,9 +118,12 @@ def summarize_fr3(rows: list[dict]) -> dict:
     """Rates over the rows: pushes corrected, quiet runs undisturbed, commit latency after the onset."""
     pushes = [r for r in rows if r["case"].startswith("push")]
     quiet = [r for r in rows if r["case"].startswith("quiet")]
-    latencies = sorted(r["commit_after_onset_s"] for r in pushes if r.get("commit_after_onset_s") is not None)
+    def spread(key: str) -> dict:
+        values = sorted(r[key] for r in pushes if r.get(key) is not None)
+        return {"median": values[len(values) // 2] if values else None, "max": values[-1] if values else None,
+                "n": len(values)}
+
     return {"pushes": len(pushes), "corrected": sum(r["outcome"] == "corrected" for r in pushes),
             "quiet": len(quiet), "undisturbed": sum(r["outcome"] == "ok" for r in quiet),
             "errors": sum(r["outcome"] == "error" for r in rows),
-            "commit_after_onset_s": {"median": latencies[len(latencies) // 2] if latencies else None,
-                                     "max": latencies[-1] if latencies else None}}
+            "mass_after_onset_s": spread("mass_after_onset_s"), "commit_after_onset_s": spread("commit_after_onset_s")}
