@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from nudgebot.errors import NudgebotError
+from nudgebot.real.calibration import franka_config
 from nudgebot.robot.franka import FrankaRobot
 from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 from nudgebot.scenario import scenario_from_mapping
@@ -23,10 +24,10 @@ SCENARIO = {"objects": [{"name": "pot", "category": "A", "position": [0.35, 0.0,
             "planner": {"backend": "scripted", "replies": ["# Place ; counter &"]}}
 
 
-def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_server):
+def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_server, fr3_calibration):
     stove = attractor_pose(Verb.PLACE, np.array(STOVE))[0]
-    server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0, joint_friction=False)
-    robot = FrankaRobot(server.host)
+    server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0)  # joint friction on
+    robot = FrankaRobot(server.host, franka_config(fr3_calibration)[0])
     runner = ArmRunner(scenario_from_mapping(SCENARIO, "arm view"), robot, reachable=fr3_reachable,
                        why_unreachable=why_fr3_unreachable, arm_name="FR3")
     runner.start()
