@@ -1,11 +1,14 @@
 """Control timing of `nudgebot run --robot franka:HOST` against franky-sim's FR3 (docs/real-arms.md).
 
     PYTHONPATH=src python docs/tools/franka_timing.py [--seconds 60] [--planners scripted,local,served]
+                                                      [--calibration FILE]
 
-For each planner it starts a simulated FR3 in its own process (tests/robot/franka_server.py), runs the
-loop for the given arm-clock seconds with the belief at 100 Hz, and prints the summary's control
+For each planner it starts a simulated FR3 in its own process (tests/robot/franka_server.py, joint
+friction on, as franky-sim ships; calibrated by ``nudgebot calibrate`` first unless ``--calibration``),
+runs the loop for the given arm-clock seconds with the belief at 100 Hz, and prints the summary's control
 timing: cycles, cycles computed in over 0.5 ms, the longest compute, the largest gap between states,
-missed states, libfranka errors. ``served`` is the embedded model behind `nudgebot serve-model`,
+missed states, libfranka errors. ``local`` is the embedded model as `nudgebot run` sets it up on a real
+arm (in a child process of its own, niced); ``served`` the same model behind `nudgebot serve-model`,
 started with `nice -n 10` so that its threads yield the cores to the control loop.
 """
 
@@ -76,9 +79,24 @@ def served_model(folder: Path, port: int) -> subprocess.Popen:
     raise SystemExit("the model server did not start")
 
 
-def measure(planner: str, seconds: float, host: str, folder: Path) -> dict:
+def calibrate(host: str, folder: Path) -> Path:
+    log = folder / "server-calibration.log"
+    server = subprocess.Popen([sys.executable, str(SERVER), "--host", host], stdout=open(log, "w"),
+                              stderr=subprocess.STDOUT)
+    try:
+        wait_for(log, "listening on", 120)
+        path = folder / "fr3.toml"
+        subprocess.run([sys.executable, "-m", "nudgebot", "calibrate", "--robot", f"franka:{host}", "--out", str(path),
+                        "--duration", "10"], check=True, capture_output=True)
+        return path
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.wait(timeout=30)
+
+
+def measure(planner: str, seconds: float, host: str, folder: Path, calibration: Path) -> dict:
     server_log = folder / f"server-{planner}.log"
-    server = subprocess.Popen([sys.executable, str(SERVER), "--host", host, "--no-joint-friction"],
+    server = subprocess.Popen([sys.executable, str(SERVER), "--host", host],
                               stdout=open(server_log, "w"), stderr=subprocess.STDOUT)
     model = None
     try:
@@ -92,7 +110,8 @@ def measure(planner: str, seconds: float, host: str, folder: Path) -> dict:
                                             seconds=seconds))
         out = folder / planner
         done = subprocess.run([sys.executable, "-m", "nudgebot", "run", str(scenario), "--robot", f"franka:{host}",
-                               "--out", str(out), "--duration", str(seconds)], capture_output=True, text=True)
+                               "--out", str(out), "--duration", str(seconds), "--calibration", str(calibration)],
+                              capture_output=True, text=True)
         if done.returncode != 0:
             raise SystemExit(f"{planner}: exit {done.returncode}: {done.stderr.strip()}")
         summary = json.loads((out / "summary.json").read_text())
@@ -114,11 +133,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--planners", default="scripted,local,served")
+    parser.add_argument("--calibration", type=Path, default=None, help="franky-sim's friction (default: calibrate)")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONPATH", str(ROOT / "src"))
     with tempfile.TemporaryDirectory() as tmp:
+        calibration = args.calibration or calibrate("127.0.0.89", Path(tmp))
         for i, planner in enumerate(args.planners.split(",")):
-            print(json.dumps(measure(planner, args.seconds, f"127.0.0.{90 + i}", Path(tmp))), flush=True)
+            print(json.dumps(measure(planner, args.seconds, f"127.0.0.{90 + i}", Path(tmp), calibration)), flush=True)
     return 0
 
 

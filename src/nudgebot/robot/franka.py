@@ -351,8 +351,8 @@ class FrankaRobot(Robot):
         mass = np.reshape(model.mass(state), (7, 7))  # symmetric: column-major is row-major
         friction = self.config.friction
         extra = np.array(self._tau_null)
-        if friction.spread < 1.0:  # sticking joints break away toward M⁻¹ Jᵀ w
-            extra += friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench), friction)
+        if friction.spread < 1.0:  # sticking joints break away toward M⁻¹ (Jᵀ w + τ_null): the whole command
+            extra += friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra), friction)
         if self._payload_n:
             extra += self._payload_tau()
         self._tau_extra = extra.tolist()
