@@ -44,7 +44,8 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.fr3_kinematics import fr3_link_origins
-from nudgebot.robot.friction import FrictionBand, friction_compensation
+from nudgebot.robot.contact_estimate import ContactEstimate
+from nudgebot.robot.friction import friction_compensation
 from nudgebot.robot.franka_safety import (
     CONTROL_PERIOD_S,
     FrankaConfig,
@@ -53,7 +54,6 @@ from nudgebot.robot.franka_safety import (
     limit_torques,
     saturate_wrench,
 )
-from nudgebot.robot.momentum_observer import MomentumObserver, external_wrench
 from nudgebot.robot.posture import null_space_torque
 from nudgebot.robot.realtime import LoopScheduling
 
@@ -107,9 +107,7 @@ class FrankaRobot(Robot):
         self._started = False  # torque control was started since connect
         self._scheduling = LoopScheduling()  # libfranka's real-time policy: the loop's thread only
         self._state = None  # the latest pylibfranka.RobotState
-        self._observer = MomentumObserver(config.observer)
-        self._observer_gain = config.observer.gain_per_s  # 1/s
-        self._friction = FrictionBand(config.friction, config.observer.gain_per_s)
+        self._contact = ContactEstimate(config.friction, config.observer)  # used while the arm reports none
         self._payload_n = 0.0  # N, the weight of what the hand holds beyond libfranka's load
         self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
         # the state's buffers (read_unchecked hands out views of them)
@@ -131,8 +129,6 @@ class FrankaRobot(Robot):
         self._tau_wrench = np.zeros(7)  # (7,) N·m, Jᵀ w of the last wrench command
         self._posture: list[float] = [0.0] * 7  # rad
         self._own_estimate = False  # the arm reports O_F_ext_hat_K
-        self._residual = np.zeros(7)  # (7,) N·m, the observer's τ_ext beyond the friction band
-        self._raw_residual = np.zeros(7)  # (7,) N·m, the observer's residual less the payload, before the band
         self._gravity_fixed = False  # the arm reports no base acceleration (O_ddP_O): standard gravity put in
         self._reset_timing()
 
@@ -165,9 +161,7 @@ class FrankaRobot(Robot):
         self._gravity_fixed = not any(first.O_ddP_O)
         self._tau_null = [0.0] * 7
         self._tau_extra = [0.0] * 7
-        self._observer.reset()
-        self._friction.reset()
-        self._residual.fill(0.0)
+        self._contact.reset()
         self._reset_timing()
         self._started = False
         self._fill(first)
@@ -275,7 +269,7 @@ class FrankaRobot(Robot):
             wrench = np.array(state.O_F_ext_hat_K)
             wrench[2] += self._payload_n  # the payload's weight (0, 0, −m g) acts on the arm: not a person
             return wrench
-        return external_wrench(self._jac_t.T, self._residual, self.config.observer.wrench_damping)
+        return self._contact.wrench(self._jac_t.T)
 
     def set_payload(self, mass_kg: float) -> None:
         """What the hand holds weighs ``mass_kg`` (kg, ≥ 0; 0: nothing): the command carries its weight at
@@ -302,7 +296,7 @@ class FrankaRobot(Robot):
             return None
         return fr3_link_origins(self._q_list)
 
-    joint_residual = property(lambda self: self._raw_residual.copy(),
+    joint_residual = property(lambda self: self._contact.residual,
                               doc="(7,) N·m: the momentum observer's residual less the payload, before the friction "
                                   "band (what friction and a person together exert; zeros while the arm reports "
                                   "an estimate of its own).")
@@ -361,17 +355,13 @@ class FrankaRobot(Robot):
         if self._gravity_fixed:
             state.O_ddP_O = STANDARD_GRAVITY_M_S2  # libfranka's gravity() takes gravity from the state
         dt = self._period_s
-        if dt * self._observer_gain >= 1.0:  # a long gap: the momentum integral restarts from this state
-            self._observer.reset()
-            self._friction.reset()
+        contact = self._contact
+        if contact.restarts_after(dt):  # a long gap: the momentum integral restarts from this state
+            contact.reset()
             dt = CONTROL_PERIOD_S
-        residual = self._observer.update(mass, np.array(model.coriolis(state)), np.array(model.gravity(state)),
-                                         np.array(state.tau_J), self._qd, dt)
-        self._friction.update(self._qd, dt)
-        if self._payload_n:  # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
-            residual = residual + self._payload_tau()
-        self._raw_residual[:] = residual
-        self._residual[:] = self._friction.external(residual)
+        # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
+        contact.update(mass, np.array(model.coriolis(state)), np.array(model.gravity(state)), np.array(state.tau_J),
+                       self._qd, dt, -self._payload_tau() if self._payload_n else None)
 
     def _payload_tau(self) -> np.ndarray:
         """Jᵀ [0, 0, m g] (7,) N·m: the joint torques that carry the payload's weight at the EE point."""

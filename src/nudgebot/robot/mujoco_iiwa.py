@@ -56,9 +56,10 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
-from nudgebot.robot.friction import FrictionBand, JointFriction, friction_compensation
+from nudgebot.robot.contact_estimate import ContactEstimate
+from nudgebot.robot.friction import JointFriction, friction_compensation
 from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
-from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
+from nudgebot.robot.momentum_observer import MomentumObserverConfig
 from nudgebot.robot.posture import null_space_torque
 
 __all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
@@ -124,9 +125,7 @@ class MujocoRobot(Robot):
         self.friction = JointFriction(tuple(m.dof_frictionloss[self._dsl].tolist()),
                                       tuple(m.dof_damping[self._dsl].tolist()), (FRICTION_MARGIN_NM,) * 7,
                                       FRICTION_SPREAD, source="the model's frictionloss and damping")
-        self._observer = MomentumObserver(observer) if force_estimate == "observer" else None
-        self._band = FrictionBand(self.friction, observer.gain_per_s)
-        self._wrench_damping = observer.wrench_damping
+        self._contact = ContactEstimate(self.friction, observer) if force_estimate == "observer" else None
         self._keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
         self._margin = float(limit_margin_rad)
         self._kp = float(posture_stiffness)
@@ -153,7 +152,6 @@ class MujocoRobot(Robot):
         self._mass_full = np.zeros((m.nv, m.nv))  # (nv, nv) kg·m², the observer's M
         self._tau_w = np.zeros((1, m.nv))  # (1, nv) N·m, Jᵀ w of the command
         self._qdd_w = np.zeros((1, m.nv))  # (1, nv) rad/s², M⁻¹ Jᵀ w
-        self._residual = np.zeros(7)  # (7,) N·m, the observer's external torque beyond the friction band
         self._ee_pos = d.site_xpos[self._site]  # (3,) world
         self._ee_mat = d.site_xmat[self._site]  # (9,) world
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
@@ -190,7 +188,7 @@ class MujocoRobot(Robot):
         self._ext_active = False
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
-        self._observe = self._observe_step if self._observer is not None else None
+        self._observe = self._observe_step if self._contact is not None else None
         self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
 
     # -- properties ---------------------------------------------------------
@@ -287,10 +285,8 @@ class MujocoRobot(Robot):
         mujoco.mj_forward(self._m, self._d)
         self._jac_fresh = False
         self._aux_due = self._null_due = self._steps  # posture/limit terms recomputed at the new q
-        if self._observer is not None:  # a teleport: the momentum integral restarts at the new state
-            self._observer.reset()
-            self._band.reset()
-            self._residual[:] = 0.0
+        if self._contact is not None:  # a teleport: the momentum integral restarts at the new state
+            self._contact.reset()
 
     def apply_external_force(self, force_world: np.ndarray, torque_world: np.ndarray | None = None) -> None:
         """Set the human's force (3,) N and moment (3,) N·m, world, acting at the EE point.
@@ -335,10 +331,10 @@ class MujocoRobot(Robot):
     def external_wrench_estimate(self) -> np.ndarray:
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
         the applied external wrench itself (``force_estimate="exact"``)."""
-        if self._observer is None:
+        if self._contact is None:
             return self._ext.copy()
         self._refresh_jacobian()
-        return external_wrench(self._jac, self._residual, self._wrench_damping)
+        return self._contact.wrench(self._jac)
 
     def step(self, n: int = 1) -> None:
         """Advance physics by n × timestep (1 ms), holding the last command."""
@@ -370,10 +366,7 @@ class MujocoRobot(Robot):
         new state (``qfrc_bias``; so Cᵀ q̇ − g = Ṁ q̇ − qfrc_bias, the observer's own identity)."""
         mujoco.mj_fullM(self._m, self._d, self._mass_full)
         dsl, qd = self._dsl, self._qvel
-        residual = self._observer.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force,
-                                         qd, self._dt)
-        self._band.update(qd, self._dt)
-        self._residual[:] = self._band.external(residual)
+        self._contact.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force, qd, self._dt)
 
     def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
