@@ -66,12 +66,9 @@ def _sweep(args) -> int:
             raise NudgebotError("expected --pushes N or --bumps M (at least one case), or --case ID")
         case_ids, serial = push_bump_ids(args.pushes, args.bumps), args.serial
     config = EngineConfig(serial=serial, workers=args.workers, address=args.address)
-    from functools import partial
+    from nudgebot.experiments.sweep.episode import EPISODES
 
-    from nudgebot.experiments.sweep.episode import run_case_id
-
-    summary, rows = run_sweep(args.seed, case_ids, args.out, config,
-                              episode=partial(run_case_id, force_estimate=args.force_estimate))
+    summary, rows = run_sweep(args.seed, case_ids, args.out, config, episode=EPISODES[args.force_estimate])
     summary["force_estimate"] = args.force_estimate
     (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=2))
     write_report(summary, rows, args.out)

@@ -143,6 +143,15 @@ def run_case_id(seed: int, case_text: str, force_estimate: str = "observer") -> 
     return row
 
 
+def run_case_id_exact(seed: int, case_text: str) -> dict:
+    """:func:`run_case_id` with the simulated arm's exact applied wrench as its force estimate (the idealised
+    check beside the default momentum observer)."""
+    return run_case_id(seed, case_text, force_estimate="exact")
+
+
+EPISODES = {"observer": run_case_id, "exact": run_case_id_exact}  # by force estimate; Ray takes functions only
+
+
 def describe(error: BaseException) -> str:
     """One line: the exception's type and message, and the innermost frame it came from."""
     frames = traceback.extract_tb(error.__traceback__)
