@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from nudgebot.errors import NudgebotError
 from nudgebot.files import shown
 
+
 class Deep:
     """An array nested ``depth`` deep, written as brackets (no recursion in the writer)."""
 

@@ -22,8 +22,9 @@ from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.fr3_kinematics import fr3_link_origins  # noqa: E402
-from nudgebot.robot.franka import FrankaRobot, quat_from_column_major  # noqa: E402
+from nudgebot.robot.franka import FrankaRobot  # noqa: E402
 from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
+from nudgebot.robot.franka_lib import quat_from_column_major  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
     FR3_TORQUE_LIMITS_NM,
     MAX_TORQUE_RATE_NM_S,

@@ -62,12 +62,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
     events_path.unlink(missing_ok=True)
     arm = hand = None
     if kind == "franka":
+        from nudgebot.real.calibration import franka_config
         from nudgebot.real.hand_world import HandWorld
         from nudgebot.robot.franka import FrankaRobot
         from nudgebot.robot.franka_hand_process import HandProcess
         from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
-
-        from nudgebot.real.calibration import franka_config
 
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
         config, uncalibrated = franka_config(calibration)

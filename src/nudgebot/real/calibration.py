@@ -25,9 +25,9 @@ import numpy as np
 
 from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
+from nudgebot.files import load_toml_file
 from nudgebot.robot.friction import JointFriction
 from nudgebot.robot.friction_fit import FrictionFit, fit_friction
-from nudgebot.files import load_toml_file
 
 __all__ = ["calibrate_friction", "franka_config", "load_calibration", "write_calibration"]
 

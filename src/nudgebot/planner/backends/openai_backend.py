@@ -29,8 +29,14 @@ from urllib.parse import urlsplit, urlunsplit
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
-from nudgebot.planner.backends.options import (check_api_key_env, check_base_url, check_count, check_model,
-                                               check_number, check_timeout_s)
+from nudgebot.planner.backends.options import (
+    check_api_key_env,
+    check_base_url,
+    check_count,
+    check_model,
+    check_number,
+    check_timeout_s,
+)
 
 STRUCTURED_MODES = ("auto", "json_schema", "json_object", "none")
 _AUTO_ORDER = ("json_schema", "json_object", "none")
