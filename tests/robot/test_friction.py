@@ -80,7 +80,7 @@ def test_a_push_beyond_friction_shows_less_at_most_the_band():
 @given(speeds, st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3).map(np.array))
 def test_compensation_never_exceeds_the_least_friction_and_follows_the_motion(qd, tau):
     comp = friction_compensation(qd, tau, FRICTION)
-    least = (1.0 - FRICTION.spread) * (np.array(FRICTION.coulomb_nm) + np.array(FRICTION.viscous_nms_rad) * np.abs(qd))
+    least = (1.0 - FRICTION.spread) * np.array(FRICTION.coulomb_nm)  # the Coulomb part only: viscous stays
     assert np.all(np.abs(comp) <= least + 1e-12)
     fast = np.abs(qd) > 0.2  # tanh(10) ≈ 1: sliding
     assert np.all(np.sign(comp[fast]) == np.sign(qd[fast]))

@@ -22,7 +22,7 @@ order, a friction torque inside the band at every instant stays inside the lagge
 push shows in full once the arm moves under it, and less at most ``(1 + s) F_c + ε`` per joint while
 the arm sticks.
 
-:func:`friction_compensation` is the other half: the command adds the friction the model is sure of, in
+:func:`friction_compensation` is the other half: the command adds the Coulomb friction the model is sure of, in
 the direction a joint slides or, while it sticks, the direction the controller's torques would move it,
 so an arm with friction tracks its DS, and reaches its attractor, as one without would.
 """
@@ -95,22 +95,23 @@ def friction_band(qd: np.ndarray, friction: JointFriction) -> tuple[np.ndarray, 
 
 def friction_compensation(qd: np.ndarray, qdd_command: np.ndarray, friction: JointFriction,
                           breakaway_rad_s2: float = 0.05) -> np.ndarray:
-    """The joint torques (n,) N·m that cancel the friction the model is sure of, ``(1 − s)`` of it (zero
-    for a prior of spread ≥ 1), at joint speeds ``qd`` (n,) rad/s::
+    """The joint torques (n,) N·m that cancel the Coulomb friction the model is sure of, ``(1 − s)`` of it
+    (zero for a prior of spread ≥ 1), at joint speeds ``qd`` (n,) rad/s::
 
-        (1 − s) [F_c (a sign(q̇) + (1 − a) tanh(q̈_c / q̈_b)) + F_v q̇],   a = tanh(|q̇| / v_s)
+        (1 − s) F_c (a sign(q̇) + (1 − a) tanh(q̈_c / q̈_b)),   a = tanh(|q̇| / v_s)
 
-    ``qdd_command`` (n,) rad/s²: ``M⁻¹ Jᵀ w``, how the joints would start to move under the controller's
+    ``qdd_command`` (n,) rad/s²: ``M⁻¹ τ_c``, how the joints would start to move under the controller's
     torques were there no friction. A sliding joint gets its friction back in the direction it moves (a
     person pushing it feels none); a sticking one in the direction the command would move it, fading with
     that acceleration (``q̈_b``: ``breakaway_rad_s2``), so the arm breaks away toward its attractor and
-    nothing is added once it is there."""
+    nothing is added once it is there. Viscous friction is left alone: it only adds to the damping the
+    controller has anyway and stops no motion, and cancelling it would take damping away."""
     keep = max(0.0, 1.0 - friction.spread)
     if keep == 0.0:
         return np.zeros_like(qd)
     sliding = np.tanh(np.abs(qd) / friction.sticking_rad_s)
     direction = sliding * np.sign(qd) + (1.0 - sliding) * np.tanh(qdd_command / breakaway_rad_s2)
-    return keep * (np.asarray(friction.coulomb_nm) * direction + np.asarray(friction.viscous_nms_rad) * qd)
+    return keep * np.asarray(friction.coulomb_nm) * direction
 
 
 def beyond_band(residual: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -233,12 +233,15 @@ class Session:
             # only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
             # raised; only during an interaction does the arm track its estimate, else the executing
             # action's own DS (docs/design.md: the arm's own lag is not a person)
-            person = self.watch.person_present
-            c = self._belief_c = self.monitor.confidence.value if self.watch.person_guiding else 1.0
+            person, guiding = self.watch.person_present, self.watch.person_guiding
+            c = self._belief_c = self.monitor.confidence.value if guiding else 1.0
             # a worker answers with the previous update's estimate (None right after a reset). A robot's
             # state is valid by construction (the simulator raises once MuJoCo diverges; a driver reports
-            # unit quaternions), and c and the ramp are in [0, 1]: no second check at 100 Hz.
-            estimate = self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp)
+            # unit quaternions), and c and the ramp are in [0, 1]: no second check at 100 Hz. Once the
+            # person has let go the arm moves on the estimate itself: its motion is no evidence, and an arm
+            # slowed by friction would pull the belief toward a nearer attractor, so the estimate is held
+            estimate = (None if person and not guiding else
+                        self.belief.update_validated(state.ee_position, state.ee_quat, state.ee_twist, c, ramp))
             if estimate is not None:
                 self._estimate_last = estimate
                 if person:
