@@ -2,6 +2,7 @@
 distance; what it refuses it says why in plain numbers. docs/tools/reach_grid.py runs the full grid."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ def point(radius_m, angle_deg, z_m):
 
 # (radius m, angle deg, attractor z m): behind the base (the issue's mug; high), at the band's lowest attractor
 # and outer edge; the grid tool runs more
-ACCEPTED = [(0.46, 139, 0.22), (0.65, 120, 0.5), (0.745, -90, -0.08), (0.65, -150, 0.2)]
+ACCEPTED = [(0.50, 139, 0.22), (0.65, 120, 0.5), (0.745, -90, -0.08), (0.65, -150, 0.2)]
 REFUSED = [(0.35, 0, 0.2), (0.205, 90, 0.5), (0.316, 18, 0.25)]
 
 
@@ -51,7 +52,7 @@ def test_an_accepted_attractor_is_reached_from_rest_in_a_time_bounded_by_the_dis
 @pytest.mark.parametrize("where", REFUSED)
 def test_a_refused_attractor_says_why_in_plain_numbers(where):
     why = why_unreachable(point(*where), DOWN_QUAT)
-    assert why is not None and "out of the arm's reach" in why and "np." not in why
+    assert why is not None and "too close to the iiwa's shoulder" in why and "np." not in why
 
 
 def test_a_push_toward_an_object_the_arm_cannot_reach_is_refused_naming_the_field_and_the_object():
@@ -59,6 +60,8 @@ def test_a_push_toward_an_object_the_arm_cannot_reach_is_refused_naming_the_fiel
     scenario = scenario_from_mapping({"scene": "kitchen",
                                       "planner": {"backend": "scripted", "replies": ["# Pick ; cooking pot &"]},
                                       "human": {"push": [{"when": "pick 'cooking pot'", "to": "chicken breast"}]}})
+    # a file cannot put it there (the loader refuses it): the scene is changed after loading
+    scenario = replace(scenario, scene=scenario.scene.with_position("chicken breast", (0.3, 0.1, 0.0)))
     with pytest.raises(NudgebotError) as error:
         build_session(scenario, EventLog(None))
     message = str(error.value)

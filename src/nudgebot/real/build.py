@@ -23,6 +23,7 @@ from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
 from nudgebot.task.actions import Verb, attractor_pose
+from nudgebot.task.reach_check import ARM_NAMES, check_scene_reach
 from nudgebot.task.world import ObjectWorld, World
 
 __all__ = ["build_real_session", "check_objects_reachable"]
@@ -30,7 +31,12 @@ __all__ = ["build_real_session", "check_objects_reachable"]
 
 def check_objects_reachable(scenario: Scenario, why_unreachable: Callable[[np.ndarray], str | None],
                             arm: str) -> None:
-    """Every object's "move over it" pose is one ``arm`` reaches, else a NudgebotError naming the object."""
+    """Every object allows ``arm`` each action its category allows (:mod:`nudgebot.task.reach_check`, for
+    the iiwa and the FR3, whose chains nudgebot knows); for another arm, its "move over it" pose is one
+    ``why_unreachable`` accepts. Else a NudgebotError naming the object."""
+    if arm.lower() in ARM_NAMES:
+        check_scene_reach(scenario.scene, arm.lower(), where=f"scenario {scenario.name!r}")
+        return
     for obj in scenario.scene.objects:
         position, _ = attractor_pose(Verb.MOVE, obj.position)
         why = why_unreachable(position)

@@ -30,7 +30,7 @@ from nudgebot.robot.reach import why_unreachable
 from nudgebot.scenario import HandWaypoint, PushRule
 from nudgebot.session.interfaces import ZERO_WRENCH, PushRecord
 from nudgebot.task.actions import SemanticAction, Verb, attractor_pose
-from nudgebot.task.scene import WORKSPACE_MAX_RADIUS_M, WORKSPACE_MIN_RADIUS_M, WORKSPACE_Z_RANGE_M, Scene
+from nudgebot.task.scene import Scene
 
 _TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
 
@@ -368,11 +368,6 @@ def check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> N
     reasons = []
     for verb in dict.fromkeys((when.verb, Verb.MOVE)):
         position, orientation = attractor_pose(verb, scene[to].position)
-        x, y, z = position.tolist()
-        if not (WORKSPACE_MIN_RADIUS_M <= math.hypot(x, y) <= WORKSPACE_MAX_RADIUS_M
-                and WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]):
-            reasons.append(f"{verb.value} at {plain_floats(position)} is outside the reachable band")
-            continue
         why = why_unreachable(position, orientation)
         if why is None:
             return

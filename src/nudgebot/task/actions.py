@@ -14,7 +14,6 @@ reply ``# Place ; on the stove &``.
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -22,30 +21,11 @@ import numpy as np
 
 from nudgebot.ds import ROTATION_WEIGHT_M_PER_RAD, DSAction, DSActionSet, pose_distance_sq
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import quat_from_axis_angle, quat_multiply
-from nudgebot.task.scene import Scene, check_reachable
+from nudgebot.task.attractors import DOWN_QUAT, ActionGeometry, Verb, attractor_pose
+from nudgebot.task.scene import Scene
 
-
-class Verb(enum.Enum):
-    PICK = "pick"
-    PLACE = "place"
-    MOVE = "move"
-    TILT = "tilt"
-    UNTILT = "untilt"
-    CO_CARRY = "co-carry"
-
-    @property
-    def title(self) -> str:
-        """The capitalised form used in replies: ``Pick``, ``Co-carry``."""
-        return self.value.capitalize()
-
-    @classmethod
-    def parse(cls, text: str) -> "Verb":
-        key = text.strip().lower().replace("_", "-").replace(" ", "-")
-        for verb in cls:
-            if verb.value == key or verb.value.replace("-", "") == key.replace("-", ""):
-                return verb
-        raise NudgebotError(f"unknown action {text!r}; expected one of {[v.value for v in cls]}")
+__all__ = ["DOWN_QUAT", "ActionDictionary", "ActionGeometry", "SemanticAction", "Verb", "attractor_for",
+           "attractor_pose", "holding_after", "parse_action_in", "valid_actions"]
 
 
 @dataclass(frozen=True)
@@ -82,37 +62,6 @@ class SemanticAction:
         return self.text
 
 
-@dataclass(frozen=True)
-class ActionGeometry:
-    """Where each kind of action puts the end effector, relative to its object.
-
-    Heights are metres above the object's position; the tool points straight
-    down (world −z) except when tilted, by ``tilt_deg`` about world +x.
-    """
-
-    move_height_m: float = 0.25
-    pick_height_m: float = 0.12
-    place_height_m: float = 0.15
-    pour_height_m: float = 0.20
-    tilt_deg: float = 20.0
-
-    def __post_init__(self) -> None:
-        heights = [self.move_height_m, self.pick_height_m, self.place_height_m, self.pour_height_m]
-        if len(set(heights)) < len(heights):
-            # distinct heights keep every dictionary attractor distinct: DS -> semantic is exact
-            raise NudgebotError(f"ActionGeometry: expected four different heights, got {heights}")
-        for name in ("move_height_m", "pick_height_m", "place_height_m", "pour_height_m"):
-            value = getattr(self, name)
-            if not (0.0 < value < 0.5):
-                raise NudgebotError(f"ActionGeometry.{name}: expected 0 < value < 0.5 m, got {value}")
-        if not (0.0 < self.tilt_deg <= 90.0):
-            raise NudgebotError(f"ActionGeometry.tilt_deg: expected 0 < value <= 90, got {self.tilt_deg}")
-
-
-# Tool pointing down (world −z): a rotation of π about world y, the iiwa's home orientation.
-DOWN_QUAT = np.array([0.0, 0.0, 1.0, 0.0])  # (4,) wxyz, world
-
-
 def valid_actions(scene: Scene) -> list[SemanticAction]:
     """All semantic actions valid in this scene state, in a stable order (verbs, then objects)."""
     held = scene.robot_holding
@@ -139,27 +88,10 @@ def holding_after(action: SemanticAction, held: str | None) -> str | None:
     return held
 
 
-def attractor_pose(verb: Verb, object_position, geometry: ActionGeometry = ActionGeometry()
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Where ``verb`` on an object at ``object_position`` (3,) m puts the hand: position (3,) m and
-    orientation (4,) wxyz, world (no reachability check)."""
-    position = np.array(object_position, dtype=float)
-    orientation = DOWN_QUAT
-    height = {Verb.PICK: geometry.pick_height_m, Verb.PLACE: geometry.place_height_m,
-              Verb.TILT: geometry.pour_height_m, Verb.UNTILT: geometry.pour_height_m}.get(
-        verb, geometry.move_height_m)
-    position[2] += height
-    if verb is Verb.TILT:
-        orientation = quat_multiply(quat_from_axis_angle(np.array([1.0, 0.0, 0.0]), np.radians(geometry.tilt_deg)),
-                                    DOWN_QUAT)
-    return position, orientation
-
-
 def attractor_for(action: SemanticAction, scene: Scene, geometry: ActionGeometry = ActionGeometry(),
                   a_pos: float | None = None, a_rot: float | None = None) -> DSAction:
     """The DS action that executes ``action`` in ``scene``."""
     position, orientation = attractor_pose(action.verb, scene[action.item].position, geometry)
-    check_reachable(position, f"attractor of {action.text}")
     kwargs = {k: v for k, v in (("a_pos", a_pos), ("a_rot", a_rot)) if v is not None}
     return DSAction.from_scalar_gains(position, orientation, **kwargs)
 

@@ -21,15 +21,11 @@ from typing import Any, Callable, Mapping, TypeVar
 import numpy as np
 
 from nudgebot.errors import NudgebotError
+from nudgebot.task.reach_check import check_scene_reach
 
 T = TypeVar("T")
 
 CATEGORIES = ("A", "B", "C")
-# A reachable band for the iiwa 14 (0.82 m reach from the shoulder at z = 0.36 m),
-# with room for the hover height above each object.
-WORKSPACE_MIN_RADIUS_M = 0.2
-WORKSPACE_MAX_RADIUS_M = 0.75
-WORKSPACE_Z_RANGE_M = (-0.2, 0.5)
 
 
 @dataclass(frozen=True)
@@ -58,26 +54,11 @@ class SceneObject:
         object.__setattr__(self, "position", tuple(float(v) for v in position))
         if not isinstance(self.heavy, bool):
             raise NudgebotError(f"object {self.name!r}: heavy expected true or false, got {self.heavy!r}")
-        check_reachable(self.position, f"object {self.name!r}: position")
 
     @property
     def position_array(self) -> np.ndarray:
         """(3,) m, base frame."""
         return np.array(self.position)
-
-
-def check_reachable(position, what: str) -> None:
-    """Raise if a point (3,) m lies outside the arm's reachable band."""
-    x, y, z = position
-    radius = math.hypot(x, y)
-    if not (WORKSPACE_MIN_RADIUS_M <= radius <= WORKSPACE_MAX_RADIUS_M) or not (
-        WORKSPACE_Z_RANGE_M[0] <= z <= WORKSPACE_Z_RANGE_M[1]
-    ):
-        raise NudgebotError(
-            f"{what} {[round(float(v), 4) for v in position]} is outside the reachable workspace: expected "
-            f"horizontal distance "
-            f"{WORKSPACE_MIN_RADIUS_M}–{WORKSPACE_MAX_RADIUS_M} m from the base and z in "
-            f"{WORKSPACE_Z_RANGE_M[0]}–{WORKSPACE_Z_RANGE_M[1]} m")
 
 
 @dataclass(frozen=True)
@@ -140,34 +121,39 @@ class Scene:
 
 
 def kitchen() -> Scene:
-    """The paper's kitchen, laid out on a table in front of the iiwa (base at the origin)."""
+    """The paper's kitchen on a counter in front of the iiwa (base at the origin, facing +x): the sink
+    and the gallon on its right, the stove on its left, the counter, the board and the food between,
+    all where the arm can do every action their categories allow (docs/scenarios.md)."""
     return Scene(objects=(
-        SceneObject("gallon of water", "A", (0.42, -0.38, 0.0)),
-        SceneObject("cooking pot", "A", (0.62, 0.02, 0.0)),
-        SceneObject("cutting board", "A", (0.38, -0.12, 0.0)),
-        SceneObject("on the stove", "B", (0.36, 0.42, 0.0)),
-        SceneObject("in the sink", "B", (0.22, -0.58, 0.0)),
-        SceneObject("on the counter", "B", (0.66, -0.26, 0.0)),
-        SceneObject("lettuce", "C", (0.28, -0.30, 0.0)),
-        SceneObject("chicken breast", "C", (0.30, 0.10, 0.0)),
-        SceneObject("beans", "C", (0.26, 0.24, 0.0)),
+        SceneObject("gallon of water", "A", (0.50, -0.42, 0.0)),
+        SceneObject("cooking pot", "A", (0.66, 0.10, 0.0)),
+        SceneObject("cutting board", "A", (0.52, -0.08, 0.0)),
+        SceneObject("on the stove", "B", (0.44, 0.46, 0.0)),
+        SceneObject("in the sink", "B", (0.30, -0.58, 0.0)),
+        SceneObject("on the counter", "B", (0.64, -0.26, 0.0)),
+        SceneObject("lettuce", "C", (0.56, -0.18, 0.0)),
+        SceneObject("chicken breast", "C", (0.50, 0.06, 0.0)),
+        SceneObject("beans", "C", (0.58, 0.26, 0.0)),
     ))
 
 
 BUILT_IN_SCENES = {"kitchen": kitchen}
 
 
-def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
+def scene_from_mapping(data: Mapping[str, Any], where: str = "scene", arm: str | None = "iiwa") -> Scene:
     """Build a scene from parsed TOML: ``scene = "kitchen"`` and/or ``[[objects]]``, ``[robot] holding``,
-    ``[human] holding``. Objects given explicitly replace built-in ones of the same name."""
+    ``[human] holding``. Objects given explicitly replace built-in ones of the same name. Each object
+    must allow ``arm`` every action its category allows (:mod:`nudgebot.task.reach_check`; None: no check)."""
     if not isinstance(data, Mapping):
         raise NudgebotError(f"{where}: expected a table, got {type(data).__name__}")
     objects: dict[str, SceneObject] = {}
+    fields: dict[str, str] = {}
     base = data.get("scene")
     if base is not None:
         if base not in BUILT_IN_SCENES:
             raise NudgebotError(f"{where}: scene expected one of {sorted(BUILT_IN_SCENES)}, got {base!r}")
         objects = {o.name: o for o in BUILT_IN_SCENES[base]().objects}
+        fields = {name: f"scene = {base!r}" for name in objects}
     raw_objects = data.get("objects", [])
     if not isinstance(raw_objects, list):
         raise NudgebotError(f"{where}: objects expected an array of tables [[objects]], got {type(raw_objects).__name__}")
@@ -186,6 +172,7 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
         except NudgebotError as error:
             raise NudgebotError(f"{field_where}: {error}") from None
         objects[obj.name] = obj
+        fields[obj.name] = f"objects[{i}].position"
     if not objects:
         raise NudgebotError(f"{where}: expected scene = \"kitchen\" or at least one [[objects]] entry")
     holdings = {}
@@ -198,9 +185,10 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene") -> Scene:
             raise NudgebotError(f"{where}: {who}.holding expected an object name, got {held!r}")
         holdings[who] = held
     try:
-        return Scene(tuple(objects.values()), holdings["robot"], holdings["human"])
+        scene = Scene(tuple(objects.values()), holdings["robot"], holdings["human"])
     except NudgebotError as error:
         raise NudgebotError(f"{where}: {error}") from None
+    return scene if arm is None else check_scene_reach(scene, arm, where, fields)
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
