@@ -29,6 +29,8 @@ class SessionConfig:
     replan_after_hold_s: float = 2.0      # after a failed decision, ask again this much later
     start_ramp_s: float = 0.6             # a new DS's velocity ramps up over this time
     reach_check: bool = True              # offer only actions the arm can reach from rest (nudgebot.robot.reach)
+    route: bool = True                    # via poses where the straight line cannot be followed
+                                          # (nudgebot.task.route); False: always straight, as in the paper
     feedforward: bool = True              # feed the DS's acceleration forward through the arm's inertia
                                           # (nudgebot.control.feedforward); False: the paper's damping-only law
     first_query_s: float = 0.0            # sim time of the first planner query

@@ -40,6 +40,7 @@ from nudgebot.session.planning import PlannerLink
 from nudgebot.session.stall import StallConfig, StallWatch
 from nudgebot.session.trace import Trace
 from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
+from nudgebot.task.route import Legs, RoutePlanner
 from nudgebot.task.state import planner_state
 from nudgebot.task.world import World
 
@@ -65,13 +66,15 @@ class Session:
     moves a hand; on a real arm both are None: the arm's own clock paces the loop (``read_unchecked``
     waits for its next state) and the real person's force shows in its external-wrench estimate.
     ``reachable(position (3,), orientation (4,)) -> bool``, if given, keeps the actions the arm cannot
-    reach from the planner.
+    reach from the planner. ``route``, if given, chooses the via poses of each action's route
+    (:class:`~nudgebot.task.route.Legs`); without it every action moves straight, as in the paper.
     """
 
     def __init__(self, scenario: Scenario, planner: Planner, events: EventLog,
                  config: SessionConfig = SessionConfig(), rng: np.random.Generator | None = None, *,
                  robot: Robot, world: World, person: Person | None = None, physics: Physics | None = None,
-                 reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
+                 reachable: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+                 route: RoutePlanner | None = None) -> None:
         self.scenario = scenario
         self.planner = planner
         self.events = events
@@ -95,6 +98,7 @@ class Session:
         self._reachable = reachable  # actions the arm cannot reach: not offered
         self._dictionary = ActionDictionary(self.world.scene, reachable=self._reachable)
         self._running: _Running | None = None
+        self.legs = Legs(route)  # the running action's route: via legs, then its own DS
         self.watch = CorrectionWatch(config.correction)
         self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
                                             tolerance_rad=config.complete_angle_rad))
@@ -296,8 +300,7 @@ class Session:
         if target == run.executing:
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
             # a bump, or a push that ended where the action was going: its own attractor, which completion checks
-            self.belief.reset_to(run.ds)
-            self._estimate = run.ds
+            self._follow(self.legs.start(self.robot.read().q, run.ds))
             if outcome is Outcome.BUMP:
                 # nothing meant: the action goes on confident until the arm tracks it again; left to climb
                 # back from near 0 at the ascent rate, the gains stayed low, the arm drifted where the bump
@@ -311,8 +314,8 @@ class Session:
         self.planner.record_correction(run.state, run.executing, target)
         run.corrected_from, run.executing = run.planned, target
         run.ds = self._dictionary.to_ds(target)
-        self.belief.reset_to(run.ds)  # the arm converges to the corrected action's own attractor
-        self._estimate = run.ds
+        # the arm converges to the corrected action's own attractor, by a route from where it is
+        self._follow(self.legs.start(self.robot.read().q, run.ds))
         # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
         # so gains barely change), with no soft start since the robot is already moving
         self.monitor.reset(1.0)
@@ -326,11 +329,15 @@ class Session:
         self.belief.reset_to(ds)
         self._estimate = ds
 
+    def _follow(self, ds: DSAction) -> None:
+        """Track ``ds`` (an action's own DS or a via leg's), the belief reset onto it."""
+        self.belief.reset_to(ds)
+        self._estimate = ds
+
     def _start(self, action: SemanticAction, state: PlannerState, t: float) -> None:
         ds = self._dictionary.to_ds(action)
         self.belief.set_candidates(self._dictionary.arrays)
-        self.belief.reset_to(ds)
-        self._estimate = ds
+        self._follow(self.legs.start(self.robot.read().q, ds))
         self.controller.start(t)
         self.watch.reset()
         self.stall.reset()
@@ -357,9 +364,15 @@ class Session:
             return
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state, "timeout")
-        distance_m, angle_rad = pose_error_norms(run.ds.position, run.ds.orientation, state.ee_position,
+        leg = self.legs.passed(state.ee_position, state.ee_quat)
+        if leg is not None:  # a via reached: the next leg starts like an action, its velocity ramped in
+            self._follow(leg)
+            self.controller.start(t)
+            self.stall.reset()
+        tracked = self.legs.tracked
+        distance_m, angle_rad = pose_error_norms(tracked.position, tracked.orientation, state.ee_position,
                                                  state.ee_quat)
-        if (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
+        if (not self.legs.on_via and distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
                 and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s):
             return self._finish(t, "succeeded", state)
         stall = self.stall.update(t, distance_m, angle_rad)

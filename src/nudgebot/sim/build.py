@@ -8,6 +8,7 @@ import numpy as np
 
 from nudgebot.planner.planner import Planner
 from nudgebot.robot.reach import reachable
+from nudgebot.robot.route import route_planner
 from nudgebot.scenario import Scenario
 from nudgebot.session.build import scenario_config, scenario_planner
 from nudgebot.session.config import SessionConfig
@@ -36,4 +37,5 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
         check_push_aims(scenario.pushes, scenario.scene)
         human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
     return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=human,
-                   physics=world.robot, reachable=reachable if config.reach_check else None)
+                   physics=world.robot, reachable=reachable if config.reach_check else None,
+                   route=route_planner("iiwa") if config.route else None)

@@ -1,0 +1,72 @@
+"""The legs of one action: a DS toward each via pose of its route, then the action's own DS
+(docs/design.md "From any reachable pose to any reachable pose").
+
+The route is chosen when the action starts, and again from where the arm is whenever the action's
+target changes or a person lets go (:meth:`Legs.start`); in between the session asks
+:meth:`Legs.passed` at the belief rate whether the hand has come close enough to the current via to
+take the next leg. A leg is a linear DS like the action's (the rotation gain the action's, the
+position gain the fastest of the paper's range), so the confidence, the belief and the correction
+logic work on every leg as on a straight action.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from nudgebot.ds import A_POS_RANGE, DSAction
+from nudgebot.geometry import pose_error_norms
+
+__all__ = ["PASS_M", "PASS_RAD", "Legs", "RoutePlanner"]
+
+PASS_M = 0.04      # the hand this close to a via (and turned to within PASS_RAD) takes the next leg
+PASS_RAD = 0.15
+VIA_A_POS = A_POS_RANGE[0]  # a via leg at the fastest gain of the paper's range: each leg slows at its end
+
+# (joints q (7,) rad, target position (3,) m, target orientation (4,) wxyz) -> via positions (M, 3) m,
+# via orientations (M, 4) wxyz; M = 0: the straight line
+RoutePlanner = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+class Legs:
+    """The remaining legs of the running action. ``planner`` None: always the straight line (the paper)."""
+
+    def __init__(self, planner: RoutePlanner | None = None) -> None:
+        self.planner = planner
+        self._vias: list[DSAction] = []
+        self._target: DSAction | None = None
+        self.planned: list[int] = []  # how many vias each start chose, in order (for reports and tests)
+
+    @property
+    def tracked(self) -> DSAction | None:
+        """The DS of the current leg: the next via's, else the action's own."""
+        return self._vias[0] if self._vias else self._target
+
+    @property
+    def on_via(self) -> bool:
+        """Whether a via leg is running (the action's own DS is still to come)."""
+        return bool(self._vias)
+
+    def start(self, q: np.ndarray, target: DSAction) -> DSAction:
+        """Choose the route from the arm's joints ``q`` (7,) rad to ``target``; the DS to track now."""
+        self._target = target
+        self._vias = []
+        if self.planner is not None:
+            positions, orientations = self.planner(np.asarray(q, dtype=float), target.position, target.orientation)
+            self._vias = [DSAction.from_scalar_gains(p, o, VIA_A_POS, target.a_rot)
+                          for p, o in zip(positions, orientations)]
+        self.planned.append(len(self._vias))
+        return self.tracked
+
+    def passed(self, position: np.ndarray, quat: np.ndarray) -> DSAction | None:
+        """The next leg's DS if the hand at ``position`` (3,) m, ``quat`` (4,) wxyz has reached the
+        current via; else None."""
+        if not self._vias:
+            return None
+        via = self._vias[0]
+        distance, angle = pose_error_norms(via.position, via.orientation, position, quat)
+        if distance > PASS_M or angle > PASS_RAD:
+            return None
+        self._vias.pop(0)
+        return self.tracked
