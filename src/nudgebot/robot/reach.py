@@ -32,6 +32,9 @@ STEP_M = 0.02                      # path step
 SETTLE_STEPS = 10                  # steps at the segment's end once its path is walked
 AXIS_CLEARANCE_M = 0.10            # a segment may not pass closer than this to the base axis
 TOLERANCE_M = 0.005
+PATH_TOLERANCE_M = 0.02            # the hand may lag this far behind the line's point it was sent to
+PATH_TOLERANCE_RAD = 0.06
+MAX_JOINT_STEP_RAD = 0.30          # per 2 cm of path: a joint turning faster than that cannot follow the DS
 TOLERANCE_RAD = 0.02
 _DAMPING = 1e-4                    # damped least squares, λ²
 _POSTURE_GAIN = 0.05               # share of the posture error removed per step, in the null space
@@ -119,16 +122,25 @@ def walk(chain: Chain, q: np.ndarray, segments: Sequence[tuple[np.ndarray, np.nd
         whole_turn = _rotvec(target_r @ r0.transpose(0, 2, 1))  # (N, 3) rad
         lengths = np.linalg.norm(target_p - p0, axis=1)
         steps = np.maximum(1, np.ceil(lengths / STEP_M)).astype(int)
+        aim_p, aim_r = p0, r0  # where the previous step aimed
         for k in range(1, int(steps.max()) + SETTLE_STEPS + 1):
             fraction = np.minimum(1.0, k / steps)[:, None]
             way_p = p0 + fraction * (target_p - p0)
             way_r = _exp(whole_turn * (1.0 - (1.0 - fraction) ** _ROT_RATIO)) @ r0
             p, r, jac = forward(chain, q)
+            # the hand must follow the line, not only end on it: the DS pulls from wherever the arm is
+            ok &= np.linalg.norm(aim_p - p, axis=1) <= PATH_TOLERANCE_M
+            ok &= np.linalg.norm(_rotvec(aim_r @ r.transpose(0, 2, 1)), axis=1) <= PATH_TOLERANCE_RAD
             error = np.concatenate((way_p - p, _rotvec(way_r @ r.transpose(0, 2, 1))), axis=1)  # (N, 6)
             pinv = np.linalg.solve(jac @ jac.transpose(0, 2, 1) + damping, jac).transpose(0, 2, 1)  # (N, 7, 6)
             posture = _POSTURE_GAIN * (chain.home - q)
             dq = np.einsum("nij,nj->ni", pinv, error - np.einsum("nij,nj->ni", jac, posture)) + posture
-            q = np.clip(q + dq, lo, hi)
+            ok &= np.abs(dq).max(axis=1) <= MAX_JOINT_STEP_RAD
+            free = q + dq
+            q = np.clip(free, lo, hi)
+            # a joint the walk must hold at CLEAR_RAD: the real arm's would press into its limit spring
+            ok &= np.abs(free - q).max(axis=1) <= 1e-3
+            aim_p, aim_r = way_p, way_r
         p, r, _ = forward(chain, q)
         miss = np.linalg.norm(target_p - p, axis=1)
         turn = np.linalg.norm(_rotvec(target_r @ r.transpose(0, 2, 1)), axis=1)

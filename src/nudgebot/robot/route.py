@@ -22,9 +22,13 @@ import numpy as np
 from nudgebot.robot.chain import Chain, chain_named, forward
 from nudgebot.robot.reach import Walk, quat_from_matrix, walk
 
-__all__ = ["ARC_STEP_RAD", "Route", "candidate_vias", "route_from", "route_planner", "routes_from"]
+__all__ = ["ARC_STEP_RAD", "MAX_LEG_M", "Route", "candidate_vias", "route_from", "route_planner", "routes_from",
+           "split_legs"]
 
 ARC_STEP_RAD = math.radians(60.0)
+# the longest leg the session runs as one DS: the DS's speed grows with the distance to its attractor
+# (0.5–0.6 /s), and a hand sent off at more than about 0.3 m/s lags its DS (docs/design.md)
+MAX_LEG_M = 0.5
 # the via circle per arm: radius m and height m of the hand about the base axis, hand down as at rest.
 # Wide enough that a chord of ARC_STEP_RAD stays where the hand pointing down is reached (the iiwa:
 # its middle 0.54 m from the axis, the wrist 0.55 m from the shoulder, above the elbow's 0.464 m)
@@ -123,13 +127,41 @@ def route_from(chain: Chain, q: np.ndarray, target_p: np.ndarray, target_quat: n
     return Route(vias, np.repeat(down[None], len(vias), axis=0), True, route.walk)
 
 
-def route_planner(arm: str = "iiwa"):
+def split_legs(start_p: np.ndarray, vias: np.ndarray, via_orientations: np.ndarray, target_p: np.ndarray,
+               target_quat: np.ndarray, max_leg_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The vias (M', 3) m and orientations (M', 4) of a route from ``start_p`` with every leg longer
+    than ``max_leg_m`` cut into equal pieces along it (each new via turned as the leg's end)."""
+    ends = list(zip(vias, via_orientations)) + [(target_p, target_quat)]
+    out_p, out_q, here = [], [], np.asarray(start_p, dtype=float)
+    for k, (end_p, end_q) in enumerate(ends):
+        pieces = max(1, math.ceil(float(np.linalg.norm(end_p - here)) / max_leg_m))
+        for i in range(1, pieces):
+            out_p.append(here + (end_p - here) * i / pieces)
+            out_q.append(end_q)
+        if k < len(vias):
+            out_p.append(end_p)
+            out_q.append(end_q)
+        here = end_p
+    return np.array(out_p).reshape(-1, 3), np.array(out_q).reshape(-1, 4)
+
+
+def route_planner(arm: str = "iiwa", max_leg_m: float = MAX_LEG_M):
     """The session's route planner for ``arm`` (:data:`nudgebot.task.route.RoutePlanner`): the vias of
-    :func:`route_from` from the arm's joints; none (the straight line) if no candidate is followed."""
+    :func:`route_from` from the arm's joints, each leg longer than ``max_leg_m`` split
+    (:func:`split_legs`) where the split route is still followed; none (the straight line) if no
+    candidate is followed."""
     chain = chain_named(arm)
 
     def plan(q: np.ndarray, target_p: np.ndarray, target_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         route = route_from(chain, q, target_p, target_quat)
-        return (route.vias, route.via_orientations) if route.ok else (np.zeros((0, 3)), np.zeros((0, 4)))
+        if not route.ok:
+            return np.zeros((0, 3)), np.zeros((0, 4))
+        start_p = forward(chain, np.asarray(q, dtype=float)[None])[0][0]
+        vias, turns = split_legs(start_p, route.vias, route.via_orientations, target_p, target_quat, max_leg_m)
+        if len(vias) > len(route.vias):
+            segments = [(v[None], o[None]) for v, o in zip(vias, turns)] + [(target_p[None], target_quat[None])]
+            if not walk(chain, np.asarray(q, dtype=float)[None], segments).ok[0]:
+                return route.vias, route.via_orientations
+        return vias, turns
 
     return plan

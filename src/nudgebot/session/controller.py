@@ -31,16 +31,22 @@ class CompliantController:
         self.start_ramp_s = start_ramp_s
         self.inertia: np.ndarray | None = None
         self._ramp_until = 0.0
+        self._ramp_from = 0.0
 
-    def start(self, t: float) -> None:
-        """A new DS starts from rest at sim time t (s): confident, its velocity ramped in."""
+    def start(self, t: float, ramp_from: float = 0.0) -> None:
+        """A new DS starts at sim time t (s): confident, its velocity ramped in from ``ramp_from`` of it
+        (0: from rest; more when the arm already moves its way, as at a route's via)."""
         self.monitor.reset()
         self._ramp_until = t + self.start_ramp_s
+        self._ramp_from = min(max(float(ramp_from), 0.0), 1.0)
 
     def ramp(self, t: float) -> float:
         """The start ramp's factor in [0, 1] at time t (s)."""
         # clamped: the ramp's end is a float sum, so t may sit a hair before its start
-        return 1.0 if t >= self._ramp_until else max(0.0, 1.0 - (self._ramp_until - t) / self.start_ramp_s)
+        if t >= self._ramp_until:
+            return 1.0
+        rest = max(0.0, 1.0 - (self._ramp_until - t) / self.start_ramp_s)
+        return self._ramp_from + (1.0 - self._ramp_from) * rest
 
     def command(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: Sequence[float],
                 ramp: float, held: bool, gain_scale: float
@@ -58,7 +64,7 @@ class CompliantController:
         feedforward = None
         if self.inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.control.feedforward)
             accel = desired_acceleration(twist, unramped, tracked.gain_floats, ramp,
-                                         0.0 if ramp >= 1.0 else 1.0 / self.start_ramp_s)
+                                         0.0 if ramp >= 1.0 else (1.0 - self._ramp_from) / self.start_ramp_s)
             feedforward = feedforward_wrench(self.inertia, accel, gain_scale * confidence.trans,
                                              gain_scale * confidence.rot)
         command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,

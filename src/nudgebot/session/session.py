@@ -365,9 +365,9 @@ class Session:
         if t - run.t_start > cfg.action_timeout_s:
             return self._finish(t, "failed", state, "timeout")
         leg = self.legs.passed(state.ee_position, state.ee_quat)
-        if leg is not None:  # a via reached: the next leg starts like an action, its velocity ramped in
-            self._follow(leg)
-            self.controller.start(t)
+        if leg is not None:  # a via reached: the next leg starts like an action, ramped in from the speed it has
+            self._follow(leg[0])
+            self.controller.start(t, leg[1])
             self.stall.reset()
         tracked = self.legs.tracked
         distance_m, angle_rad = pose_error_norms(tracked.position, tracked.orientation, state.ee_position,

@@ -4,7 +4,8 @@
 The route is chosen when the action starts, and again from where the arm is whenever the action's
 target changes or a person lets go (:meth:`Legs.start`); in between the session asks
 :meth:`Legs.passed` at the belief rate whether the hand has come close enough to the current via to
-take the next leg. A leg is a linear DS like the action's (the rotation gain the action's, the
+take the next leg: the next leg's velocity is ramped in from the speed the hand already has, so a
+via on a straight way on is passed wide and fast, a sharp turn close and slow. A leg is a linear DS like the action's (the rotation gain the action's, the
 position gain the fastest of the paper's range), so the confidence, the belief and the correction
 logic work on every leg as on a straight action.
 """
@@ -20,8 +21,9 @@ from nudgebot.geometry import pose_error_norms
 
 __all__ = ["PASS_M", "PASS_RAD", "Legs", "RoutePlanner"]
 
-PASS_M = 0.04      # the hand this close to a via (and turned to within PASS_RAD) takes the next leg
-PASS_RAD = 0.15
+PASS_M = (0.04, 0.12)  # the hand this close to a via (and turned to within PASS_RAD) takes the next leg:
+PASS_RAD = 0.15        # the wider the straighter the way on, so the handover jolts by at most HANDOVER_M_S
+HANDOVER_M_S = 0.02    # the jump of the desired velocity at a via (a sharp turn is passed closer)
 VIA_A_POS = A_POS_RANGE[0]  # a via leg at the fastest gain of the paper's range: each leg slows at its end
 
 # (joints q (7,) rad, target position (3,) m, target orientation (4,) wxyz) -> via positions (M, 3) m,
@@ -59,14 +61,23 @@ class Legs:
         self.planned.append(len(self._vias))
         return self.tracked
 
-    def passed(self, position: np.ndarray, quat: np.ndarray) -> DSAction | None:
-        """The next leg's DS if the hand at ``position`` (3,) m, ``quat`` (4,) wxyz has reached the
-        current via; else None."""
+    def passed(self, position: np.ndarray, quat: np.ndarray) -> tuple[DSAction, float] | None:
+        """If the hand at ``position`` (3,) m, ``quat`` (4,) wxyz has reached the current via: the
+        next leg's DS and the share of its velocity to start from, so that the desired velocity
+        keeps its size and turns by at most ``HANDOVER_M_S``; else None."""
         if not self._vias:
             return None
         via = self._vias[0]
         distance, angle = pose_error_norms(via.position, via.orientation, position, quat)
-        if distance > PASS_M or angle > PASS_RAD:
+        if angle > PASS_RAD or distance > PASS_M[1]:
+            return None
+        nxt = self._vias[1] if len(self._vias) > 1 else self._target
+        here = np.asarray(position, dtype=float)
+        now_v = -via.a_pos * (via.position - here)    # (3,) m/s: the current leg's desired velocity
+        next_v = -nxt.a_pos * (nxt.position - here)   # the next leg's, unramped
+        speed, next_speed = float(np.linalg.norm(now_v)), float(np.linalg.norm(next_v))
+        jump = float(np.linalg.norm(now_v - next_v * (speed / next_speed))) if next_speed > 1e-9 else speed
+        if distance > PASS_M[0] and jump > HANDOVER_M_S:
             return None
         self._vias.pop(0)
-        return self.tracked
+        return self.tracked, (speed / next_speed if next_speed > 1e-9 else 1.0)
