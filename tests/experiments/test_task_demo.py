@@ -14,20 +14,34 @@ from nudgebot.experiments.demo import run_demo
 from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures, rank_of
 from nudgebot.experiments.task_reach import check_task_reach
 from nudgebot.task.actions import SemanticAction
-from nudgebot.task.task_file import load_task, resolve_task, task_from_mapping
+from nudgebot.task.task_file import Task, load_task, resolve_task, task_from_mapping
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "tasks"
 STOVE = SemanticAction.parse_text("place 'on the stove'")
 
 
 def test_a_step_the_simulated_arm_cannot_reach_is_refused_naming_it():
-    # the kitchen's cutting board lies inside the band, but too near the shoulder for a hand pointing down
+    # the loader refuses such an object, so the scene is changed after loading: the cutting board where
+    # the old kitchen had it, too near the shoulder for a hand pointing down
     task = task_from_mapping({"scene": "kitchen", "steps": [{"action": "pick 'cooking pot'"},
                                                             {"action": "place 'on the stove'"},
                                                             {"action": "pick 'cutting board'"}]})
-    with pytest.raises(NudgebotError, match=r"^t\.toml: steps\[2\]\.action: pick 'cutting board' is out of the "
-                                            r"arm's reach"):
+    task = Task(task.name, task.scene.with_position("cutting board", (0.38, -0.12, 0.0)), task.steps)
+    with pytest.raises(NudgebotError, match=r"^t\.toml: steps\[2\]\.action: pick 'cutting board' is too close to "
+                                            r"the iiwa's shoulder"):
         check_task_reach(task, where="t.toml")
+
+
+def test_a_task_that_picks_the_cutting_board_loads_and_completes(tmp_path):
+    path = tmp_path / "board.toml"
+    path.write_text('name = "board to the sink"\nscene = "kitchen"\n'
+                    '[[steps]]\naction = "pick \'cutting board\'"\n[[steps]]\naction = "place \'in the sink\'"\n')
+    task = check_task_reach(load_task(path))
+    summary = run_demo(tmp_path / "out", episodes=1, backend_name="scripted", memory="off", task=task, plots=False,
+                       backend_options={"replies": ["# Pick ; cutting board &", "# Place ; in the sink &"]},
+                       stream=open(tmp_path / "log.txt", "w"))
+    episode = summary["episodes"][0]
+    assert episode["completed"] and episode["steps_done"] == 2 and episode["corrections"] == [], episode
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")) + ["cooking_beans"], ids=str)
@@ -116,8 +130,9 @@ def test_compare_memory_runs_off_and_hint_into_their_folders_and_puts_them_side_
     ('scene = "kitchen"\nstep = 1\n', "task: unknown field(s) ['step']"),
     ('scene = "kitchen"\n[[steps]]\naction = "pick \'cooking pot\'"\n[[steps]]\naction = "fly \'beans\'"\n',
      "steps[1].action: unknown action 'fly'"),
-    ('scene = "kitchen"\n[[steps]]\naction = "pick \'cutting board\'"\n', "steps[0].action: pick 'cutting board' "
-     "is out of the arm's reach"),
+    ('scene = "kitchen"\n[[objects]]\nname = "cutting board"\ncategory = "A"\nposition = [0.38, -0.12, 0.0]\n'
+     '[[steps]]\naction = "pick \'cutting board\'"\n',
+     "task: objects[0].position: 'cutting board' at [0.38, -0.12, 0.0]: the iiwa cannot pick, move, tilt, untilt there"),
 ])
 def test_a_bad_task_file_on_the_command_line_is_one_line_and_exit_2(tmp_path, body, field):
     path = tmp_path / "bad.toml"

@@ -23,6 +23,18 @@ def test_the_start_ramp_rises_from_zero_to_one_over_its_length():
     assert controller.ramp(2.3) == pytest.approx(0.5)
 
 
+def test_a_ramp_from_a_share_rises_from_it_to_one_over_the_same_length():
+    """A route's next leg starts from the speed the hand already has (nudgebot.task.route)."""
+    controller = make()
+    controller.start(1.0, 0.4)
+    ramps = [controller.ramp(t) for t in np.linspace(1.0, 1.7, 71)]
+    assert ramps[0] == pytest.approx(0.4) and ramps[-1] == 1.0
+    assert all(b >= a for a, b in zip(ramps, ramps[1:]))
+    assert controller.ramp(1.3) == pytest.approx(0.7)
+    controller.start(2.0)
+    assert controller.ramp(2.0) == 0.0  # the next start from rest ramps from zero again
+
+
 def test_at_ramp_zero_nothing_is_asked_and_an_arm_at_rest_gets_no_wrench():
     controller = make()
     goal = DSAction(np.array([0.5, 0.1, 0.3]), DOWN_QUAT)
