@@ -35,14 +35,14 @@ def main(argv: list[str] | None = None) -> int:
             results.append(r)
             print(json.dumps({"chain": args.seed + k, "from": where(r.start), "to": where(r.target),
                               "start": r.start, "target": r.target, "distance_m": round(r.distance_m, 3),
-                              "outcome": r.outcome, "duration_s": r.duration_s,
-                              "bound_s": round(time_bound_s(r.distance_m), 1), "vias": r.vias,
+                              "way_m": round(r.way_m, 3), "outcome": r.outcome, "duration_s": r.duration_s,
+                              "bound_s": round(time_bound_s(r.way_m), 1), "vias": r.vias,
                               "peak_error_m_s": round(r.peak_error_m_s, 4),
                               "min_confidence": round(r.min_confidence, 3), "stalled": r.stalled,
                               "interactions": r.interactions}), flush=True)
     done = [r for r in results if r.outcome == "succeeded"]
     times = np.array([r.duration_s for r in done])
-    speed = np.array([r.duration_s / r.distance_m for r in done])
+    speed = np.array([r.duration_s / r.way_m for r in done])
     classes = {}
     for r in results:
         key = f"{where(r.start)} -> {where(r.target)}"
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         "within_bound": sum(r.within_bound for r in results),
         "time_s": {"median": round(float(np.median(times)), 2), "p90": round(float(np.percentile(times, 90)), 2),
                    "max": round(float(times.max()), 2)},
-        "s_per_m": {"median": round(float(np.median(speed)), 1), "max": round(float(speed.max()), 1)},
+        "s_per_m_of_way": {"median": round(float(np.median(speed)), 1), "max": round(float(speed.max()), 1)},
         "with_vias": sum(r.vias > 0 for r in results), "max_vias": max(r.vias for r in results),
         "stalls": sum(r.stalled for r in results), "interactions": sum(r.interactions for r in results),
         "peak_error_m_s": round(max(r.peak_error_m_s for r in results), 4),

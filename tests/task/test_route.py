@@ -26,7 +26,7 @@ def test_legs_run_through_the_vias_in_order_then_the_target():
     target = DSAction(np.array([0.0, 0.6, 0.3]), DOWN_QUAT)
     legs = Legs(straight_vias([[0.6, 0.0, 0.35], [0.45, 0.45, 0.35]]))
     first = legs.start(IIWA14.home, target)
-    assert np.allclose(first.position, [0.6, 0.0, 0.35]) and legs.on_via and legs.planned == [2]
+    assert np.allclose(first.position, [0.6, 0.0, 0.35]) and legs.on_via and [len(v) for v in legs.planned] == [2]
     assert legs.passed(np.array([0.3, 0.0, 0.35]), DOWN_QUAT) is None  # far from the via
     second, share = legs.passed(np.array([0.6, 0.0, 0.35]) + [0.0, 0.0, 0.01], DOWN_QUAT)
     assert np.allclose(second.position, [0.45, 0.45, 0.35]) and 0.0 <= share <= 1.0
@@ -34,27 +34,27 @@ def test_legs_run_through_the_vias_in_order_then_the_target():
     assert last is target and not legs.on_via and legs.tracked is target
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.floats(0.0, 0.12), st.floats(-np.pi, np.pi), st.floats(0.1, 0.6))
-def test_a_handover_keeps_the_speed_and_turns_the_desired_velocity_by_little(d, bearing, leg_m):
-    """Where the next leg is taken, its ramped-in velocity has the current leg's size, and the two
-    differ by at most HANDOVER_M_S (anywhere within the inner pass radius: by the speed there)."""
+@settings(max_examples=80, deadline=None)
+@given(st.floats(0.0, 0.15), st.floats(-np.pi, np.pi), st.floats(0.1, 0.6))
+def test_a_handover_jumps_the_desired_velocity_by_little(d, bearing, leg_m):
+    """Where the next leg is taken its ramped-in velocity differs from the current leg's by at most
+    HANDOVER_M_S, or, within the inner pass radius, by no more than the current speed there."""
     via = np.array([0.6, 0.0, 0.35])
     target = DSAction(via + leg_m * np.array([np.cos(bearing), np.sin(bearing), 0.0]), DOWN_QUAT)
     legs = Legs(straight_vias([via]))
     current = legs.start(IIWA14.home, target)
     hand = via - d * np.array([1.0, 0.0, 0.0])  # coming in along +x
     taken = legs.passed(hand, DOWN_QUAT)
-    if d > PASS_M[1]:
-        assert taken is None
-        return
+    now_v = current.velocity(hand, DOWN_QUAT)[:3]
     if taken is None:
+        assert d > PASS_M[0]
         return
     nxt, share = taken
-    now_v = current.velocity(hand, DOWN_QUAT)[:3]
-    next_v = share * nxt.velocity(hand, DOWN_QUAT)[:3]
-    assert abs(np.linalg.norm(now_v) - np.linalg.norm(next_v)) < 1e-9
-    assert np.linalg.norm(now_v - next_v) <= max(HANDOVER_M_S, 2 * np.linalg.norm(now_v) * (d <= PASS_M[0])) + 1e-9
+    jump = np.linalg.norm(now_v - share * nxt.velocity(hand, DOWN_QUAT)[:3])
+    assert d <= PASS_M[1] and 0.0 <= share <= 1.0
+    assert jump <= (HANDOVER_M_S if d > PASS_M[0] else np.linalg.norm(now_v)) + 1e-9
+    if abs(bearing) < 0.1 and d > 0.02:
+        assert share > 0  # straight on: the next leg starts at speed
 
 
 def test_the_iiwa_s_planner_sends_the_hand_round_the_base_from_behind_it_to_beside_it():

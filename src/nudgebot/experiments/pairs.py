@@ -26,14 +26,21 @@ from nudgebot.sim.build import build_session
 from nudgebot.task.actions import ActionGeometry, DOWN_QUAT, SemanticAction, Verb
 from nudgebot.task.scene import Scene, SceneObject
 
-__all__ = ["PairSampling", "Transition", "run_chain", "sample_targets", "time_bound_s", "where"]
+__all__ = ["PairSampling", "Transition", "run_chain", "sample_targets", "time_bound_s", "way_length", "where"]
 
-TIME_BOUND_S = (10.0, 25.0)  # a transition completes within a + b · distance (s, s/m): docs/design.md
+TIME_BOUND_S = (10.0, 15.0)  # a transition completes within a + b · the way's length (s, s/m): docs/design.md
 
 
-def time_bound_s(distance_m: float) -> float:
-    """The time (s) a transition of straight-line length ``distance_m`` completes in, route and all."""
-    return TIME_BOUND_S[0] + TIME_BOUND_S[1] * distance_m
+def time_bound_s(way_m: float) -> float:
+    """The time (s) a transition completes in whose way (straight, or through its vias) is ``way_m`` long."""
+    return TIME_BOUND_S[0] + TIME_BOUND_S[1] * way_m
+
+
+def way_length(start, vias: np.ndarray, target) -> float:
+    """The length (m) of the way from ``start`` (3,) m through ``vias`` (M, 3) m to ``target`` (3,) m."""
+    points = np.vstack((np.asarray(start, dtype=float)[None], np.asarray(vias).reshape(-1, 3),
+                        np.asarray(target, dtype=float)[None]))
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
 @dataclass(frozen=True)
@@ -72,11 +79,13 @@ def sample_targets(rng: np.random.Generator, count: int, sampling: PairSampling 
 
 @dataclass(frozen=True)
 class Transition:
-    """One move from the previous target (the rest pose first) to ``target`` (3,) m."""
+    """One move from the previous target (the rest pose first) to ``target`` (3,) m: ``distance_m``
+    straight, ``way_m`` by the route taken (through its ``vias``)."""
 
     start: tuple[float, float, float]
     target: tuple[float, float, float]
     distance_m: float
+    way_m: float
     outcome: str
     duration_s: float
     vias: int
@@ -87,7 +96,7 @@ class Transition:
 
     @property
     def within_bound(self) -> bool:
-        return self.outcome == "succeeded" and self.duration_s <= time_bound_s(self.distance_m)
+        return self.outcome == "succeeded" and self.duration_s <= time_bound_s(self.way_m)
 
 
 def run_chain(targets: np.ndarray, seed: int = 0, geometry: ActionGeometry = ActionGeometry()) -> list[Transition]:
@@ -95,7 +104,7 @@ def run_chain(targets: np.ndarray, seed: int = 0, geometry: ActionGeometry = Act
     objects = tuple(SceneObject(f"spot {i}", "C", tuple((t - (0.0, 0.0, geometry.move_height_m)).tolist()))
                     for i, t in enumerate(targets))
     replies = tuple(SemanticAction(Verb.MOVE, o.name).reply for o in objects)
-    duration = sum(time_bound_s(2.0) for _ in targets)
+    duration = sum(time_bound_s(4.0) for _ in targets)
     scenario = Scenario(Scene(objects), PlannerSettings("scripted", replies), (), (),
                         RunSettings(seed=seed, duration_s=duration), "pairs")
     session = build_session(scenario, EventLog(None), config=SessionConfig(belief_worker=False))
@@ -109,9 +118,10 @@ def run_chain(targets: np.ndarray, seed: int = 0, geometry: ActionGeometry = Act
         t0, t1 = action["t_start"], action["t_end"]
         during = (t >= t0) & (t <= t1)
         target = targets[k]
+        vias = session.legs.planned[k] if k < len(session.legs.planned) else np.zeros((0, 3))
         out.append(Transition(
             tuple(np.round(start, 4).tolist()), tuple(target.tolist()), float(np.linalg.norm(target - start)),
-            action["outcome"], round(t1 - t0, 3), session.legs.planned[k] if k < len(session.legs.planned) else 0,
+            way_length(start, vias, target), action["outcome"], round(t1 - t0, 3), len(vias),
             float(error[during].max()) if during.any() else 0.0,
             float(confidence[during].min()) if during.any() else 1.0,
             any(e["type"] == "action_stalled" and t0 <= e["t"] <= t1 for e in events),

@@ -34,6 +34,7 @@ AXIS_CLEARANCE_M = 0.10            # a segment may not pass closer than this to 
 TOLERANCE_M = 0.005
 PATH_TOLERANCE_M = 0.02            # the hand may lag this far behind the line's point it was sent to
 PATH_TOLERANCE_RAD = 0.06
+START_SLACK_RAD = 0.02
 MAX_JOINT_STEP_RAD = 0.30          # per 2 cm of path: a joint turning faster than that cannot follow the DS
 TOLERANCE_RAD = 0.02
 _DAMPING = 1e-4                    # damped least squares, λ²
@@ -110,7 +111,13 @@ def walk(chain: Chain, q: np.ndarray, segments: Sequence[tuple[np.ndarray, np.nd
     orientations (N, 4) wxyz), the end of the segment from where the walk then is."""
     q = np.array(q, dtype=float)
     n = len(q)
-    lo, hi = chain.lower + CLEAR_RAD, chain.upper - CLEAR_RAD
+    # a joint that starts in the band, or within START_SLACK_RAD of it, may go START_SLACK_RAD deeper
+    # than it is, no more (the arm may stand there; its spring then pushes it out, away from the way on)
+    lo = np.minimum(chain.lower + CLEAR_RAD, q - START_SLACK_RAD)
+    hi = np.maximum(chain.upper - CLEAR_RAD, q + START_SLACK_RAD)
+    near_lo, near_hi = q - START_SLACK_RAD < chain.lower + CLEAR_RAD, q + START_SLACK_RAD > chain.upper - CLEAR_RAD
+    lo = np.where(near_lo, lo, chain.lower + CLEAR_RAD)
+    hi = np.where(near_hi, hi, chain.upper - CLEAR_RAD)
     damping = _DAMPING * np.eye(6)
     ok = np.ones(n, dtype=bool)
     miss = turn = np.zeros(n)
@@ -145,7 +152,7 @@ def walk(chain: Chain, q: np.ndarray, segments: Sequence[tuple[np.ndarray, np.nd
         miss = np.linalg.norm(target_p - p, axis=1)
         turn = np.linalg.norm(_rotvec(target_r @ r.transpose(0, 2, 1)), axis=1)
         ok &= (miss <= TOLERANCE_M) & (turn <= TOLERANCE_RAD)
-    held = (q <= lo + 1e-6) | (q >= hi - 1e-6)
+    held = (q <= chain.lower + CLEAR_RAD + 1e-6) | (q >= chain.upper - CLEAR_RAD - 1e-6)
     return Walk(q, miss, turn, held, ok)
 
 

@@ -54,8 +54,9 @@ def _circle(chain: Chain) -> tuple[float, float, np.ndarray]:
 
 def candidate_vias(chain: Chain, start_p: np.ndarray, target_p: np.ndarray) -> list[np.ndarray]:
     """The via positions (M, 3) m of each candidate route from ``start_p`` to ``target_p`` (3,) m,
-    in the order they are tried: straight, over the circle at the target's bearing, then round the
-    circle from the start's bearing the short and the long way."""
+    in the order they are tried: straight, over the circle at the target's bearing, round the
+    circle from the start's bearing the short and the long way, and round it by the front (the rest
+    pose's bearing), each way the short one."""
     radius, height, _ = _circle(chain)
     a_start, a_target = math.atan2(start_p[1], start_p[0]), math.atan2(target_p[1], target_p[0])
     turn = math.remainder(a_target - a_start, math.tau)  # the short way, in (−π, π]
@@ -67,6 +68,14 @@ def candidate_vias(chain: Chain, start_p: np.ndarray, target_p: np.ndarray) -> l
     for sweep in (turn, turn - math.copysign(math.tau, turn) if turn else 0.0):
         pieces = max(1, math.ceil(abs(sweep) / ARC_STEP_RAD))
         candidates.append(on_circle([a_start + sweep * k / pieces for k in range(pieces + 1)]))
+    # last: back to the rest pose's bearing on the circle, then round from there (the way the reach
+    # check found from rest)
+    for sweep in (math.remainder(a_target, math.tau),):
+        pieces = max(1, math.ceil(abs(sweep) / ARC_STEP_RAD))
+        back = math.remainder(-a_start, math.tau)
+        back_pieces = max(1, math.ceil(abs(back) / ARC_STEP_RAD))
+        way_back = [a_start + back * k / back_pieces for k in range(back_pieces + 1)]
+        candidates.append(on_circle(way_back + [sweep * k / pieces for k in range(1, pieces + 1)]))
     return candidates
 
 

@@ -4,8 +4,8 @@
 The route is chosen when the action starts, and again from where the arm is whenever the action's
 target changes or a person lets go (:meth:`Legs.start`); in between the session asks
 :meth:`Legs.passed` at the belief rate whether the hand has come close enough to the current via to
-take the next leg: the next leg's velocity is ramped in from the speed the hand already has, so a
-via on a straight way on is passed wide and fast, a sharp turn close and slow. A leg is a linear DS like the action's (the rotation gain the action's, the
+take the next leg: the next leg's velocity is ramped in from the share of it closest to the current
+leg's, so a via on a straight way on is passed wide and fast, a sharp turn close and slow. A leg is a linear DS like the action's (the rotation gain the action's, the
 position gain the fastest of the paper's range), so the confidence, the belief and the correction
 logic work on every leg as on a straight action.
 """
@@ -21,7 +21,7 @@ from nudgebot.geometry import pose_error_norms
 
 __all__ = ["PASS_M", "PASS_RAD", "Legs", "RoutePlanner"]
 
-PASS_M = (0.04, 0.12)  # the hand this close to a via (and turned to within PASS_RAD) takes the next leg:
+PASS_M = (0.03, 0.12)  # the hand this close to a via (and turned to within PASS_RAD) takes the next leg:
 PASS_RAD = 0.15        # the wider the straighter the way on, so the handover jolts by at most HANDOVER_M_S
 HANDOVER_M_S = 0.02    # the jump of the desired velocity at a via (a sharp turn is passed closer)
 VIA_A_POS = A_POS_RANGE[0]  # a via leg at the fastest gain of the paper's range: each leg slows at its end
@@ -38,7 +38,7 @@ class Legs:
         self.planner = planner
         self._vias: list[DSAction] = []
         self._target: DSAction | None = None
-        self.planned: list[int] = []  # how many vias each start chose, in order (for reports and tests)
+        self.planned: list[np.ndarray] = []  # the vias (M, 3) m each start chose, in order (reports, tests)
 
     @property
     def tracked(self) -> DSAction | None:
@@ -58,13 +58,14 @@ class Legs:
             positions, orientations = self.planner(np.asarray(q, dtype=float), target.position, target.orientation)
             self._vias = [DSAction.from_scalar_gains(p, o, VIA_A_POS, target.a_rot)
                           for p, o in zip(positions, orientations)]
-        self.planned.append(len(self._vias))
+        self.planned.append(np.array([v.position for v in self._vias]).reshape(-1, 3))
         return self.tracked
 
     def passed(self, position: np.ndarray, quat: np.ndarray) -> tuple[DSAction, float] | None:
         """If the hand at ``position`` (3,) m, ``quat`` (4,) wxyz has reached the current via: the
-        next leg's DS and the share of its velocity to start from, so that the desired velocity
-        keeps its size and turns by at most ``HANDOVER_M_S``; else None."""
+        next leg's DS and the share of its velocity to start from (the one closest to the current
+        leg's velocity), taken as soon as that jumps by at most ``HANDOVER_M_S``, else within
+        ``PASS_M[0]``; else None."""
         if not self._vias:
             return None
         via = self._vias[0]
@@ -75,9 +76,11 @@ class Legs:
         here = np.asarray(position, dtype=float)
         now_v = -via.a_pos * (via.position - here)    # (3,) m/s: the current leg's desired velocity
         next_v = -nxt.a_pos * (nxt.position - here)   # the next leg's, unramped
-        speed, next_speed = float(np.linalg.norm(now_v)), float(np.linalg.norm(next_v))
-        jump = float(np.linalg.norm(now_v - next_v * (speed / next_speed))) if next_speed > 1e-9 else speed
+        next_speed = float(np.linalg.norm(next_v))
+        # the share of the next velocity closest to the current one: its projection (none on a turn past 90°)
+        share = max(0.0, float(now_v @ next_v)) / next_speed ** 2 if next_speed > 1e-9 else 1.0
+        jump = float(np.linalg.norm(now_v - share * next_v))
         if distance > PASS_M[0] and jump > HANDOVER_M_S:
             return None
         self._vias.pop(0)
-        return self.tracked, (speed / next_speed if next_speed > 1e-9 else 1.0)
+        return self.tracked, min(share, 1.0)
