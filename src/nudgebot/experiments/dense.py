@@ -34,7 +34,7 @@ class DenseLayoutConfig:
     objects: tuple[int, int] = (20, 40)
     min_gap_m: float = 0.09
     max_gap_m: float = 0.12
-    radius_m: tuple[float, float] = (0.42, 0.74)   # where the hand pointing down reaches (docs/design.md)
+    radius_m: tuple[float, float] = (0.53, 0.74)   # where the hand pointing down does every action (docs/design.md)
     half_angle_deg: float = 80.0
     height_m: tuple[float, float] = (0.0, 0.1)
 
