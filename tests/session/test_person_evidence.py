@@ -1,6 +1,8 @@
 """The loop with nobody touching the arm (issue 21): no interaction, no correction, and an action that cannot
 get there says so early; a push that ends where the arm was going leaves it on its own attractor."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -10,9 +12,12 @@ from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 
 
-def run(mapping, seconds, **config):
-    session = build_session(scenario_from_mapping(mapping, name="test"), EventLog(None),
-                            config=SessionConfig(belief_worker=False, **config))
+def run(mapping, seconds, moved=None, **config):
+    """``moved``: objects put where the loader would refuse them (out of reach), after loading."""
+    scenario = scenario_from_mapping(mapping, name="test")
+    for name, position in (moved or {}).items():
+        scenario = replace(scenario, scene=scenario.scene.with_position(name, position))
+    session = build_session(scenario, EventLog(None), config=SessionConfig(belief_worker=False, **config))
     session.run(seconds, until_idle=True)
     session.close()
     return session
@@ -26,12 +31,12 @@ def test_an_unreachable_attractor_lowers_confidence_but_starts_no_interaction_an
     # the issue's first move: 0.25 m above 'fruit 0' needs the elbow folded past its limit. With the reach check
     # off the arm is sent anyway: it lags at the limit (c falls), nobody is there, so the belief stays on the
     # planned action (no interaction, no correction), and the stall is reported within seconds, not at 40 s
-    objects = [{"name": "fruit 0", "category": "C", "position": [0.274, 0.16, 0.08]},
-               {"name": "box 7", "category": "A", "position": [0.401, 0.26, 0.08]},
+    objects = [{"name": "fruit 0", "category": "C", "position": [0.6, 0.16, 0.08]},
+               {"name": "box 7", "category": "A", "position": [0.6, 0.3, 0.08]},
                {"name": "box 2", "category": "A", "position": [0.494, -0.065, 0.08]}]
     session = run({"objects": objects, "planner": {"backend": "scripted",
                                                     "replies": ["# Move ; fruit 0 &", "# Pick ; box 2 &"]}},
-                  30.0, reach_check=False)
+                  30.0, moved={"fruit 0": (0.274, 0.16, 0.08), "box 7": (0.401, 0.26, 0.08)}, reach_check=False)
     assert session.trace.column("confidence").min() < 0.7  # the arm's own lag, at the elbow limit
     assert of_type(session, "correction_started") == [] and session.corrections == []
     assert np.all(session.trace.column("resample_rate") == 0.0)  # no replenishment without a person
@@ -42,10 +47,11 @@ def test_an_unreachable_attractor_lowers_confidence_but_starts_no_interaction_an
 
 
 def test_with_the_reach_check_the_unreachable_move_is_not_offered():
-    objects = [{"name": "fruit 0", "category": "C", "position": [0.274, 0.16, 0.08]},
+    objects = [{"name": "fruit 0", "category": "C", "position": [0.6, 0.16, 0.08]},
                {"name": "box 2", "category": "A", "position": [0.494, -0.065, 0.08]}]
     session = run({"objects": objects, "planner": {"backend": "scripted",
-                                                    "replies": ["# Move ; fruit 0 &", "# Pick ; box 2 &"]}}, 20.0)
+                                                    "replies": ["# Move ; fruit 0 &", "# Pick ; box 2 &"]}}, 20.0,
+                  moved={"fruit 0": (0.274, 0.16, 0.08)})
     started = of_type(session, "session_started")[0]
     assert "move 'fruit 0'" in started["unreachable"]
     assert "# Move ; fruit 0 &" not in session.planner.backend.requests[0].choices

@@ -122,18 +122,19 @@ class Scene:
 
 def kitchen() -> Scene:
     """The paper's kitchen on a counter in front of the iiwa (base at the origin, facing +x): the sink
-    and the gallon on its right, the stove on its left, the counter, the board and the food between,
-    all where the arm can do every action their categories allow (docs/scenarios.md)."""
+    and the gallon on its right, the stove and the beans on its left, the counter, the board and the
+    rest of the food between, all where the arm can do every action their categories allow
+    (docs/scenarios.md)."""
     return Scene(objects=(
         SceneObject("gallon of water", "A", (0.50, -0.42, 0.0)),
         SceneObject("cooking pot", "A", (0.66, 0.10, 0.0)),
         SceneObject("cutting board", "A", (0.52, -0.08, 0.0)),
-        SceneObject("on the stove", "B", (0.44, 0.46, 0.0)),
+        SceneObject("on the stove", "B", (0.52, 0.42, 0.0)),
         SceneObject("in the sink", "B", (0.30, -0.58, 0.0)),
         SceneObject("on the counter", "B", (0.64, -0.26, 0.0)),
         SceneObject("lettuce", "C", (0.56, -0.18, 0.0)),
         SceneObject("chicken breast", "C", (0.50, 0.06, 0.0)),
-        SceneObject("beans", "C", (0.58, 0.26, 0.0)),
+        SceneObject("beans", "C", (0.30, 0.50, 0.0)),
     ))
 
 
