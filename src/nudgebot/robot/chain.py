@@ -84,11 +84,12 @@ def forward(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     cq, sq = np.cos(q), np.sin(q)
     for j in range(7):
         pos = pos + rot @ chain.offsets[j]
-        rot = rot @ chain.turns[j]
+        rot = rot @ chain.turns[j]  # a new array: its columns may be overwritten below
         axes[:, j], origins[:, j] = rot[:, :, 2], pos
         c, s = cq[:, j, None], sq[:, j, None]
-        x, y = rot[:, :, 0], rot[:, :, 1]
-        rot = np.stack((c * x + s * y, c * y - s * x, rot[:, :, 2]), axis=2)  # rot @ Rz(q_j)
+        x, y = rot[:, :, 0].copy(), rot[:, :, 1].copy()
+        rot[:, :, 0] = c * x + s * y  # rot @ Rz(q_j)
+        rot[:, :, 1] = c * y - s * x
     ee = pos + rot @ chain.tool_offset
     rot = rot @ chain.tool_turn
     jac = np.empty((n, 6, 7))

@@ -70,13 +70,20 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
 
 
 def _rotvec(rot: np.ndarray) -> np.ndarray:
-    """(N, 3) rotation vectors (rad) of rotations (N, 3, 3)."""
-    quat = quat_from_matrix(rot)
-    vec = quat[:, 1:]
-    sin_half = np.linalg.norm(vec, axis=1)
-    angle = 2 * np.arctan2(sin_half, quat[:, 0])
-    scale = np.where(sin_half > 1e-12, angle / np.maximum(sin_half, 1e-12), 2.0)
-    return vec * scale[:, None]
+    """(N, 3) rotation vectors (rad) of rotations (N, 3, 3): from the skew part, by the quaternion
+    where the angle nears π (there the skew part vanishes)."""
+    skew = np.stack((rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]), 1)
+    cos = np.clip((rot[:, 0, 0] + rot[:, 1, 1] + rot[:, 2, 2] - 1.0) * 0.5, -1.0, 1.0)
+    angle = np.arccos(cos)
+    sin = np.sqrt(1.0 - cos * cos)
+    out = skew * np.where(sin > 1e-9, angle / np.maximum(2.0 * sin, 1e-12), 0.5)[:, None]
+    wide = angle > 2.5
+    if wide.any():
+        quat = quat_from_matrix(rot[wide])
+        vec = quat[:, 1:]
+        half = np.linalg.norm(vec, axis=1)
+        out[wide] = vec * (2 * np.arctan2(half, quat[:, 0]) / np.maximum(half, 1e-12))[:, None]
+    return out
 
 
 def _exp(rotvec: np.ndarray) -> np.ndarray:

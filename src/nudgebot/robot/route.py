@@ -112,28 +112,53 @@ def routes_from(chain: Chain, q: np.ndarray, target_p: np.ndarray, target_quat: 
     return routes
 
 
+def _walk_each(chain: Chain, q: np.ndarray, routes: list[tuple[np.ndarray, np.ndarray]], target_p: np.ndarray,
+               target_quat: np.ndarray) -> Walk:
+    """One batched walk from joints ``q`` (7,) rad of each route (vias (M, 3) m, orientations (M, 4))
+    to the target; the routes padded to one length by repeating their last via."""
+    count = max(len(vias) for vias, _ in routes)
+    segments = []
+    for m in range(count):
+        segments.append((np.array([vias[min(m, len(vias) - 1)] for vias, _ in routes]),
+                         np.array([turns[min(m, len(turns) - 1)] for _, turns in routes])))
+    segments.append((np.repeat(target_p[None], len(routes), axis=0), np.repeat(target_quat[None], len(routes), axis=0)))
+    return walk(chain, np.repeat(q[None], len(routes), axis=0), segments)
+
+
 def route_from(chain: Chain, q: np.ndarray, target_p: np.ndarray, target_quat: np.ndarray,
                straight: bool = True, shorten: bool = True) -> Route:
-    """:func:`routes_from` for one arm at joints ``q`` (7,) rad and one attractor (3,) m, (4,) wxyz;
-    with ``shorten``, each via of a route found is then left out, first to last, where the route
-    without it is still followed (fewer, longer legs: each leg slows down at its end)."""
+    """The first candidate route (:func:`candidate_vias`) the arm at joints ``q`` (7,) rad follows to
+    the attractor ``target_p`` (3,) m, ``target_quat`` (4,) wxyz, tried in turn; the last if none is
+    (``ok`` False). ``straight`` False skips the straight line. With ``shorten``,
+    each via of the route found is then left out, first to last, where the route without it is still
+    followed (fewer, longer legs: each leg slows down at its end); each round walks all the vias still
+    to try in one batch and drops the first that may go."""
     q = np.asarray(q, dtype=float)
     target_p, target_quat = np.asarray(target_p, dtype=float), np.asarray(target_quat, dtype=float)
     route = routes_from(chain, q[None], target_p[None], target_quat[None], straight)[0]
-    if not (shorten and route.ok and len(route.vias) > 1):
+    vias, down = route.vias, _circle(chain)[2]
+    if not (shorten and route.ok and len(vias) > 1):
         return route
-    down = route.via_orientations[0]
-    keep = list(range(len(route.vias)))
-    for skip in range(len(route.vias)):
-        trial = [i for i in keep if i != skip]
-        if not trial:
+    keep, start = list(range(len(vias))), 0
+    while start < len(vias):
+        trials = [[i for i in keep if i != skip] for skip in range(start, len(vias)) if skip in keep]
+        skips = [skip for skip in range(start, len(vias)) if skip in keep]
+        trials, skips = [t for t in trials if t], [s for t, s in zip(trials, skips) if t]
+        if not trials:
             break
-        segments = [(route.vias[i][None], down[None]) for i in trial] + [(target_p[None], target_quat[None])]
-        result = walk(chain, q[None], segments)
-        if result.ok[0]:
-            keep, route = trial, Route(route.vias, route.via_orientations, True, result)
-    vias = route.vias[keep]
-    return Route(vias, np.repeat(down[None], len(vias), axis=0), True, route.walk)
+        result = _walk_each(chain, q, [(vias[t], np.repeat(down[None], len(t), axis=0)) for t in trials],
+                            target_p, target_quat)
+        ok = np.flatnonzero(result.ok)
+        if not len(ok):
+            break
+        keep, start = trials[int(ok[0])], skips[int(ok[0])] + 1
+        route = Route(vias, route.via_orientations, True, _row(result, int(ok[0])))
+    return Route(vias[keep], np.repeat(down[None], len(keep), axis=0), True, route.walk)
+
+
+def _row(result: Walk, row: int) -> Walk:
+    return Walk(result.q[row:row + 1], result.miss[row:row + 1], result.turn[row:row + 1],
+                result.held[row:row + 1], result.ok[row:row + 1])
 
 
 def split_legs(start_p: np.ndarray, vias: np.ndarray, via_orientations: np.ndarray, target_p: np.ndarray,
