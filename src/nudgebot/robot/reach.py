@@ -113,22 +113,29 @@ class Walk:
         self.q, self.miss, self.turn, self.held, self.ok = q, miss, turn, held, ok
 
 
-def walk(chain: Chain, q: np.ndarray, segments: Sequence[tuple[np.ndarray, np.ndarray]]) -> Walk:
+def _bounds(chain: Chain, q: np.ndarray, clear_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 7) rad: how far each joint may go, ``clear_rad`` inside its limits; a joint that starts
+    within START_SLACK_RAD of that bound, or past it, may go START_SLACK_RAD deeper than it is, no
+    more (the arm may stand there; its spring then pushes it out, away from the way on)."""
+    lo, hi = chain.lower + clear_rad, chain.upper - clear_rad
+    lo = np.where(q - START_SLACK_RAD < lo, np.minimum(lo, q - START_SLACK_RAD), lo)
+    hi = np.where(q + START_SLACK_RAD > hi, np.maximum(hi, q + START_SLACK_RAD), hi)
+    return lo, hi
+
+
+def walk(chain: Chain, q: np.ndarray, segments: Sequence[tuple[np.ndarray, np.ndarray]],
+         via_clear_rad: float = CLEAR_RAD) -> Walk:
     """Walk configurations ``q`` (N, 7) rad along straight segments: each (positions (N, 3) m,
-    orientations (N, 4) wxyz), the end of the segment from where the walk then is."""
+    orientations (N, 4) wxyz), the end of the segment from where the walk then is. On every segment
+    but the last, joints keep ``via_clear_rad`` inside their limits (a route's vias keep the arm
+    away from its limits while it moves fast), on the last ``CLEAR_RAD``."""
     q = np.array(q, dtype=float)
     n = len(q)
-    # a joint that starts in the band, or within START_SLACK_RAD of it, may go START_SLACK_RAD deeper
-    # than it is, no more (the arm may stand there; its spring then pushes it out, away from the way on)
-    lo = np.minimum(chain.lower + CLEAR_RAD, q - START_SLACK_RAD)
-    hi = np.maximum(chain.upper - CLEAR_RAD, q + START_SLACK_RAD)
-    near_lo, near_hi = q - START_SLACK_RAD < chain.lower + CLEAR_RAD, q + START_SLACK_RAD > chain.upper - CLEAR_RAD
-    lo = np.where(near_lo, lo, chain.lower + CLEAR_RAD)
-    hi = np.where(near_hi, hi, chain.upper - CLEAR_RAD)
     damping = _DAMPING * np.eye(6)
     ok = np.ones(n, dtype=bool)
     miss = turn = np.zeros(n)
-    for target_p, target_quat in segments:
+    for index, (target_p, target_quat) in enumerate(segments):
+        lo, hi = _bounds(chain, q, CLEAR_RAD if index == len(segments) - 1 else max(CLEAR_RAD, via_clear_rad))
         target_p = np.asarray(target_p, dtype=float)
         target_r = matrix_from_quat(target_quat)
         p0, r0, _ = forward(chain, q)

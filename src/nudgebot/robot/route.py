@@ -29,6 +29,9 @@ ARC_STEP_RAD = math.radians(60.0)
 # the longest leg the session runs as one DS: the DS's speed grows with the distance to its attractor
 # (0.5–0.6 /s), and a hand sent off at more than about 0.3 m/s lags its DS (docs/design.md)
 MAX_LEG_M = 0.5
+# on the legs to a route's vias the joints keep this far inside their limits (the last leg: the reach
+# check's 0.155 rad): near the elbow's limit the moving hand lags its DS (docs/design.md)
+VIA_CLEAR_RAD = 0.3
 # the via circle per arm: radius m and height m of the hand about the base axis, hand down as at rest.
 # Wide enough that a chord of ARC_STEP_RAD stays where the hand pointing down is reached (the iiwa:
 # its middle 0.54 m from the axis, the wrist 0.55 m from the shoulder, above the elbow's 0.464 m)
@@ -103,7 +106,7 @@ def routes_from(chain: Chain, q: np.ndarray, target_p: np.ndarray, target_quat: 
             vias = np.array([options[i][k][min(m, len(options[i][k]) - 1)] for i in todo])
             segments.append((vias, np.repeat(down[None], len(todo), axis=0)))
         segments.append((target_p[todo], target_quat[todo]))
-        result = walk(chain, q[todo], segments)
+        result = walk(chain, q[todo], segments, VIA_CLEAR_RAD)
         for row, i in enumerate(todo):
             row_walk = Walk(result.q[row:row + 1], result.miss[row:row + 1], result.turn[row:row + 1],
                             result.held[row:row + 1], result.ok[row:row + 1])
@@ -122,7 +125,7 @@ def _walk_each(chain: Chain, q: np.ndarray, routes: list[tuple[np.ndarray, np.nd
         segments.append((np.array([vias[min(m, len(vias) - 1)] for vias, _ in routes]),
                          np.array([turns[min(m, len(turns) - 1)] for _, turns in routes])))
     segments.append((np.repeat(target_p[None], len(routes), axis=0), np.repeat(target_quat[None], len(routes), axis=0)))
-    return walk(chain, np.repeat(q[None], len(routes), axis=0), segments)
+    return walk(chain, np.repeat(q[None], len(routes), axis=0), segments, VIA_CLEAR_RAD)
 
 
 def route_from(chain: Chain, q: np.ndarray, target_p: np.ndarray, target_quat: np.ndarray,
