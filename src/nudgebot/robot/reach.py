@@ -6,13 +6,16 @@ short way, ahead of the path). :func:`walk` follows such lines the way the contr
 resolved rates by damped least squares, the posture pull toward the arm's rest pose in the null
 space, and each joint kept ``CLEAR_RAD`` inside its limit, outside the limit spring's band (a joint
 that enters the band is kicked by its spring: a jolt of the hand). A segment is followed when the
-walk ends within the tolerances of its end. Near the base axis joint 1 is undetermined, so a
-segment passing closer than ``AXIS_CLEARANCE_M`` to it is not.
+hand keeps to the line (``PATH_TOLERANCE_*``), no joint turns faster than ``MAX_JOINT_STEP_RAD``
+per step or presses into the band, and the walk ends within the tolerances of its end. Near the
+base axis joint 1 is undetermined, so a segment passing closer than ``AXIS_CLEARANCE_M`` to it is not.
+Before walking, an arm with a spherical shoulder and wrist (the iiwa) is asked whether its elbow can
+place the wrist at all (:func:`wrist_span`).
 
 An attractor is reachable when the arm gets there from its rest pose: straight, or by a route of
 via poses (:mod:`nudgebot.robot.route`). It is pure numpy on the arm's chain
-(:mod:`nudgebot.robot.chain`), batched over attractors: about a millisecond per attractor; the
-answers are cached per arm and attractor.
+(:mod:`nudgebot.robot.chain`), batched over attractors: a few milliseconds per attractor (the
+kitchen's 27 in 0.05 s); the answers are cached per arm and attractor.
 """
 
 from __future__ import annotations
