@@ -18,14 +18,14 @@ def straight_vias(points):
 def test_without_a_planner_the_action_goes_straight_as_in_the_paper():
     target = DSAction(np.array([0.5, 0.2, 0.3]), DOWN_QUAT)
     legs = Legs()
-    assert legs.start(IIWA14.home, target) is target and not legs.on_via
+    assert legs.start(lambda: 1 / 0, target) is target and not legs.on_via  # the joints not even read
     assert legs.passed(target.position, DOWN_QUAT) is None
 
 
 def test_legs_run_through_the_vias_in_order_then_the_target():
     target = DSAction(np.array([0.0, 0.6, 0.3]), DOWN_QUAT)
     legs = Legs(straight_vias([[0.6, 0.0, 0.35], [0.45, 0.45, 0.35]]))
-    first = legs.start(IIWA14.home, target)
+    first = legs.start(lambda: IIWA14.home, target)
     assert np.allclose(first.position, [0.6, 0.0, 0.35]) and legs.on_via and [len(v) for v in legs.planned] == [2]
     assert legs.passed(np.array([0.3, 0.0, 0.35]), DOWN_QUAT) is None  # far from the via
     second, share = legs.passed(np.array([0.6, 0.0, 0.35]) + [0.0, 0.0, 0.01], DOWN_QUAT)
@@ -42,7 +42,7 @@ def test_a_handover_jumps_the_desired_velocity_by_little(d, bearing, leg_m):
     via = np.array([0.6, 0.0, 0.35])
     target = DSAction(via + leg_m * np.array([np.cos(bearing), np.sin(bearing), 0.0]), DOWN_QUAT)
     legs = Legs(straight_vias([via]))
-    current = legs.start(IIWA14.home, target)
+    current = legs.start(lambda: IIWA14.home, target)
     hand = via - d * np.array([1.0, 0.0, 0.0])  # coming in along +x
     taken = legs.passed(hand, DOWN_QUAT)
     now_v = current.velocity(hand, DOWN_QUAT)[:3]

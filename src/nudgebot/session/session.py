@@ -300,7 +300,7 @@ class Session:
         if target == run.executing:
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
             # a bump, or a push that ended where the action was going: its own attractor, which completion checks
-            self._follow(self.legs.start(self.robot.read().q, run.ds))
+            self._follow(self.legs.start(self._joints, run.ds))
             if outcome is Outcome.BUMP:
                 # nothing meant: the action goes on confident until the arm tracks it again; left to climb
                 # back from near 0 at the ascent rate, the gains stayed low, the arm drifted where the bump
@@ -315,7 +315,7 @@ class Session:
         run.corrected_from, run.executing = run.planned, target
         run.ds = self._dictionary.to_ds(target)
         # the arm converges to the corrected action's own attractor, by a route from where it is
-        self._follow(self.legs.start(self.robot.read().q, run.ds))
+        self._follow(self.legs.start(self._joints, run.ds))
         # the corrected action starts like a planner action: confident (c is already ≥ correction_high,
         # so gains barely change), with no soft start since the robot is already moving
         self.monitor.reset(1.0)
@@ -329,6 +329,9 @@ class Session:
         self.belief.reset_to(ds)
         self._estimate = ds
 
+    def _joints(self) -> np.ndarray:
+        return self.robot.read().q
+
     def _follow(self, ds: DSAction) -> None:
         """Track ``ds`` (an action's own DS or a via leg's), the belief reset onto it."""
         self.belief.reset_to(ds)
@@ -337,7 +340,7 @@ class Session:
     def _start(self, action: SemanticAction, state: PlannerState, t: float) -> None:
         ds = self._dictionary.to_ds(action)
         self.belief.set_candidates(self._dictionary.arrays)
-        self._follow(self.legs.start(self.robot.read().q, ds))
+        self._follow(self.legs.start(self._joints, ds))
         self.controller.start(t)
         self.watch.reset()
         self.stall.reset()

@@ -50,12 +50,14 @@ class Legs:
         """Whether a via leg is running (the action's own DS is still to come)."""
         return bool(self._vias)
 
-    def start(self, q: np.ndarray, target: DSAction) -> DSAction:
-        """Choose the route from the arm's joints ``q`` (7,) rad to ``target``; the DS to track now."""
+    def start(self, joints: Callable[[], np.ndarray], target: DSAction) -> DSAction:
+        """Choose the route from the arm's joints (``joints()``: q (7,) rad, asked only if there is a
+        planner: a real arm's read may wait for its next state) to ``target``; the DS to track now."""
         self._target = target
         self._vias = []
         if self.planner is not None:
-            positions, orientations = self.planner(np.asarray(q, dtype=float), target.position, target.orientation)
+            q = np.asarray(joints(), dtype=float)
+            positions, orientations = self.planner(q, target.position, target.orientation)
             self._vias = [DSAction.from_scalar_gains(p, o, VIA_A_POS, target.a_rot)
                           for p, o in zip(positions, orientations)]
         self.planned.append(np.array([v.position for v in self._vias]).reshape(-1, 3))
