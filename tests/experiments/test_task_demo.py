@@ -132,7 +132,7 @@ def test_compare_memory_runs_off_and_hint_into_their_folders_and_puts_them_side_
      "steps[1].action: unknown action 'fly'"),
     ('scene = "kitchen"\n[[objects]]\nname = "cutting board"\ncategory = "A"\nposition = [0.38, -0.12, 0.0]\n'
      '[[steps]]\naction = "pick \'cutting board\'"\n',
-     "task: objects[0].position: 'cutting board' at [0.38, -0.12, 0.0]: the iiwa cannot pick, move, tilt, untilt there"),
+     "task: objects[0].position: 'cutting board' at [0.38, -0.12, 0.0] is outside the iiwa's reach for pick, move, tilt, untilt"),
 ])
 def test_a_bad_task_file_on_the_command_line_is_one_line_and_exit_2(tmp_path, body, field):
     path = tmp_path / "bad.toml"

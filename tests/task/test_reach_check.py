@@ -4,15 +4,25 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.task.actions import ActionDictionary, Verb, valid_actions
-from nudgebot.task.reach_check import category_verbs, check_scene_reach, lost_actions
+from nudgebot.task.reach_check import category_verbs, check_scene_reach, loading_arm, loading_for, lost_actions
 from nudgebot.task.scene import Scene, SceneObject, kitchen, scene_from_mapping
 from nudgebot.task.state import scene_after
 from nudgebot.robot.reach import reachable
 
 
-@pytest.mark.parametrize("arm", ["iiwa", "fr3"])
-def test_the_kitchen_allows_every_action_its_categories_allow_on_both_arms(arm):
-    assert lost_actions(kitchen(), arm) == {}
+def test_the_kitchen_allows_every_action_its_categories_allow_on_the_simulated_iiwa():
+    assert lost_actions(kitchen(), "iiwa") == {}
+
+
+def test_scenes_load_checked_for_the_arm_they_are_loaded_for():
+    """An FR3 scene (objects 0.35 m from the base, inside the iiwa's fold) loads for the FR3 only."""
+    data = {"objects": [{"name": "pot", "category": "A", "position": [0.35, 0.0, 0.15]},
+                        {"name": "counter", "category": "B", "position": [0.5, -0.2, 0.15]}]}
+    with pytest.raises(NudgebotError, match="outside the iiwa's reach"):
+        scene_from_mapping(data)
+    with loading_for("fr3"):
+        assert loading_arm() == "fr3" and scene_from_mapping(data).names == ("pot", "counter")
+    assert loading_arm() == "iiwa"
 
 
 def test_in_every_state_of_the_cooking_task_the_kitchen_offers_every_valid_action():
@@ -46,20 +56,21 @@ def test_an_object_too_close_to_the_base_is_refused_in_one_line_naming_its_field
     with pytest.raises(NudgebotError) as error:
         scene_from_mapping(data, where="scenario")
     message = str(error.value)
-    assert message.startswith("scenario: objects[0].position: 'bowl' at [0.3, 0.05, 0.0]: the iiwa cannot "
-                              "pick, move, tilt, untilt there (pick puts the hand at [0.3, 0.05, 0.12], too close")
+    assert message.startswith("scenario: objects[0].position: 'bowl' at [0.3, 0.05, 0.0] is outside "
+                              "the iiwa's reach for pick, move, tilt, untilt (pick puts the hand at [0.3, 0.05, 0.12], too close")
     assert "0.464 m" in message and "\n" not in message and "np." not in message
 
 
 def test_a_built_in_object_moved_out_of_reach_is_named_as_the_scene_s():
     moved = kitchen().with_position("beans", (0.2, 0.2, 0.0))
-    with pytest.raises(NudgebotError, match=r"^task: position: 'beans' at \[0.2, 0.2, 0.0\]: the iiwa cannot move"):
+    with pytest.raises(NudgebotError, match=r"^task: position: 'beans' at \[0.2, 0.2, 0.0\] is outside the iiwa's reach for move"):
         check_scene_reach(moved, where="task")
 
 
 def test_the_fr3_is_checked_with_its_own_reach():
-    """0.36 m from the base: inside the iiwa's fold, not the FR3's."""
+    """0.36 m from the base: inside the iiwa's fold, not the FR3's; the FR3 keeps its earlier envelope
+    (0.66 m shoulder to wrist), so far objects are out of its reach."""
     close = Scene((SceneObject("tea", "C", (0.3, 0.2, 0.05)), SceneObject("spot", "B", (0.55, 0.2, 0.0))))
     assert list(lost_actions(close, "iiwa")) == ["tea"] and lost_actions(close, "fr3") == {}
-    with pytest.raises(NudgebotError, match="the FR3 cannot"):
+    with pytest.raises(NudgebotError, match="outside the FR3's reach"):
         check_scene_reach(Scene((SceneObject("far", "C", (0.95, 0.0, 0.0)),)), "fr3")

@@ -65,7 +65,7 @@ def test_builtin_scenarios_all_load():
     ("seed = 0", "seed = -2", "run.seed"),
     ('[robot]\nholding = "cooking pot"', '[robot]\nholding = "cooking pot"\ncolour = "red"', "robot: unknown field"),
     ('scene = "kitchen"', 'scene = "kitchen"\n[[objects]]\nname = "shelf"\ncategory = "B"\nposition = [1.5, 0.0, 0.0]',
-     "objects\\[0\\].position: 'shelf' at \\[1.5, 0.0, 0.0\\]: the iiwa cannot place, move, tilt, untilt there"),
+     "objects\\[0\\].position: 'shelf' at \\[1.5, 0.0, 0.0\\] is outside the iiwa's reach for place, move, tilt, untilt"),
     ("duration_s = 0.15", "duration_s = 0.15\ndirection = [0, 0]", "human.push\\[0\\].direction: expected 3 numbers"),
     ("duration_s = 0.15", "duration_s = 0.15\ndirection = [0, 0, 0]", "direction: expected a nonzero vector"),
     ("duration_s = 0.15", "direction = [1, 0, 0]", "direction: only a bump has a fixed direction"),

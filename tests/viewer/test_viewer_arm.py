@@ -10,6 +10,7 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot.franka import FrankaRobot
 from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
 from nudgebot.scenario import scenario_from_mapping
+from nudgebot.task.reach_check import loading_for
 from nudgebot.task.actions import Verb, attractor_pose
 from nudgebot.viewer.arm_runner import ArmRunner
 
@@ -25,7 +26,9 @@ def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_s
     stove = attractor_pose(Verb.PLACE, np.array(STOVE))[0]
     server = start_franka_server(guide_to=stove.tolist(), force_n=20.0, onset_s=1.0, joint_friction=False)
     robot = FrankaRobot(server.host)
-    runner = ArmRunner(scenario_from_mapping(SCENARIO, "arm view"), robot, reachable=fr3_reachable,
+    with loading_for("fr3"):
+        scenario = scenario_from_mapping(SCENARIO, "arm view")
+    runner = ArmRunner(scenario, robot, reachable=fr3_reachable,
                        why_unreachable=why_fr3_unreachable, arm_name="FR3")
     runner.start()
     try:

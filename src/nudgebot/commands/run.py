@@ -5,9 +5,12 @@ from __future__ import annotations
 
 def _run(args) -> int:
     from nudgebot.experiments.headless import run_scenario
+    from nudgebot.real.run import parse_robot
     from nudgebot.scenario import resolve_scenario
+    from nudgebot.task.reach_check import loading_for
 
-    scenario = resolve_scenario(args.scenario)
+    with loading_for("fr3" if parse_robot(args.robot)[0] == "franka" else "iiwa"):  # the arm it runs on
+        scenario = resolve_scenario(args.scenario)
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
                            backend_name=args.backend, memory_mode=args.memory, robot=args.robot)
     done = sum(a["outcome"] == "succeeded" for a in summary["actions"])

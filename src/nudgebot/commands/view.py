@@ -41,7 +41,10 @@ def _view(args: argparse.Namespace) -> int:
         if args.scenario is None:
             raise NudgebotError("nudgebot view --robot franka:HOST needs a scenario file: its objects are poses in "
                                 "the arm's base frame (docs/real-arms.md)")
-        scenario = resolve_scenario(args.scenario)
+        from nudgebot.task.reach_check import loading_for
+
+        with loading_for("fr3"):  # its objects checked against the FR3's reach, not the simulated iiwa's
+            scenario = resolve_scenario(args.scenario)
         runner = ArmRunner(scenario, FrankaRobot(host), reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
                            arm_name="FR3", backend=args.backend, memory=args.memory, seed=args.seed)
     else:

@@ -47,7 +47,9 @@ class Chain:
     last joint's frame. lower, upper (7,) rad: the joint limits; home (7,) rad: the rest pose the
     posture spring pulls toward; margin_rad: the limit spring's band before each limit. srs, for a
     spherical shoulder and wrist: (shoulder height m, shoulder to elbow m, elbow to wrist m, wrist
-    centre to end effector along the tool's z m), with joint 4 the elbow; None otherwise."""
+    centre to end effector along the tool's z m), with joint 4 the elbow; None otherwise. envelope,
+    a conservative bound for an arm without one: (least distance from the base axis m, shoulder
+    height m, wrist centre to end effector along the tool's z m, most shoulder to wrist m)."""
 
     name: str
     offsets: np.ndarray
@@ -59,6 +61,7 @@ class Chain:
     home: np.ndarray
     margin_rad: float = 0.15
     srs: tuple[float, float, float, float] | None = None
+    envelope: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         shapes = {"offsets": (7, 3), "turns": (7, 3, 3), "tool_offset": (3,), "tool_turn": (3, 3),
@@ -139,6 +142,9 @@ FR3 = Chain(
     lower=np.array(FR3_JOINT_LOWER_RAD),
     upper=np.array(FR3_JOINT_UPPER_RAD),
     home=FR3_HOME_Q,
+    # shoulder to wrist spans 0.316 + 0.384 m with the elbow straight: kept to 0.66 m; near the base axis
+    # joint 1 is undetermined (the FR3's earlier geometric check, kept as the outer bound)
+    envelope=(0.25, 0.333, 0.21, 0.66),
 )
 
 _CHAINS = {"iiwa": IIWA14, "fr3": FR3}

@@ -202,7 +202,7 @@ def _wrist_reasons(chain: Chain, positions: np.ndarray, orientations: np.ndarray
     """Attractors whose wrist the elbow cannot place, whatever the path: a sentence each, else None."""
     span = wrist_span(chain)
     if span is None:
-        return [None] * len(positions)
+        return _envelope_reasons(chain, positions, orientations)
     shoulder_z, _, _, to_ee = chain.srs
     wrist = positions - to_ee * matrix_from_quat(orientations)[:, :, 2]  # (N, 3) m
     gap = np.linalg.norm(wrist - (0.0, 0.0, shoulder_z), axis=1)
@@ -225,6 +225,26 @@ def _held(held: np.ndarray) -> str:
         return ""
     return (f", with joint{'s' if len(joints) > 1 else ''} {', '.join(joints)} held {CLEAR_RAD} rad inside "
             f"{'their limits' if len(joints) > 1 else 'its limit'}")
+
+
+def _envelope_reasons(chain: Chain, positions: np.ndarray, orientations: np.ndarray) -> list[str | None]:
+    """Attractors outside the chain's conservative envelope (``Chain.envelope``): a sentence each, else None."""
+    if chain.envelope is None:
+        return [None] * len(positions)
+    min_radius, shoulder_z, to_ee, max_reach = chain.envelope
+    wrist = positions - to_ee * matrix_from_quat(orientations)[:, :, 2]  # (N, 3) m
+    radius = np.hypot(positions[:, 0], positions[:, 1])
+    reach = np.linalg.norm(wrist - (0.0, 0.0, shoulder_z), axis=1)
+    reasons: list[str | None] = []
+    for r, d in zip(radius.tolist(), reach.tolist()):
+        if r < min_radius:
+            reasons.append(f"{r:.3f} m from the {chain.name}'s base axis (expected at least {min_radius} m)")
+        elif d > max_reach:
+            reasons.append(f"beyond the {chain.name}'s reach: the wrist would be {d:.3f} m from the shoulder "
+                           f"(expected at most {max_reach} m)")
+        else:
+            reasons.append(None)
+    return reasons
 
 
 def _judge(arm: str, positions: np.ndarray, orientations: np.ndarray) -> list[str | None]:

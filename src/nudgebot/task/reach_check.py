@@ -13,7 +13,9 @@ Below the scene module, which calls it: a scene here is anything with ``objects`
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import contextlib
+import contextvars
+from typing import Iterator, NamedTuple
 
 import numpy as np
 
@@ -21,9 +23,28 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot.reach import why_unreachable_many
 from nudgebot.task.attractors import ActionGeometry, Verb, attractor_pose
 
-__all__ = ["ARM_NAMES", "Lost", "category_verbs", "check_scene_reach", "lost_actions"]
+__all__ = ["ARM_NAMES", "Lost", "category_verbs", "check_scene_reach", "loading_arm", "loading_for", "lost_actions"]
 
 ARM_NAMES = {"iiwa": "iiwa", "fr3": "FR3"}
+# the arm a scene being loaded is checked for: the simulated iiwa unless a command runs another
+_LOADING_ARM: contextvars.ContextVar[str] = contextvars.ContextVar("loading_arm", default="iiwa")
+
+
+def loading_arm() -> str:
+    """The arm scenes are checked for while loading (:func:`loading_for`; the iiwa by default)."""
+    return _LOADING_ARM.get()
+
+
+@contextlib.contextmanager
+def loading_for(arm: str) -> Iterator[None]:
+    """Within the block, scene files load checked for ``arm`` ("iiwa" or "fr3")."""
+    if arm.lower() not in ARM_NAMES:
+        raise NudgebotError(f"arm {arm!r}: expected one of {sorted(ARM_NAMES)}")
+    token = _LOADING_ARM.set(arm.lower())
+    try:
+        yield
+    finally:
+        _LOADING_ARM.reset(token)
 
 
 class Lost(NamedTuple):
@@ -79,7 +100,7 @@ def check_scene_reach(scene, arm: str = "iiwa", where: str = "scene", fields=Non
             allowed = ", ".join(v.value for v in category_verbs(obj, scene))
             name = ARM_NAMES.get(arm.lower(), arm)
             raise NudgebotError(
-                f"{where}: {field}: {obj.name!r} at {_plain(obj.position)}: the {name} cannot {verbs} there "
-                f"({first.verb.value} puts the hand at {_plain(first.hand_at)}, {first.why}); expected a "
+                f"{where}: {field}: {obj.name!r} at {_plain(obj.position)} is outside the {name}'s reach for "
+                f"{verbs} ({first.verb.value} puts the hand at {_plain(first.hand_at)}, {first.why}); expected a "
                 f"position where it can {allowed} (docs/scenarios.md)")
     return scene

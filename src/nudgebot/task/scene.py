@@ -21,7 +21,7 @@ from typing import Any, Callable, Mapping, TypeVar
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.task.reach_check import check_scene_reach
+from nudgebot.task.reach_check import check_scene_reach, loading_arm
 
 T = TypeVar("T")
 
@@ -141,10 +141,11 @@ def kitchen() -> Scene:
 BUILT_IN_SCENES = {"kitchen": kitchen}
 
 
-def scene_from_mapping(data: Mapping[str, Any], where: str = "scene", arm: str | None = "iiwa") -> Scene:
+def scene_from_mapping(data: Mapping[str, Any], where: str = "scene", arm: str | None = "") -> Scene:
     """Build a scene from parsed TOML: ``scene = "kitchen"`` and/or ``[[objects]]``, ``[robot] holding``,
     ``[human] holding``. Objects given explicitly replace built-in ones of the same name. Each object
-    must allow ``arm`` every action its category allows (:mod:`nudgebot.task.reach_check`; None: no check)."""
+    must allow ``arm`` every action its category allows (:mod:`nudgebot.task.reach_check`; "": the arm
+    of :func:`~nudgebot.task.reach_check.loading_for`, the iiwa by default; None: no check)."""
     if not isinstance(data, Mapping):
         raise NudgebotError(f"{where}: expected a table, got {type(data).__name__}")
     objects: dict[str, SceneObject] = {}
@@ -189,7 +190,9 @@ def scene_from_mapping(data: Mapping[str, Any], where: str = "scene", arm: str |
         scene = Scene(tuple(objects.values()), holdings["robot"], holdings["human"])
     except NudgebotError as error:
         raise NudgebotError(f"{where}: {error}") from None
-    return scene if arm is None else check_scene_reach(scene, arm, where, fields)
+    if arm is None:
+        return scene
+    return check_scene_reach(scene, arm or loading_arm(), where, fields)
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
