@@ -14,13 +14,14 @@ def test_after_a_bump_that_is_dismissed_the_planned_move_completes():
 
 
 def test_a_person_who_let_go_too_early_pushes_again_and_gets_the_intended_action():
-    # pushed against the motion, let go once the arm headed their way: the estimate, short of their
-    # target on that line, was nearest 'spot 0'; pushing once, that is where the arm went
-    once = run_case(case_by_id(0, "push-195", CaseConfig(repushes=0)))
+    # the person let go before the estimate reached their target: pushing once, the arm went to the
+    # action nearest to where the estimate stood (push-168 of seed 0 since the scene loader checks every
+    # action: the layouts and routes changed; it was push-195)
+    once = run_case(case_by_id(0, "push-168", CaseConfig(repushes=0)))
     assert once["outcome"] == "wrong_target" and once["pushes"] == 1
-    again = run_case(case_by_id(0, "push-195"))
+    again = run_case(case_by_id(0, "push-168"))
     assert again["outcome"] == "corrected" and again["pushes"] >= 2, again
-    assert again["corrections"][-1][1] == "move 'box 0'"
+    assert again["corrections"][-1][1] == case_by_id(0, "push-168").intended
     assert again["commit_latency_s"] > 0 and again["final_error_m"] <= 0.05
 
 
