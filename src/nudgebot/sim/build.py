@@ -9,6 +9,7 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.planner import Planner
 from nudgebot.robot.reach import reachable
+from nudgebot.robot.route import route_planner
 from nudgebot.scenario import Scenario
 from nudgebot.session.build import scenario_config, scenario_planner
 from nudgebot.session.config import SessionConfig
@@ -42,4 +43,5 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
     rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
     world = KitchenWorld(scenario.scene, force_estimate=force_estimate)
     return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=human,
-                   physics=world.robot, reachable=reachable if config.reach_check else None)
+                   physics=world.robot, reachable=reachable if config.reach_check else None,
+                   route=route_planner("iiwa") if config.route else None)
