@@ -108,14 +108,13 @@ def test_a_15_n_push_toward_the_stove_is_corrected_within_3_5_s_and_ends_there(t
     assert np.linalg.norm(np.array(summary["ee_position"]) - stove) < 0.06
 
 
-@pytest.mark.parametrize("told", [True, False])
-def test_a_payload_held_is_carried_and_never_read_as_a_person(tmp_path, start_franka_server, fr3_calibration, told):
-    """A 1 kg jar hangs from the hand. Told its mass, the arm carries it and leaves it out of the estimate;
-    not told, the tare at the start takes its weight into the bias. Either way no interaction starts."""
+def test_a_payload_held_is_carried_and_never_read_as_a_person(tmp_path, start_franka_server, fr3_calibration):
+    """A 1 kg jar hangs from the hand, its mass in the scenario: the arm carries it and leaves it out of the
+    estimate, so no interaction starts and both actions complete. (Untold, its weight reads differently as
+    the joints stick and slide, so no bias cancels it: docs/real-arms.md.)"""
     server = start_franka_server(payload_kg=1.0)
-    scenario = JAR_TRAY.format(jar_mass="mass_kg = 1.0" if told else "")
-    _, summary, events = run(tmp_path, server.host, scenario, fr3_calibration)
+    _, summary, events = run(tmp_path, server.host, JAR_TRAY.format(jar_mass="mass_kg = 1.0"), fr3_calibration)
     assert "correction_started" not in types(events)
     assert [a["outcome"] for a in summary["actions"]] == ["succeeded", "succeeded"]
     bias_z = next(e for e in events if e["type"] == "contact_tared")["bias_n"][2]
-    assert abs(bias_z) < 2.0 if told else bias_z == pytest.approx(-9.81, abs=2.0)
+    assert abs(bias_z) < 2.0

@@ -23,6 +23,7 @@ from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.fr3_kinematics import fr3_link_origins  # noqa: E402
 from nudgebot.robot.franka import FrankaRobot  # noqa: E402
+from nudgebot.robot.friction import JointFriction  # noqa: E402
 from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
 from nudgebot.robot.franka_lib import quat_from_column_major  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
@@ -248,10 +249,11 @@ def test_moves_toward_a_target_under_a_damping_wrench(start_franka_server) -> No
 
 @pytest.mark.slow
 def test_observer_recovers_a_scripted_push(start_franka_server) -> None:
+    """The exact-model check of the observer: franky-sim's joints frictionless, the arm told so (no band)."""
     push = np.array([15.0, -10.0, 0.0])  # N base frame, on the hand, from 1 s to 3 s of the motion
     server = start_franka_server(push=push, onset_s=1.0, duration_s=2.0, joint_friction=False)
     before, during, after = [], [], []
-    with FrankaRobot(server.host) as robot:
+    with FrankaRobot(server.host, FrankaConfig(friction=JointFriction.none())) as robot:
         robot.read_unchecked()  # the loop's read: waits for the next state
         start = robot.read()
         robot.send_wrench_unchecked(np.zeros(6))

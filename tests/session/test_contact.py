@@ -71,6 +71,10 @@ def test_an_interaction_that_moves_nothing_ends_as_idle_and_one_that_moves_does_
     outcomes = [moving.update(t, 0.01, 0.2, True, hand + [0.0, 0.02 * t, 0.0], estimate).outcome
                 for t in np.arange(0.0, 3.0, 0.01)]
     assert Outcome.IDLE not in outcomes
+    endless = CorrectionWatch(CorrectionConfig(idle_s=5.0, max_push_s=3.0))  # contact that keeps moving the arm
+    outcomes = [endless.update(t, 0.01, 0.2, True, hand + [0.0, 0.02 * t, 0.0], estimate).outcome
+                for t in np.arange(0.0, 4.0, 0.01)]
+    assert outcomes.index(Outcome.IDLE) == pytest.approx(301, abs=1)  # max_push_s of contact after the start
     let_go = CorrectionWatch(config)  # no contact after the start: the arm converging, c recovering
     outcomes = [let_go.update(t, 0.01, 0.2, t == 0.0, hand, estimate).outcome for t in np.arange(0.0, 3.0, 0.01)]
     assert Outcome.IDLE not in outcomes

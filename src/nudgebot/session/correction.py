@@ -24,8 +24,9 @@ release threshold); the thresholds are set by the estimate's noise floor, never 
 
 An interaction whose contact moves nothing — the force estimate stays above its threshold while the hand
 stays within ``idle_move_m`` and so does the belief's estimate, for ``idle_s`` — is no person steering the arm: it ends (*idle*), the steady force that
-started it is taken into the bias, and the action goes on. So a force the estimate cannot explain
-(an unmodelled payload, a drifting sensor) never freezes the arm.
+started it is taken into the bias, and the action goes on; so does one whose contact has lasted
+``max_push_s`` in all. So a force the estimate cannot explain (an unmodelled payload, a drifting
+sensor) never freezes the arm.
 """
 
 from __future__ import annotations
@@ -49,7 +50,9 @@ class CorrectionConfig:
     let go; contact_force_n / contact_release_n: the smallest external force (N) that starts / ends a
     touch (the tared noise floor may raise both); push_error_m_s: without a force estimate, tracking
     error (m/s) that counts as a push; idle_s, idle_move_m: an interaction in which neither the hand nor
-    the belief's estimate moved more than idle_move_m (m) for idle_s (s) ends as idle."""
+    the belief's estimate moved more than idle_move_m (m) for idle_s (s) ends as idle, and so does one whose
+    contact has lasted max_push_s (s) in all (no correction takes that long: a steady force the estimate
+    cannot explain, which may move the arm, such as an unmodelled payload)."""
 
     high: float = 0.9
     hold_s: float = 0.3
@@ -60,6 +63,7 @@ class CorrectionConfig:
     push_error_m_s: float = 0.08
     idle_s: float = 2.0
     idle_move_m: float = 0.01
+    max_push_s: float = 10.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.high <= 1.0:
@@ -69,7 +73,8 @@ class CorrectionConfig:
                                 f"{self.contact_release_n} and {self.contact_force_n} N")
         check_nonnegative("CorrectionConfig", hold_s=self.hold_s, min_push_s=self.min_push_s,
                           release_s=self.release_s, push_error_m_s=self.push_error_m_s)
-        check_positive("CorrectionConfig", idle_s=self.idle_s, idle_move_m=self.idle_move_m)
+        check_positive("CorrectionConfig", idle_s=self.idle_s, idle_move_m=self.idle_move_m,
+                       max_push_s=self.max_push_s)
 
 
 @dataclass
@@ -185,6 +190,8 @@ class CorrectionWatch:
               estimate_m: np.ndarray | None) -> bool:
         """Advance the interaction's idle time: contact that moves neither the hand nor the estimate. True
         once that has lasted ``idle_s`` (no contact: the arm is converging, confidence recovering)."""
+        if inter.pushed_s >= self.config.max_push_s:
+            return True
         if hand_m is None or estimate_m is None:
             return False
         if not contact:

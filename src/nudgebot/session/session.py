@@ -313,7 +313,8 @@ class Session:
             # goes on (docs/design.md "Contact means a person")
             self.watch.baseline.absorb(estimate)
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3),
-                             reason="nothing moved", force_n=round(self.watch.force_n, 2))
+                             reason=("contact without end" if inter.pushed_s >= self.config.correction.max_push_s
+                                     else "nothing moved"), force_n=round(self.watch.force_n, 2))
             self.belief.reset_to(run.ds)
             self._estimate = run.ds
             self.monitor.reset(1.0, settle=True)

@@ -3,8 +3,10 @@
 A linear DS converges exponentially: with A_p = −0.5 /s the distance to the
 attractor falls by a fifth in under half a second once the soft start is over.
 :class:`StallWatch` keeps a *mark*: the distance when progress was last seen.
-Progress is the pose error falling to ``1 − progress_fraction`` of the mark (or
-within the completion tolerance, where completion takes over). An action that
+Progress is the pose error falling to ``1 − progress_fraction`` of the mark, a tenth
+(or within the completion tolerance, where completion takes over): an arm with
+joint friction covers its last centimetres several times slower than the DS asks
+(franky-sim's FR3 at 3–4 mm/s from 4 cm), and a fifth failed it there. An action that
 makes no progress for ``patience_s(mark) = base_s + ‖Δp‖ / speed + angle / rate``
 has stalled: the bound scales with how far it still has to go. The session then
 emits ``action_stalled`` and hands control back to the planner.
@@ -32,7 +34,7 @@ class StallConfig:
     base_s: float = 1.5
     speed_m_s: float = 0.1
     rate_rad_s: float = 0.5
-    progress_fraction: float = 0.2
+    progress_fraction: float = 0.1
     tolerance_m: float = 0.02
     tolerance_rad: float = 0.06
 
