@@ -32,6 +32,7 @@ def test_the_way_is_the_straight_line_without_vias_and_longer_with_them():
     assert way_length((0, 0, 0), np.array([[0.3, 0.0, 0.0]]), (0.3, 0.4, 0.0)) == pytest.approx(0.7)
 
 
+@pytest.mark.slow  # a minute of closed loop: CI runs it with everything else
 def test_twenty_random_pairs_complete_on_their_ds_with_nobody_there():
     transitions = run_chain(sample_targets(np.random.default_rng(0), 20), seed=0)
     assert len(transitions) == 20
