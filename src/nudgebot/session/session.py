@@ -315,8 +315,7 @@ class Session:
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3),
                              reason=("contact without end" if inter.pushed_s >= self.config.correction.max_push_s
                                      else "nothing moved"), force_n=round(self.watch.force_n, 2))
-            self.belief.reset_to(run.ds)
-            self._estimate = run.ds
+            self._follow(self.legs.start(self._joints, run.ds))  # on to its attractor, by a route from here
             self.monitor.reset(1.0, settle=True)
             return
         target = run.executing if outcome is Outcome.BUMP else self._dictionary.correction_target(
