@@ -23,7 +23,6 @@ from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.fr3_kinematics import fr3_link_origins  # noqa: E402
 from nudgebot.robot.franka import FrankaRobot  # noqa: E402
-from nudgebot.robot.friction import JointFriction  # noqa: E402
 from nudgebot.robot.franka_hand import FrankaHand  # noqa: E402
 from nudgebot.robot.franka_lib import quat_from_column_major  # noqa: E402
 from nudgebot.robot.franka_safety import (  # noqa: E402
@@ -35,6 +34,7 @@ from nudgebot.robot.franka_safety import (  # noqa: E402
     limit_torques,
     saturate_wrench,
 )
+from nudgebot.robot.friction import JointFriction  # noqa: E402
 from nudgebot.robot.realtime import is_realtime, thread_policy  # noqa: E402
 from realtime_rights import realtime_permitted  # noqa: E402
 
