@@ -16,12 +16,13 @@ from viewer_wait import event_log, event_types, wait_for
 
 from nudgebot import cli
 from nudgebot.errors import NudgebotError
+from nudgebot.task.scene import kitchen
 from nudgebot.viewer import drag as drag_module
 from nudgebot.viewer.drag import DragConfig, DragState, drag_force, parse_target
 from nudgebot.viewer.runner import SimRunner
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
-STOVE = (0.36, 0.42)       # m, world x–y (the kitchen scene)
+STOVE = kitchen()["on the stove"].position[:2]  # m, world x–y, where the built-in kitchen has it
 
 
 # -- the mouse as a spring ---------------------------------------------------------------------------------------
