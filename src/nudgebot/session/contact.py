@@ -69,10 +69,6 @@ class ForceBaseline:
         self.tared = False
         self.on_n, self.off_n = self._floors
 
-    def in_tare(self, t: float) -> bool:
-        """Still measuring at session time ``t`` (s)."""
-        return not self.tared and t < self.config.tare_s
-
     def tare_sample(self, t: float, force: np.ndarray | None) -> None:
         """A sample of the estimate (3,) N world (None: the arm has none) at time ``t`` during the tare;
         the first one at or after ``tare_s`` ends it."""
