@@ -26,7 +26,7 @@ from franka_sim import (  # noqa: F401 (fixtures)
     stop_franka_server,
     unused_loopback_address,
 )
-from nudgebot.robot.realtime import is_realtime, set_thread_policy, thread_policy
+from nudgebot.robot.franka.realtime import is_realtime, set_thread_policy, thread_policy
 from realtime_rights import ORDINARY
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import threading
 
-from nudgebot.robot.realtime import ThreadPolicy, set_thread_policy
+from nudgebot.robot.franka.realtime import ThreadPolicy, set_thread_policy
 
 FIFO_1 = ThreadPolicy(getattr(os, "SCHED_FIFO", 1), 1)   # the lowest real-time priority: harmless here
 ORDINARY = ThreadPolicy(getattr(os, "SCHED_OTHER", 0), 0)

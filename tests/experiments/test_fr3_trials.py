@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nudgebot.experiments.fr3_trials import fr3_case, run_fr3_case, summarize_fr3
-from nudgebot.robot.franka_reach import why_fr3_unreachable
+from nudgebot.robot.franka.reach import why_fr3_unreachable
 from nudgebot.task.actions import Verb, attractor_pose
 
 

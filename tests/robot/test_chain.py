@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nudgebot.robot.chain import FR3, IIWA14, forward
-from nudgebot.robot.fr3_kinematics import fr3_frames
-from nudgebot.robot.iiwa14 import EE_SITE, HOME_Q, load_model
+from nudgebot.robot.franka.kinematics import fr3_frames
+from nudgebot.robot.iiwa.model import EE_SITE, HOME_Q, load_model
 
 _MODEL = load_model()
 _DATA = mujoco.MjData(_MODEL)

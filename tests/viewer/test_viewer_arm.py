@@ -8,8 +8,8 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.real.calibration import franka_config
-from nudgebot.robot.franka import FrankaRobot
-from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
+from nudgebot.robot.franka.arm import FrankaRobot
+from nudgebot.robot.franka.reach import fr3_reachable, why_fr3_unreachable
 from nudgebot.scenario import scenario_from_mapping
 from nudgebot.task.actions import Verb, attractor_pose
 from nudgebot.task.reach_check import loading_for

@@ -35,8 +35,8 @@ def _view(args: argparse.Namespace) -> int:
     kind, host = parse_robot(args.robot)
     if kind == "franka":
         from nudgebot.real.calibration import franka_config
-        from nudgebot.robot.franka import FrankaRobot
-        from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
+        from nudgebot.robot.franka.arm import FrankaRobot
+        from nudgebot.robot.franka.reach import fr3_reachable, why_fr3_unreachable
         from nudgebot.viewer.arm_runner import ArmRunner
 
         if args.scenario is None:

@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from nudgebot.robot.franka_reach import why_fr3_unreachable
+from nudgebot.robot.franka.reach import why_fr3_unreachable
 from nudgebot.task.actions import Verb, attractor_pose
 
 __all__ = ["fr3_case", "run_fr3_case", "summarize_fr3"]

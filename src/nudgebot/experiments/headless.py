@@ -64,9 +64,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
     if kind == "franka":
         from nudgebot.real.calibration import franka_config
         from nudgebot.real.hand_world import HandWorld
-        from nudgebot.robot.franka import FrankaRobot
-        from nudgebot.robot.franka_hand_process import HandProcess
-        from nudgebot.robot.franka_reach import fr3_reachable, why_fr3_unreachable
+        from nudgebot.robot.franka.arm import FrankaRobot
+        from nudgebot.robot.franka.hand_process import HandProcess
+        from nudgebot.robot.franka.reach import fr3_reachable, why_fr3_unreachable
 
         check_objects_reachable(scenario, why_fr3_unreachable, "FR3")
         config, uncalibrated = franka_config(calibration)

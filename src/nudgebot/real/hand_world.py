@@ -1,7 +1,7 @@
 """The world of a real arm with a hand: a completed pick closes the hand, a completed place opens it.
 
 The bookkeeping is :class:`nudgebot.task.world.ObjectWorld`'s; the hand's commands go to its own
-process (:class:`nudgebot.robot.franka_hand_process.HandProcess`) and return at once, so the control
+process (:class:`nudgebot.robot.franka.hand_process.HandProcess`) and return at once, so the control
 loop never waits for the fingers. Their results are kept in order (:attr:`hand_results`).
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nudgebot.robot.franka_hand_process import HandProcess
+from nudgebot.robot.franka.hand_process import HandProcess
 from nudgebot.task.actions import ActionGeometry, SemanticAction
 from nudgebot.task.scene import Scene
 from nudgebot.task.world import ObjectWorld

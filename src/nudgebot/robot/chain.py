@@ -4,7 +4,7 @@ configurations: pure numpy (no MuJoCo), so the task layer can ask where an arm r
 Each joint turns about the z axis of its own frame; a link's fixed transform from the previous
 joint's frame (translation, then rotation) comes first. The iiwa14's chain is the shipped MJCF's
 (``assets/iiwa14.xml``, bodies ``iiwa_link1..7`` and the site ``ee``); the FR3's is Franka's
-modified DH parameters (:data:`nudgebot.robot.fr3_kinematics.FR3_DH`) with the Franka Hand's TCP
+modified DH parameters (:data:`nudgebot.robot.franka.kinematics.FR3_DH`) with the Franka Hand's TCP
 and the tool turn nudgebot reads its end effector with (``FrankaConfig.tool_yaw_rad`` = π).
 tests/robot/test_chain.py checks both against MuJoCo and the DH frames.
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot.errors import NudgebotError
-from nudgebot.robot.fr3_kinematics import FR3_DH
-from nudgebot.robot.franka_safety import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
+from nudgebot.robot.franka.kinematics import FR3_DH
+from nudgebot.robot.franka.safety import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
 
 __all__ = ["Chain", "FR3", "IIWA14", "chain_named", "forward"]
 

@@ -1,6 +1,6 @@
 """The 7-DoF arm's self-motion: a weak posture spring in the null space of its 6×7 Jacobian.
 
-Pure mathematics for :class:`nudgebot.robot.mujoco_iiwa.MujocoRobot`: the null vector from the
+Pure mathematics for :class:`nudgebot.robot.iiwa.arm.MujocoRobot`: the null vector from the
 signed 6×6 minors of J (its norm is the manipulability sqrt(det(J Jᵀ)), Cauchy–Binet),
 and the posture torque projected onto it, which exerts no wrench at the end effector.
 """

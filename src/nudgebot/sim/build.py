@@ -28,7 +28,7 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
                   force_estimate: str = "observer") -> Session:
     """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
     is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``;
-    ``force_estimate`` is the simulated arm's (nudgebot.robot.mujoco_iiwa: "observer" or "exact").
+    ``force_estimate`` is the simulated arm's (nudgebot.robot.iiwa.arm: "observer" or "exact").
     Without ``config`` the scenario's belief rate and particle count apply."""
     if human is None:  # before the planner: a bad push is the file's fault, found before a model loads
         try:

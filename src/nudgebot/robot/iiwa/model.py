@@ -23,7 +23,7 @@ TORQUE_LIMITS_NM = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # 
 
 # Home: EE at (0.5, 0.0, 0.35) m, flange z axis pointing straight down, elbow
 # up, all joints ≥ 17° inside their limits. Solved once by damped least
-# squares; tests/robot/test_mujoco_iiwa.py checks the pose.
+# squares; tests/robot/iiwa/test_iiwa_arm.py checks the pose.
 HOME_Q = np.array([0.0, 0.4784134, 0.0, -1.7896341, 0.0, 0.8735452, 0.0])  # (7,) rad
 
 _ASSET = "assets/iiwa14.xml"
@@ -31,7 +31,7 @@ _ASSET = "assets/iiwa14.xml"
 
 def iiwa14_xml() -> str:
     """The shipped MJCF of the iiwa14 (with table plane) as a string."""
-    return importlib.resources.files("nudgebot.robot").joinpath(_ASSET).read_text(encoding="utf-8")
+    return importlib.resources.files("nudgebot.robot.iiwa").joinpath(_ASSET).read_text(encoding="utf-8")
 
 
 def iiwa14_spec() -> mujoco.MjSpec:

@@ -5,7 +5,7 @@ thread of the control process they freeze the 1 kHz loop, so the hand runs here,
 its stdin and stdout. :class:`HandProcess` is the control process's side: ``request`` returns at
 once, results arrive through ``results``.
 
-    python -m nudgebot.robot.franka_hand_process HOST
+    python -m nudgebot.robot.franka.hand_process HOST
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ class HandProcess:
 
     def start(self) -> None:
         """Start the child and wait until it holds the hand; a NudgebotError naming the host if it cannot."""
-        self._process = subprocess.Popen([sys.executable, "-m", "nudgebot.robot.franka_hand_process", self.host],
+        self._process = subprocess.Popen([sys.executable, "-m", "nudgebot.robot.franka.hand_process", self.host],
                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
         threading.Thread(target=self._read, name="hand-results", daemon=True).start()
         if not self._ready.wait(_READY_TIMEOUT_S) or self._startup_error is not None:
@@ -75,7 +75,7 @@ class HandProcess:
 
 
 def _serve(host: str) -> int:
-    from nudgebot.robot.franka_hand import FrankaHand
+    from nudgebot.robot.franka.hand import FrankaHand
 
     def say(message: dict) -> None:
         sys.stdout.write(json.dumps(message) + "\n")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from nudgebot._checks import check_positive
 from nudgebot.errors import NudgebotError
-from nudgebot.robot.franka_lib import import_pylibfranka, one_line_cause
+from nudgebot.robot.franka.lib import import_pylibfranka, one_line_cause
 
 __all__ = ["FrankaHand"]
 

@@ -11,7 +11,7 @@ import threading
 
 import pytest
 
-from nudgebot.robot.realtime import LoopScheduling, ThreadPolicy, is_realtime, set_thread_policy, thread_policy
+from nudgebot.robot.franka.realtime import LoopScheduling, ThreadPolicy, is_realtime, set_thread_policy, thread_policy
 from realtime_rights import FIFO_1, ORDINARY, realtime_permitted
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "sched_getscheduler"), reason="Linux scheduling calls")

@@ -58,7 +58,7 @@ from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import JointFriction, friction_compensation
-from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
+from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 from nudgebot.robot.posture import null_space_torque
 

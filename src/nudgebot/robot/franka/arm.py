@@ -3,9 +3,9 @@
 ``connect()`` opens the connection (``pylibfranka.Robot(host, RealtimeConfig.kIgnore)``), sets the
 collision thresholds high enough for a person to push, loads libfranka's dynamics model and starts
 torque control. Of the threads, only the loop's runs at the real-time priority libfranka grants
-(:mod:`nudgebot.robot.realtime`). From then on the FR3's clock drives the loop: ``read_unchecked()``
+(:mod:`nudgebot.robot.franka.realtime`). From then on the FR3's clock drives the loop: ``read_unchecked()``
 waits for the next state (``readOnce``, one per millisecond) and ``send_wrench_unchecked(w)`` answers it
-(``writeOnce(Torques)``) with, per joint (7,) N·m (the shaping in :mod:`nudgebot.robot.franka_safety`)::
+(``writeOnce(Torques)``) with, per joint (7,) N·m (the shaping in :mod:`nudgebot.robot.franka.safety`)::
 
     τ = rate_limit(clip(Jᵀ sat(w) + τ_null + τ_limit))        no gravity: the FR3 adds it
 
@@ -44,9 +44,9 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
-from nudgebot.robot.fr3_kinematics import fr3_link_origins
-from nudgebot.robot.franka_lib import import_pylibfranka, one_line_cause, quat_from_column_major
-from nudgebot.robot.franka_safety import (
+from nudgebot.robot.franka.kinematics import fr3_link_origins
+from nudgebot.robot.franka.lib import import_pylibfranka, one_line_cause, quat_from_column_major
+from nudgebot.robot.franka.safety import (
     CONTROL_PERIOD_S,
     FrankaConfig,
     LimitBands,
@@ -56,7 +56,7 @@ from nudgebot.robot.franka_safety import (
 )
 from nudgebot.robot.friction import friction_compensation
 from nudgebot.robot.posture import null_space_torque
-from nudgebot.robot.realtime import LoopScheduling
+from nudgebot.robot.franka.realtime import LoopScheduling
 
 __all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause", "quat_from_column_major"]
 
