@@ -116,6 +116,15 @@ def test_a_run_whose_replies_were_all_rejected_exits_3_and_says_why(tmp_path):
     assert "Juggle" in last or "moon" in last or "no valid action" in last, last
 
 
+def test_a_run_that_ends_during_its_first_action_exits_0_and_names_it(tmp_path):
+    # the planner answered and the arm set off: that is not "the planner never produced an action"
+    result = nudgebot("run", "push_to_stove", "--out", str(tmp_path / "out"), "--duration", "1.0", timeout=300)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["actions"] == [] and summary["running_at_end"] is not None
+    assert f"still running when the run ended: {summary['running_at_end']}" in result.stdout
+
+
 def test_a_run_whose_server_is_unreachable_exits_3(tmp_path):
     import socket
 

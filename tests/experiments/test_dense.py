@@ -1,4 +1,4 @@
-"""Generated dense kitchens (issue 21), a few seeds; docs/tools/dense_sweep.py runs many for the figures."""
+"""Generated dense kitchens (issue 21), a few seeds; tools/dense_sweep.py runs many for the figures."""
 
 import numpy as np
 import pytest

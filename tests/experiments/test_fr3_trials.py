@@ -51,7 +51,7 @@ def test_a_push_case_and_a_quiet_case_pass_on_franky_sim_with_friction(start_fra
             yield start_franka_server().host
 
     # the tool's verdicts, not a seeded outcome: a push is taken for a correction to another place (the rate
-    # at which it is the led-to one is what docs/tools/fr3_trials.py measures); nobody there is no interaction
+    # at which it is the led-to one is what tools/fr3_trials.py measures); nobody there is no interaction
     push = run_fr3_case(fr3_case("push", 1), server, fr3_calibration)
     quiet = run_fr3_case(fr3_case("quiet", 0), server, fr3_calibration)
     assert push["outcome"] in ("corrected", "wrong_target") and push["interactions"] >= 1, push

@@ -1,6 +1,6 @@
 """Random pairs of reachable targets, nobody there: every transition completes in a time bounded by the
 length of its way, without a stall or a self-started interaction, the hand on its DS (docs/design.md
-"From any reachable pose to any reachable pose"; docs/tools/pair_sweep.py runs 200)."""
+"From any reachable pose to any reachable pose"; tools/pair_sweep.py runs 200)."""
 
 import numpy as np
 import pytest

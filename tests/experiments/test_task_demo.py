@@ -12,9 +12,9 @@ from nudgebot.errors import NudgebotError
 from nudgebot.experiments.compare_memory import run_compare_memory
 from nudgebot.experiments.demo import run_demo
 from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures, rank_of
-from nudgebot.experiments.task_reach import check_task_reach
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.task_file import Task, load_task, resolve_task, task_from_mapping
+from nudgebot.task.task_reach import check_task_reach
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "tasks"
 STOVE = SemanticAction.parse_text("place 'on the stove'")

@@ -7,11 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.cooking import COOKING_BEANS
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.memory import Correction, CorrectionMemory, Situation
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
+from nudgebot.sim.task_person import COOKING_BEANS
 from nudgebot.task.actions import SemanticAction, holding_after
 from nudgebot.task.scene import kitchen
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from nudgebot.errors import NudgebotError
-from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
 from nudgebot.robot.iiwa.arm import MujocoRobot
+from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
 
 STIFFNESS = np.array([400.0, 400.0, 400.0, 0.0, 0.0, 0.0])  # N/m: a spring holds the EE position
 DAMPING = np.array([60.0, 60.0, 60.0, 4.0, 4.0, 4.0])  # N·s/m, N·m·s/rad

@@ -1,6 +1,6 @@
 """What the reach check accepts the arm reaches from rest, nobody touching it, in a time bounded by the
 distance; what it refuses it says why in plain numbers; the iiwa's reach and the FR3's differ; the
-check is batched and cached. docs/tools/reach_grid.py runs the full grid."""
+check is batched and cached. tools/reach_grid.py runs the full grid."""
 
 import math
 import time

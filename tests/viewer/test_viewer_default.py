@@ -8,8 +8,8 @@ import pytest
 from viewer_wait import event_log, event_types, wait_for
 
 from nudgebot import cli
-from nudgebot.experiments.cooking import cooking_scenario, cooking_session
 from nudgebot.scenario import PlannerSettings
+from nudgebot.sim.task_person import cooking_scenario, cooking_session
 from nudgebot.viewer.runner import SimRunner
 from nudgebot.viewer.server import ViewerServer
 

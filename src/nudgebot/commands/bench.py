@@ -1,14 +1,14 @@
-"""`nudgebot bench belief | sim | planner`: benchmarks, each printing one JSON object with --json."""
+"""`nudgebot bench belief | sim | planner`: the benchmarks of :mod:`nudgebot.bench`, each printing one JSON
+object with --json."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
+from typing import Any
 
-# Further benchmarks register under `bench` through a module-level `register_bench(bench_subparsers)`.
-BENCH_MODULES = ("nudgebot.commands.bench_planner",)
+from nudgebot.errors import NudgebotError
 
 
 def _print(result: dict, as_json: bool) -> int:
@@ -22,7 +22,7 @@ def _print(result: dict, as_json: bool) -> int:
 
 
 def _belief(args: argparse.Namespace) -> int:
-    from nudgebot.experiments.bench_belief import bench_belief
+    from nudgebot.bench.belief import bench_belief
 
     if not args.json:
         print(f"timing belief updates at {args.particles} particles (nudgebot, pfilter) …", file=sys.stderr)
@@ -30,7 +30,7 @@ def _belief(args: argparse.Namespace) -> int:
 
 
 def _sim(args: argparse.Namespace) -> int:
-    from nudgebot.experiments.bench_sim import bench_sim
+    from nudgebot.bench.sim import bench_sim
 
     if not args.json:
         print(f"running the closed loop for {args.seconds} s of sim time …", file=sys.stderr)
@@ -69,5 +69,66 @@ def register(subparsers) -> None:
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(func=_sim)
-    for module_name in BENCH_MODULES:
-        importlib.import_module(module_name).register_bench(bench_sub)
+    _register_planner(bench_sub)
+
+
+def _register_planner(bench_subparsers: Any) -> None:
+    """``nudgebot bench planner [--backend local|openai] [--queries N] [--action-s S [--approach-seen-s S]]
+    [--method score|grammar] [--base-url URL] [--model NAME] [--json]``."""
+    from nudgebot.planner.backends.local import METHODS
+
+    parser = bench_subparsers.add_parser(
+        "planner", help="latency and accuracy of a planner backend in a growing session",
+        description="Run one growing planner session and report the first-query latency, "
+                    "the median/max latency of later (appended) queries, and accuracy.")
+    parser.add_argument("--backend", choices=("local", "openai"), default="local",
+                        help="planner backend (default: local, the embedded SmolLM2)")
+    parser.add_argument("--queries", type=int, default=6, metavar="N",
+                        help="queries in the session (default: 6)")
+    parser.add_argument("--action-s", type=float, default=0.0, metavar="S",
+                        help="wall seconds the robot executes each action, while the planner prefetches "
+                             "the next prompt (default: 0, queries back to back)")
+    parser.add_argument("--approach-seen-s", type=float, default=None, metavar="S",
+                        help="with --action-s: when, into the action, the person's next approach is seen and "
+                             "the prompt prefetched again (default: half-way; >= --action-s: at the query)")
+    parser.add_argument("--method", choices=METHODS, default=None,
+                        help="local backend: likelihood scoring or grammar-constrained generation")
+    parser.add_argument("--base-url", default=None, metavar="URL",
+                        help="openai backend: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1")
+    parser.add_argument("--model", default=None, metavar="NAME",
+                        help="openai backend: model name (default: gpt-4o)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(func=_planner)
+
+
+def _planner(args: argparse.Namespace) -> int:
+    from nudgebot.bench.planner import bench_planner
+
+    if args.queries < 1:
+        raise NudgebotError(f"--queries must be >= 1; got {args.queries}")
+    options: dict[str, Any] = {}
+    if args.method is not None:
+        if args.backend != "local":
+            raise NudgebotError("--method applies to --backend local only")
+        options["method"] = args.method
+    if args.backend == "openai":
+        if args.base_url:
+            options["base_url"] = args.base_url
+        if args.model:
+            options["model"] = args.model
+    elif args.base_url or args.model:
+        raise NudgebotError("--base-url and --model apply to --backend openai only")
+    result = bench_planner(args.backend, args.queries, options=options, action_s=args.action_s,
+                           approach_seen_s=args.approach_seen_s)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"backend {result['backend']} ({result['method'] or 'default'}), "
+              f"{result['queries_run']} queries, ~{result['choices_per_query']} choices each")
+        print(f"first query   {result['first_query_s']:.3f} s "
+              f"({result['first_prompt_tokens']} prompt tokens)")
+        if result["appended_median_s"] is not None:
+            print(f"later queries median {result['appended_median_s']:.3f} s, "
+                  f"max {result['appended_max_s']:.3f} s")
+        print(f"accuracy      {result['accuracy']:.0%}")
+    return 0

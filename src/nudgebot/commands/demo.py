@@ -12,8 +12,8 @@ from nudgebot.errors import NudgebotError
 
 def _demo(args) -> int:
     from nudgebot.experiments.demo import run_demo
-    from nudgebot.experiments.task_reach import check_task_reach
     from nudgebot.task.task_file import resolve_task
+    from nudgebot.task.task_reach import check_task_reach
 
     task = check_task_reach(resolve_task(args.task), where=args.task)  # before the model loads
     if args.compare_memory and args.memory is not None:

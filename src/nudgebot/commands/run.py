@@ -8,7 +8,7 @@ from nudgebot.commands.exit_codes import NOTHING_DONE, OK
 
 
 def _run(args) -> int:
-    from nudgebot.experiments.headless import run_scenario
+    from nudgebot.headless import run_scenario
     from nudgebot.real.run import parse_robot
     from nudgebot.scenario import resolve_scenario
     from nudgebot.task.reach_check import loading_for
@@ -32,7 +32,9 @@ def _run(args) -> int:
     for c in summary["corrections"]:
         print(f"  corrected {c['from']} → {c['to']}: detected {c['t_detected'] - c['t_push_start']:.2f} s after "
               f"the push began; peak {c['peak_force_n']:.1f} N, impulse {c['impulse_ns']:.2f} N·s")
-    if not summary["actions"]:
+    if summary["running_at_end"] is not None:
+        print(f"  still running when the run ended: {summary['running_at_end']}")
+    if not summary["actions"] and summary["running_at_end"] is None:
         why = summary.get("planner_problem") or "it was never asked"
         print(f"nudgebot: the planner never produced a usable action: {why}", file=sys.stderr)
         return NOTHING_DONE

@@ -54,7 +54,7 @@ def _view(args: argparse.Namespace) -> int:
         if args.calibration is not None:
             raise NudgebotError("--calibration applies to a real arm (--robot franka:HOST)")
         if args.scenario is None:
-            from nudgebot.experiments.cooking import cooking_scenario, cooking_session
+            from nudgebot.sim.task_person import cooking_scenario, cooking_session
 
             scenario, build = cooking_scenario(), cooking_session
         else:

@@ -13,8 +13,8 @@ import json
 import sys
 from pathlib import Path
 
-from nudgebot.experiments.cooking import COOKING_TASK
 from nudgebot.experiments.report import share
+from nudgebot.sim.task_person import COOKING_TASK
 from nudgebot.task.task_file import Task
 
 COMPARED_MODES = ("off", "hint")

@@ -17,16 +17,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.cooking import COOKING_TASK, TaskPerson, task_scenario
 from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures
-from nudgebot.experiments.task_reach import check_task_reach
 from nudgebot.planner.history import History
 from nudgebot.planner.planner import Planner
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
+from nudgebot.sim.task_person import COOKING_TASK, TaskPerson, task_scenario
 from nudgebot.task.scene import Scene
 from nudgebot.task.task_file import Task
+from nudgebot.task.task_reach import check_task_reach
 
 # An episode whose planner fails this many times in a row ends (the robot holds meanwhile).
 MAX_PLANNER_FAILURES = 3

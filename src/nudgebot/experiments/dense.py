@@ -5,7 +5,7 @@ arm: every new object at least ``min_gap_m`` from the others and within
 ``max_gap_m`` of one of them. :func:`no_person_trial` runs a scripted sequence of
 planned actions with nobody there; :func:`push_trial` plans a move and has the
 person push toward a neighbour whose attractor is 10–15 cm from the planned one.
-Both return a :class:`TrialResult`. ``docs/tools/dense_sweep.py`` runs many seeds and
+Both return a :class:`TrialResult`. ``tools/dense_sweep.py`` runs many seeds and
 writes the figures in docs/design.md; the tests run a few.
 """
 

@@ -6,7 +6,7 @@
 has the scripted planner move over them one after another in one simulated session, so each
 move is one pair (the previous target to this one), and reports each transition: whether it
 completed, in what time, by how many vias, with what peak tracking error and least confidence,
-and whether it stalled or an interaction started. ``docs/tools/pair_sweep.py`` runs many chains;
+and whether it stalled or an interaction started. ``tools/pair_sweep.py`` runs many chains;
 tests/experiments/test_pairs.py runs a few (docs/design.md "From any reachable pose to any
 reachable pose").
 """

@@ -85,7 +85,7 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
     for episode, e in zip(episodes, summary["episodes"]):
         lines += [f"## Episode {e['episode']}", ""]
         if plots and episode.trace_path and Path(episode.trace_path).exists():
-            from nudgebot.experiments.plots import plot_window
+            from nudgebot.session.plots import plot_window
 
             trace = Trace.load(episode.trace_path)
             if len(trace):

@@ -15,6 +15,7 @@ def summarize(session) -> dict:
         "backend": getattr(session.planner.backend, "name", "?"),
         "memory": session.planner.memory_mode,
         "actions": session.actions,
+        "running_at_end": None if session.running_action is None else session.running_action.text,
         "corrections": session.corrections,
         "correction_latency_s": [round(v, 3) for v in latencies],
         "pushes": [{"to": r.target, "during": r.during, "bump": r.bump, "t_start": round(r.t_start, 3),

@@ -10,8 +10,8 @@ from __future__ import annotations
 import mujoco
 
 from nudgebot.errors import NudgebotError
-from nudgebot.robot.iiwa.model import iiwa14_spec
 from nudgebot.robot.iiwa.arm import MujocoRobot
+from nudgebot.robot.iiwa.model import iiwa14_spec
 from nudgebot.task.actions import ActionGeometry
 from nudgebot.task.scene import Scene
 from nudgebot.task.world import ObjectWorld

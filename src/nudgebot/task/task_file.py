@@ -6,7 +6,7 @@ a note for the report. Every step must be a valid action in the state the earlie
 steps lead to (:func:`~nudgebot.task.state.scene_after`), so a task that cannot be
 done is refused at load — with one line naming the field — never halfway through
 an episode. Whether the arm can reach each step is the simulator's question
-(:func:`nudgebot.experiments.task_reach.check_task_reach`); this module is pure.
+(:func:`nudgebot.task.task_reach.check_task_reach`); this module is pure.
 """
 
 from __future__ import annotations

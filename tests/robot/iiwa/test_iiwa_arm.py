@@ -9,8 +9,8 @@ import pytest
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, RobotState
 from nudgebot.robot.friction import friction_compensation
-from nudgebot.robot.iiwa.model import EE_SITE, HOME_Q, TORQUE_LIMITS_NM, iiwa14_spec, iiwa14_xml, load_model
 from nudgebot.robot.iiwa.arm import MujocoRobot
+from nudgebot.robot.iiwa.model import EE_SITE, HOME_Q, TORQUE_LIMITS_NM, iiwa14_spec, iiwa14_xml, load_model
 
 D_HIGH = np.array([85.0, 85.0, 85.0, 13.0, 13.0, 13.0])  # N·s/m, N·m·s/rad (paper table)
 D_LOW = np.ones(6)

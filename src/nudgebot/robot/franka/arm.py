@@ -46,6 +46,7 @@ from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.franka.kinematics import fr3_link_origins
 from nudgebot.robot.franka.lib import import_pylibfranka, one_line_cause, quat_from_column_major
+from nudgebot.robot.franka.realtime import LoopScheduling
 from nudgebot.robot.franka.safety import (
     CONTROL_PERIOD_S,
     FrankaConfig,
@@ -56,7 +57,6 @@ from nudgebot.robot.franka.safety import (
 )
 from nudgebot.robot.friction import friction_compensation
 from nudgebot.robot.posture import null_space_torque
-from nudgebot.robot.franka.realtime import LoopScheduling
 
 __all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause", "quat_from_column_major"]
 

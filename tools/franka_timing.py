@@ -1,6 +1,6 @@
 """Control timing of `nudgebot run --robot franka:HOST` against franky-sim's FR3 (docs/real-arms.md).
 
-    PYTHONPATH=src python docs/tools/franka_timing.py [--seconds 60] [--planners scripted,local,served]
+    python tools/franka_timing.py [--seconds 60] [--planners scripted,local,served]
                                                       [--calibration FILE]
 
 For each planner it starts a simulated FR3 in its own process (tests/robot/franka_server.py, joint
@@ -25,7 +25,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SERVER = ROOT / "tests" / "robot" / "franka_server.py"
 TASK = ["# Place ; counter &", "# Pick ; pot &", "# Place ; stove &", "# Pick ; pot &"] * 8
 SCENARIO = """

@@ -1,6 +1,6 @@
 """Sweep throughput (docs/sweep.md): the same cases on local Ray workers and in a plain serial loop, in one run.
 
-    PYTHONPATH=src python docs/tools/sweep_throughput.py [--pushes 14] [--bumps 6] [--workers 2] [--out DIR]
+    python tools/sweep_throughput.py [--pushes 14] [--bumps 6] [--workers 2] [--out DIR]
 
 Runs the serial loop first, then Ray (a new local instance, started and shut down inside the timed run),
 and prints one JSON object: cases per minute of each, their ratio, Ray's start-up time, and the worker time

@@ -130,7 +130,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         session.trace.save(out / "trace.json")
     if plots:
-        from nudgebot.experiments.plots import plot_session
+        from nudgebot.session.plots import plot_session
 
         summary["figures"] = [str(p) for p in plot_session(session.trace, summary, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2))

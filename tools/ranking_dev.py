@@ -19,8 +19,8 @@ Ties go to the λ with the larger mean margin (the corrected reply's score
 minus the best other reply's, over the rows the rate counts), the choice
 furthest from flipping. Usage, from the repository root:
 
-    PYTHONPATH=src python docs/tools/ranking_dev.py --out runs/ranking-dev
-    PYTHONPATH=src python docs/tools/ranking_dev.py --from runs/ranking-dev/dev.jsonl   # tables only
+    python tools/ranking_dev.py --out runs/ranking-dev
+    python tools/ranking_dev.py --from runs/ranking-dev/dev.jsonl   # tables only
 
 ``--held-out`` runs the reported trials (seed 0, 20 per n) the same way, and
 ``--from FILE --at λ λ_hint`` prints a run's rates at given weights (what

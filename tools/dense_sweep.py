@@ -2,7 +2,7 @@
 actions complete and how many interactions the robot starts by itself; with a push toward a neighbour 10–15 cm
 from the planned attractor, how often the push is corrected to that neighbour and the corrected action completes.
 
-    PYTHONPATH=src python docs/tools/dense_sweep.py [--seeds 50] [--first 0] [--jobs 2]
+    python tools/dense_sweep.py [--seeds 50] [--first 0] [--jobs 2]
 
 Seeds 0…N−1 of nudgebot.experiments.dense (the tests run a few of the same). Prints one JSON line per trial,
 then the summary.

@@ -1,7 +1,7 @@
 """Reach from rest over a grid of the scene check's band (docs/design.md "What the workspace check
 accepts, the arm reaches"): for each attractor, what the reach check says and what the closed loop does.
 
-    PYTHONPATH=src python docs/tools/reach_grid.py [--quick] [--all]
+    python tools/reach_grid.py [--quick] [--all]
 
 Each grid point is the attractor of one action on one object (``move`` 0.25 m above it, or ``pick``
 0.12 m above it where the object would be below the band), run from the rest pose with nobody there (with

@@ -2,7 +2,7 @@
 the iiwa and the FR3 do every action its category allows, from above (objects on the table, z = 0)
 and from the side (objects in front of the base, any height).
 
-    PYTHONPATH=src python docs/tools/reach_figure.py [--out docs/reach.png] [--step 0.03]
+    python tools/reach_figure.py [--out docs/reach.png] [--step 0.03]
 """
 
 from __future__ import annotations

@@ -4,11 +4,11 @@ from dataclasses import replace
 
 import pytest
 
-from nudgebot.experiments.cooking import TaskPerson, TaskStep, cooking_scenario
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import SessionConfig
 from nudgebot.sim.build import build_session
+from nudgebot.sim.task_person import TaskPerson, TaskStep, cooking_scenario
 from nudgebot.task.actions import SemanticAction, Verb
 
 TILT = SemanticAction(Verb.TILT, "cooking pot")

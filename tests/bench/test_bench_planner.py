@@ -2,9 +2,9 @@
 
 import pytest
 
+from nudgebot.bench.planner import bench_planner, make_queries
 from nudgebot.cli import main
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.bench_planner import bench_planner, make_queries
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.task.actions import Verb
 

@@ -1,7 +1,7 @@
 """Random pairs of reachable targets, nobody there (docs/design.md "From any reachable pose to any
 reachable pose"): chains of moves, each move one pair, run in closed loop.
 
-    PYTHONPATH=src python docs/tools/pair_sweep.py [--pairs 200] [--per-chain 20] [--seed 0]
+    python tools/pair_sweep.py [--pairs 200] [--per-chain 20] [--seed 0]
 
 Chain k draws its targets with numpy's generator seeded ``seed + k`` (nudgebot.experiments.pairs).
 Prints one JSON line per transition (flushed as it goes), then a summary line: the completion rate,

@@ -1,7 +1,7 @@
 """A 30 cm free move, nobody touching the arm: tracking error and confidence, with and without the
 feed-forward of the DS's acceleration (docs/design.md "Free motion tracks its DS").
 
-    PYTHONPATH=src python docs/tools/free_move.py
+    python tools/free_move.py
 
 The move: from the rest pose, the hand at (0.5, 0, 0.35) m, to 0.25 m above an object at
 (0.5, 0.3, 0.1) m, i.e. 30 cm sideways, as a scripted `move`. Prints one line per setting.

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from nudgebot.bench.belief import bench_belief, make_pfilter, observe_twists
 from nudgebot.errors import NudgebotError
-from nudgebot.experiments.bench_belief import bench_belief, make_pfilter, observe_twists
 
 pytest.importorskip("pfilter")
 

@@ -1,6 +1,6 @@
 """Randomized FR3 trials on franky-sim with its joint friction on (nudgebot.experiments.fr3_trials).
 
-    PYTHONPATH=src python docs/tools/fr3_trials.py --pushes 20 --quiet 10 --seed 0 --out runs/fr3-trials
+    python tools/fr3_trials.py --pushes 20 --quiet 10 --seed 0 --out runs/fr3-trials
 
 Calibrates franky-sim's FR3 first (``nudgebot calibrate``, unless ``--calibration FILE``), then runs each
 case against a server of its own (tests/robot/franka_server.py, on 127.0.0.50 and up), one after the
@@ -22,7 +22,7 @@ from pathlib import Path
 
 from nudgebot.experiments.fr3_trials import fr3_case, run_fr3_case, summarize_fr3
 
-SERVER = Path(__file__).resolve().parents[2] / "tests" / "robot" / "franka_server.py"
+SERVER = Path(__file__).resolve().parents[1] / "tests" / "robot" / "franka_server.py"
 _hosts = (f"127.0.0.{n}" for n in itertools.cycle(range(50, 250)))
 
 
