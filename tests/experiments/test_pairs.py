@@ -46,19 +46,3 @@ def test_sixty_more_random_pairs_complete_on_their_ds_with_nobody_there(seed):
     transitions = run_chain(sample_targets(np.random.default_rng(seed), 20), seed=seed)
     assert len(transitions) == 20
     check(transitions)
-
-
-def test_the_sweep_tool_reports_the_completion_rate_and_the_times(tmp_path):
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    tool = Path(__file__).resolve().parents[2] / "docs" / "tools" / "pair_sweep.py"
-    done = subprocess.run([sys.executable, str(tool), "--pairs", "3", "--per-chain", "3", "--seed", "7"],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    *pairs, summary = [json.loads(line) for line in done.stdout.splitlines()]
-    assert len(pairs) == 3 and summary["pairs"] == 3
-    assert summary["completion_rate"] == 1.0 and summary["within_bound"] == 3 and summary["stalls"] == 0
-    assert summary["time_s"]["max"] == round(max(p["duration_s"] for p in pairs), 2)

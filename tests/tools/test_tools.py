@@ -49,11 +49,12 @@ def test_free_move_completes_and_the_feedforward_tracks_closer():
     assert with_ff["peak_error_m_s"] < without["peak_error_m_s"]
 
 
-@pytest.mark.slow
 def test_pair_sweep_completes_its_moves_with_nobody_there():
-    *rows, summary = json_lines(tool("pair_sweep", "--pairs", "3", "--per-chain", "3", "--seed", "5"))
+    *rows, summary = json_lines(tool("pair_sweep", "--pairs", "3", "--per-chain", "3", "--seed", "7"))
     assert len(rows) == summary["pairs"] == 3
     assert summary["completed"] == 3 and summary["stalls"] == 0 and summary["interactions"] == 0
+    assert summary["completion_rate"] == 1.0 and summary["within_bound"] == 3
+    assert summary["time_s"]["max"] == round(max(r["duration_s"] for r in rows), 2)
 
 
 @pytest.mark.slow

@@ -16,7 +16,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         raise NudgebotError("nudgebot calibrate: expected --robot franka:HOST (the simulated iiwa's friction is its "
                             "model's: nothing to identify)")
     from nudgebot.robot.franka.arm import FrankaRobot
-    from nudgebot.robot.franka.safety import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
+    from nudgebot.robot.franka.config import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
 
     arm = FrankaRobot(host)
     arm.connect()

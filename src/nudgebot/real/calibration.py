@@ -136,7 +136,7 @@ def load_calibration(path: str | Path) -> JointFriction:
 def franka_config(calibration: str | Path | None):
     """The FR3's configuration with the friction of ``calibration`` (a file), or with the prior; and the
     notice to print once connected when the arm is not calibrated (else None)."""
-    from nudgebot.robot.franka.safety import FrankaConfig
+    from nudgebot.robot.franka.config import FrankaConfig
 
     if calibration is not None:
         return FrankaConfig(friction=load_calibration(calibration)), None

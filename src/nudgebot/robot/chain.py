@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot.errors import NudgebotError
+from nudgebot.robot.franka.config import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
 from nudgebot.robot.franka.kinematics import FR3_DH
-from nudgebot.robot.franka.safety import FR3_JOINT_LOWER_RAD, FR3_JOINT_UPPER_RAD
 
 __all__ = ["Chain", "FR3", "IIWA14", "chain_named", "forward"]
 

@@ -22,14 +22,12 @@ from nudgebot.errors import NudgebotError  # noqa: E402
 from nudgebot.geometry import orientation_error_floats  # noqa: E402
 from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.franka.arm import FrankaRobot  # noqa: E402
+from nudgebot.robot.franka.config import FR3_TORQUE_LIMITS_NM, MAX_TORQUE_RATE_NM_S, FrankaConfig  # noqa: E402
 from nudgebot.robot.franka.hand import FrankaHand  # noqa: E402
 from nudgebot.robot.franka.kinematics import fr3_link_origins  # noqa: E402
 from nudgebot.robot.franka.lib import quat_from_column_major  # noqa: E402
 from nudgebot.robot.franka.realtime import is_realtime, thread_policy  # noqa: E402
 from nudgebot.robot.franka.safety import (  # noqa: E402
-    FR3_TORQUE_LIMITS_NM,
-    MAX_TORQUE_RATE_NM_S,
-    FrankaConfig,
     LimitBands,
     limit_rate,
     limit_torques,

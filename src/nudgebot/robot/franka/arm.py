@@ -44,12 +44,11 @@ from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
+from nudgebot.robot.franka.config import CONTROL_PERIOD_S, FrankaConfig
 from nudgebot.robot.franka.kinematics import fr3_link_origins
 from nudgebot.robot.franka.lib import import_pylibfranka, one_line_cause, quat_from_column_major
 from nudgebot.robot.franka.realtime import LoopScheduling
 from nudgebot.robot.franka.safety import (
-    CONTROL_PERIOD_S,
-    FrankaConfig,
     LimitBands,
     limit_rate,
     limit_torques,
