@@ -66,7 +66,7 @@ def test_a_push_that_ends_where_the_arm_was_going_leaves_it_on_that_action_s_own
                    "planner": {"backend": "scripted", "replies": ["# Place ; on the counter &"]},
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the counter", "force_n": 15.0,
                                        "after_s": 0.5}]}}, 25.0)
-    assert session.person.records and session.corrections == []
+    assert session.pushes and session.corrections == []
     assert [(a["action"], a["outcome"]) for a in session.actions] == [("place 'on the counter'", "succeeded")]
 
 

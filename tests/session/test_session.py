@@ -61,7 +61,7 @@ def test_push_corrects_to_the_intended_object(belief_worker):
     # the posterior mass on the stove passed 0.5 within 1 s of the push
     trace = session.trace
     t, stove_mass = trace.column("t"), trace.mass[:, trace.objects.index("on the stove")]
-    push = session.person.records[0].t_start
+    push = session.pushes[0].t_start
     assert stove_mass[(t > push) & (t < push + 1.0)].max() > 0.5
 
 
@@ -72,7 +72,7 @@ def test_bump_gives_no_correction_and_the_action_completes(belief_worker):
                    "human": {"push": [{"when": "place 'on the counter'", "to": "on the stove", "force_n": 15.0,
                                        "after_s": 1.001, "duration_s": 0.15}]}},  # off the 100 Hz grid
                   25.0, config=SessionConfig(belief_worker=belief_worker))
-    assert session.person.records and session.person.records[0].bump
+    assert session.pushes and session.pushes[0].bump
     assert session.corrections == []
     # the log reads in time order: the push, then the watch noticing it, then its dismissal
     watched = [e for e in session.events.events if e["type"].startswith(("push_", "correction_"))]

@@ -1,5 +1,6 @@
 """What a session sees besides the robot (:class:`nudgebot.robot.base.Robot`) and the world
-(:class:`nudgebot.task.world.World`): in simulation only, a physics stepper and a person.
+(:class:`nudgebot.task.world.World`): in simulation only, a :class:`Harness` (the physics stepper and
+the person behind one external-wrench source; ``nudgebot.sim.harness``).
 
 A real arm has neither: its own clock drives the loop (each ``read_unchecked`` waits for the next
 state) and the real person's force reaches the session only through the arm's external-wrench estimate.
@@ -61,6 +62,36 @@ class Person(Protocol):
 
     def step_hand(self, t: float, dt: float, position_of: Callable[[str], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Advance the hand by dt (s); its position (3,) m and velocity (3,) m/s, world."""
+
+    def push_events(self) -> Iterable[tuple[str, float, dict]]:
+        """Push starts and ends not reported before: (event name, time s, fields)."""
+
+
+class Harness(Protocol):
+    """The simulated world around the loop: one external-wrench source, the physics step, and the
+    person's side of each action. A real arm has none."""
+
+    @property
+    def pushes(self) -> Sequence[PushRecord]:
+        """The simulated person's pushes so far (empty without one)."""
+
+    def wrench(self, t: float, dt: float, state, desired: Sequence[float]) -> np.ndarray:
+        """The wrench (6,) [f N, m N·m] world others apply at the end effector during [t, t + dt), given the
+        arm's ``state`` (a RobotState) and its commanded twist ``desired`` (6 floats); applied to the physics."""
+
+    def step(self) -> None:
+        """Advance the physics by one control period, holding the last command."""
+
+    def action_started(self, action: SemanticAction, t: float,
+                       aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:
+        """The robot started ``action`` at time t (s) (:meth:`Person.on_action_started`)."""
+
+    def action_completed(self, action: SemanticAction, t: float) -> None:
+        """The robot completed ``action`` at time t (s)."""
+
+    def hand(self, t: float, dt: float,
+             position_of: Callable[[str], np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        """The person's hand advanced by dt (s): position (3,) m and velocity (3,) m/s, world; None without one."""
 
     def push_events(self) -> Iterable[tuple[str, float, dict]]:
         """Push starts and ends not reported before: (event name, time s, fields)."""

@@ -21,7 +21,7 @@ def summarize(session) -> dict:
         "pushes": [{"to": r.target, "during": r.during, "bump": r.bump, "t_start": round(r.t_start, 3),
                     "t_end": None if r.t_end is None else round(r.t_end, 3),
                     "peak_force_n": round(r.peak_force_n, 2), "impulse_ns": round(r.impulse_ns, 3)}
-                   for r in (session.person.records if session.person is not None else ())],
+                   for r in (session.pushes)],
         "rejected_replies": session.rejected_replies,
         "unreachable": [a.text for a in session.unreachable_actions],
         "holdings": {"robot": world.robot_holding, "human": world.human_holding},

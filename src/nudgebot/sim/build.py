@@ -15,6 +15,7 @@ from nudgebot.session.build import scenario_config, scenario_planner
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
+from nudgebot.sim.harness import SimHarness
 from nudgebot.sim.human import HumanConfig, SimulatedHuman, check_push_aims
 from nudgebot.sim.kitchen import KitchenWorld
 
@@ -42,6 +43,6 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
         planner = scenario_planner(scenario, backend_name, memory_mode, history, repeat_last, backend)
     rng = np.random.default_rng(scenario.run.seed if seed is None else seed)
     world = KitchenWorld(scenario.scene, force_estimate=force_estimate)
-    return Session(scenario, planner, events, config, rng, robot=world.robot, world=world, person=human,
-                   physics=world.robot, reachable=reachable if config.reach_check else None,
+    return Session(scenario, planner, events, config, rng, robot=world.robot, world=world,
+                   harness=SimHarness(world.robot, human), reachable=reachable if config.reach_check else None,
                    route=route_planner("iiwa") if config.route else None)

@@ -204,10 +204,10 @@ class SimRunner:
                         dragging = target is not None
                         self._note("drag_started" if dragging else "drag_ended")
                     if target is None:
-                        session.user_force = None
+                        session.harness.user_force = None
                     else:
                         state = session.robot.read()
-                        session.user_force = drag_force(target, state.ee_position, state.ee_twist[:3],
+                        session.harness.user_force = drag_force(target, state.ee_position, state.ee_twist[:3],
                                                         self.drag.config)
                     session.run(self.chunk_s)
                     now = time.monotonic()
@@ -231,7 +231,7 @@ class SimRunner:
 
     def _publish(self, session: Session, target) -> None:
         snapshot = session_snapshot(session, self.max_particles)
-        force = session.user_force
+        force = session.harness.user_force
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),
             "force": [round(float(v), 2) for v in force] if force is not None else [0.0, 0.0, 0.0]}

@@ -79,7 +79,7 @@ def run_case(case: Case, duration_s: float = EPISODE_S, force_estimate: str = "o
     trace = session.trace
     t = trace.column("t")                                                                   # (T,) s
     ee = np.column_stack([trace.column(k) for k in ("ee_x", "ee_y", "ee_z")]).reshape(-1, 3)  # (T, 3) m world
-    records = session.person.records  # the first push, then any pushes again
+    records = session.pushes  # the first push, then any pushes again
     record = records[0] if records else None
     t_push = None if record is None else record.t_start
     at_push = ee[int(np.searchsorted(t, t_push))] if t_push is not None and len(t) else None  # (3,) m world

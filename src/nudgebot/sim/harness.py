@@ -1,0 +1,58 @@
+"""The simulated world around the session's loop (:class:`nudgebot.session.interfaces.Harness`): the
+simulated person's push and a user's drag as one external wrench on the arm, the physics step, and the
+person's callbacks."""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from nudgebot.scenario import PushRule
+from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics, PushRecord
+from nudgebot.task.actions import SemanticAction
+
+__all__ = ["SimHarness"]
+
+
+class SimHarness:
+    """``physics`` (the simulated arm's world) and, if given, ``person``; ``user_force`` (3,) N world, or
+    None, is a force others add at the end effector (the viewer's mouse drag), read every period."""
+
+    def __init__(self, physics: Physics, person: Person | None = None) -> None:
+        self.physics, self.person = physics, person
+        self.user_force: np.ndarray | None = None
+        self._applied = False  # the physics holds a nonzero wrench from an earlier period
+
+    @property
+    def pushes(self) -> Sequence[PushRecord]:
+        return self.person.records if self.person is not None else ()
+
+    def wrench(self, t: float, dt: float, state, desired: Sequence[float]) -> np.ndarray:
+        wrench = ZERO_WRENCH
+        if self.person is not None:
+            wrench = self.person.force(t, dt, state.ee_position, state.ee_quat, state.ee_twist, desired)
+        if self.user_force is not None:
+            wrench = wrench + np.concatenate((self.user_force, np.zeros(3)))
+        if self._applied or (wrench is not ZERO_WRENCH and wrench.any()):  # nobody pushing: no call at 1 kHz
+            self._applied = self.physics.apply_external_wrench_unchecked(wrench)
+        return wrench
+
+    def step(self) -> None:
+        self.physics.step()
+
+    def action_started(self, action: SemanticAction, t: float,
+                       aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:
+        if self.person is not None:
+            self.person.on_action_started(action, t, aim_of)
+
+    def action_completed(self, action: SemanticAction, t: float) -> None:
+        if self.person is not None:
+            self.person.on_action_completed(action, t)
+
+    def hand(self, t: float, dt: float,
+             position_of: Callable[[str], np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        return None if self.person is None else self.person.step_hand(t, dt, position_of)
+
+    def push_events(self) -> Iterable[tuple[str, float, dict]]:
+        return () if self.person is None else self.person.push_events()
