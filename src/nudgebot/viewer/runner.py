@@ -231,7 +231,7 @@ class SimRunner:
 
     def _publish(self, session: Session, target) -> None:
         snapshot = session_snapshot(session, self.max_particles)
-        force = session.harness.user_force
+        force = session.harness.user_force if session.harness is not None else None  # None on a real arm
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),
             "force": [round(float(v), 2) for v in force] if force is not None else [0.0, 0.0, 0.0]}
