@@ -25,6 +25,7 @@ from nudgebot.planner.planner import Planner
 from nudgebot.session.events import EventLog
 from nudgebot.session.progress import ProgressLine
 from nudgebot.session.summary import summarize
+from nudgebot.sim.co_carry_person import CoCarryPerson
 from nudgebot.task.scene import Scene
 from nudgebot.task.task_file import Task
 
@@ -74,6 +75,15 @@ class LiveView:
                 self.stream.write("\r\033[K")
             self.stream.write(f"  [episode {self.episode} {t:6.1f} s] {line}\n")
             self.stream.flush()
+
+
+def wanted_goal(person: TaskPerson):
+    """In co-carry the task's person walks the item to the attractor of the step they want next."""
+    def goal(action, aim_of):
+        wanted = person.wanted
+        ds = None if wanted is None or person.attractor_of is None else person.attractor_of(wanted)
+        return None if ds is None else (ds.position, ds.orientation)
+    return goal
 
 
 def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
@@ -147,8 +157,9 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
     events_path.unlink(missing_ok=True)
     events = EventLog(events_path)
     person = TaskPerson(task)
+    carrier = CoCarryPerson(person, {o.name: o.mass_kg for o in scenario.scene.objects}, goal=wanted_goal(person))
     session = build_session(replace(scenario, name=f"{scenario.name} episode {episode.number}"), events,
-                            config=config, seed=seed, planner=planner, human=person)
+                            config=config, seed=seed, planner=planner, human=carrier)
     person.attractor_of = session.attractor
     proposals = ProposalLog(task, lambda: person.progress)
     events.listeners.append(proposals)
@@ -185,6 +196,8 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
         episode.wall_time_s = time.perf_counter() - start
         episode.summary = summarize(session)
         episode.summary["wall_time_s"] = round(episode.wall_time_s, 3)
+        if carrier.effort()["carried_s"] > 0.0:  # what the person felt carrying a heavy item with the robot
+            episode.summary["co_carry_effort"] = carrier.effort()
         episode.steps_done = person.progress
         episode.proposals = proposals.proposals
         episode.corrected_steps = tuple(proposals.corrected_steps)

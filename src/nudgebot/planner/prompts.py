@@ -131,6 +131,9 @@ def user_prompt(state: PlannerState, hint: str | None = None) -> str:
     sentences += [
         f"The robot is holding '{_name(state.robot_holding)}'.",
         f"The human is holding '{_name(state.human_holding)}'.",
+        *([f"The robot and the human are carrying '{state.robot_holding}' together (co-carry mode): "
+           f"the robot follows the human's lead."]
+          if state.robot_holding is not None and state.robot_holding == state.human_holding else []),
         f"The robot is approaching '{_name(state.robot_approaching)}'.",
         f"The human is approaching '{_name(state.human_approaching)}'.",
         f"The available actions are: {actions_text(state.valid_actions)}.",

@@ -186,6 +186,9 @@ class MujocoRobot(Robot):
         self._home_list = self._home.tolist()
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
+        self._gravity_m_s2 = float(-m.opt.gravity[2])  # m/s², the model's
+        self._payload_n = 0.0  # N: the weight the command carries and the estimate leaves out (set_payload)
+        self._load_n = 0.0  # N: the weight that hangs on the hand in the physics (set_hand_load)
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
         self._observe = self._observe_step if self._contact is not None else None
@@ -275,6 +278,21 @@ class MujocoRobot(Robot):
         self.clear_external_force()
         self.set_joint_positions(self._home if q is None else q)
 
+    def set_payload(self, mass_kg: float) -> None:
+        """What the arm's model says its hand holds weighs ``mass_kg`` (kg, 0..14, the iiwa14's payload):
+        the command carries that weight at the EE point (``Jᵀ [0, 0, m g]``) and the force estimate
+        leaves it out, as a real arm's load model does. What actually hangs on the hand is
+        :meth:`set_hand_load`'s; the difference reads as an external force (a person lifting, or not)."""
+        self._payload_n = _weight_n(mass_kg, self._gravity_m_s2, "set_payload")
+
+    def set_hand_load(self, mass_kg: float) -> None:
+        """The simulation: an item of ``mass_kg`` (kg, 0..14) hangs on the hand; its weight acts at the
+        EE point on every physics step (a force only: the item's own inertia is not simulated)."""
+        self._load_n = _weight_n(mass_kg, self._gravity_m_s2, "set_hand_load")
+
+    payload_kg = property(lambda self: self._payload_n / self._gravity_m_s2, doc="kg, as set_payload set it.")
+    hand_load_kg = property(lambda self: self._load_n / self._gravity_m_s2, doc="kg, as set_hand_load set it.")
+
     def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Teleport the arm to ``q`` (7,) rad with velocity ``qd`` (7,) rad/s (default 0)."""
         q = finite_vector(q, 7, "q (rad)")
@@ -332,7 +350,9 @@ class MujocoRobot(Robot):
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
         the applied external wrench itself (``force_estimate="exact"``)."""
         if self._contact is None:
-            return self._ext.copy()
+            exact = self._ext.copy()
+            exact[2] += self._payload_n - self._load_n  # the item's weight beyond what the model carries
+            return exact
         self._refresh_jacobian()
         return self._contact.wrench(self._jac)
 
@@ -347,8 +367,9 @@ class MujocoRobot(Robot):
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
         observe = self._observe
+        loaded = self._load_n != 0.0
         for _ in range(n):
-            if self._ext_active:
+            if self._ext_active or loaded:
                 self._push_external()
             _step2(m, d)
             _step1(m, d)
@@ -366,7 +387,13 @@ class MujocoRobot(Robot):
         new state (``qfrc_bias``; so Cᵀ q̇ − g = Ṁ q̇ − qfrc_bias, the observer's own identity)."""
         mujoco.mj_fullM(self._m, self._d, self._mass_full)
         dsl, qd = self._dsl, self._qvel
-        self._contact.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force, qd, self._dt)
+        known = None
+        if self._payload_n:  # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
+            self._jac_fresh = False
+            self._refresh_jacobian()
+            known = self._jac[2] * -self._payload_n
+        self._contact.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force, qd, self._dt,
+                             known)
 
     def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
@@ -376,10 +403,14 @@ class MujocoRobot(Robot):
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=True)
         self._wrench_row[:6] = w
+        if self._payload_n:
+            self._wrench_row[2] += self._payload_n  # the payload's weight, carried
         self._bias_row[:] = self._bias
         _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
         if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
             np.subtract(tau, self._bias, out=self._tau_w[0, self._dsl])
+            if self._payload_n:  # the payload's carried weight meets the load on the hand: it accelerates nothing
+                self._tau_w[0, self._dsl] -= self._jac[2] * self._payload_n
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
             tau += friction_compensation(self._qvel, self._qdd_w[0, self._dsl], self.friction)
         if self._near_joints:
@@ -439,6 +470,7 @@ class MujocoRobot(Robot):
     def _push_external(self) -> None:
         """xfrc_applied on the last link: the EE-point force, moment shifted to the CoM."""
         fx, fy, fz, tx, ty, tz = self._ext.tolist()
+        fz -= self._load_n  # the item hanging on the hand
         px, py, pz = self._ee_pos.tolist()
         cx, cy, cz = self._com.tolist()
         rx, ry, rz = px - cx, py - cy, pz - cz
@@ -455,3 +487,11 @@ class MujocoRobot(Robot):
                 f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
                 f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
             )
+
+
+def _weight_n(mass_kg: float, gravity_m_s2: float, what: str) -> float:
+    """The weight (N) of ``mass_kg``, checked to be a number of kg within the iiwa14's payload (0..14)."""
+    if isinstance(mass_kg, bool) or not isinstance(mass_kg, (int, float)) or not 0.0 <= mass_kg <= 14.0:
+        raise NudgebotError(f"MujocoRobot.{what}: expected a mass in kg within 0..14 (the iiwa14's payload), "
+                            f"got {mass_kg!r}")
+    return float(mass_kg) * gravity_m_s2

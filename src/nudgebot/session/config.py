@@ -8,6 +8,7 @@ from nudgebot.belief.filter import BeliefConfig
 from nudgebot.control.confidence import ConfidenceConfig
 from nudgebot.control.impedance import ImpedanceConfig
 from nudgebot.errors import NudgebotError
+from nudgebot.session.co_carry import CoCarryConfig
 from nudgebot.session.contact import ContactConfig
 from nudgebot.session.correction import CorrectionConfig
 
@@ -42,12 +43,14 @@ class SessionConfig:
     belief: BeliefConfig = field(default_factory=lambda: BeliefConfig(particles=300))
     correction: CorrectionConfig = field(default_factory=CorrectionConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)  # the force estimate's tare and thresholds
+    co_carry: CoCarryConfig = field(default_factory=CoCarryConfig)  # the mode for heavy items (session.co_carry)
 
     def __post_init__(self) -> None:
         if not 100.0 <= self.belief_hz <= 1000.0:
             raise NudgebotError(f"SessionConfig.belief_hz: expected 100–1000 Hz, got {self.belief_hz}")
         for name, kind in (("confidence", ConfidenceConfig), ("impedance", ImpedanceConfig), ("belief", BeliefConfig),
-                           ("correction", CorrectionConfig), ("contact", ContactConfig)):
+                           ("correction", CorrectionConfig), ("contact", ContactConfig),
+                           ("co_carry", CoCarryConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise NudgebotError(f"SessionConfig.{name}: expected a {kind.__name__}, got "
                                     f"{type(getattr(self, name)).__name__}")

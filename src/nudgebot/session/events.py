@@ -22,7 +22,7 @@ EVENT_TYPES = frozenset({
     "action_started", "action_completed", "action_failed", "action_stalled",
     "contact_tared", "correction_started", "correction_detected", "correction_dismissed",
     "push_started", "push_ended",
-    "object_attached", "object_released",
+    "object_attached", "object_released", "co_carry_started", "co_carry_lead", "co_carry_ended",
     "human_intent",
 })
 

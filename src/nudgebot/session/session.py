@@ -31,8 +31,9 @@ from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
 from nudgebot.scenario import Scenario
+from nudgebot.session.co_carry import CoCarry
 from nudgebot.session.config import SessionConfig
-from nudgebot.session.controller import CO_CARRY_GAIN_SCALE, CompliantController
+from nudgebot.session.controller import CompliantController
 from nudgebot.session.correction import CorrectionWatch, Outcome, correction_record
 from nudgebot.session.events import EventLog
 from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics
@@ -106,6 +107,11 @@ class Session:
         self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
                                     config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
+        self.co_carry = CoCarry(config.co_carry)  # the mode for heavy items (nudgebot.session.co_carry)
+        self._carry_gain = 1.0                    # the damping fraction the mode asks for (1: not in it)
+        carried = self.world.scene.co_carried
+        if carried is not None:  # a run that starts in co-carry: the handover is done
+            self._enter_co_carry(carried, -config.co_carry.handover_s)
         self._sync_payload()
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)
@@ -219,7 +225,7 @@ class Session:
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
-        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
+        gain_scale = self._carry_gain  # co-carry's compliance (nudgebot.session.co_carry); else 1
         command, desired, confidence, g_trans, g_rot = self._command(
             self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
         wrench = ZERO_WRENCH
@@ -256,6 +262,8 @@ class Session:
             self._update_hand(t)
         if slow:
             self._log_pushes()  # first: a push began before the watch can see it, so the log stays in time order
+            if self.co_carry.active:
+                self._co_carry_step(t, state)
             if self._running is None or not self.watch.baseline.tared:
                 self._between_actions(t, self._belief_every * self.dt)
             if self._running is not None:
@@ -297,6 +305,8 @@ class Session:
         (where the hand is, whether it has come to rest at the estimate's attractor), and act on its verdict."""
         run, estimate = self._running, self.robot.external_wrench_estimate()
         contact = self.watch.in_contact(estimate, tracking_error)
+        if contact and self.co_carry.active and estimate is not None and self.watch.interaction is None:
+            contact = not self._leads_along(t, estimate, state)  # a lead where the plan goes: no correction
         cfg, target = self.config, self._estimate.position
         hand_m = state.ee_position
         settled = (math.dist(hand_m, target) < cfg.complete_position_m
@@ -344,10 +354,51 @@ class Session:
         self.monitor.reset(1.0)
         self._prefetch_next()  # the next prompt now reports the correction
 
-    def _sync_payload(self) -> None:
-        """Tell the arm what its hand holds weighs (the held object's ``mass_kg``, 0 for nothing)."""
+    def _sync_payload(self, t: float = 0.0) -> None:
+        """Tell the arm what its hand holds weighs (the held object's ``mass_kg``, 0 for nothing; in
+        co-carry the robot's share of it, nudgebot.session.co_carry)."""
         held = self.world.robot_holding
-        self.robot.set_payload(self.world.scene[held].mass_kg if held is not None else 0.0)
+        if held is not None and held == self.co_carry.item:
+            self.robot.set_payload(self.co_carry.payload_kg(t))
+        else:
+            self.robot.set_payload(self.world.scene[held].mass_kg if held is not None else 0.0)
+
+    # -- co-carry (nudgebot.session.co_carry) ---------------------------------------------------------------
+    def _enter_co_carry(self, item: str, t: float) -> None:
+        self.co_carry.enter(item, self.world.scene[item].mass_kg, t)
+        self._carry_gain = self.co_carry.config.gain_scale
+
+    def _end_co_carry(self, t: float, reason: str) -> None:
+        item = self.co_carry.end()
+        self._carry_gain = 1.0
+        self._sync_payload(t)
+        self.events.emit("co_carry_ended", t, item=item, reason=reason,
+                         robot_holding=self.world.robot_holding, human_holding=self.world.human_holding)
+
+    def _co_carry_step(self, t: float, state) -> None:
+        """At the belief rate in co-carry: the payload's handover, then the watch for the person letting go."""
+        carry = self.co_carry
+        if carry.handing_over(t):
+            self._sync_payload(t)
+            return
+        estimate = self.robot.external_wrench_estimate()
+        if estimate is None or not carry.let_go(t, self.watch.baseline.corrected(estimate)):
+            return
+        self.world.let_go()
+        self._end_co_carry(t, "the person let go; the robot holds it alone, compliant")
+        if self._running is not None:
+            self._finish(t, "failed", state, "the person let go")
+
+    def _leads_along(self, t: float, estimate: np.ndarray, state) -> bool:
+        """Contact in co-carry (``estimate`` (6,) the arm's force estimate): whether it is the person leading
+        toward the running action's attractor; the first such lead of an action is reported."""
+        force = self.watch.baseline.corrected(estimate)
+        along = self.co_carry.agrees(force, state.ee_position, self._running.ds.position)
+        if along and not self.co_carry.lead_told:
+            self.co_carry.lead_told = True
+            self.events.emit("co_carry_lead", t, action=self._running.executing, agrees=True,
+                             force_n=round(math.hypot(*force.tolist()), 2))
+        return along
 
     def _between_actions(self, t: float, dt: float) -> None:
         """The force estimate's tare at the start, then its slow drift while the arm holds."""
@@ -383,6 +434,7 @@ class Session:
         self.watch.reset()
         self.stall.reset()
         self._running = _Running(action, action, ds, t, state)
+        self.co_carry.lead_told = False
         if self.person is not None:
             self.person.on_action_started(action, t, self._aim)
         self._prefetch_next()
@@ -426,8 +478,14 @@ class Session:
         run = self._running
         held = self.world.robot_holding
         effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
+        if effect == "co-carry":
+            self._enter_co_carry(held, t)
+            self.events.emit("co_carry_started", t, item=held, mass_kg=self.co_carry.mass_kg,
+                             robot_share=self.co_carry.config.robot_share)
+        elif effect == "released" and self.co_carry.active:
+            self._end_co_carry(t, "placed")
         if effect is not None:
-            self._sync_payload()
+            self._sync_payload(t)
         if effect == "attached":
             self.events.emit("object_attached", t, object=self.world.robot_holding)
         elif effect == "released":

@@ -15,6 +15,7 @@ from nudgebot.session.build import scenario_config, scenario_planner
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
+from nudgebot.sim.co_carry_person import CoCarryPerson
 from nudgebot.sim.human import HumanConfig, SimulatedHuman, check_push_aims
 from nudgebot.sim.kitchen import KitchenWorld
 
@@ -27,7 +28,8 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
                   human: SimulatedHuman | None = None, human_config: HumanConfig = HumanConfig(),
                   force_estimate: str = "observer") -> Session:
     """A simulated session: its planner backend (or ``backend_name``), memory mode and seed; the person
-    is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``;
+    is ``human``, or one following the scenario's pushes and hand waypoints with ``human_config``, who
+    in co-carry holds the item too (:class:`~nudgebot.sim.co_carry_person.CoCarryPerson`, unless it is one);
     ``force_estimate`` is the simulated arm's (nudgebot.robot.mujoco_iiwa: "observer" or "exact").
     Without ``config`` the scenario's belief rate and particle count apply."""
     if human is None:  # before the planner: a bad push is the file's fault, found before a model loads
@@ -36,6 +38,8 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
         except NudgebotError as error:
             raise NudgebotError(f"{scenario.source}: {error}" if scenario.source else str(error)) from None
         human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
+    if not isinstance(human, CoCarryPerson):  # whoever it is also carries heavy items with the robot
+        human = CoCarryPerson(human, {o.name: o.mass_kg for o in scenario.scene.objects})
     if config is None:
         config = scenario_config(scenario)
     if planner is None:

@@ -2,17 +2,20 @@
 
 Objects are mocap bodies without collision (the objects are virtual, as in the
 paper's hybrid digital twin). The bookkeeping of positions and holdings is
-:class:`nudgebot.task.world.ObjectWorld`'s; this world moves the markers with it.
+:class:`nudgebot.task.world.ObjectWorld`'s; this world moves the markers with it. An item the robot
+holds hangs on its hand with its weight (``mass_kg``): a load in the physics, whatever the arm's
+model of it (its payload) says.
 """
 
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.iiwa14 import iiwa14_spec
 from nudgebot.robot.mujoco_iiwa import MujocoRobot
-from nudgebot.task.actions import ActionGeometry
+from nudgebot.task.actions import ActionGeometry, SemanticAction
 from nudgebot.task.scene import Scene
 from nudgebot.task.world import ObjectWorld
 
@@ -57,6 +60,17 @@ class KitchenWorld(ObjectWorld):
         self._mocap_pos = self.robot.data.mocap_pos  # (n_mocap, 3) m world, a view into MjData
         for name in self.positions:
             self.moved(name)
+        self._load_hand()
+
+    def apply_effect(self, action: SemanticAction, ee_position: np.ndarray) -> str | None:
+        effect = super().apply_effect(action, ee_position)
+        self._load_hand()
+        return effect
+
+    def _load_hand(self) -> None:
+        """The held item's weight on the hand (nothing held: none)."""
+        held = self.robot_holding
+        self.robot.set_hand_load(self.scene[held].mass_kg if held is not None else 0.0)
 
     def moved(self, name: str) -> None:
         self._mocap_pos[self._mocap[name]] = self.positions[name]

@@ -6,7 +6,9 @@ The rules follow the paper's system prompt (§II-A, appendix A):
 - place: the robot is holding something; at a category-B location;
 - move: over any item except the one held;
 - tilt / untilt: holding; over a category-A item other than the held one (20°, for pouring);
-- co-carry: holding a heavy item, which the human then carries with the robot.
+- co-carry: holding a heavy item, which the human then carries with the robot: it enters the mode
+  (docs/design.md "Co-carry"), in which only place and move are offered until the item is placed
+  or the person lets go.
 
 Actions render as the paper writes them: ``place 'on the stove'``, and as a
 reply ``# Place ; on the stove &``.
@@ -71,10 +73,11 @@ def valid_actions(scene: Scene) -> list[SemanticAction]:
         actions += [SemanticAction(Verb.PICK, o.name) for o in category_a if o.name != scene.human_holding]
     else:
         actions += [SemanticAction(Verb.PLACE, o.name) for o in scene.of_category("B")]
-        actions += [SemanticAction(Verb.TILT, o.name) for o in category_a]
-        actions += [SemanticAction(Verb.UNTILT, o.name) for o in category_a]
-        if scene[held].heavy:
-            actions.append(SemanticAction(Verb.CO_CARRY, held))
+        if scene.co_carried is None:  # in co-carry the item goes where the person leads: move and place only
+            actions += [SemanticAction(Verb.TILT, o.name) for o in category_a]
+            actions += [SemanticAction(Verb.UNTILT, o.name) for o in category_a]
+            if scene[held].heavy:
+                actions.append(SemanticAction(Verb.CO_CARRY, held))
     actions += [SemanticAction(Verb.MOVE, o.name) for o in scene.objects if o.name != held]
     return actions
 

@@ -81,7 +81,8 @@ def check_object_name(name: object, what: str = "object name") -> None:
 
 @dataclass(frozen=True)
 class Scene:
-    """Objects plus holdings. ``robot_holding`` / ``human_holding`` name objects or are None."""
+    """Objects plus holdings. ``robot_holding`` / ``human_holding`` name objects or are None; both naming
+    the same heavy item is co-carry (the paper's mode for heavy items: they carry it together)."""
 
     objects: tuple[SceneObject, ...]
     robot_holding: str | None = None
@@ -107,8 +108,16 @@ class Scene:
                 raise NudgebotError(f"{who}: unknown object {held!r}; expected one of {sorted(index)}")
             if index[held].category != "A":
                 raise NudgebotError(f"{who}: {held!r} is category {index[held].category}; only category-A items can be held")
-        if self.robot_holding is not None and self.robot_holding == self.human_holding:
-            raise NudgebotError(f"robot and human cannot both hold {self.robot_holding!r} (except in co-carry)")
+        if self.robot_holding is not None and self.robot_holding == self.human_holding \
+                and not index[self.robot_holding].heavy:
+            raise NudgebotError(f"robot and human cannot both hold {self.robot_holding!r}: only a heavy item is "
+                                "carried together (co-carry)")
+
+    @property
+    def co_carried(self) -> str | None:
+        """The heavy item the robot and the person carry together (co-carry), or None."""
+        held = self.robot_holding
+        return held if held is not None and held == self.human_holding else None
 
     def __getitem__(self, name: str) -> SceneObject:
         try:

@@ -172,6 +172,10 @@ def scene_after(scene: Scene, action: SemanticAction) -> Scene:
     it was put (as the kitchen world leaves it)."""
     held = scene.robot_holding
     after = scene.with_holdings(robot=holding_after(action, held))
+    if action.verb is Verb.CO_CARRY:  # the mode: the person takes hold of the item too
+        after = after.with_holdings(human=held)
+    elif action.verb is Verb.PLACE and scene.co_carried is not None:  # placing it ends the mode
+        after = after.with_holdings(human=None)
     if action.verb is Verb.PLACE and held is not None:
         after = after.with_position(held, scene[action.item].position)
     return after

@@ -34,7 +34,11 @@ class World(Protocol):
         """Move the held object with the end effector ((3,) m, world)."""
 
     def apply_effect(self, action: SemanticAction, ee_position: np.ndarray) -> str | None:
-        """The effect of a completed action: "attached" (pick), "released" (place) or None."""
+        """The effect of a completed action: "attached" (pick), "released" (place), "co-carry" (the
+        person takes hold of the held heavy item too) or None."""
+
+    def let_go(self) -> str | None:
+        """The person lets go of the item they carry with the robot; returns it (None: they carried nothing)."""
 
 
 class ObjectWorld:
@@ -68,7 +72,8 @@ class ObjectWorld:
             self.moved(name)
 
     def apply_effect(self, action: SemanticAction, ee_position: np.ndarray) -> str | None:
-        """Attach on pick, release on place; returns "attached"/"released"/None."""
+        """Attach on pick, release on place (ending a co-carry), the person's hold on co-carry; returns
+        "attached"/"released"/"co-carry"/None."""
         if action.verb is Verb.PICK:
             if self.robot_holding is not None:
                 raise NudgebotError(f"cannot pick {action.item!r}: already holding {self.robot_holding!r}")
@@ -80,10 +85,25 @@ class ObjectWorld:
                 raise NudgebotError(f"cannot place at {action.item!r}: holding nothing")
             item = self.robot_holding
             self.positions[item] = self.positions[action.item].copy()
+            if self.human_holding == item:  # placed together: the co-carry is over
+                self.human_holding = None
             self.robot_holding = None
             self.moved(item)
             return "released"
+        if action.verb is Verb.CO_CARRY:
+            if self.robot_holding != action.item:
+                raise NudgebotError(f"cannot co-carry {action.item!r}: the robot holds {self.robot_holding!r}")
+            self.human_holding = action.item
+            return "co-carry"
         return None
+
+    def let_go(self) -> str | None:
+        """The person lets go of the item they carry with the robot, which the robot then holds alone."""
+        item = self.human_holding
+        if item is None or item != self.robot_holding:
+            return None
+        self.human_holding = None
+        return item
 
     def moved(self, name: str) -> None:
         """Called after object ``name`` moved; a world that shows its objects redraws it here."""
