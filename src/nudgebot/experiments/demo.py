@@ -157,7 +157,8 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
     events_path.unlink(missing_ok=True)
     events = EventLog(events_path)
     person = TaskPerson(task)
-    carrier = CoCarryPerson(person, {o.name: o.mass_kg for o in scenario.scene.objects}, goal=wanted_goal(person))
+    carrier = CoCarryPerson(person, {o.name: o.mass_kg for o in scenario.scene.objects}, goal=wanted_goal(person),
+                            holding=scenario.scene.co_carried)
     session = build_session(replace(scenario, name=f"{scenario.name} episode {episode.number}"), events,
                             config=config, seed=seed, planner=planner, human=carrier)
     person.attractor_of = session.attractor

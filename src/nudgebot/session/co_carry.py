@@ -51,10 +51,12 @@ class CoCarryConfig:
 
     def __post_init__(self) -> None:
         check_positive("CoCarryConfig", handover_s=self.handover_s, let_go_s=self.let_go_s)
-        for name in ("robot_share", "gain_scale", "let_go_share"):
+        for name, low in (("robot_share", 0.0), ("gain_scale", None), ("let_go_share", None)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value < 1.0:
-                raise NudgebotError(f"CoCarryConfig.{name}: expected a fraction in (0, 1), got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    (0.0 <= value if low == 0.0 else 0.0 < value) and value < 1.0):
+                interval = "[0, 1)" if low == 0.0 else "(0, 1)"
+                raise NudgebotError(f"CoCarryConfig.{name}: expected a fraction in {interval}, got {value!r}")
         if not 0.0 < self.lead_angle_deg < 90.0:
             raise NudgebotError(f"CoCarryConfig.lead_angle_deg: expected 0–90°, got {self.lead_angle_deg!r}")
 

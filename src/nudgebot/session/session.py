@@ -110,8 +110,8 @@ class Session:
         self.co_carry = CoCarry(config.co_carry)  # the mode for heavy items (nudgebot.session.co_carry)
         self._carry_gain = 1.0                    # the damping fraction the mode asks for (1: not in it)
         carried = self.world.scene.co_carried
-        if carried is not None:  # a run that starts in co-carry: the handover is done
-            self._enter_co_carry(carried, -config.co_carry.handover_s)
+        if carried is not None:  # a run that starts in co-carry: the person takes their share from the start
+            self._enter_co_carry(carried, 0.0)
         self._sync_payload()
         start = self.robot.read()
         self._estimate = DSAction(start.ee_position, start.ee_quat)

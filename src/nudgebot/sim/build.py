@@ -39,7 +39,8 @@ def build_session(scenario: Scenario, events: EventLog, config: SessionConfig | 
             raise NudgebotError(f"{scenario.source}: {error}" if scenario.source else str(error)) from None
         human = SimulatedHuman(scenario.pushes, scenario.hand, human_config)
     if not isinstance(human, CoCarryPerson):  # whoever it is also carries heavy items with the robot
-        human = CoCarryPerson(human, {o.name: o.mass_kg for o in scenario.scene.objects})
+        human = CoCarryPerson(human, {o.name: o.mass_kg for o in scenario.scene.objects},
+                              holding=scenario.scene.co_carried)
     if config is None:
         config = scenario_config(scenario)
     if planner is None:

@@ -74,15 +74,16 @@ def toward(name: str) -> Goal:
 class CoCarryPerson:
     """``inner`` (a :class:`~nudgebot.session.interfaces.Person`) who also carries heavy items with the
     robot; ``masses``: name -> kg of the scene's objects; ``goal``: where they walk the item (None: no
-    goal of their own). Stateful: the item held, the lift's integral, the effort so far."""
+    goal of their own); ``holding``: the item they carry with the robot from the start (a scene begun in
+    co-carry), if any. Stateful: the item held, the lift's integral, the effort so far."""
 
     def __init__(self, inner: Person, masses: Mapping[str, float], goal: Goal | None = None,
-                 config: CoCarryPersonConfig = CoCarryPersonConfig()) -> None:
+                 config: CoCarryPersonConfig = CoCarryPersonConfig(), holding: str | None = None) -> None:
         self.inner = inner
         self.masses = dict(masses)
         self.goal = goal
         self.config = config
-        self.holding: str | None = None
+        self.holding: str | None = holding
         self._lift_n = 0.0                  # N, the lift's integral part
         self._aim: tuple[float, ...] | None = None  # the goal's position, 3 floats m world
         self._leading = False

@@ -23,7 +23,7 @@ from nudgebot.task.scene import Scene, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
 
 TASK_FILE = "a TOML task file (docs/tasks.md)"
-TASK_KEYS = {"name", "scene", "objects", "robot", "steps"}
+TASK_KEYS = {"name", "scene", "objects", "robot", "human", "steps"}
 STEP_KEYS = {"action", "hand", "note"}
 
 
@@ -96,10 +96,12 @@ class Task:
     def to_mapping(self) -> dict[str, Any]:
         """The task as a task file's table (every object listed; inverse of :func:`task_from_mapping`)."""
         data: dict[str, Any] = {"name": self.name, "objects": [
-            {"name": o.name, "category": o.category, "position": list(o.position), "heavy": o.heavy}
-            for o in self.scene.objects]}
+            {"name": o.name, "category": o.category, "position": list(o.position), "heavy": o.heavy,
+             "mass_kg": o.mass_kg} for o in self.scene.objects]}
         if self.scene.robot_holding is not None:
             data["robot"] = {"holding": self.scene.robot_holding}
+        if self.scene.human_holding is not None:
+            data["human"] = {"holding": self.scene.human_holding}
         data["steps"] = [{"action": s.wanted.text, **({"hand": s.hand_toward} if s.hand_toward else {}),
                           **({"note": s.note} if s.note else {})} for s in self.steps]
         return data
@@ -153,10 +155,12 @@ def task_from_mapping(data: Mapping[str, Any], name: str = "task") -> Task:
     if not isinstance(data, Mapping):
         raise NudgebotError("task: expected a TOML table")
     check_keys(data, TASK_KEYS, "task")
-    robot = data.get("robot", {})
-    if isinstance(robot, Mapping) and set(robot) - {"holding"}:
-        raise NudgebotError(f"robot: unknown field(s) {sorted(set(robot) - {'holding'})}; expected holding")
-    scene = scene_from_mapping({k: v for k, v in data.items() if k in {"scene", "objects", "robot"}}, where="task")
+    for who in ("robot", "human"):  # human.holding: the robot's heavy item too, for a task begun in co-carry
+        table = data.get(who, {})
+        if isinstance(table, Mapping) and set(table) - {"holding"}:
+            raise NudgebotError(f"{who}: unknown field(s) {sorted(set(table) - {'holding'})}; expected holding")
+    scene = scene_from_mapping({k: v for k, v in data.items() if k in {"scene", "objects", "robot", "human"}},
+                               where="task")
     title = _text(data, "name", "task") or name
     return Task(title, scene, _steps(data.get("steps"), scene))
 
