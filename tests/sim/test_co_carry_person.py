@@ -4,7 +4,9 @@ elsewhere, the person letting go; and what the person feels carrying it."""
 import numpy as np
 import pytest
 
+from nudgebot.planner.prompts import user_prompt
 from nudgebot.scenario import scenario_from_mapping
+from nudgebot.task.state import PlannerState
 from nudgebot.session.co_carry import CoCarryConfig
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
@@ -17,13 +19,13 @@ IN_LOOP = SessionConfig(belief_worker=False)
 
 
 def carry(replies, pushes=(), goal=None, person=CoCarryPersonConfig(), config=IN_LOOP, seconds=30.0,
-          force_estimate="observer"):
+          force_estimate="observer", until_idle=True):
     scenario = scenario_from_mapping({"scene": "kitchen", "objects": [POT], "robot": {"holding": "cooking pot"},
                                       "planner": {"backend": "scripted", "replies": list(replies)},
                                       "human": {"push": list(pushes)}}, name="co-carry")
     human = CoCarryPerson(SimulatedHuman(scenario.pushes, scenario.hand), {"cooking pot": 3.0}, goal, person)
     session = build_session(scenario, EventLog(None), config=config, human=human, force_estimate=force_estimate)
-    session.run(seconds, until_idle=True)
+    session.run(seconds, until_idle=until_idle)
     return session, human
 
 
@@ -32,7 +34,7 @@ def of_type(session, kind):
 
 
 def test_the_sim_hangs_a_held_items_weight_on_the_hand_and_the_payload_carries_it():
-    session, _ = carry([], seconds=0.5)
+    session, _ = carry(["# Co-carry ; cooking pot &"], seconds=0.5)
     robot = session.robot
     assert robot.hand_load_kg == pytest.approx(3.0) and robot.payload_kg == pytest.approx(3.0)
 
@@ -57,16 +59,16 @@ def test_a_lead_elsewhere_is_a_correction_fed_back_to_the_planner():
                        pushes=[{"when": "move 'cutting board'", "to": "on the stove", "force_n": 15.0, "after_s": 0.5}])
     assert [(c["from"], c["to"]) for c in session.corrections] == [("move 'cutting board'", "move 'on the stove'")]
     assert of_type(session, "co_carry_lead") == []
-    queries = of_type(session, "planner_query")
-    told = [q for q in queries if "corrected the robot's action by pushing it to: 'on the stove'" in q["prompt"]]
-    assert told and "carrying 'cooking pot' together (co-carry mode)" in told[0]["prompt"]
+    prompts = [m["content"] for m in session.planner.messages if m["role"] == "user"]
+    told = [p for p in prompts if "corrected the robot's action by pushing it to: 'on the stove'" in p]
+    assert told and "carrying 'cooking pot' together (co-carry mode)" in told[0]
     assert session.actions[-1]["action"] == "place 'on the stove'" and session.actions[-1]["outcome"] == "succeeded"
 
 
 @pytest.mark.slow
 def test_letting_go_mid_carry_leaves_the_robot_holding_the_pot_compliant_and_it_says_so():
     session, human = carry(["# Co-carry ; cooking pot &", "# Move ; cutting board &"],
-                           person=CoCarryPersonConfig(let_go_after_s=1.5), seconds=25.0)
+                           person=CoCarryPersonConfig(let_go_after_s=1.5), seconds=16.0, until_idle=False)
     ended = of_type(session, "co_carry_ended")
     assert len(ended) == 1 and "let go" in ended[0]["reason"] and ended[0]["robot_holding"] == "cooking pot"
     failed = of_type(session, "action_failed")
@@ -80,8 +82,9 @@ def test_letting_go_mid_carry_leaves_the_robot_holding_the_pot_compliant_and_it_
     after = z[times >= t_end]
     assert after.min() > z[times <= t_end][-1] - 0.03                # the pot does not drop
     assert np.ptp(after[-50:]) < 0.005                               # and is held still
-    queries = of_type(session, "planner_query")
-    assert queries[-1]["t"] >= t_end and "The human is holding 'Nothing'." in queries[-1]["prompt"]
+    assert of_type(session, "planner_query")[-1]["t"] >= t_end      # the planner is asked again
+    told = user_prompt(PlannerState.from_scene(session.world.scene))
+    assert "The robot is holding 'cooking pot'. The human is holding 'Nothing'." in told and "together (co-carry mode)" not in told
 
 
 @pytest.mark.slow

@@ -84,6 +84,7 @@ class CoCarry:
         self.mass_kg = 0.0
         self.t_enter = 0.0
         self.lead_told = False           # a lead in agreement was reported during the running action
+        self.leading = False             # the contact now is a lead in agreement (until it ends or turns)
         self._down_since: float | None = None
         self._cos_lead = math.cos(math.radians(config.lead_angle_deg))
 
@@ -95,7 +96,7 @@ class CoCarry:
         """The person took hold of ``item`` (``mass_kg``) at time t (s)."""
         self.item, self.mass_kg, self.t_enter = item, float(mass_kg), float(t)
         self._down_since = None
-        self.lead_told = False
+        self.lead_told = self.leading = False
 
     def end(self) -> str | None:
         """The mode is over (placed, or let go of); returns the item."""
