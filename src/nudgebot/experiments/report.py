@@ -75,6 +75,12 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
                      f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {_seconds(e['sim_time_s'])} | "
                      f"{e['wall_time_s']:.1f} |")
     lines.append("")
+    for e in summary["episodes"]:  # a heavy item carried together: what the person lifted (nudgebot.sim.co_carry_person)
+        carried = e["human_effort"].get("co_carry")
+        if carried:
+            lines.append(f"Episode {e['episode']}: the person carried with the robot for {carried['carried_s']:.1f} s, "
+                         f"lifting {carried['mean_lift_n']:.1f} N on average (whole force: mean "
+                         f"{carried['mean_force_n']:.1f} N, peak {carried['peak_force_n']:.1f} N).")
     for i, repeated in enumerate(summary.get("repeated_corrections", []), start=2):
         lines.append(f"Episode {i} repeated {len(repeated)} of episode 1's corrections"
                      + (f": {', '.join(repeated)}." if repeated else "."))
