@@ -131,3 +131,15 @@ def test_state_dict_round_trip():
     assert PlannerState.from_dict(state.to_dict()) == state
     with pytest.raises(NudgebotError):
         PlannerState.from_dict({"valid_actions": "nope"})
+
+
+def test_the_user_prompt_says_when_the_robot_and_the_person_carry_an_item_together():
+    from nudgebot.task.scene import Scene, SceneObject
+
+    scene = Scene((SceneObject("stock pot", "A", (0.6, 0.0, 0.0), heavy=True, mass_kg=3.0),
+                   SceneObject("on the stove", "B", (0.5, 0.4, 0.0))), "stock pot", "stock pot")
+    text = user_prompt(PlannerState.from_scene(scene))
+    assert ("The robot is holding 'stock pot'. The human is holding 'stock pot'. The robot and the human are "
+            "carrying 'stock pot' together (co-carry mode): the robot follows the human's lead.") in text
+    alone = user_prompt(PlannerState.from_scene(scene.with_holdings(human=None)))
+    assert "together" not in alone
