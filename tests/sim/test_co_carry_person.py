@@ -6,13 +6,13 @@ import pytest
 
 from nudgebot.planner.prompts import user_prompt
 from nudgebot.scenario import scenario_from_mapping
-from nudgebot.task.state import PlannerState
 from nudgebot.session.co_carry import CoCarryConfig
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 from nudgebot.sim.co_carry_person import CoCarryPerson, CoCarryPersonConfig, toward
 from nudgebot.sim.human import SimulatedHuman
+from nudgebot.task.state import PlannerState
 
 POT = {"name": "cooking pot", "category": "A", "position": [0.66, 0.10, 0.0], "heavy": True, "mass_kg": 3.0}
 IN_LOOP = SessionConfig(belief_worker=False)
