@@ -44,7 +44,7 @@ def test_a_task_that_picks_the_cutting_board_loads_and_completes(tmp_path):
     assert episode["completed"] and episode["steps_done"] == 2 and episode["corrections"] == [], episode
 
 
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")) + ["cooking_beans"], ids=str)
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")) + ["cooking_beans", "co_carry_pot"], ids=str)
 def test_the_shipped_tasks_are_within_the_simulated_arms_reach(path):
     task = resolve_task(str(path))
     assert check_task_reach(task) is task
@@ -145,3 +145,19 @@ def test_a_bad_task_file_on_the_command_line_is_one_line_and_exit_2(tmp_path, bo
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"nudgebot: error: {path}: {field}"), result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_fig_1_the_pot_carried_together_is_steered_to_the_stove_and_the_next_episode_goes_there(tmp_path):
+    # a planner that heads for the cutting board every time: the person steers the pot to the stove in
+    # episode 1, and memory gives the stove in episode 2
+    summary = run_demo(tmp_path, episodes=2, backend_name="scripted", memory="override", task=resolve_task("co_carry_pot"),
+                       backend_options={"replies": ["# Move ; cutting board &"], "repeat_last": True},
+                       episode_time_s=60, plots=False, stream=open(tmp_path / "log.txt", "w"))
+    first, second = summary["episodes"]
+    assert [(c["from"], c["to"]) for c in first["corrections"]] == [("move 'cutting board'", "place 'on the stove'")]
+    assert second["corrections"] == [] and first["completed"] and second["completed"]
+    for episode in (first, second):
+        carried = episode["human_effort"]["co_carry"]
+        assert carried["carried_s"] > 1.0 and 0.3 * 29.43 < carried["mean_lift_n"] < 0.5 * 29.43
+    assert "the person carried with the robot" in (tmp_path / "report.md").read_text()
