@@ -43,6 +43,8 @@ class CoCarryPersonConfig:
     """lift_gain_n_s_m, lift_integral_n_m: the lift's force per m/s of vertical shortfall and its
     integral's (N per m); guide_speed_m_s, approach_rate_per_s, lead_gain_n_s_m, lead_force_n: the lead
     (as a push's guide law: speed, slowing per metre left, force per m/s of shortfall, its bound);
+    arrived_m: within this distance (m) of their goal they are there: they lead no more and go along with
+    the robot (a person does not tug at a pot a centimetre short of where they want it);
     let_go_after_s: they let go this long (s) after the first action of the carry starts (None: never);
     release_s: their grip fades over this long (s)."""
 
@@ -52,12 +54,13 @@ class CoCarryPersonConfig:
     approach_rate_per_s: float = 0.5
     lead_gain_n_s_m: float = 120.0
     lead_force_n: float = 10.0
+    arrived_m: float = 0.02
     let_go_after_s: float | None = None
     release_s: float = 0.1
 
     def __post_init__(self) -> None:
         positive_fields(self, "lift_gain_n_s_m", "lift_integral_n_m", "guide_speed_m_s", "approach_rate_per_s",
-                        "lead_gain_n_s_m", "lead_force_n", "release_s")
+                        "lead_gain_n_s_m", "lead_force_n", "arrived_m", "release_s")
         if self.let_go_after_s is not None and not (isinstance(self.let_go_after_s, (int, float))
                                                     and self.let_go_after_s >= 0.0):
             raise NudgebotError(f"CoCarryPersonConfig.let_go_after_s: expected None or a time >= 0 s, "
@@ -137,10 +140,13 @@ class CoCarryPerson:
         vx, vy, vz = ee_twist[:3].tolist()
         heading = tuple(robot_heading[:3])
         pushing = any(wrench[:3].tolist())
-        if self._aim is not None and self._leading:
+        leading = self._aim is not None and self._leading
+        if leading:
             px, py, pz = ee_position.tolist()
             to = (self._aim[0] - px, self._aim[1] - py, self._aim[2] - pz)  # m world
             distance = norm3(*to)
+            leading = distance >= cfg.arrived_m
+        if leading:
             speed = min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance) / max(distance, 1e-9)
             wanted = (to[0] * speed, to[1] * speed, to[2] * speed)  # m/s
         else:
@@ -150,7 +156,7 @@ class CoCarryPerson:
                            1.5 * self.masses.get(self.holding, 0.0) * GRAVITY_M_S2)
         lift = (self._lift_n + cfg.lift_gain_n_s_m * shortfall_z) * fade
         lead = (0.0, 0.0)
-        if self._aim is not None and self._leading and not pushing:
+        if leading and not pushing:
             lx, ly, _ = bounded3((cfg.lead_gain_n_s_m * (wanted[0] - vx), cfg.lead_gain_n_s_m * (wanted[1] - vy),
                                   0.0), cfg.lead_force_n)
             lead = (lx * fade, ly * fade)
