@@ -70,3 +70,16 @@ def test_letting_go_is_the_persons_share_pulling_down_for_a_while_after_the_hand
 def test_a_bad_config_names_its_field(field, value):
     with pytest.raises(NudgebotError, match=field):
         CoCarryConfig(**{field: value})
+
+
+def test_a_lead_is_reported_once_per_action_and_its_fading_remainder_stays_a_lead():
+    carry = CoCarry()
+    carry.enter("pot", 3.0, 0.0)
+    hand, stove = np.zeros(3), np.array([0.0, 0.3, 0.0])
+    assert carry.lead(np.array([0.0, 5.0, 0.0]), hand, stove, 2.0) == (True, True)
+    assert carry.lead(np.array([0.0, 6.0, 0.0]), hand, stove, 2.0) == (True, False)
+    assert carry.lead(np.array([1.0, -0.5, 0.0]), hand, stove, 2.0) == (True, False)   # fading, any way
+    assert carry.lead(np.array([5.0, 0.0, 0.0]), hand, stove, 2.0) == (False, False)   # a push elsewhere
+    assert carry.lead(np.array([1.0, -0.5, 0.0]), hand, stove, 2.0) == (False, False)
+    carry.action_started()
+    assert carry.lead(np.array([0.0, 5.0, 0.0]), hand, stove, 2.0) == (True, True)

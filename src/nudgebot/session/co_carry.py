@@ -124,6 +124,23 @@ class CoCarry:
         action's ``attractor_m`` (3,) m (no correction)."""
         return lead_agrees(force_n, attractor_m - hand_m, self._cos_lead)
 
+    def lead(self, force_n: np.ndarray, hand_m: np.ndarray, attractor_m: np.ndarray, contact_on_n: float
+             ) -> tuple[bool, bool]:
+        """Contact of ``force_n`` (3,) N world (bias removed) at ``hand_m`` (3,) m during an action bound for
+        ``attractor_m`` (3,) m: (whether it is a lead where the plan goes, whether it is the action's first
+        to report). A lead that has faded below ``contact_on_n`` (N) stays one until contact ends: its
+        remainder points anywhere."""
+        if self.leading and math.hypot(*force_n.tolist()) < contact_on_n:
+            return True, False
+        self.leading = self.agrees(force_n, hand_m, attractor_m)
+        first = self.leading and not self.lead_told
+        self.lead_told = self.lead_told or first
+        return self.leading, first
+
+    def action_started(self) -> None:
+        """A new action: no lead seen in it yet."""
+        self.lead_told = self.leading = False
+
     def let_go(self, t: float, force_n: np.ndarray) -> bool:
         """Step the let-go watch at time t with the force estimate ``force_n`` (3,) N world (bias removed):
         True once the person's share has pulled the hand down for ``let_go_s``."""

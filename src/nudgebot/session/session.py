@@ -393,11 +393,9 @@ class Session:
         """Contact in co-carry (``estimate`` (6,) the arm's force estimate): whether it is the person leading
         toward the running action's attractor; the first such lead of an action is reported."""
         force = self.watch.baseline.corrected(estimate)
-        if self.co_carry.leading and math.hypot(*force.tolist()) < self.watch.baseline.on_n:
-            return True  # the lead fading out (contact's hysteresis): whichever way its remainder points
-        along = self.co_carry.leading = self.co_carry.agrees(force, state.ee_position, self._running.ds.position)
-        if along and not self.co_carry.lead_told:
-            self.co_carry.lead_told = True
+        along, first = self.co_carry.lead(force, state.ee_position, self._running.ds.position,
+                                          self.watch.baseline.on_n)
+        if first:
             self.events.emit("co_carry_lead", t, action=self._running.executing, agrees=True,
                              force_n=round(math.hypot(*force.tolist()), 2))
         return along
@@ -436,7 +434,7 @@ class Session:
         self.watch.reset()
         self.stall.reset()
         self._running = _Running(action, action, ds, t, state)
-        self.co_carry.lead_told = self.co_carry.leading = False
+        self.co_carry.action_started()
         if self.person is not None:
             self.person.on_action_started(action, t, self._aim)
         self._prefetch_next()
