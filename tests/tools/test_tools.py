@@ -95,3 +95,11 @@ def test_franka_timing_reports_the_scripted_loop():
     (row,) = json_lines(tool("franka_timing", "--seconds", "8", "--planners", "scripted"))
     assert row["planner"] == "scripted" and row["errors"] == 0
     assert row["cycles"] >= 5000  # 8 s of the arm's 1 kHz clock, less start-up
+
+
+@pytest.mark.slow
+def test_co_carry_effort_the_robot_takes_its_share_and_holds_what_is_let_go():
+    alone, together, let_go = json_lines(tool("co_carry_effort"))
+    assert alone["corrections"] == together["corrections"] == 0
+    assert together["mean_lift_n"] < alone["mean_lift_n"] <= alone["pot_weight_n"] + 1.0
+    assert let_go["said_at_s"] is not None and let_go["said_at_s"] >= let_go["let_go_at_s"]

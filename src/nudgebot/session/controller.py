@@ -16,9 +16,6 @@ from nudgebot.control.feedforward import desired_acceleration, feedforward_wrenc
 from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench_scalar
 from nudgebot.ds import DSAction
 
-# Co-carry: the robot follows the person's lead with a fraction of its damping.
-CO_CARRY_GAIN_SCALE = 0.15
-
 
 class CompliantController:
     """State: the confidence monitor, when the current start ramp ends, and the arm's inertia Λ (6, 6)

@@ -23,6 +23,7 @@ from nudgebot.geometry import pose_error_norms
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
+from nudgebot.session.carry_mode import CarryMode
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.controller import CompliantController
 from nudgebot.session.correction import CorrectionWatch, Outcome, correction_record
@@ -79,7 +80,10 @@ class ActionExecutor:
         self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
                                     config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
-        self.sync_payload()
+        self.carry = CarryMode(config.co_carry, robot, world, events, self.watch.baseline)  # heavy items
+        if world.scene.co_carried is not None:  # a run that starts in co-carry: the person's share from the start
+            self.carry.enter(world.scene.co_carried, 0.0)
+        self.carry.sync_payload()
         start = robot.read()
         self.tracked = DSAction(start.ee_position, start.ee_quat)
         self.hold(self.tracked)
@@ -106,7 +110,10 @@ class ActionExecutor:
     # -- at the belief's rate --------------------------------------------------------------------------------
     def supervise(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
         """Every ``dt`` s: the force estimate's tare and drift between actions; while an action runs, the
-        watch for a person (confidence ``c``, the windowed tracking error in m/s), then its completion."""
+        watch for a person (confidence ``c``, the windowed tracking error in m/s), then its completion; in
+        co-carry first the payload's handover and the watch for the person letting go."""
+        if self.carry.active and self.carry.let_go(t) and self.running is not None:
+            self._finish(t, "failed", state, "the person let go")
         if self.running is None or not self.watch.baseline.tared:
             self._between_actions(t, dt)
         if self.running is not None:
@@ -119,6 +126,8 @@ class ActionExecutor:
         estimate's attractor), and act on its verdict."""
         run, estimate = self.running, self.robot.external_wrench_estimate()
         contact = self.watch.in_contact(estimate, tracking_error)
+        if contact and self.carry.active and estimate is not None and self.watch.interaction is None:
+            contact = not self.carry.leads_along(t, estimate, state.ee_position, run)  # where the plan goes
         cfg, target = self.config, self.tracked.position
         hand_m = state.ee_position
         settled = (math.dist(hand_m, target) < cfg.complete_position_m
@@ -166,11 +175,6 @@ class ActionExecutor:
         self.monitor.reset(1.0)
         self.prefetch_next()  # the next prompt now reports the correction
 
-    def sync_payload(self) -> None:
-        """Tell the arm what its hand holds weighs (the held object's ``mass_kg``, 0 for nothing)."""
-        held = self.world.robot_holding
-        self.robot.set_payload(self.world.scene[held].mass_kg if held is not None else 0.0)
-
     def _between_actions(self, t: float, dt: float) -> None:
         """The force estimate's tare at the start, then its slow drift while the arm holds."""
         baseline = self.watch.baseline
@@ -205,6 +209,7 @@ class ActionExecutor:
         self.watch.reset()
         self.stall.reset()
         self.running = RunningAction(action, action, ds, t, state)
+        self.carry.state.action_started()
         if self.harness is not None:
             self.harness.action_started(action, t, self._aim)
         self.prefetch_next()
@@ -248,8 +253,12 @@ class ActionExecutor:
         run = self.running
         held = self.world.robot_holding
         effect = self.world.apply_effect(run.executing, state.ee_position) if outcome == "succeeded" else None
+        if effect == "co-carry":
+            self.carry.started(held, t)
+        elif effect == "released" and self.carry.active:
+            self.carry.end(t, "placed")
         if effect is not None:
-            self.sync_payload()
+            self.carry.sync_payload(t)
         if effect == "attached":
             self.events.emit("object_attached", t, object=self.world.robot_holding)
         elif effect == "released":

@@ -28,12 +28,12 @@ from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
 from nudgebot.scenario import Scenario
 from nudgebot.session.config import SessionConfig
-from nudgebot.session.controller import CO_CARRY_GAIN_SCALE, CompliantController
+from nudgebot.session.controller import CompliantController
 from nudgebot.session.events import EventLog
 from nudgebot.session.executor import ActionExecutor
 from nudgebot.session.interfaces import ZERO_WRENCH, Harness, PushRecord
 from nudgebot.session.trace import Trace
-from nudgebot.task.actions import SemanticAction, Verb
+from nudgebot.task.actions import SemanticAction
 from nudgebot.task.route import RoutePlanner
 from nudgebot.task.world import World
 
@@ -201,14 +201,13 @@ class Session:
         t = step * self.dt
         if executor.running is None:
             executor.plan(t)
-        running = executor.running
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
         twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
-        gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
-        command, desired, confidence, g_trans, g_rot = self._command(
-            executor.tracked, state.ee_position, state.ee_quat, twist, ramp, executor.watch.touching, gain_scale)
+        command, desired, confidence, g_trans, g_rot = self._command(  # co-carry's compliance, else 1
+            executor.tracked, state.ee_position, state.ee_quat, twist, ramp, executor.watch.touching,
+            executor.carry.gain)
         wrench = ZERO_WRENCH if harness is None else harness.wrench(t, self.dt, state, desired)
         # the command goes out first: a real arm's cycle ends there. The belief update and the checks act on
         # this tick's state and take effect from the next command on
