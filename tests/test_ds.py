@@ -64,27 +64,13 @@ def test_validation():
         action.velocity([0, 0, np.inf], [1, 0, 0, 0])
 
 
-def test_unchecked_velocity_matches_the_validated_one():
-    rng = np.random.default_rng(5)
-    for _ in range(200):
-        action = DSAction(rng.standard_normal(3), random_quat(rng), rng.uniform(-1, -0.1, 6))
-        p, q = rng.standard_normal(3), random_quat(rng)
-        np.testing.assert_allclose(action.velocity_unchecked(p, q), action.velocity(p, q), atol=1e-12)
-        np.testing.assert_array_equal(action.velocity_unchecked(action.position, action.orientation), np.zeros(6))
-        np.testing.assert_array_equal(action.velocity_unchecked(action.position, -action.orientation), np.zeros(6))
-
-
-def test_scalar_velocity_matches_the_validated_one():
+def test_packed_holds_the_attractor_and_gains_read_only():
     rng = np.random.default_rng(11)
-    for _ in range(50):
-        ds = DSAction(rng.uniform(-1, 1, 3), random_quat(rng), -rng.uniform(0.1, 2.0, 6))
-        trusted = DSAction._trusted(ds.position.copy(), ds.orientation.copy(), ds.gains.copy())
-        position = rng.uniform(-1, 1, 3)
-        quat = random_quat(rng)
-        reference = ds.velocity(position, quat)
-        np.testing.assert_allclose(ds.velocity_scalar(position, quat), reference, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(trusted.velocity_scalar(position, quat), reference, rtol=0, atol=1e-12)
-        assert ds.velocity_scalar(ds.position, ds.orientation) == (0.0,) * 6
+    ds = DSAction(rng.uniform(-1, 1, 3), random_quat(rng), -rng.uniform(0.1, 2.0, 6))
+    np.testing.assert_array_equal(ds.packed, np.concatenate((ds.position, ds.orientation, ds.gains)))
+    assert not ds.packed.flags.writeable
+    trusted = DSAction._trusted(ds.position.copy(), ds.orientation.copy(), ds.gains.copy())
+    np.testing.assert_array_equal(trusted.packed, ds.packed)
 
 
 def test_an_action_owns_its_arrays():

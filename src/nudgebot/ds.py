@@ -15,7 +15,7 @@ import numpy as np
 
 from nudgebot._checks import finite_vector
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import normalize_quat, orientation_error_floats, pose_error
+from nudgebot.geometry import normalize_quat, pose_error
 
 # The paper's hyperparameter table: dynamics range, low/high, 1/s.
 A_POS_RANGE = (-0.6, -0.4)
@@ -51,13 +51,13 @@ class DSAction:
 
     @classmethod
     def _trusted(cls, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray,
-                 scalars: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None) -> "DSAction":
-        """Construct without validation, for arrays the filter has already made valid; ``scalars``, if
-        given, are the same values as floats (see ``_scalars``), from a caller that has them."""
+                 packed: np.ndarray | None = None) -> "DSAction":
+        """Construct without validation, for arrays the filter has already made valid; ``packed``, if
+        given, is the same values in one (13,) array (see :attr:`packed`), from a caller that has it."""
         action = object.__new__(cls)
         action._freeze(position, orientation, gains)
-        if scalars is not None:
-            action.__dict__["_scalars"] = scalars  # where cached_property keeps its value
+        if packed is not None:
+            action.__dict__["packed"] = packed  # where cached_property keeps its value
         return action
 
     def _freeze(self, position: np.ndarray, orientation: np.ndarray, gains: np.ndarray) -> None:
@@ -68,15 +68,12 @@ class DSAction:
         fields["position"], fields["orientation"], fields["gains"] = position, orientation, gains
 
     @cached_property
-    def _scalars(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-        """The attractor position (3), gains (6) and orientation (4, wxyz) as floats, for velocity_scalar
-        at 1 kHz (made on first use: the filter's estimates, one per update, seldom drive the arm)."""
-        return tuple(self.position.tolist()), tuple(self.gains.tolist()), tuple(self.orientation.tolist())
-
-    @property
-    def gain_floats(self) -> tuple[float, ...]:
-        """The diagonal of A as 6 floats, 1/s (the 1 kHz path's copy, made once)."""
-        return self._scalars[1]
+    def packed(self) -> np.ndarray:
+        """(13,) the attractor position p* (3) m, orientation q* (4) wxyz and the diagonal of A (6) 1/s in
+        one read-only array: the compiled control kernel's ``ds`` (nudgebot.control.kernel), made on first use."""
+        packed = np.concatenate((self.position, self.orientation, self.gains))
+        packed.setflags(write=False)
+        return packed
 
     @classmethod
     def from_scalar_gains(cls, position, orientation, a_pos: float = A_POS_DEFAULT,
@@ -100,25 +97,11 @@ class DSAction:
         orientation = normalize_quat(finite_vector(orientation, 4, "pose orientation"), "pose orientation")
         return self.gains * pose_error(position, orientation, self.position, self.orientation)
 
-    def velocity_unchecked(self, position: np.ndarray, orientation: np.ndarray) -> np.ndarray:
-        """:meth:`velocity` without validation, in scalar arithmetic: the 1 kHz control path.
-
-        position (3,) m, orientation (4,) unit wxyz, world -> (6,) [m/s, rad/s] world.
-        """
-        return np.array(self.velocity_scalar(position, orientation))
-
     def same_attractor(self, other: "DSAction", tolerance: float = 1e-9) -> bool:
         """The same attractor pose (the gains aside): positions within ``tolerance`` m, orientations
         within ``tolerance`` of each other as rotations (q and −q are one)."""
         return (bool(np.all(np.abs(self.position - other.position) <= tolerance))
                 and 1.0 - abs(float(np.dot(self.orientation, other.orientation))) <= tolerance)
-
-    def velocity_scalar(self, position: np.ndarray, orientation: np.ndarray) -> tuple[float, ...]:
-        """:meth:`velocity_unchecked` as a tuple of 6 floats [m/s, rad/s] world (no array built)."""
-        px, py, pz = position.tolist()
-        (tx, ty, tz), g, q_star = self._scalars
-        ex, ey, ez = orientation_error_floats(orientation.tolist(), q_star)
-        return (g[0] * (px - tx), g[1] * (py - ty), g[2] * (pz - tz), g[3] * ex, g[4] * ey, g[5] * ez)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, DSAction):

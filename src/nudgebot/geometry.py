@@ -20,7 +20,8 @@ from nudgebot.errors import NudgebotError
 
 # Below this vector-part norm the rotation-vector map uses its Taylor series:
 # 2·atan2(n, w)/n = (2/w)(1 − n²/(3w²) + …), exact to double precision here.
-_SMALL_ANGLE = 1e-7
+SMALL_ANGLE_RAD = 1e-7
+_SMALL_ANGLE = SMALL_ANGLE_RAD
 # A quaternion whose norm is further than this from 1 is not a rotation the
 # caller meant; smaller deviations (rounding, float32 sensors) are normalised.
 _UNIT_TOLERANCE = 1e-3

@@ -49,9 +49,8 @@ def same(a, b):
     assert np.array_equal(a.action.gains, b.action.gains)
     assert np.array_equal(a.mass, b.mass)
     assert (a.ess, a.resample_rate, a.replenished) == (b.ess, b.resample_rate, b.replenished)
-    # the worker's estimate comes with its 1 kHz floats made from the message: the same field
-    pose = (np.array([0.4, -0.1, 0.3]), np.array([0.0, 0.6, 0.8, 0.0]))
-    assert a.action.velocity_scalar(*pose) == b.action.velocity_scalar(*pose)
+    # the worker's estimate comes with its kernel array made from the message: the same values
+    assert np.array_equal(a.action.packed, b.action.packed)
 
 
 def test_the_worker_gives_the_in_process_numbers_one_update_later(dictionary, worker):

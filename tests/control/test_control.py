@@ -15,7 +15,6 @@ from nudgebot.control.impedance import (
     ImpedanceConfig,
     damping_gains,
     impedance_wrench,
-    impedance_wrench_scalar,
     wrench_to_joint_torques,
 )
 from nudgebot.errors import NudgebotError
@@ -193,32 +192,13 @@ def random_twists(rng, scale):
     return rng.normal(size=6) * scale, rng.normal(size=6) * scale
 
 
-@pytest.mark.parametrize("gain_scale", [1.0, 0.15])
-def test_scalar_impedance_law_matches_the_reference(gain_scale):
-    rng = np.random.default_rng(3)
-    config = ImpedanceConfig()
-    saturated = 0
-    for scale in (0.01, 0.1, 1.0, 10.0):
-        for _ in range(100):
-            twist, desired = random_twists(rng, scale)
-            c_trans, c_rot = rng.uniform(0, 1, 2)
-            reference = impedance_wrench(twist, desired, Confidence(min(c_trans, c_rot), c_trans, c_rot), config,
-                                         gain_scale)
-            wrench, g_trans, g_rot = impedance_wrench_scalar(twist.tolist(), desired.tolist(), c_trans, c_rot,
-                                                             config, gain_scale)
-            np.testing.assert_allclose(wrench, reference.wrench, rtol=0, atol=1e-12)
-            np.testing.assert_allclose((g_trans, g_rot), reference.gains[[0, 3]], rtol=0, atol=1e-12)
-            saturated += reference.saturated
-    assert 0 < saturated < 400  # both branches of the saturation were exercised
-
-
 @pytest.mark.parametrize("held", [False, True])
 def test_monitor_matches_a_reference_built_from_the_pure_functions(held):
-    # the monitor inlines the maths for speed: check it, scalar and array entry points, against
-    # segment_error / confidence_target / rate_limited over an explicit window
+    # the monitor's reference step against segment_error / confidence_target / rate_limited over an explicit
+    # window (the compiled kernel is checked against the monitor in test_kernel.py)
     rng = np.random.default_rng(4)
     cfg = ConfidenceConfig()
-    monitor, scalar = ConfidenceMonitor(cfg, DT), ConfidenceMonitor(cfg, DT)
+    monitor = ConfidenceMonitor(cfg, DT)
     size = int(round(cfg.window_s / DT))
     window, c_trans, c_rot, seen = [], 1.0, 1.0, set()
     for scale in np.repeat([0.005, 0.05, 0.3, 0.01, 0.002], 300):  # c falls and recovers
@@ -235,9 +215,8 @@ def test_monitor_matches_a_reference_built_from_the_pure_functions(held):
                              cfg.ascent_rate_rot_per_s, DT)
         got = monitor.update(twist, desired, held=held)
         np.testing.assert_allclose(got, (min(c_trans, c_rot), c_trans, c_rot), rtol=0, atol=1e-12)
-        assert scalar.update_scalar(twist.tolist(), tuple(desired.tolist()), held=held) == got
         np.testing.assert_allclose(monitor.last_error, errors, rtol=0, atol=1e-15)
         seen.add((round(c_trans, 1), round(c_rot, 1)))
     assert len(seen) > 10  # the confidence moved
     with pytest.raises(NudgebotError):
-        scalar.update_scalar([np.nan] + [0.0] * 5, [0.0] * 6)
+        monitor.update(np.array([np.nan] + [0.0] * 5), np.zeros(6))

@@ -10,7 +10,7 @@ from nudgebot.control.feedforward import (
     feedforward_wrench,
     regularised_inertia,
 )
-from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench, impedance_wrench_scalar
+from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench
 from nudgebot.errors import NudgebotError
 
 
@@ -51,15 +51,13 @@ def test_regularised_inertia_inverts_and_bounds_a_singular_direction():
         regularised_inertia(np.full((6, 6), np.nan))
 
 
-def test_the_law_adds_the_feedforward_before_saturation_in_both_forms():
+def test_the_law_adds_the_feedforward_before_saturation():
     config = ImpedanceConfig()
     twist, desired = np.array([0.1, 0.0, 0.0, 0.0, 0.1, 0.0]), np.array([0.15, 0.02, 0.0, 0.0, 0.0, 0.1])
     ff = np.array([3.0, -1.0, 2.0, 0.1, 0.2, -0.3])
     base = impedance_wrench(twist, desired, Confidence(0.8, 0.8, 0.9), config)
     fed = impedance_wrench(twist, desired, Confidence(0.8, 0.8, 0.9), config, feedforward=ff)
     np.testing.assert_allclose(fed.wrench, base.wrench + ff)
-    scalar, _, _ = impedance_wrench_scalar(twist.tolist(), desired.tolist(), 0.8, 0.9, config, 1.0, ff.tolist())
-    np.testing.assert_allclose(scalar, fed.wrench)
     huge = impedance_wrench(twist, desired, Confidence(1.0, 1.0, 1.0), config, feedforward=np.array([500.0, 0, 0,
                                                                                                    0, 0, 0]))
     assert huge.saturated and np.linalg.norm(huge.wrench[:3]) == pytest.approx(config.max_force_n)

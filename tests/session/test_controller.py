@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from nudgebot.control.confidence import ConfidenceConfig
-from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench_scalar
+from nudgebot.control.confidence import Confidence
+from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench
 from nudgebot.ds import DSAction
 from nudgebot.session.controller import CompliantController
 from nudgebot.task.actions import DOWN_QUAT
@@ -39,17 +40,18 @@ def test_at_ramp_zero_nothing_is_asked_and_an_arm_at_rest_gets_no_wrench():
     controller = make()
     goal = DSAction(np.array([0.5, 0.1, 0.3]), DOWN_QUAT)
     here = np.array([0.4, 0.0, 0.3])
-    wrench, desired, confidence, g_trans, _ = controller.command(goal, here, DOWN_QUAT, [0.0] * 6, 0.0, False, 1.0)
-    assert desired == (0.0,) * 6 and wrench == (0.0,) * 6
+    wrench, desired, confidence, g_trans, _ = controller.command(goal, here, DOWN_QUAT, np.zeros(6), 0.0, False, 1.0)
+    np.testing.assert_array_equal(desired, np.zeros(6))
+    np.testing.assert_array_equal(wrench, np.zeros(6))
     assert confidence.value == 1.0 and g_trans == pytest.approx(85.0)
 
 
 def test_the_wrench_is_the_impedance_law_on_the_ramped_velocity():
     controller = make()
     goal = DSAction(np.array([0.5, 0.1, 0.3]), DOWN_QUAT)
-    here, twist = np.array([0.4, 0.0, 0.3]), [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    here, twist = np.array([0.4, 0.0, 0.3]), np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
     wrench, desired, confidence, _, _ = controller.command(goal, here, DOWN_QUAT, twist, 0.5, False, 1.0)
-    full = goal.velocity_scalar(here, DOWN_QUAT)
-    np.testing.assert_allclose(desired, np.array(full) * 0.5)
-    want, _, _ = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot, ImpedanceConfig())
-    np.testing.assert_allclose(wrench, want)
+    full = goal.velocity(here, DOWN_QUAT)
+    np.testing.assert_allclose(desired, full * 0.5)
+    want = impedance_wrench(twist, desired, Confidence(*confidence), ImpedanceConfig())
+    np.testing.assert_allclose(wrench, want.wrench)

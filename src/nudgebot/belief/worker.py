@@ -66,10 +66,10 @@ def _pack_estimate(estimate: BeliefEstimate, sample: np.ndarray | None) -> bytes
 
 def _unpack_estimate(data: bytes) -> tuple[BeliefEstimate, np.ndarray | None]:
     values = np.frombuffer(data, dtype=np.float64, offset=len(_ESTIMATE))  # read-only: frozen views below
-    head = _HEAD.unpack_from(data, len(_ESTIMATE))  # the same as floats: the DS's 1 kHz scalars, the counts
+    head = _HEAD.unpack_from(data, len(_ESTIMATE))  # the same as floats: the counts
     k = int(head[16])
     m = int(values[17 + k])
-    action = DSAction._trusted(values[0:3], values[3:7], values[7:13], (head[0:3], head[7:13], head[3:7]))
+    action = DSAction._trusted(values[0:3], values[3:7], values[7:13], values[0:13])
     estimate = BeliefEstimate.computed(action, head[13], head[14], int(head[15]), values[17:17 + k])
     sample = values[18 + k:18 + k + 3 * m].reshape(m, 3) if m else None
     return estimate, sample

@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from nudgebot._checks import check_positive
+from nudgebot.control import kernel
 from nudgebot.errors import NudgebotError
 
 
@@ -70,22 +71,10 @@ class Confidence(NamedTuple):
 
 def segment_error(velocity: np.ndarray, desired: np.ndarray) -> float:
     """Distance (same unit) from ``velocity`` (3,) to the segment [0, ``desired``] (3,)."""
-    vx, vy, vz = velocity.tolist()
-    dx, dy, dz = desired.tolist()
-    return _segment_error(vx, vy, vz, dx, dy, dz)
-
-
-def _segment_error(vx: float, vy: float, vz: float, dx: float, dy: float, dz: float) -> float:
-    """:func:`segment_error` on plain floats."""
-    speed_sq = dx * dx + dy * dy + dz * dz
-    if speed_sq == 0.0:
-        along = 0.0
-    else:  # clip to [0, 1], as min(max(·, 0), 1) but without the builtins' call overhead (1 kHz)
-        along = (vx * dx + vy * dy + vz * dz) / speed_sq
-        along = 0.0 if 0.0 > along else along
-        along = 1.0 if 1.0 < along else along
-    ex, ey, ez = vx - along * dx, vy - along * dy, vz - along * dz
-    return math.sqrt(ex * ex + ey * ey + ez * ez)
+    velocity, desired = np.asarray(velocity, dtype=float), np.asarray(desired, dtype=float)
+    speed_sq = float(desired @ desired)
+    along = 0.0 if speed_sq == 0.0 else min(max(float(velocity @ desired) / speed_sq, 0.0), 1.0)
+    return float(np.linalg.norm(velocity - along * desired))
 
 
 def confidence_target(mean_error: float, error_ref: float, tolerance: float = 0.0) -> float:
@@ -101,9 +90,9 @@ def rate_limited(previous: float, target: float, ascent_rate_per_s: float, dt_s:
 class ConfidenceMonitor:
     """Windowed tracking-error mean (O(1) per step, ring buffer) and rate-limited confidence.
 
-    One instance per controller; ``update`` is called at the control rate with
-    the measured and desired twists. Plain floats and lists inside: at 1 kHz the
-    per-call overhead of numpy on 3-vectors would dominate.
+    One instance per controller. Its state lives in two arrays the compiled control kernel
+    (:mod:`nudgebot.control.kernel`) updates in place at the control rate; :meth:`update` is the same
+    step in numpy, the reference the kernel is tested against.
     """
 
     def __init__(self, config: ConfidenceConfig, dt_s: float) -> None:
@@ -111,11 +100,13 @@ class ConfidenceMonitor:
         self.config = config
         self.dt_s = float(dt_s)
         self._size = max(1, int(round(config.window_s / dt_s)))
-        # (tolerance, error_ref, ascent per step) for translation and rotation
-        self._limits = ((config.tolerance_trans_m_s, config.error_ref_trans_m_s,
-                         config.ascent_rate_trans_per_s * self.dt_s),
-                        (config.tolerance_rot_rad_s, config.error_ref_rot_rad_s,
-                         config.ascent_rate_rot_per_s * self.dt_s))
+        # (tolerance, error_ref, ascent per step) for translation, then rotation: the kernel's ``limits``
+        self.limits = np.array([config.tolerance_trans_m_s, config.error_ref_trans_m_s,
+                                config.ascent_rate_trans_per_s * self.dt_s,
+                                config.tolerance_rot_rad_s, config.error_ref_rot_rad_s,
+                                config.ascent_rate_rot_per_s * self.dt_s])
+        self.state = np.zeros(kernel.MONITOR_SIZE)  # the kernel's ``monitor`` (nudgebot.control.kernel)
+        self.errors = np.zeros((2, self._size))  # (2, W): the window's errors, m/s then rad/s
         self.reset()
 
     def reset(self, value: float = 1.0, settle: bool = False) -> None:
@@ -127,22 +118,27 @@ class ConfidenceMonitor:
         window, the disturbance's aftermath would take c to 0, the gains with it, and the arm, barely
         damped, would keep the motion the bump gave it.
         """
-        self._settle_steps = int(round(self.config.settle_max_s / self.dt_s)) if settle else 0
-        self._trans_errors = [0.0] * self._size  # m/s
-        self._rot_errors = [0.0] * self._size    # rad/s
-        self._trans_sum = self._rot_sum = 0.0
-        self._head = 0
-        self._trans = self._rot = float(value)
-        self.last_error = (0.0, 0.0)  # (m/s, rad/s) of the latest sample
+        state = self.state
+        state[:] = 0.0
+        state[kernel.MONITOR_SETTLE] = int(round(self.config.settle_max_s / self.dt_s)) if settle else 0
+        state[kernel.MONITOR_C_TRANS] = state[kernel.MONITOR_C_ROT] = float(value)
+        self.errors[:] = 0.0
 
     @property
     def confidence(self) -> Confidence:
-        return Confidence(min(self._trans, self._rot), self._trans, self._rot)
+        c_trans, c_rot = float(self.state[kernel.MONITOR_C_TRANS]), float(self.state[kernel.MONITOR_C_ROT])
+        return Confidence(min(c_trans, c_rot), c_trans, c_rot)
+
+    @property
+    def last_error(self) -> tuple[float, float]:
+        """(m/s, rad/s) of the latest sample."""
+        return float(self.state[kernel.MONITOR_ERROR_TRANS]), float(self.state[kernel.MONITOR_ERROR_ROT])
 
     @property
     def mean_error(self) -> tuple[float, float]:
         """(m/s, rad/s) mean tracking error over the window (it starts as zeros)."""
-        return self._trans_sum / self._size, self._rot_sum / self._size
+        return (float(self.state[kernel.MONITOR_TRANS_SUM]) / self._size,
+                float(self.state[kernel.MONITOR_ROT_SUM]) / self._size)
 
     def update(self, twist: np.ndarray, twist_desired: np.ndarray, held: bool = False) -> Confidence:
         """Push one sample — measured and desired twist (6,) [m/s, rad/s] world — and return
@@ -153,45 +149,33 @@ class ConfidenceMonitor:
         contact, so slower than asked *is* disagreement (a person holding the arm back);
         the error is then the full ‖ẋ − ẋ_d‖.
         """
-        return self.update_scalar(twist.tolist(), twist_desired.tolist(), held)
-
-    def update_scalar(self, twist: Sequence[float], twist_desired: Sequence[float], held: bool = False) -> Confidence:
-        """:meth:`update` on plain floats (6 each, same units and frame): the 1 kHz path."""
-        vx, vy, vz, wx, wy, wz = twist
-        dvx, dvy, dvz, dwx, dwy, dwz = twist_desired
+        twist = np.asarray(twist, dtype=float)
+        twist_desired = np.asarray(twist_desired, dtype=float)
         if held:
-            trans_error = math.dist((vx, vy, vz), (dvx, dvy, dvz))
-            rot_error = math.dist((wx, wy, wz), (dwx, dwy, dwz))
+            trans_error = float(np.linalg.norm(twist[:3] - twist_desired[:3]))
+            rot_error = float(np.linalg.norm(twist[3:] - twist_desired[3:]))
         else:
-            trans_error = _segment_error(vx, vy, vz, dvx, dvy, dvz)
-            rot_error = _segment_error(wx, wy, wz, dwx, dwy, dwz)
+            trans_error = segment_error(twist[:3], twist_desired[:3])
+            rot_error = segment_error(twist[3:], twist_desired[3:])
         if not (math.isfinite(trans_error) and math.isfinite(rot_error)):
             raise NudgebotError("ConfidenceMonitor.update: expected finite twists (6,)")
-        if self._settle_steps:  # after a settling reset (rare): confident, the window untouched
-            (tol_t, _, _), (tol_r, _, _) = self._limits
-            self._settle_steps = 0 if (held or (trans_error <= tol_t and rot_error <= tol_r)) else (
-                self._settle_steps - 1)
-            if self._settle_steps:
-                self.last_error = (trans_error, rot_error)
+        state, errors, limits = self.state, self.errors, self.limits
+        state[kernel.MONITOR_ERROR_TRANS], state[kernel.MONITOR_ERROR_ROT] = trans_error, rot_error
+        if state[kernel.MONITOR_SETTLE]:  # after a settling reset (rare): confident, the window untouched
+            within = trans_error <= limits[0] and rot_error <= limits[3]
+            state[kernel.MONITOR_SETTLE] = 0 if (held or within) else state[kernel.MONITOR_SETTLE] - 1
+            if state[kernel.MONITOR_SETTLE]:
                 return Confidence(1.0, 1.0, 1.0)
-        head = self._head
-        size = self._size
-        self._trans_sum = trans_sum = self._trans_sum + (trans_error - self._trans_errors[head])
-        self._rot_sum = rot_sum = self._rot_sum + (rot_error - self._rot_errors[head])
-        self._trans_errors[head] = trans_error
-        self._rot_errors[head] = rot_error
-        self._head = head + 1 if head + 1 < size else 0
-        # rate_limited(c, confidence_target(mean, ref, tol), rate, dt), inlined with conditional
-        # expressions in place of min/max (same results, without the builtins' call overhead at 1 kHz)
-        (tol_t, ref_t, up_t), (tol_r, ref_r, up_r) = self._limits
-        x = (trans_sum / size - tol_t) / ref_t
-        x = 0.0 if 0.0 > x else x
-        target, rising = 1.0 - (1.0 if 1.0 < x else x), self._trans + up_t
-        c_trans = rising if rising < target else target
-        x = (rot_sum / size - tol_r) / ref_r
-        x = 0.0 if 0.0 > x else x
-        target, rising = 1.0 - (1.0 if 1.0 < x else x), self._rot + up_r
-        c_rot = rising if rising < target else target
-        self._trans, self._rot = c_trans, c_rot
-        self.last_error = (trans_error, rot_error)
-        return Confidence(c_rot if c_rot < c_trans else c_trans, c_trans, c_rot)
+        head = int(state[kernel.MONITOR_HEAD])
+        sample = np.array([trans_error, rot_error])
+        sums = state[[kernel.MONITOR_TRANS_SUM, kernel.MONITOR_ROT_SUM]] + (sample - errors[:, head])
+        state[kernel.MONITOR_TRANS_SUM], state[kernel.MONITOR_ROT_SUM] = sums
+        errors[:, head] = sample
+        state[kernel.MONITOR_HEAD] = (head + 1) % self._size
+        means = sums / self._size
+        c_trans = rate_limited(float(state[kernel.MONITOR_C_TRANS]),
+                               confidence_target(float(means[0]), limits[1], limits[0]), 1.0, float(limits[2]))
+        c_rot = rate_limited(float(state[kernel.MONITOR_C_ROT]),
+                             confidence_target(float(means[1]), limits[4], limits[3]), 1.0, float(limits[5]))
+        state[kernel.MONITOR_C_TRANS], state[kernel.MONITOR_C_ROT] = c_trans, c_rot
+        return Confidence(min(c_trans, c_rot), c_trans, c_rot)

@@ -14,9 +14,8 @@ instead of lagging behind it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -99,35 +98,6 @@ def impedance_wrench(twist: np.ndarray, twist_desired: np.ndarray, confidence: C
         return WrenchCommand(raw, gains, False)
     wrench = np.array(bounded3(force, config.max_force_n) + bounded3(torque, config.max_torque_nm))
     return WrenchCommand(wrench, gains, True)
-
-
-def impedance_wrench_scalar(twist: Sequence[float], twist_desired: Sequence[float], c_trans: float, c_rot: float,
-                            config: ImpedanceConfig, gain_scale: float = 1.0,
-                            feedforward: Sequence[float] | None = None) -> tuple[tuple[float, ...], float, float]:
-    """:func:`impedance_wrench` on plain floats: the 1 kHz path, where numpy's per-call overhead on
-    6-vectors would dominate. twist, twist_desired: 6 floats [m/s, rad/s] world; feedforward: 6 floats
-    [N, N·m] world or None.
-
-    Returns (wrench: 6 floats [N, N·m] world, saturated; g_trans N·s/m; g_rot N·m·s/rad), the
-    effective damping c·D(c) of each block. Tests check it against :func:`impedance_wrench`.
-    """
-    vx, vy, vz, wx, wy, wz = twist
-    dvx, dvy, dvz, dwx, dwy, dwz = twist_desired
-    d_trans, d_rot = damping(c_trans, c_rot, config)
-    g_trans, g_rot = gain_scale * c_trans * d_trans, gain_scale * c_rot * d_rot
-    r_trans, r_rot = (1.0 - c_trans) * config.rest_damping_trans, (1.0 - c_rot) * config.rest_damping_rot
-    fx, fy, fz = (g_trans * (dvx - vx) - r_trans * vx, g_trans * (dvy - vy) - r_trans * vy,
-                  g_trans * (dvz - vz) - r_trans * vz)
-    mx, my, mz = g_rot * (dwx - wx) - r_rot * wx, g_rot * (dwy - wy) - r_rot * wy, g_rot * (dwz - wz) - r_rot * wz
-    if feedforward is not None:
-        ffx, ffy, ffz, ffmx, ffmy, ffmz = feedforward
-        fx, fy, fz, mx, my, mz = fx + ffx, fy + ffy, fz + ffz, mx + ffmx, my + ffmy, mz + ffmz
-    # bounded3 only when a limit is exceeded: the 1 kHz path skips the calls
-    if math.sqrt(fx * fx + fy * fy + fz * fz) > config.max_force_n:
-        fx, fy, fz = bounded3((fx, fy, fz), config.max_force_n)
-    if math.sqrt(mx * mx + my * my + mz * mz) > config.max_torque_nm:
-        mx, my, mz = bounded3((mx, my, mz), config.max_torque_nm)
-    return (fx, fy, fz, mx, my, mz), g_trans, g_rot
 
 
 def wrench_to_joint_torques(jacobian: np.ndarray, wrench: np.ndarray) -> np.ndarray:

@@ -12,22 +12,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from nudgebot.robot.friction import FrictionBand, JointFriction
-from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
+from nudgebot.errors import NudgebotError
+from nudgebot.robot import friction_kernel
+from nudgebot.robot.friction import JointFriction
+from nudgebot.robot.momentum_observer import MomentumObserverConfig, external_wrench
 
 __all__ = ["ContactEstimate"]
 
 
 class ContactEstimate:
-    """State: the observer, the lagged band, and the last residuals (n,) N·m."""
+    """State: the observer's (p̂, r, the previous M), the lagged band, and the last residuals (n,) N·m, stepped
+    by one compiled call per period (:func:`nudgebot.robot.friction_kernel.contact_step`; the reference is
+    :class:`~nudgebot.robot.momentum_observer.MomentumObserver` and :class:`~nudgebot.robot.friction.FrictionBand`)."""
 
     def __init__(self, friction: JointFriction, config: MomentumObserverConfig = MomentumObserverConfig()) -> None:
         self.config = config
-        self._observer = MomentumObserver(config, friction.n_joints)
-        self._band = FrictionBand(friction, config.gain_per_s)
-        self._gain = config.gain_per_s
-        self._raw = np.zeros(friction.n_joints)  # (n,) N·m, residual less the known external torque
-        self._external = np.zeros(friction.n_joints)  # (n,) N·m, what the band cannot explain
+        n = friction.n_joints
+        self._gain = float(config.gain_per_s)
+        self._friction = friction_kernel.friction_rows(friction)
+        self._p_hat = np.zeros(n)  # (n,) N·m·s
+        self._residual = np.zeros(n)  # (n,) N·m, the observer's r
+        self._mass_prev = np.zeros((n, n))  # (n, n) kg·m²
+        self._band = np.zeros((2, n))  # (2, n) N·m, the lagged (lo, hi)
+        self._flags = np.zeros(2)  # observer started, band started
+        self._no_known = np.zeros(n)
+        self._raw = np.zeros(n)  # (n,) N·m, residual less the known external torque
+        self._external = np.zeros(n)  # (n,) N·m, what the band cannot explain
+        self._step = friction_kernel.contact_step
 
     residual = property(lambda self: self._raw.copy(),
                         doc="(n,) N·m: the observer's residual less the known external torque, before the band.")
@@ -35,8 +46,8 @@ class ContactEstimate:
 
     def reset(self) -> None:
         """The arm jumped (a teleport, a long gap): the observer and the band restart from the next state."""
-        self._observer.reset()
-        self._band.reset()
+        self._flags[:] = 0.0
+        self._residual.fill(0.0)
         self._raw.fill(0.0)
         self._external.fill(0.0)
 
@@ -46,16 +57,17 @@ class ContactEstimate:
 
     def update(self, mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray, tau: np.ndarray, qd: np.ndarray,
                dt_s: float, known_external: np.ndarray | None = None) -> None:
-        """One sample, as :meth:`MomentumObserver.update` takes it; ``known_external`` (n,) N·m: an external
-        torque the model knows (a payload's weight, ``Jᵀ [0, 0, −m g]``), left out."""
-        residual = self._observer.update(mass, coriolis, gravity, tau, qd, dt_s)
-        self._band.update(qd, dt_s)
-        raw = self._raw
-        if known_external is None:
-            raw[:] = residual
-        else:
-            np.subtract(residual, known_external, out=raw)
-        self._external[:] = self._band.external(raw)
+        """One sample: M (n, n) kg·m², C q̇ (n,) N·m, g (n,) N·m, the torque on the links τ (n,) N·m, q̇ (n,)
+        rad/s, all of the same instant, and the time since the previous sample dt_s (s), as
+        :meth:`MomentumObserver.update` takes them; ``known_external`` (n,) N·m: an external torque the model
+        knows (a payload's weight, ``Jᵀ [0, 0, −m g]``), left out."""
+        known = self._no_known if known_external is None else known_external
+        status = self._step(mass, coriolis, gravity, tau, qd, dt_s, self._gain, known, known_external is not None,
+                            self._friction, self._p_hat, self._residual, self._mass_prev, self._band, self._flags,
+                            self._raw, self._external)
+        if status != friction_kernel.OK:
+            raise NudgebotError(f"MomentumObserver.update: expected 0 < K_O·dt < 1, got K_O = {self._gain} 1/s, "
+                                f"dt = {dt_s!r} s")
 
     def wrench(self, jacobian: np.ndarray) -> np.ndarray:
         """(6,) [f N, m N·m] at the EE point whose joint torques Jᵀ w best match the unexplained torque;

@@ -54,7 +54,8 @@ from nudgebot.robot.franka_safety import (
     limit_torques,
     saturate_wrench,
 )
-from nudgebot.robot.friction import friction_compensation
+from nudgebot.robot import friction_kernel
+from nudgebot.robot.friction import BREAKAWAY_RAD_S2
 from nudgebot.robot.posture import null_space_torque
 from nudgebot.robot.realtime import LoopScheduling
 
@@ -100,6 +101,7 @@ class FrankaRobot(Robot):
         self._scheduling = LoopScheduling()  # libfranka's real-time policy: the loop's thread only
         self._state = None  # the latest pylibfranka.RobotState
         self._contact = ContactEstimate(config.friction, config.observer)  # used while the arm reports none
+        self._friction_rows = friction_kernel.friction_rows(config.friction)
         self._payload_n = 0.0  # N, the weight of what the hand holds beyond libfranka's load
         self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
         # the state's buffers (read_unchecked hands out views of them)
@@ -338,7 +340,8 @@ class FrankaRobot(Robot):
         friction = self.config.friction
         extra = np.array(self._tau_null)
         if friction.spread < 1.0:  # sticking joints break away toward M⁻¹ (Jᵀ w + τ_null): the whole command
-            extra += friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra), friction)
+            friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
+                                                      self._friction_rows, BREAKAWAY_RAD_S2, extra)
         if self._payload_n:
             extra += self._payload_tau()
         self._tau_extra = extra.tolist()

@@ -37,7 +37,10 @@ import numpy as np
 from nudgebot._checks import check_nonnegative, check_positive
 from nudgebot.errors import NudgebotError
 
-__all__ = ["FrictionBand", "JointFriction", "beyond_band", "friction_band", "friction_compensation"]
+__all__ = ["BREAKAWAY_RAD_S2", "FrictionBand", "JointFriction", "beyond_band", "friction_band", "friction_compensation"]
+
+# q̈_b, rad/s²: the command's joint acceleration at which a sticking joint's compensation is 76 % of F_c
+BREAKAWAY_RAD_S2 = 0.05
 
 
 @dataclass(frozen=True)
@@ -94,7 +97,7 @@ def friction_band(qd: np.ndarray, friction: JointFriction) -> tuple[np.ndarray, 
 
 
 def friction_compensation(qd: np.ndarray, qdd_command: np.ndarray, friction: JointFriction,
-                          breakaway_rad_s2: float = 0.05) -> np.ndarray:
+                          breakaway_rad_s2: float = BREAKAWAY_RAD_S2) -> np.ndarray:
     """The joint torques (n,) N·m that cancel the Coulomb friction the model is sure of, ``(1 − s)`` of it
     (zero for a prior of spread ≥ 1), at joint speeds ``qd`` (n,) rad/s::
 

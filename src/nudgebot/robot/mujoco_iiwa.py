@@ -23,7 +23,8 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   MuJoCo's joint limits (stiffened in the MJCF) back it up. Plus the resistance
   η9 (``nudgebot.robot.limits``) to ``Jᵀ w + τ_null`` driving a joint deeper in.
 
-- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`):
+- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`, compiled in
+  :mod:`nudgebot.robot.friction_kernel`):
   the joints have Coulomb friction (``frictionloss``) and viscous damping in the
   MJCF, as a real arm's do; the command adds back what the friction model is
   sure of, as a real arm's identified model would.
@@ -57,7 +58,8 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
-from nudgebot.robot.friction import JointFriction, friction_compensation
+from nudgebot.robot import friction_kernel
+from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
 from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 from nudgebot.robot.posture import null_space_torque
@@ -190,6 +192,8 @@ class MujocoRobot(Robot):
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
         self._observe = self._observe_step if self._contact is not None else None
         self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
+        self._friction_rows = friction_kernel.friction_rows(self.friction)
+        self._add_compensation = friction_kernel.add_friction_compensation
 
     # -- properties ---------------------------------------------------------
 
@@ -381,7 +385,7 @@ class MujocoRobot(Robot):
         if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
             np.subtract(tau, self._bias, out=self._tau_w[0, self._dsl])
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
-            tau += friction_compensation(self._qvel, self._qdd_w[0, self._dsl], self.friction)
+            self._add_compensation(self._qvel, self._qdd_w[0, self._dsl], self._friction_rows, BREAKAWAY_RAD_S2, tau)
         if self._near_joints:
             np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
             tau += self._limit_torque(self._command)

@@ -1,20 +1,18 @@
 """The 1 kHz law the session applies: the tracked DS's velocity, ramped in after a start, the
 confidence it is followed with, and the compliant wrench −c D(c) (ẋ − ẋ_d) [+ c Λ ẍ_d].
 
-It runs on plain floats (numpy's per-call overhead on 6-vectors would dominate at 1 kHz): the
-scalar forms of the DS field, the confidence monitor and the impedance law.
+One call of the compiled kernel (:mod:`nudgebot.control.kernel`) per period, for either arm.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
-
 import numpy as np
 
+from nudgebot.control import kernel
 from nudgebot.control.confidence import Confidence, ConfidenceConfig, ConfidenceMonitor
-from nudgebot.control.feedforward import desired_acceleration, feedforward_wrench
-from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench_scalar
+from nudgebot.control.impedance import ImpedanceConfig
 from nudgebot.ds import DSAction
+from nudgebot.errors import NudgebotError
 
 # Co-carry: the robot follows the person's lead with a fraction of its damping.
 CO_CARRY_GAIN_SCALE = 0.15
@@ -32,6 +30,13 @@ class CompliantController:
         self.inertia: np.ndarray | None = None
         self._ramp_until = 0.0
         self._ramp_from = 0.0
+        self._impedance = kernel.impedance_params(impedance)
+        self._out = np.zeros(kernel.OUT_SIZE)  # the kernel's output (nudgebot.control.kernel)
+        self._no_inertia = np.zeros((6, 6))
+        # views of the output, handed out by command: valid until the next call
+        self._wrench = self._out[kernel.OUT_WRENCH:kernel.OUT_WRENCH + 6]
+        self._desired = self._out[kernel.OUT_DESIRED:kernel.OUT_DESIRED + 6]
+        self._step = kernel.control_step
 
     def start(self, t: float, ramp_from: float = 0.0) -> None:
         """A new DS starts at sim time t (s): confident, its velocity ramped in from ``ramp_from`` of it
@@ -48,25 +53,21 @@ class CompliantController:
         rest = max(0.0, 1.0 - (self._ramp_until - t) / self.start_ramp_s)
         return self._ramp_from + (1.0 - self._ramp_from) * rest
 
-    def command(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: Sequence[float],
+    def command(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: np.ndarray,
                 ramp: float, held: bool, gain_scale: float
-                ) -> tuple[tuple[float, ...], tuple[float, ...], Confidence, float, float]:
-        """The wrench for one period. ee_position (3,) m, ee_quat (4,) wxyz, twist 6 floats [m/s, rad/s],
+                ) -> tuple[np.ndarray, np.ndarray, Confidence, float, float]:
+        """The wrench for one period. ee_position (3,) m, ee_quat (4,) wxyz, twist (6,) [m/s, rad/s],
         world; ``held``: someone touches the arm (the full tracking error counts).
 
-        Returns (wrench 6 floats [N, N·m] world, desired twist 6 floats world, the confidence,
-        g_trans N·s/m, g_rot N·m·s/rad: the effective damping c·D(c))."""
-        unramped = desired = tracked.velocity_scalar(ee_position, ee_quat)  # 6 floats, world
-        if ramp < 1.0:  # soft start of a new DS from rest: no jolt, no spurious tracking error
-            vx, vy, vz, wx, wy, wz = desired
-            desired = (vx * ramp, vy * ramp, vz * ramp, wx * ramp, wy * ramp, wz * ramp)
-        confidence = self.monitor.update_scalar(twist, desired, held=held)
-        feedforward = None
-        if self.inertia is not None:  # the DS's own acceleration, fed forward (nudgebot.control.feedforward)
-            accel = desired_acceleration(twist, unramped, tracked.gain_floats, ramp,
-                                         0.0 if ramp >= 1.0 else (1.0 - self._ramp_from) / self.start_ramp_s)
-            feedforward = feedforward_wrench(self.inertia, accel, gain_scale * confidence.trans,
-                                             gain_scale * confidence.rot)
-        command, g_trans, g_rot = impedance_wrench_scalar(twist, desired, confidence.trans, confidence.rot,
-                                                          self.impedance, gain_scale, feedforward)
-        return command, desired, confidence, g_trans, g_rot
+        Returns (wrench (6,) [N, N·m] world, desired twist (6,) world — views, valid until the next call —,
+        the confidence, g_trans N·s/m, g_rot N·m·s/rad: the effective damping c·D(c))."""
+        inertia = self.inertia
+        monitor, out = self.monitor, self._out
+        status = self._step(ee_position, ee_quat, twist, tracked.packed, ramp,
+                            (1.0 - self._ramp_from) / self.start_ramp_s, held, gain_scale,
+                            self._no_inertia if inertia is None else inertia, inertia is not None,
+                            self._impedance, monitor.limits, monitor.state, monitor.errors, out)
+        if status != kernel.OK:
+            raise NudgebotError("CompliantController.command: expected finite twists (6,)")
+        c, c_trans, c_rot, g_trans, g_rot = out[kernel.OUT_C:].tolist()
+        return self._wrench, self._desired, Confidence(c, c_trans, c_rot), g_trans, g_rot

@@ -206,8 +206,8 @@ class Session:
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One control period (plain floats: nudgebot.session.controller); the belief, hand filter, event
-        checks and trace run at lower rates."""
+        """One control period (one compiled kernel: nudgebot.session.controller); the belief, hand filter,
+        event checks and trace run at lower rates."""
         step, robot, running = self._steps, self.robot, self._running
         t = step * self.dt
         slow = step % self._belief_every == 0
@@ -218,7 +218,7 @@ class Session:
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
-        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
+        twist = state.ee_twist  # (6,) [m/s, rad/s] world
         gain_scale = CO_CARRY_GAIN_SCALE if running is not None and running.executing.verb is Verb.CO_CARRY else 1.0
         command, desired, confidence, g_trans, g_rot = self._command(
             self._estimate, state.ee_position, state.ee_quat, twist, ramp, self.watch.touching, gain_scale)
@@ -457,7 +457,7 @@ class Session:
             self._prefetch_next()  # the next prompt names what the person approaches
 
     def _record(self, t, state, twist, desired, confidence, gains, force) -> None:
-        """twist, desired: 6 floats each, world (measured, commanded); gains: (g_trans, g_rot) effective
+        """twist, desired: (6,) each, world (measured, commanded); gains: (g_trans, g_rot) effective
         damping; force (3,) N world."""
         self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - self._belief_c,
