@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from nudgebot.control.confidence import ConfidenceConfig
-from nudgebot.control.confidence import Confidence
+from nudgebot.control.confidence import Confidence, ConfidenceConfig
 from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench
 from nudgebot.ds import DSAction
 from nudgebot.session.controller import CompliantController

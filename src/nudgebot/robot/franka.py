@@ -42,6 +42,7 @@ import numpy as np
 from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
+from nudgebot.robot import friction_kernel
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.fr3_kinematics import fr3_link_origins
@@ -54,7 +55,6 @@ from nudgebot.robot.franka_safety import (
     limit_torques,
     saturate_wrench,
 )
-from nudgebot.robot import friction_kernel
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2
 from nudgebot.robot.posture import null_space_torque
 from nudgebot.robot.realtime import LoopScheduling

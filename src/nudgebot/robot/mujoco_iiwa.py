@@ -55,10 +55,9 @@ import numpy as np
 from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
-from nudgebot.robot import limits
+from nudgebot.robot import friction_kernel, limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
-from nudgebot.robot import friction_kernel
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
 from nudgebot.robot.iiwa14 import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
