@@ -16,9 +16,10 @@ current end-effector pose, the measured twist and the confidence ``c``:
 Configured with ``observe_rotation=False`` the same filter estimates which
 object a person's hand approaches from hand velocities (3,).
 
-Everything is vectorised over particles; there is no Python loop over them. The
-mathematics of steps 1–2 lives in :mod:`nudgebot.belief.kernels`; at the particle counts
-used here numpy's per-call overhead dominates, so the hot path counts its calls.
+An update is three compiled passes over the particles (:mod:`nudgebot.belief.compiled`): predict
+and weigh, the weighted moments, the resampling; the random draws are the filter's generator's. The
+numpy forms of steps 1, 2 and 4 (:meth:`BeliefFilter.predict`, :func:`nudgebot.belief.kernels.twist_log_likelihood`,
+:meth:`BeliefFilter.resample`) are the reference they are tested against.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nudgebot._checks import positive_fields
+from nudgebot.belief import compiled
 from nudgebot.belief.estimate import BeliefEstimate
 from nudgebot.belief.kernels import (
     A_O,
@@ -39,7 +41,6 @@ from nudgebot.belief.kernels import (
     STATE_ROWS,
     noise_bank,
     noise_window,
-    twist_log_likelihood,
 )
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, ROTATION_WEIGHT_M_PER_RAD, DSAction, DSActionSet, rotation_term_scale
 from nudgebot.errors import NudgebotError
@@ -177,6 +178,12 @@ class BeliefFilter:
         self._gain_low = np.repeat([[config.a_pos_range[0]], [config.a_rot_range[0]]], n, axis=1)
         self._gain_high = np.repeat([[config.a_pos_range[1]], [config.a_rot_range[1]]], n, axis=1)
         self._noise_bank = noise_bank(rng, self._noise.size)  # (L,) standard normals
+        # the compiled update's (nudgebot.belief.compiled): the stds per noise row, the gain bounds, buffers
+        self._scale_rows = np.diag(self._scales).copy()
+        self._gain_bounds = (np.array([config.a_pos_range[0], config.a_rot_range[0]]),
+                             np.array([config.a_pos_range[1], config.a_rot_range[1]]))
+        self._log_w = np.empty(n)
+        self._sums, self._scatter = np.empty(STATE_ROWS), np.empty((4, 4))
 
     @property
     def particles(self) -> np.ndarray:
@@ -258,39 +265,47 @@ class BeliefFilter:
         the session's own simulator state, valid by construction."""
         if self.candidates is None:
             raise NudgebotError("BeliefFilter.update: call set_candidates() with the valid DS actions first")
-        cfg = self.config
-        self.predict(c)
-        log_w = twist_log_likelihood(self.state, position, orientation, twist, velocity_scale,
-                                     cfg.sigma_trans_m_s, cfg.sigma_rot_rad_s)
-        # rows: the weights (not yet normalised), then (observing rotation) the weighted quaternions: one
-        # moment product gives the weighted sums, the scatter M, and through the ones row the weights' total
-        basis = np.empty((5 if orientation is not None else 1, cfg.particles))
-        raw = basis[0]
-        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow, and while the total is
-        # above the threshold below nothing that matters underflows, so no shift by the max is needed
-        np.exp(log_w, out=raw)
-        moments = self._moments(basis)
-        sums = moments[:, 0].tolist()  # (10,) Σ w̃ᵢ xᵢ over the state rows
-        # every particle far from the observation: normalise in log space. Above 1e-100 the largest weight
-        # (≥ total / N) squares to a normal float, so the ESS's Σ w̃ᵢ² cannot underflow to 0
+        cfg, rotation = self.config, orientation is not None
+        if c != self._scales_c:  # c often repeats (1 while nobody pushes)
+            self._scales = self._noise_low + (1.0 - c) * self._noise_span
+            self._scale_rows, self._scales_c = np.diag(self._scales).copy(), c
+        window = noise_window(self._noise_bank, self.rng.random(), self._noise.size)
+        raw, log_w = np.empty(cfg.particles), self._log_w  # raw: kept by the estimate
+        sums, scatter = self._sums, self._scatter
+        compiled.predict_weigh(self.state, window, self._scale_rows, *self._gain_bounds, rotation, position,
+                               orientation if rotation else position, twist, velocity_scale, cfg.sigma_trans_m_s,
+                               cfg.sigma_rot_rad_s, log_w, raw, sums, scatter)
+        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow. Every particle far from the
+        # observation: normalise in log space. Above 1e-100 the largest weight (≥ total / N) squares to a
+        # normal float, so the ESS's Σ w̃ᵢ² cannot underflow to 0
         if not sums[ONE] > 1e-100:
             top = float(log_w.max())
             if math.isfinite(top):
                 np.exp(log_w - top, out=raw)  # the best particle has weight exp(0)
             else:  # every particle overflowed (an absurd but finite observation): no information
                 raw[:] = 1.0
-            moments = self._moments(basis)
-            sums = moments[:, 0].tolist()
-        total = sums[ONE]
+            compiled.weighted_moments(self.state, raw, rotation, sums, scatter)
+        total = float(sums[ONE])
         self._raw_weights, self._total, self._weights = raw, total, None
         weighed = self.state
-        estimate_action = self._mean_action(sums, moments, total, orientation)
+        estimate_action = self._mean_action(sums.tolist(), scatter if rotation else None, total, orientation)
         ess = self.effective_sample_size()
-        replenished = self.resample(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
+        replenished = self._resample_compiled(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
         # the candidates too: the mass bins are this update's, whatever set_candidates does before it is read
         self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished,
                                     (weighed, raw, total, self._mass_columns, self._rotation_scale))
         return self._last
+
+    def _resample_compiled(self, weights: np.ndarray, rate: float, total: float) -> int:
+        """:meth:`resample` in one compiled pass (the same draws, the same particles)."""
+        n = self.config.particles
+        count = int(round(rate * n))
+        u_pointers, u_start = self.rng.random(2).tolist()
+        out = np.empty_like(self.state)
+        compiled.resample_into(self.state, weights, total, n - count, u_pointers, self._candidate_cycle,
+                               int(u_start * self._candidate_columns.shape[1]), out)
+        self.state = out
+        return count
 
     @property
     def weights(self) -> np.ndarray:
@@ -318,8 +333,8 @@ class BeliefFilter:
         return self._candidate_columns
 
     def predict(self, c: float) -> None:
-        """Step 1 of :meth:`update`, on its own: zero dynamics plus noise scaled from the table's low
-        (c = 1) to high (c = 0) values."""
+        """Step 1 of :meth:`update`, on its own, in numpy (the reference of the compiled update's first pass):
+        zero dynamics plus noise scaled from the table's low (c = 1) to high (c = 0) values."""
         state, cfg = self.state, self.config
         if c != self._scales_c:  # c often repeats (1 while nobody pushes)
             self._scales = self._noise_low + (1.0 - c) * self._noise_span
@@ -340,22 +355,15 @@ class BeliefFilter:
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)
 
-    def _moments(self, basis: np.ndarray) -> np.ndarray:
-        """(10, 5) or (10, 1) weighted moments of the state. ``basis`` (5, N) or (1, N) holds the weights
-        in its first row; observing rotation, its other rows are filled here with the weighted
-        quaternions, so the product's rows QUAT, columns 1–4 are the scatter M = Σ wᵢ qᵢ qᵢᵀ."""
-        if basis.shape[0] > 1:
-            np.multiply(self.state[QUAT], basis[:1], out=basis[1:])  # (1, N): a faster broadcast than (N,)
-        return self.state.dot(basis.T)
-
-    def _mean_action(self, sums: list[float], moments: np.ndarray, total: float,
+    def _mean_action(self, sums: list[float], scatter: np.ndarray | None, total: float,
                      orientation: np.ndarray | None) -> DSAction:
-        """The weighted-mean DS action from the weighted sums (10,), the moments and the weights' total."""
+        """The weighted-mean DS action from the weighted sums (10,), the weighted quaternion scatter (4, 4)
+        (None: position only) and the weights' total."""
         scale = 1.0 / total
         if orientation is not None:
             # M's dominant eigenvector, started in the end effector's hemisphere: the particles' rotations
             # relative to it are short (M normalised: its powers would underflow for a tiny total)
-            quat, a_rot = principal_quat(moments[QUAT, 1:] * scale, orientation), sums[A_O] * scale
+            quat, a_rot = principal_quat(scatter * scale, orientation), sums[A_O] * scale
         else:
             quat, a_rot = self.state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
         a_pos = sums[A_P] * scale
@@ -363,7 +371,7 @@ class BeliefFilter:
                                  np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
     def resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
-        """Step 4 of :meth:`update`, on its own (weights (N,) summing to ``total``): systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
+        """Step 4 of :meth:`update`, on its own, in numpy (the reference of the compiled resampling) (weights (N,) summing to ``total``): systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
 
         Resampling: one uniform offset u, pointers (u + j)/(N − m); particle i receives the
         pointers in (Cᵢ₋₁, Cᵢ] of the cumulative weights C, counted in closed form, so every

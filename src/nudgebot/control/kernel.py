@@ -45,7 +45,7 @@ def impedance_params(config) -> np.ndarray:
                      config.max_force_n, config.max_torque_nm], dtype=float)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _segment_error(vx, vy, vz, dx, dy, dz):
     speed_sq = dx * dx + dy * dy + dz * dz
     if speed_sq == 0.0:
@@ -58,7 +58,7 @@ def _segment_error(vx, vy, vz, dx, dy, dz):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rate_limited(previous, mean, tolerance, error_ref, ascent):
     x = (mean - tolerance) / error_ref
     x = 0.0 if 0.0 > x else x
@@ -66,7 +66,7 @@ def _rate_limited(previous, mean, tolerance, error_ref, ascent):
     return rising if rising < target else target
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def confidence_step(twist, desired, held, limits, monitor, errors):
     """Push one sample into the monitor (``monitor``, ``errors`` updated in place) and return
     (status, c_p, c_o). twist, desired (6,) [m/s, rad/s] world."""
@@ -103,7 +103,7 @@ def confidence_step(twist, desired, held, limits, monitor, errors):
     return OK, c_trans, c_rot
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bound(x, y, z, limit):
     norm = math.sqrt(x * x + y * y + z * z)
     if norm <= limit:
@@ -112,7 +112,7 @@ def _bound(x, y, z, limit):
     return x * scale, y * scale, z * scale
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def control_step(position, quat, twist, ds, ramp, ramp_rate_per_s, held, gain_scale, inertia, feedforward,
                  impedance, limits, monitor, errors, out):
     """One control period into ``out`` (module doc); returns OK or NOT_FINITE (a non-finite twist).

@@ -32,7 +32,7 @@ def friction_rows(friction: JointFriction) -> np.ndarray:
     return rows
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _band(speed_signed, fc, fv, margin, s, v_s):
     """The friction band (lo, hi) N·m of one joint at speed ``speed_signed`` rad/s."""
     speed = abs(speed_signed)
@@ -44,7 +44,7 @@ def _band(speed_signed, fc, fv, margin, s, v_s):
     return m_lo - margin, m_hi + margin
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def contact_step(mass, coriolis, gravity, tau, qd, dt_s, gain_per_s, known_external, has_known, friction,
                  p_hat, residual, mass_prev, band, flags, raw, external):
     """One observer sample and one step of the lagged band (the reference: ``MomentumObserver.update``,
@@ -101,7 +101,7 @@ def contact_step(mass, coriolis, gravity, tau, qd, dt_s, gain_per_s, known_exter
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def add_friction_compensation(qd, qdd_command, friction, breakaway_rad_s2, tau):
     """``tau`` (n,) N·m += (1 − s) F_c (a sign(q̇) + (1 − a) tanh(q̈_c / q̈_b)), a = tanh(|q̇| / v_s) (the
     reference: ``friction_compensation``). qd (n,) rad/s, qdd_command (n,) rad/s²."""
