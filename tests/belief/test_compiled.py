@@ -9,6 +9,7 @@ from nudgebot.belief import compiled
 from nudgebot.belief.filter import BeliefConfig, BeliefFilter
 from nudgebot.belief.kernels import A_O, A_P, QUAT, noise_window, twist_log_likelihood
 from nudgebot.ds import DSAction, DSActionSet
+from nudgebot.geometry import POWER_SQUARINGS, principal_quat
 
 
 def make(seed: int, n: int, rotation: bool) -> BeliefFilter:
@@ -85,3 +86,26 @@ def test_an_update_gives_the_estimate_of_its_own_weights():
     np.testing.assert_allclose(est.action.a_pos, weighed[A_P] @ weights, atol=1e-12)
     assert est.replenished == round(0.3 * 400)
     assert np.all(np.abs(np.linalg.norm(belief.state[QUAT], axis=0) - 1.0) < 1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.01, 0.3, 1.0]))
+def test_the_mean_action_is_the_weighted_mean_with_the_principal_quaternion(seed, spread):
+    rng = np.random.default_rng(seed)
+    centre = rng.normal(size=4)
+    centre /= np.linalg.norm(centre)
+    quats = centre + rng.normal(0, spread, (50, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    weights = rng.random(50) * 1e-3
+    state = np.vstack((rng.normal(size=(3, 50)), quats.T, rng.uniform(-0.6, -0.4, 50), rng.uniform(-0.9, -0.6, 50),
+                       np.ones(50)))
+    sums, scatter, out = state @ weights, (quats.T * weights) @ quats, np.empty(13)
+    compiled.mean_action_into(sums, scatter, centre, True, POWER_SQUARINGS, -0.75, out)
+    total = weights.sum()
+    np.testing.assert_allclose(out[:3], state[:3] @ weights / total, atol=1e-12)
+    np.testing.assert_allclose(out[3:7], principal_quat(scatter / total, centre), atol=1e-12)
+    np.testing.assert_allclose(out[7:], [state[A_P] @ weights / total] * 3 + [state[A_O] @ weights / total] * 3,
+                               atol=1e-12)
+    compiled.mean_action_into(sums, scatter, centre, False, POWER_SQUARINGS, -0.75, out)
+    np.testing.assert_array_equal(out[3:7], centre)
+    np.testing.assert_array_equal(out[10:], [-0.75] * 3)

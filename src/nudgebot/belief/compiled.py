@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from nudgebot.belief.kernels import A_O, A_P, ONE
@@ -57,26 +58,28 @@ def predict_weigh(state, window, scales, gain_low, gain_high, rotation, position
     for i in range(n):
         state[A_P, i] = min(max(state[A_P, i], gain_low[0]), gain_high[0])
         state[A_O, i] = min(max(state[A_O, i], gain_low[1]), gain_high[1])
+    # the translation term and the rotation's vector part u and w, without calls: the compiler vectorises it;
+    # then the calls (atan2, exp) one particle at a time. raw holds |u| meanwhile, log_w the partial sum
     for i in range(n):
-        a_p, a_o = state[A_P, i], state[A_O, i]
-        g = scale * a_p
+        g = scale * state[A_P, i]
         ex, ey, ez = vx - g * (px - state[0, i]), vy - g * (py - state[1, i]), vz - g * (pz - state[2, i])
-        value = -(ex * ex + ey * ey + ez * ez) * inv_v
-        if rotation:
-            # rel = q ⊗ q*⁻¹, the short way round
+        log_w[i] = -(ex * ex + ey * ey + ez * ez) * inv_v
+    if rotation:
+        for i in range(n):
+            # rel = q ⊗ q*⁻¹, the short way round: w ≥ 0 (the sign of (w, u) flipped with it)
             sw, sx, sy, sz = state[3, i], state[4, i], state[5, i], state[6, i]
             rw = qw * sw + qx * sx + qy * sy + qz * sz
-            if rw < 0.0:
-                sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
-            ux = (sw * qx - qw * sx) - (qy * sz - qz * sy)
-            uy = (sw * qy - qw * sy) - (qz * sx - qx * sz)
-            uz = (sw * qz - qw * sz) - (qx * sy - qy * sx)
+            flip = -1.0 if rw < 0.0 else 1.0
+            ux = flip * ((sw * qx - qw * sx) - (qy * sz - qz * sy))
+            uy = flip * ((sw * qy - qw * sy) - (qz * sx - qx * sz))
+            uz = flip * ((sw * qz - qw * sz) - (qx * sy - qy * sx))
             un = math.sqrt(ux * ux + uy * uy + uz * uz)
-            k = scale * a_o * (2.0 * math.atan2(un, rw) / un if un > SMALL_ANGLE_RAD else 2.0 / rw)
+            rw = flip * rw
+            k = scale * state[A_O, i] * (2.0 * math.atan2(un, rw) / un if un > SMALL_ANGLE_RAD else 2.0 / rw)
             wx, wy, wz = ox - k * ux, oy - k * uy, oz - k * uz
-            value -= (wx * wx + wy * wy + wz * wz) * inv_w
-        log_w[i] = value
-        raw[i] = math.exp(value)
+            log_w[i] -= (wx * wx + wy * wy + wz * wz) * inv_w
+    for i in range(n):
+        raw[i] = math.exp(log_w[i])
     weighted_moments(state, raw, rotation, sums, scatter)
 
 
@@ -127,3 +130,65 @@ def resample_into(state, raw, total, kept, u_pointers, cycle, start, out):
     for j in range(n - column):
         for r in range(rows):
             out[r, column + j] = cycle[r, start + j]
+
+
+@njit(cache=True, error_model="numpy")
+def update_pass(state, window, scales, gain_low, gain_high, rotation, position, orientation, twist, scale,
+                sigma_v, sigma_w, kept, u_pointers, cycle, start, log_w, raw, sums, scatter, out):
+    """One whole update: :func:`predict_weigh` (the weights renormalised in log space when every particle
+    is far: a total at or below 1e-100), then :func:`resample_into` ``out``. Returns the effective sample
+    size total² / Σ wᵢ² of the weights."""
+    predict_weigh(state, window, scales, gain_low, gain_high, rotation, position, orientation, twist, scale,
+                  sigma_v, sigma_w, log_w, raw, sums, scatter)
+    if not sums[ONE] > 1e-100:
+        top = log_w.max()
+        for i in range(raw.shape[0]):  # the best particle has weight exp(0); all 1 if every one overflowed
+            raw[i] = math.exp(log_w[i] - top) if math.isfinite(top) else 1.0
+        weighted_moments(state, raw, rotation, sums, scatter)
+    total = sums[ONE]
+    squares = 0.0
+    for i in range(raw.shape[0]):
+        squares += raw[i] * raw[i]
+    resample_into(state, raw, total, kept, u_pointers, cycle, start, out)
+    return total * total / squares
+
+
+@njit(cache=True, error_model="numpy")
+def mean_action_into(sums, scatter, reference, rotation, squarings, a_rot_default, out):
+    """The weighted-mean DS action into ``out`` (13,) laid out as ``DSAction.packed``: p* (3), q* (4), the
+    gains (6). sums (10,), scatter (4, 4) as :func:`weighted_moments` gives them; with ``rotation`` q* is
+    the scatter's dominant eigenvector by ``squarings`` squarings from ``reference`` (4,), w ≥ 0 (as
+    ``nudgebot.geometry.principal_quat``); without it q* is ``reference`` and A_o ``a_rot_default``."""
+    scale = 1.0 / sums[ONE]
+    for r in range(3):
+        out[r] = sums[r] * scale
+    a_pos = sums[A_P] * scale
+    if rotation:
+        m = scatter * scale  # normalised: its powers would underflow for a tiny total
+        power = m.copy()
+        for _ in range(squarings):  # M^(2^k) by squaring (loops: numba's @ needs scipy's BLAS)
+            square = np.zeros((4, 4))
+            for a in range(4):
+                for b in range(4):
+                    for c in range(4):
+                        square[a, b] += power[a, c] * power[c, b]
+            power = square
+        start, v = np.zeros(4), np.zeros(4)
+        for a in range(4):
+            for b in range(4):
+                start[a] += m[a, b] * reference[b]
+        for a in range(4):
+            for b in range(4):
+                v[a] += power[a, b] * start[b]
+        norm = 1.0 / math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3])
+        norm = norm if v[0] >= 0.0 else -norm
+        for r in range(4):
+            out[3 + r] = v[r] * norm
+        a_rot = sums[A_O] * scale
+    else:
+        for r in range(4):
+            out[3 + r] = reference[r]
+        a_rot = a_rot_default
+    for r in range(3):
+        out[7 + r] = a_pos
+        out[10 + r] = a_rot

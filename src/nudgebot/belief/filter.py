@@ -44,7 +44,7 @@ from nudgebot.belief.kernels import (
 )
 from nudgebot.ds import A_POS_RANGE, A_ROT_RANGE, ROTATION_WEIGHT_M_PER_RAD, DSAction, DSActionSet, rotation_term_scale
 from nudgebot.errors import NudgebotError
-from nudgebot.geometry import normalize_quat, principal_quat
+from nudgebot.geometry import POWER_SQUARINGS, normalize_quat
 
 
 @dataclass(frozen=True)
@@ -183,6 +183,7 @@ class BeliefFilter:
         self._gain_bounds = (np.array([config.a_pos_range[0], config.a_rot_range[0]]),
                              np.array([config.a_pos_range[1], config.a_rot_range[1]]))
         self._log_w = np.empty(n)
+        self._a_rot_default = float(np.mean(config.a_rot_range))  # the estimate's A_o, position only
         self._sums, self._scatter = np.empty(STATE_ROWS), np.empty((4, 4))
 
     @property
@@ -269,43 +270,29 @@ class BeliefFilter:
         if c != self._scales_c:  # c often repeats (1 while nobody pushes)
             self._scales = self._noise_low + (1.0 - c) * self._noise_span
             self._scale_rows, self._scales_c = np.diag(self._scales).copy(), c
-        window = noise_window(self._noise_bank, self.rng.random(), self._noise.size)
-        raw, log_w = np.empty(cfg.particles), self._log_w  # raw: kept by the estimate
+        n = cfg.particles
+        # the draws in the order predict and resample make them: the noise window's offset, the pointers', the start's
+        fraction, (u_pointers, u_start) = self.rng.random(), self.rng.random(2).tolist()
+        window = noise_window(self._noise_bank, fraction, self._noise.size)
+        raw, log_w = np.empty(n), self._log_w  # raw: kept by the estimate
         sums, scatter = self._sums, self._scatter
-        compiled.predict_weigh(self.state, window, self._scale_rows, *self._gain_bounds, rotation, position,
-                               orientation if rotation else position, twist, velocity_scale, cfg.sigma_trans_m_s,
-                               cfg.sigma_rot_rad_s, log_w, raw, sums, scatter)
-        # log w is minus a squared norm, <= 0 up to rounding: exp cannot overflow. Every particle far from the
-        # observation: normalise in log space. Above 1e-100 the largest weight (≥ total / N) squares to a
-        # normal float, so the ESS's Σ w̃ᵢ² cannot underflow to 0
-        if not sums[ONE] > 1e-100:
-            top = float(log_w.max())
-            if math.isfinite(top):
-                np.exp(log_w - top, out=raw)  # the best particle has weight exp(0)
-            else:  # every particle overflowed (an absurd but finite observation): no information
-                raw[:] = 1.0
-            compiled.weighted_moments(self.state, raw, rotation, sums, scatter)
+        count = int(round((1.0 - c) * n))
+        weighed, pool = self.state, np.empty_like(self.state)
+        ess = compiled.update_pass(weighed, window, self._scale_rows, *self._gain_bounds, rotation, position,
+                                   orientation if rotation else position, twist, velocity_scale, cfg.sigma_trans_m_s,
+                                   cfg.sigma_rot_rad_s, n - count, u_pointers, self._candidate_cycle,
+                                   int(u_start * self._candidate_columns.shape[1]), log_w, raw, sums, scatter, pool)
         total = float(sums[ONE])
         self._raw_weights, self._total, self._weights = raw, total, None
-        weighed = self.state
-        estimate_action = self._mean_action(sums.tolist(), scatter if rotation else None, total, orientation)
-        ess = self.effective_sample_size()
-        replenished = self._resample_compiled(raw, 1.0 - c, total)  # a new pool; ``weighed`` stays as it was
+        self.state = pool  # a new pool; ``weighed`` stays as it was
+        packed = np.empty(13)  # the estimate's DSAction.packed: p* (3), q* (4), gains (6)
+        compiled.mean_action_into(sums, scatter, orientation if rotation else weighed[QUAT, 0].copy(), rotation,
+                                  POWER_SQUARINGS, self._a_rot_default, packed)
+        estimate_action = DSAction._trusted(packed[:3], packed[3:7], packed[7:], packed)
         # the candidates too: the mass bins are this update's, whatever set_candidates does before it is read
-        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, replenished,
+        self._last = BeliefEstimate(estimate_action, ess, 1.0 - c, count,
                                     (weighed, raw, total, self._mass_columns, self._rotation_scale))
         return self._last
-
-    def _resample_compiled(self, weights: np.ndarray, rate: float, total: float) -> int:
-        """:meth:`resample` in one compiled pass (the same draws, the same particles)."""
-        n = self.config.particles
-        count = int(round(rate * n))
-        u_pointers, u_start = self.rng.random(2).tolist()
-        out = np.empty_like(self.state)
-        compiled.resample_into(self.state, weights, total, n - count, u_pointers, self._candidate_cycle,
-                               int(u_start * self._candidate_columns.shape[1]), out)
-        self.state = out
-        return count
 
     @property
     def weights(self) -> np.ndarray:
@@ -354,21 +341,6 @@ class BeliefFilter:
         gains = state[A_P:A_O + 1]  # (2, N): against same-shape bounds, a third of the cost of row-wise calls
         np.maximum(gains, self._gain_low, out=gains)
         np.minimum(gains, self._gain_high, out=gains)
-
-    def _mean_action(self, sums: list[float], scatter: np.ndarray | None, total: float,
-                     orientation: np.ndarray | None) -> DSAction:
-        """The weighted-mean DS action from the weighted sums (10,), the weighted quaternion scatter (4, 4)
-        (None: position only) and the weights' total."""
-        scale = 1.0 / total
-        if orientation is not None:
-            # M's dominant eigenvector, started in the end effector's hemisphere: the particles' rotations
-            # relative to it are short (M normalised: its powers would underflow for a tiny total)
-            quat, a_rot = principal_quat(scatter * scale, orientation), sums[A_O] * scale
-        else:
-            quat, a_rot = self.state[QUAT, 0].copy(), float(np.mean(self.config.a_rot_range))
-        a_pos = sums[A_P] * scale
-        return DSAction._trusted(np.array([sums[0] * scale, sums[1] * scale, sums[2] * scale]), quat,
-                                 np.array([a_pos, a_pos, a_pos, a_rot, a_rot, a_rot]))
 
     def resample(self, weights: np.ndarray, rate: float, total: float = 1.0) -> int:
         """Step 4 of :meth:`update`, on its own, in numpy (the reference of the compiled resampling) (weights (N,) summing to ``total``): systematic resampling of N − m particles, then m = round(rate·N) fresh ones from the candidates.
