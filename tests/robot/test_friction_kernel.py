@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import FrictionBand, JointFriction, beyond_band, friction_compensation
-from nudgebot.robot.friction_kernel import add_friction_compensation, friction_rows
+from nudgebot.robot.friction_kernel import add_friction_compensation, command_torques, friction_rows
 from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig
 
 TOL = 1e-9  # sums in another order than numpy's BLAS: equal to rounding
@@ -74,3 +74,15 @@ def test_the_compensation_is_the_reference(seed, spread):
     want = tau + friction_compensation(qd, qdd, friction)
     add_friction_compensation(qd, qdd, friction_rows(friction), 0.05, tau)
     np.testing.assert_allclose(tau, want, rtol=TOL, atol=TOL)
+
+
+def test_the_command_torques_are_the_jacobian_transpose_of_the_wrench_plus_bias_and_posture():
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        full = rng.normal(size=(6, 9))
+        jacobian = full[:, 1:8]  # a strided view, as MuJoCo's arm columns of a larger model
+        wrench, bias, null = rng.normal(size=6), rng.normal(size=7), rng.normal(size=7)
+        tau, command = np.empty(7), np.empty(7)
+        command_torques(wrench, jacobian, bias, null, tau, command)
+        np.testing.assert_allclose(tau, jacobian.T @ wrench + bias + null, rtol=TOL, atol=TOL)
+        np.testing.assert_allclose(command, tau - bias, rtol=0, atol=1e-15)

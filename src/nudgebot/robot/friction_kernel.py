@@ -114,3 +114,16 @@ def add_friction_compensation(qd, qdd_command, friction, breakaway_rad_s2, tau):
         sign = 1.0 if qd[i] > 0.0 else (-1.0 if qd[i] < 0.0 else 0.0)
         direction = sliding * sign + (1.0 - sliding) * math.tanh(qdd_command[i] / breakaway_rad_s2)
         tau[i] += keep * friction[0, i] * direction
+
+
+@njit(cache=True, error_model="numpy")
+def command_torques(wrench, jacobian, bias, tau_null, tau, tau_command):
+    """τ = Jᵀ w + qfrc_bias + τ_null into ``tau`` (n,) N·m, and τ − qfrc_bias (the command the friction
+    compensation breaks away toward) into ``tau_command`` (n,). wrench (6,) [N, N·m], jacobian (6, n) world
+    [linear; angular], bias and tau_null (n,) N·m."""
+    for j in range(tau.shape[0]):
+        acc = 0.0
+        for r in range(6):
+            acc += wrench[r] * jacobian[r, j]
+        tau[j] = acc + bias[j] + tau_null[j]
+        tau_command[j] = tau[j] - bias[j]

@@ -158,14 +158,11 @@ class MujocoRobot(Robot):
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
         self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
         # Preallocated work arrays.
-        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then qfrc_bias and τ_null, so that
-        # τ = [w, 1, 1] · rows is one product at 1 kHz (one numpy call instead of three)
+        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then a spare row and τ_null (τ = Jᵀ w + qfrc_bias
+        # + τ_null is one compiled call: friction_kernel.command_torques)
         self._jac_full = np.zeros((8, m.nv))
         self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:6]
         self._jac = self._jac_full[:6, self._dsl]  # (6, 7) world, a view
-        self._torque_rows = self._jac_full[:, self._dsl]  # (8, 7) view
-        self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
-        self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
         self._jac_fresh = False
         self._minv_jt = np.zeros((6, m.nv))  # (6, nv): (M⁻¹ Jᵀ)ᵀ, for task_inertia
         # (4,) wxyz world: a site fixed unrotated on its body turns with it, so the body's quaternion
@@ -193,6 +190,8 @@ class MujocoRobot(Robot):
         self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
         self._friction_rows = friction_kernel.friction_rows(self.friction)
         self._add_compensation = friction_kernel.add_friction_compensation
+        self._command_torques = friction_kernel.command_torques
+        self._tau_w_arm, self._qdd_arm = self._tau_w[0, self._dsl], self._qdd_w[0, self._dsl]  # (7,) views
 
     # -- properties ---------------------------------------------------------
 
@@ -378,13 +377,10 @@ class MujocoRobot(Robot):
             self._refresh_jacobian()
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=True)
-        self._wrench_row[:6] = w
-        self._bias_row[:] = self._bias
-        _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
+        self._command_torques(w, self._jac, self._bias, self._tau_null, tau, self._tau_w_arm)  # Jᵀ w + bias + τ_null
         if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
-            np.subtract(tau, self._bias, out=self._tau_w[0, self._dsl])
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
-            self._add_compensation(self._qvel, self._qdd_w[0, self._dsl], self._friction_rows, BREAKAWAY_RAD_S2, tau)
+            self._add_compensation(self._qvel, self._qdd_arm, self._friction_rows, BREAKAWAY_RAD_S2, tau)
         if self._near_joints:
             np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
             tau += self._limit_torque(self._command)
