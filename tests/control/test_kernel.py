@@ -8,7 +8,12 @@ from hypothesis import strategies as st
 
 from nudgebot.control import kernel
 from nudgebot.control.confidence import Confidence, ConfidenceConfig, ConfidenceMonitor
-from nudgebot.control.feedforward import desired_acceleration, feedforward_wrench, regularised_inertia
+from nudgebot.control.feedforward import (
+    INERTIA_REGULARISATION,
+    desired_acceleration,
+    feedforward_wrench,
+    regularised_inertia,
+)
 from nudgebot.control.impedance import ImpedanceConfig, impedance_wrench
 from nudgebot.ds import DSAction
 
@@ -107,3 +112,25 @@ def test_saturation_scales_the_force_to_its_limit():
     assert out[kernel.OUT_C] == 1.0 and np.linalg.norm(out[:3]) == pytest.approx(config.max_force_n)
     want = impedance_wrench(np.zeros(6), out[6:12], Confidence(*out[12:15]), config)
     np.testing.assert_allclose(out[:6], want.wrench, atol=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.sampled_from([7, 9]), singular=st.booleans())
+def test_the_task_inertia_is_the_regularised_inverse(seed, n, singular):
+    rng = np.random.default_rng(seed)
+    jacobian = rng.normal(size=(6, n))
+    if singular:
+        jacobian[2] = jacobian[1]  # a direction of infinite mass: the regularisation bounds it
+    a = rng.normal(size=(n, n))
+    mass = a @ a.T + 0.5 * np.eye(n)
+    minv_jt = np.linalg.solve(mass, jacobian.T).T  # rows (M⁻¹ Jᵀ)ᵀ, as mj_solveM gives them
+    out = np.empty((6, 6))
+    assert kernel.task_inertia_into(jacobian, minv_jt, INERTIA_REGULARISATION, out) == kernel.OK
+    want = regularised_inertia(jacobian @ minv_jt.T)
+    np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    np.testing.assert_array_equal(out, out.T)
+
+
+def test_a_non_finite_inertia_is_reported():
+    jacobian = np.full((6, 7), np.nan)
+    assert kernel.task_inertia_into(jacobian, jacobian, INERTIA_REGULARISATION, np.empty((6, 6))) == kernel.NOT_FINITE

@@ -171,3 +171,50 @@ def control_step(position, quat, twist, ds, ramp, ramp_rate_per_s, held, gain_sc
     out[OUT_C_TRANS], out[OUT_C_ROT] = c_trans, c_rot
     out[OUT_G_TRANS], out[OUT_G_ROT] = g_trans, g_rot
     return OK
+
+
+@njit(cache=True, error_model="numpy")
+def task_inertia_into(jacobian, minv_jt, regularisation, out):
+    """Λ = (J M⁻¹ Jᵀ + ε I)⁻¹ (6, 6) into ``out`` (the reference: ``feedforward.regularised_inertia``), by
+    Cholesky. jacobian (6, n) world [lin; ang]; minv_jt (6, n) the rows (M⁻¹ Jᵀ)ᵀ; ε: ``regularisation``.
+    Returns OK, or NOT_FINITE for a non-finite or not positive definite J M⁻¹ Jᵀ + ε I."""
+    n = jacobian.shape[1]
+    a = np.empty((6, 6))
+    for i in range(6):
+        for j in range(i, 6):
+            acc = 0.0
+            for k in range(n):
+                acc += jacobian[i, k] * minv_jt[j, k]
+            a[i, j] = acc
+    for i in range(6):  # symmetric by construction: the upper triangle, mirrored, and ε on the diagonal
+        a[i, i] += regularisation
+        for j in range(i):
+            a[i, j] = a[j, i]
+    lower = np.zeros((6, 6))
+    for j in range(6):
+        d = a[j, j]
+        for k in range(j):
+            d -= lower[j, k] * lower[j, k]
+        if not d > 0.0:  # NaN fails too
+            return NOT_FINITE
+        lower[j, j] = math.sqrt(d)
+        for i in range(j + 1, 6):
+            s = a[i, j]
+            for k in range(j):
+                s -= lower[i, k] * lower[j, k]
+            lower[i, j] = s / lower[j, j]
+    inv_lower = np.zeros((6, 6))  # L⁻¹, lower triangular
+    for i in range(6):
+        inv_lower[i, i] = 1.0 / lower[i, i]
+        for j in range(i):
+            s = 0.0
+            for k in range(j, i):
+                s -= lower[i, k] * inv_lower[k, j]
+            inv_lower[i, j] = s / lower[i, i]
+    for i in range(6):  # Λ = L⁻ᵀ L⁻¹
+        for j in range(i, 6):
+            acc = 0.0
+            for k in range(j, 6):
+                acc += inv_lower[k, i] * inv_lower[k, j]
+            out[i, j] = out[j, i] = acc
+    return OK

@@ -53,7 +53,8 @@ import mujoco
 import numpy as np
 
 from nudgebot._checks import finite_vector
-from nudgebot.control.feedforward import regularised_inertia
+from nudgebot.control import kernel as control_kernel
+from nudgebot.control.feedforward import INERTIA_REGULARISATION, regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import friction_kernel, limits
 from nudgebot.robot.base import Applied, Robot, RobotState
@@ -322,13 +323,17 @@ class MujocoRobot(Robot):
         return self._d.xpos[self._link_bodies]
 
     def task_inertia(self) -> np.ndarray:
-        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward), from
-        MuJoCo's factorised mass matrix of the current state (``mj_solveM``: no inverse of M formed)."""
+        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward; compiled:
+        nudgebot.control.kernel.task_inertia_into), from MuJoCo's factorised mass matrix of the current state
+        (``mj_solveM``: no inverse of M formed)."""
         self._require_connected()
         self._refresh_jacobian()
         jac = self._jac_full[:6]  # (6, nv) world
         mujoco.mj_solveM(self._m, self._d, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
-        return regularised_inertia(jac @ self._minv_jt.T)
+        inertia = np.empty((6, 6))
+        if control_kernel.task_inertia_into(jac, self._minv_jt, INERTIA_REGULARISATION, inertia) != control_kernel.OK:
+            return regularised_inertia(jac @ self._minv_jt.T)  # raises, naming what is wrong
+        return inertia
 
     def external_wrench_estimate(self) -> np.ndarray:
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
