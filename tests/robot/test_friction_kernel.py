@@ -10,8 +10,13 @@ from hypothesis import strategies as st
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import FrictionBand, JointFriction, beyond_band, friction_compensation
-from nudgebot.robot.friction_kernel import add_friction_compensation, command_torques, friction_rows
-from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig
+from nudgebot.robot.friction_kernel import (
+    add_friction_compensation,
+    command_torques,
+    external_wrench_into,
+    friction_rows,
+)
+from nudgebot.robot.momentum_observer import MomentumObserver, MomentumObserverConfig, external_wrench
 
 TOL = 1e-9  # sums in another order than numpy's BLAS: equal to rounding
 
@@ -86,3 +91,14 @@ def test_the_command_torques_are_the_jacobian_transpose_of_the_wrench_plus_bias_
         command_torques(wrench, jacobian, bias, null, tau, command)
         np.testing.assert_allclose(tau, jacobian.T @ wrench + bias + null, rtol=TOL, atol=TOL)
         np.testing.assert_allclose(command, tau - bias, rtol=0, atol=1e-15)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**31), damping=st.sampled_from([0.0, 1e-6, 1e-2]))
+def test_the_external_wrench_is_the_damped_pseudo_inverse(seed, damping):
+    rng = np.random.default_rng(seed)
+    full = rng.normal(size=(6, 9))
+    jacobian, tau = full[:, :7], rng.normal(size=7)
+    out = np.empty(6)
+    assert external_wrench_into(jacobian, tau, damping, out) == 0
+    np.testing.assert_allclose(out, external_wrench(jacobian.copy(), tau, damping), rtol=1e-9, atol=1e-9)

@@ -71,5 +71,10 @@ class ContactEstimate:
 
     def wrench(self, jacobian: np.ndarray) -> np.ndarray:
         """(6,) [f N, m N·m] at the EE point whose joint torques Jᵀ w best match the unexplained torque;
-        ``jacobian`` (6, n) [linear; angular] at the EE point, the wrench in its axes."""
-        return external_wrench(jacobian, self._external, self.config.wrench_damping)
+        ``jacobian`` (6, n) [linear; angular] at the EE point, the wrench in its axes (compiled:
+        :func:`~nudgebot.robot.friction_kernel.external_wrench_into`)."""
+        wrench = np.empty(6)
+        if friction_kernel.external_wrench_into(jacobian, self._external, self.config.wrench_damping,
+                                                wrench) != friction_kernel.OK:
+            return external_wrench(jacobian, self._external, self.config.wrench_damping)  # a singular pose, λ = 0
+        return wrench

@@ -127,3 +127,49 @@ def command_torques(wrench, jacobian, bias, tau_null, tau, tau_command):
             acc += wrench[r] * jacobian[r, j]
         tau[j] = acc + bias[j] + tau_null[j]
         tau_command[j] = tau[j] - bias[j]
+
+
+@njit(cache=True, error_model="numpy")
+def external_wrench_into(jacobian, tau_ext, damping, out):
+    """w = (J Jᵀ + λ I)⁻¹ J τ_ext (6,) into ``out`` by Cholesky (the reference:
+    ``momentum_observer.external_wrench``). jacobian (6, n) [linear; angular], tau_ext (n,) N·m. Returns OK,
+    or 1 when J Jᵀ + λ I is not positive definite (a singular pose at λ = 0)."""
+    n = jacobian.shape[1]
+    gram = np.empty((6, 6))
+    rhs = np.empty(6)
+    for i in range(6):
+        acc = 0.0
+        for k in range(n):
+            acc += jacobian[i, k] * tau_ext[k]
+        rhs[i] = acc
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += jacobian[i, k] * jacobian[j, k]
+            gram[i, j] = acc
+        gram[i, i] += damping
+    lower = np.zeros((6, 6))
+    for j in range(6):
+        d = gram[j, j]
+        for k in range(j):
+            d -= lower[j, k] * lower[j, k]
+        if not d > 0.0:
+            return 1
+        lower[j, j] = math.sqrt(d)
+        for i in range(j + 1, 6):
+            s = gram[i, j]
+            for k in range(j):
+                s -= lower[i, k] * lower[j, k]
+            lower[i, j] = s / lower[j, j]
+    y = np.empty(6)
+    for i in range(6):  # L y = J τ, then Lᵀ w = y
+        s = rhs[i]
+        for k in range(i):
+            s -= lower[i, k] * y[k]
+        y[i] = s / lower[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= lower[k, i] * out[k]
+        out[i] = s / lower[i, i]
+    return OK
