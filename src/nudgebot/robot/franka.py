@@ -239,6 +239,8 @@ class FrankaRobot(Robot):
         """:meth:`send_wrench` for the control loop: ``wrench_world``, 6 finite floats [f N, m N·m] base frame
         (a tuple, list or (6,) array), is not checked; nothing is reported."""
         c = self.config
+        if wrench_world.__class__ is np.ndarray:  # the session's kernel output: floats are cheaper per joint
+            wrench_world = wrench_world.tolist()
         applied = saturate_wrench(wrench_world, c.max_force_n, c.max_moment_nm)
         self._tau_wrench = tau = self._jac_t.dot(applied)
         extra = self._tau_extra
