@@ -195,7 +195,7 @@ class Session:
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One control period (plain floats: nudgebot.session.controller); the belief, the hand, the
+        """One control period (one compiled kernel: nudgebot.session.controller); the belief, the hand, the
         executor's supervision and the trace at their rates (:data:`RATES`)."""
         step, robot, executor, harness, every = self._steps, self.robot, self.executor, self.harness, self._every
         t = step * self.dt
@@ -204,7 +204,7 @@ class Session:
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
-        twist = state.ee_twist.tolist()  # 6 floats [m/s, rad/s] world
+        twist = state.ee_twist  # (6,) [m/s, rad/s] world
         command, desired, confidence, g_trans, g_rot = self._command(  # co-carry's compliance, else 1
             executor.tracked, state.ee_position, state.ee_quat, twist, ramp, executor.watch.touching,
             executor.carry.gain)
@@ -255,7 +255,7 @@ class Session:
             self.executor.prefetch_next()  # the next prompt names what the person approaches
 
     def _record(self, t, state, twist, desired, confidence, gains, force) -> None:
-        """twist, desired: 6 floats each, world (measured, commanded); gains: (g_trans, g_rot) effective
+        """twist, desired: (6,) each, world (measured, commanded); gains: (g_trans, g_rot) effective
         damping; force (3,) N world."""
         self.trace.add((t, math.dist(twist[:3], desired[:3]), math.dist(twist[3:], desired[3:]), confidence.value,
                         confidence.trans, confidence.rot, float(gains[0]), float(gains[1]), 1.0 - self._belief_c,

@@ -42,6 +42,7 @@ import numpy as np
 from nudgebot._checks import finite_vector
 from nudgebot.control.feedforward import regularised_inertia
 from nudgebot.errors import NudgebotError
+from nudgebot.robot import friction_kernel
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.franka.config import CONTROL_PERIOD_S, FrankaConfig
@@ -54,7 +55,7 @@ from nudgebot.robot.franka.safety import (
     limit_torques,
     saturate_wrench,
 )
-from nudgebot.robot.friction import friction_compensation
+from nudgebot.robot.friction import BREAKAWAY_RAD_S2
 from nudgebot.robot.posture import null_space_torque
 
 __all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause", "quat_from_column_major"]
@@ -99,6 +100,7 @@ class FrankaRobot(Robot):
         self._scheduling = LoopScheduling()  # libfranka's real-time policy: the loop's thread only
         self._state = None  # the latest pylibfranka.RobotState
         self._contact = ContactEstimate(config.friction, config.observer)  # used while the arm reports none
+        self._friction_rows = friction_kernel.friction_rows(config.friction)
         self._payload_n = 0.0  # N, the weight of what the hand holds beyond libfranka's load
         self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
         # the state's buffers (read_unchecked hands out views of them)
@@ -236,6 +238,8 @@ class FrankaRobot(Robot):
         """:meth:`send_wrench` for the control loop: ``wrench_world``, 6 finite floats [f N, m N·m] base frame
         (a tuple, list or (6,) array), is not checked; nothing is reported."""
         c = self.config
+        if wrench_world.__class__ is np.ndarray:  # the session's kernel output: floats are cheaper per joint
+            wrench_world = wrench_world.tolist()
         applied = saturate_wrench(wrench_world, c.max_force_n, c.max_moment_nm)
         self._tau_wrench = tau = self._jac_t.dot(applied)
         extra = self._tau_extra
@@ -337,7 +341,8 @@ class FrankaRobot(Robot):
         friction = self.config.friction
         extra = np.array(self._tau_null)
         if friction.spread < 1.0:  # sticking joints break away toward M⁻¹ (Jᵀ w + τ_null): the whole command
-            extra += friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra), friction)
+            friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
+                                                      self._friction_rows, BREAKAWAY_RAD_S2, extra)
         if self._payload_n:
             extra += self._payload_tau()
         self._tau_extra = extra.tolist()

@@ -23,7 +23,8 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
   MuJoCo's joint limits (stiffened in the MJCF) back it up. Plus the resistance
   η9 (``nudgebot.robot.limits``) to ``Jᵀ w + τ_null`` driving a joint deeper in.
 
-- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`):
+- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`, compiled in
+  :mod:`nudgebot.robot.friction_kernel`):
   the joints have Coulomb friction (``frictionloss``) and viscous damping in the
   MJCF, as a real arm's do; the command adds back what the friction model is
   sure of, as a real arm's identified model would.
@@ -52,12 +53,13 @@ import mujoco
 import numpy as np
 
 from nudgebot._checks import finite_vector
-from nudgebot.control.feedforward import regularised_inertia
+from nudgebot.control import kernel as control_kernel
+from nudgebot.control.feedforward import INERTIA_REGULARISATION, regularised_inertia
 from nudgebot.errors import NudgebotError
-from nudgebot.robot import limits
+from nudgebot.robot import friction_kernel, limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
-from nudgebot.robot.friction import JointFriction, friction_compensation
+from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
 from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 from nudgebot.robot.posture import null_space_torque
@@ -157,14 +159,11 @@ class MujocoRobot(Robot):
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
         self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
         # Preallocated work arrays.
-        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then qfrc_bias and τ_null, so that
-        # τ = [w, 1, 1] · rows is one product at 1 kHz (one numpy call instead of three)
+        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then a spare row and τ_null (τ = Jᵀ w + qfrc_bias
+        # + τ_null is one compiled call: friction_kernel.command_torques)
         self._jac_full = np.zeros((8, m.nv))
         self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:6]
         self._jac = self._jac_full[:6, self._dsl]  # (6, 7) world, a view
-        self._torque_rows = self._jac_full[:, self._dsl]  # (8, 7) view
-        self._bias_row = self._jac_full[6, self._dsl]  # (7,) N·m view, refreshed every command
-        self._wrench_row = np.ones(8)  # (8,) [w (6) N, N·m; 1; 1]
         self._jac_fresh = False
         self._minv_jt = np.zeros((6, m.nv))  # (6, nv): (M⁻¹ Jᵀ)ᵀ, for task_inertia
         # (4,) wxyz world: a site fixed unrotated on its body turns with it, so the body's quaternion
@@ -187,12 +186,17 @@ class MujocoRobot(Robot):
         self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
         self._ext_active = False
         self._gravity_m_s2 = float(-m.opt.gravity[2])  # m/s², the model's
+        self._w_carried = np.zeros(6)  # (6,) the command's wrench with the payload's weight carried
         self._payload_n = 0.0  # N: the weight the command carries and the estimate leaves out (set_payload)
         self._load_n = 0.0  # N: the weight that hangs on the hand in the physics (set_hand_load)
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
         self._observe = self._observe_step if self._contact is not None else None
         self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
+        self._friction_rows = friction_kernel.friction_rows(self.friction)
+        self._add_compensation = friction_kernel.add_friction_compensation
+        self._command_torques = friction_kernel.command_torques
+        self._tau_w_arm, self._qdd_arm = self._tau_w[0, self._dsl], self._qdd_w[0, self._dsl]  # (7,) views
 
     # -- properties ---------------------------------------------------------
 
@@ -338,13 +342,17 @@ class MujocoRobot(Robot):
         return self._d.xpos[self._link_bodies]
 
     def task_inertia(self) -> np.ndarray:
-        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward), from
-        MuJoCo's factorised mass matrix of the current state (``mj_solveM``: no inverse of M formed)."""
+        """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward; compiled:
+        nudgebot.control.kernel.task_inertia_into), from MuJoCo's factorised mass matrix of the current state
+        (``mj_solveM``: no inverse of M formed)."""
         self._require_connected()
         self._refresh_jacobian()
         jac = self._jac_full[:6]  # (6, nv) world
         mujoco.mj_solveM(self._m, self._d, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
-        return regularised_inertia(jac @ self._minv_jt.T)
+        inertia = np.empty((6, 6))
+        if control_kernel.task_inertia_into(jac, self._minv_jt, INERTIA_REGULARISATION, inertia) != control_kernel.OK:
+            return regularised_inertia(jac @ self._minv_jt.T)  # raises, naming what is wrong
+        return inertia
 
     def external_wrench_estimate(self) -> np.ndarray:
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
@@ -402,17 +410,16 @@ class MujocoRobot(Robot):
             self._refresh_jacobian()
         if self._steps >= self._aux_due:
             self._refresh_aux(with_null_space=True)
-        self._wrench_row[:6] = w
-        if self._payload_n:
-            self._wrench_row[2] += self._payload_n  # the payload's weight, carried
-        self._bias_row[:] = self._bias
-        _dot(self._wrench_row, self._torque_rows, out=tau)  # Jᵀ w + qfrc_bias + τ_null
+        if self._payload_n:  # the payload's weight, carried
+            self._w_carried[:] = w
+            self._w_carried[2] += self._payload_n
+            w = self._w_carried
+        self._command_torques(w, self._jac, self._bias, self._tau_null, tau, self._tau_w_arm)  # Jᵀ w + bias + τ_null
         if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
-            np.subtract(tau, self._bias, out=self._tau_w[0, self._dsl])
             if self._payload_n:  # the payload's carried weight meets the load on the hand: it accelerates nothing
-                self._tau_w[0, self._dsl] -= self._jac[2] * self._payload_n
+                self._tau_w_arm -= self._jac[2] * self._payload_n
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
-            tau += friction_compensation(self._qvel, self._qdd_w[0, self._dsl], self.friction)
+            self._add_compensation(self._qvel, self._qdd_arm, self._friction_rows, BREAKAWAY_RAD_S2, tau)
         if self._near_joints:
             np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
             tau += self._limit_torque(self._command)
