@@ -16,6 +16,7 @@ from typing import Sequence
 from nudgebot.errors import NudgebotError
 from nudgebot.real.build import build_real_session, check_objects_reachable
 from nudgebot.real.run import run_on_arm
+from nudgebot.record.arm_model import ArmModel, arm_model_for
 from nudgebot.robot.base import Robot
 from nudgebot.scenario import Scenario
 from nudgebot.session.build import scenario_planner
@@ -77,6 +78,9 @@ class ArmRunner(SimRunner):
         super().stop()  # joins the control thread, closes the session (torque control ends, motion finished)
         if self._publisher is not None:
             self._publisher.join(timeout=5.0)
+
+    def _make_arm_model(self) -> ArmModel:
+        return arm_model_for(self.robot)
 
     def switch_backend(self, name: str) -> None:
         raise NudgebotError("the planner of a session on a real arm is fixed: restart nudgebot view with --backend")

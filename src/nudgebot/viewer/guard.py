@@ -15,7 +15,11 @@ same-origin. So:
   only send after a CORS preflight, and the viewer answers none; and the
   run's secret token in the ``X-Nudgebot-Token`` header. The page gets the
   token when it is served (a cross-origin page cannot read it) and sends it
-  back; it is in no URL and never logged.
+  back; it is in no URL and never logged;
+- every read of the run's data (``/state``, ``/events``, ``/model``) must not come from another site's
+  page: an ``Origin`` present must be the viewer's, and a ``Sec-Fetch-Site`` present must say
+  ``same-origin`` (or ``none``: typed into the address bar). A browser sends them on the stream an
+  ``EventSource`` of another site opens, and on a ``no-cors`` fetch.
 
 The checks are pure functions of the headers: the server sends 403 with the
 reason they return and changes nothing.
@@ -37,6 +41,7 @@ from nudgebot.errors import NudgebotError
 LOOPBACK = "127.0.0.1"
 TOKEN_HEADER = "X-Nudgebot-Token"
 MAX_BODY = 16 * 1024        # bytes; a drag is ~40
+_OWN_SITES = frozenset({"same-origin", "none"})   # Sec-Fetch-Site of the page's own requests, or a typed URL
 _SHOWN = 80                 # characters of a refused header value quoted back
 
 
@@ -158,6 +163,19 @@ class Guard:
         if host is None:
             return f"no Host header; expected one of {expected}"
         return f"Host {_shown(host)} is not this viewer's address; expected one of {expected}"
+
+    def refuse_data(self, headers: Headers) -> str | None:
+        """Why a read of the run's data (the stream, the events, the arm's model) is refused, or None."""
+        refusal = self.refuse_read(headers)
+        if refusal is not None:
+            return refusal
+        origin = headers.get("Origin")
+        if origin is not None and not origin_allowed(origin, None, self.hosts):
+            return f"Origin {_shown(origin)} is not the viewer's own page: only the viewer's own page may read its state"
+        site = headers.get("Sec-Fetch-Site")
+        if site is not None and site.strip().lower() not in _OWN_SITES:
+            return f"Sec-Fetch-Site {_shown(site)}: only the viewer's own page may read its state"
+        return None
 
     def refuse_write(self, headers: Headers) -> str | None:
         """Why a request that changes something is refused, or None: all the checks, in order."""

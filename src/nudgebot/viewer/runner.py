@@ -24,6 +24,7 @@ from typing import Any, Callable
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
+from nudgebot.record.arm_model import ArmModel, iiwa_model
 from nudgebot.scenario import Scenario
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
@@ -81,6 +82,8 @@ class SimRunner:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.instance = uuid.uuid4().hex[:12]       # a page seeing another value talks to a restarted server
+        self._arm: ArmModel | None = None
+        self._arm_lock = threading.Lock()
 
     # -- lifecycle ---------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -114,6 +117,16 @@ class SimRunner:
                 raise NudgebotError(f"already switching to the {self._switching} backend; wait for it")
             self._switching = name
         threading.Thread(target=self._switch, args=(name,), name="viewer-switch", daemon=True).start()
+
+    def arm_model(self) -> ArmModel:
+        """The shown arm's model (built once): the simulated iiwa."""
+        with self._arm_lock:
+            if self._arm is None:
+                self._arm = self._make_arm_model()
+            return self._arm
+
+    def _make_arm_model(self) -> ArmModel:
+        return iiwa_model()
 
     def wait_state(self, after_version: int, timeout_s: float) -> tuple[int, dict[str, Any] | None]:
         """The next published state after ``after_version`` (or the current one on timeout)."""
@@ -231,6 +244,7 @@ class SimRunner:
 
     def _publish(self, session: Session, target) -> None:
         snapshot = session_snapshot(session, self.max_particles)
+        snapshot["bodies"] = self.arm_model().body_poses(session.robot.read().q).round(4).tolist()
         force = session.user_force
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),

@@ -2,7 +2,10 @@
 
 Endpoints:
 
-- ``GET /``: the page (``static/index.html``, ``app.js``, ``views.js``, ``drag.js``, ``style.css``; no CDN, works offline);
+- ``GET /``: the page (``static/index.html``, ``app.js``, ``scene3d.js``, ``style.css``, and three.js in
+  ``static/vendor/``; no CDN, works offline);
+- ``GET /model``: the arm's geometry from its MuJoCo model (:mod:`nudgebot.record.arm_model`): its
+  bodies, their geoms in body frames, and meshes; the stream's snapshots carry the bodies' poses;
 - ``GET /state``: Server-Sent Events, ~20 Hz: ``{"state": {"snapshot", "viewer"}, "events": [...]}``
   with the events new since the last message; the SSE ``id`` is the last event's
   ``seq``, so a reconnecting browser (``Last-Event-ID``) gets no duplicates;
@@ -29,18 +32,22 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
+from nudgebot.ds import A_POS_DEFAULT
 from nudgebot.errors import NudgebotError
 from nudgebot.viewer.drag import parse_target
 from nudgebot.viewer.guard import LOOPBACK, MAX_BODY, Guard, body_length, listen_address, parse_json_object
 from nudgebot.viewer.runner import SimRunner
 
 HOST = LOOPBACK
+_JS = "text/javascript; charset=utf-8"
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"),
            "/index.html": ("index.html", "text/html; charset=utf-8"),
-           "/app.js": ("app.js", "text/javascript; charset=utf-8"),
-           "/views.js": ("views.js", "text/javascript; charset=utf-8"),
-           "/drag.js": ("drag.js", "text/javascript; charset=utf-8"),
-           "/style.css": ("style.css", "text/css; charset=utf-8")}
+           "/app.js": ("app.js", _JS),
+           "/scene3d.js": ("scene3d.js", _JS),
+           "/style.css": ("style.css", "text/css; charset=utf-8"),
+           "/vendor/three.module.min.js": ("vendor/three.module.min.js", _JS),
+           "/vendor/three.core.min.js": ("vendor/three.core.min.js", _JS),
+           "/vendor/OrbitControls.js": ("vendor/OrbitControls.js", _JS)}
 _TOKEN_SLOT = b"{{NUDGEBOT_TOKEN}}"   # in index.html, replaced by the run's token when the page is served
 # On every response: no other site may frame the page (a framed page would send the token for a
 # click it tricked out of the operator), and no file is sniffed into another type.
@@ -51,7 +58,10 @@ _KEEPALIVE_S = 1.0             # an SSE message at least this often, so a closed
 
 
 def _static(name: str) -> bytes:
-    return (importlib.resources.files("nudgebot.viewer") / "static" / name).read_bytes()
+    folder = importlib.resources.files("nudgebot.viewer") / "static"
+    for part in name.split("/"):
+        folder = folder / part
+    return folder.read_bytes()
 
 
 class _Server(ThreadingHTTPServer):
@@ -61,6 +71,8 @@ class _Server(ThreadingHTTPServer):
     stopping: threading.Event
     guard: Guard
     page: bytes                # index.html with the token in it
+    model: bytes | None        # the arm's geometry as JSON, made on the first request
+    model_lock: threading.Lock
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -111,8 +123,14 @@ class _Handler(BaseHTTPRequestHandler):
             name, content_type = _STATIC[url.path]
             return self._send(HTTPStatus.OK, self.server.page if name == "index.html" else _static(name),
                               content_type)
+        if url.path in ("/state", "/events", "/model"):   # the run's data: not for other sites' pages
+            refusal = self.server.guard.refuse_data(self.headers)
+            if refusal is not None:
+                return self._error(HTTPStatus.FORBIDDEN, refusal)
         if url.path == "/state":
             return self._stream(url.query)
+        if url.path == "/model":
+            return self._send(HTTPStatus.OK, self._model(), "application/json")
         if url.path == "/events":
             try:
                 since = int(parse_qs(url.query).get("since", ["0"])[0])
@@ -120,6 +138,13 @@ class _Handler(BaseHTTPRequestHandler):
                 return self._error(HTTPStatus.BAD_REQUEST, "since: expected an integer event number")
             return self._json(self.server.runner.events_since(since))
         self._error(HTTPStatus.NOT_FOUND, f"no such page {url.path!r}; try /")
+
+    def _model(self) -> bytes:
+        with self.server.model_lock:
+            if self.server.model is None:
+                model = {**self.server.runner.arm_model().description(), "ds_gain_pos": -A_POS_DEFAULT}
+                self.server.model = json.dumps(model, separators=(",", ":")).encode()
+            return self.server.model
 
     def _stream(self, query: str) -> None:
         runner = self.server.runner
@@ -193,6 +218,7 @@ class ViewerServer:
         self._httpd.stopping = threading.Event()
         self._httpd.guard = guard = Guard.for_address(address, self.port)
         self._httpd.page = _static("index.html").replace(_TOKEN_SLOT, guard.token.encode())
+        self._httpd.model, self._httpd.model_lock = None, threading.Lock()
         self._thread: threading.Thread | None = None
 
     @property

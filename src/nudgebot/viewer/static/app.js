@@ -1,10 +1,7 @@
 // The page: the state stream (/state, Server-Sent Events), the panels, the history, the backend selector.
-// Drawing of the two views is in views.js, the mouse drag in drag.js. Exports window.nudgebot (for scripts and tests).
-(() => {
-"use strict";
+// The 3D scene and its drag are in scene3d.js. Exports window.nudgebot (for scripts and tests).
+import { CATEGORY_LOOK, Scene3D } from "/scene3d.js";
 
-const { OrthoView, drawView, CATEGORY_LOOK } = window.NudgebotViews;
-const { DragController } = window.NudgebotDrag;
 const $ = (id) => document.getElementById(id);
 const PLOT_SECONDS = 20;
 const MAX_HISTORY_ITEMS = 300;
@@ -20,12 +17,8 @@ const app = {
   instance: null,       // the server process the page talks to
 };
 
-const views = {
-  top: new OrthoView($("view-top"), "Top (x–y)", [0, 1], [[-0.15, 0.85], [-0.72, 0.62]]),
-  side: new OrthoView($("view-side"), "Side (x–z)", [0, 2], [[-0.15, 0.85], [-0.08, 0.95]]),
-};
 const snapshot = () => (app.state ? app.state.snapshot : null);
-const drags = Object.values(views).map((v) => new DragController(v, snapshot, post));
+const scene = new Scene3D($("scene"), $("labels"), post, snapshot);
 
 // The server refuses a POST without the token it put in the page (other sites' pages cannot read it).
 const TOKEN = document.querySelector('meta[name="nudgebot-token"]').content;
@@ -66,7 +59,10 @@ function setConnected(on) {
 function onEvent(event) {
   app.events.push(event);
   if (event.session !== app.session && event.source !== "viewer") newSession(event.session);
-  if (event.type === "action_started") app.goal = { attractor: event.attractor, action: event.action, corrected: false };
+  if (event.type === "action_started") {   // the DS path is drawn from where the hand was when the action began
+    const snap = snapshot();
+    app.goal = { attractor: event.attractor, action: event.action, corrected: false, start: snap ? snap.ee_position : null };
+  }
   if (event.type === "correction_detected" && app.goal) app.goal.corrected = true;
   if (event.type === "action_completed" || event.type === "action_failed") app.goal = null;
   if (event.type === "viewer_error") showError(event.message);
@@ -100,7 +96,7 @@ function onState(state) {
   renderMass(snap);
   renderNumbers(snap);
   drawPlot();
-  for (const [i, view] of Object.values(views).entries()) drawView(view, snap, app.goal, drags[i].hover);
+  scene.update(snap, app.goal);
 }
 
 // -- panels ------------------------------------------------------------------------------------------------
@@ -147,7 +143,7 @@ function renderMass(snap) {
   const best = Math.max(...entries.map(([, m]) => m));
   box.innerHTML = entries.map(([name, m]) => {
     const obj = snap.objects[name];
-    const look = CATEGORY_LOOK[obj ? obj.category : "A"];
+    const look = CATEGORY_LOOK[obj ? obj.category : "A"] || CATEGORY_LOOK.A;
     const color = look.stroke;
     return `<div class="bar-row${m === best && m > 0 ? " best" : ""}"><span class="bar-name">${escapeHtml(name)}</span>` +
       `<span class="bar"><span style="width:${(100 * m).toFixed(1)}%;background:${color}"></span></span>` +
@@ -274,18 +270,27 @@ $("error").addEventListener("click", () => showError(""));
 $("backend").addEventListener("change", (e) => { showError(""); post("/backend", { backend: e.target.value }); });
 $("restart").addEventListener("click", () => { showError(""); post("/backend", { backend: $("backend").value }); });
 new ResizeObserver(() => {
-  Object.values(views).forEach((v) => v.resize());
+  scene.resize();
   if (app.state) onState(app.state);
-  else Object.values(views).forEach((v) => drawView(v, null, null, false));
-}).observe($("views"));
+}).observe($("scene"));
 
-// For scripts and tests: where things are on screen (viewport px), and what the page has received.
+// The arm's geometry comes from its MuJoCo model once (the stream then carries only the bodies' poses).
+function loadModel() {
+  fetch("/model").then((r) => (r.ok ? r.json() : Promise.reject(new Error(`/model: ${r.status}`))))
+    .then((model) => { scene.setModel(model); app.model = model.arm; })
+    .catch(() => setTimeout(loadModel, 1000));
+}
+
+// For scripts and tests: where things are on screen (viewport px), what WebGL drew, what the page has received.
 window.nudgebot = {
-  eeScreenPosition: (view = "top") => (snapshot() ? views[view].toClient(snapshot().ee_position) : null),
-  worldToScreen: (view, p) => views[view].toClient(p),
+  eeScreenPosition: () => (snapshot() ? scene.toClient(snapshot().ee_position) : null),
+  worldToScreen: (p) => scene.toClient(p),
+  scene: () => scene.info(),
+  pixelAt: (p) => scene.pixelAt(p),
+  model: () => app.model || null,
   state: () => app.state,
   events: () => app.events,
 };
 
+loadModel();
 connect();
-})();
