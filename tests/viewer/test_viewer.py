@@ -73,9 +73,11 @@ def test_endpoints_validate_and_answer_json(viewer):
     assert status == 404
     with urllib.request.urlopen(server.url, timeout=5) as page:
         html = page.read().decode()
-    assert 'id="view-top"' in html
-    for asset in ("/style.css", "/views.js", "/drag.js", "/app.js"):   # everything local: works offline
+    assert 'id="scene"' in html
+    for asset in ("/style.css", "/app.js", "/vendor/three.module.min.js"):   # everything local: works offline
         assert f'"{asset}"' in html
+    for asset in ("/style.css", "/app.js", "/scene3d.js", "/vendor/three.module.min.js", "/vendor/three.core.min.js",
+                  "/vendor/OrbitControls.js"):
         with urllib.request.urlopen(server.url.rstrip("/") + asset, timeout=5) as response:
             assert response.status == 200 and response.read()
     assert "http" not in html.replace(server.url, "")
@@ -164,7 +166,7 @@ def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5)
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
     for _ in range(attempts):
-        start = driver.execute_script("return window.nudgebot.eeScreenPosition('top');")
+        start = driver.execute_script("return window.nudgebot.eeScreenPosition();")
         actions = ActionBuilder(driver, duration=0)
         mouse = actions.pointer_action
         mouse.move_to_location(round(start["x"]), round(start["y"]))
@@ -197,8 +199,12 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
             "const s = window.nudgebot && window.nudgebot.state(); return s && s.snapshot.action;") == "place 'on the counter'",
             what="the page to show the robot carrying the pot to the counter")
         z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
-        goal = driver.execute_script("return window.nudgebot.worldToScreen('top', arguments[0]);", [*STOVE, z])
+        goal = driver.execute_script("return window.nudgebot.worldToScreen(arguments[0]);", [*STOVE, z])
+        ee_before = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
         drag_handle_toward(driver, runner, goal)
+        target = runner.drag.target()   # the ray through the cursor, at the hand's height
+        assert target is not None and abs(target[2] - z) < 1e-3
+        assert np.linalg.norm(target[:2] - STOVE) < np.linalg.norm(ee_before[:2] - STOVE)
 
         # hold 0.6 s of sim time, let go (sim time, not wall time: on a loaded machine the paced
         # sim falls behind the clock)
@@ -207,7 +213,10 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         wait_for(lambda: sim_time() - held_from >= 0.3, what="0.3 s of sim time with the hand held")
         driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
         wait_for(lambda: sim_time() - held_from >= 0.6, what="0.6 s of sim time with the hand held")
+        ee_held = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
         release_mouse(driver)
+        # the drag moved the arm toward the stove
+        assert np.linalg.norm(ee_held[:2] - STOVE) < np.linalg.norm(ee_before[:2] - STOVE) - 0.02
 
         detected = wait_for(
             lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),

@@ -18,7 +18,10 @@ import pytest
 CHROMIUM = os.environ.get("NUDGEBOT_CHROMIUM", "/usr/bin/chromium")
 CHROMEDRIVER = os.environ.get("NUDGEBOT_CHROMEDRIVER", "/usr/bin/chromedriver")
 WINDOW = (1400, 900)
-FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
+# --enable-unsafe-swiftshader: WebGL in software (there is no GPU), which Chromium now gives only when asked;
+# the pages these tests open are the viewer's and the tests' own
+FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+         "--disable-dev-shm-usage", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--hide-scrollbars", "--force-device-scale-factor=1")
 
