@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 import socket
+import threading
 import time
+from contextlib import contextmanager
 import urllib.request
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import pytest
@@ -148,6 +151,27 @@ def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
 
 
 # -- the page, in a real browser ----------------------------------------------------------------------------------------
+@contextmanager
+def targets_seen(runner: SimRunner, every_s: float = 0.02) -> Iterator[list[np.ndarray]]:
+    """The drag targets the server holds while the block runs, polled from another thread."""
+    seen: list[np.ndarray] = []
+    done = threading.Event()
+
+    def poll() -> None:
+        while not done.wait(every_s):
+            target = runner.drag.target()
+            if target is not None:
+                seen.append(target)
+
+    thread = threading.Thread(target=poll, daemon=True)
+    thread.start()
+    try:
+        yield seen
+    finally:
+        done.set()
+        thread.join(timeout=5.0)
+
+
 def release_mouse(driver) -> None:
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
@@ -156,12 +180,13 @@ def release_mouse(driver) -> None:
     release.perform()
 
 
-def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5) -> None:
+def drag_handle_toward(driver, runner: SimRunner, goal: dict, targets: list, attempts: int = 5) -> None:
     """Press on the moving end-effector handle and pull it to ``goal`` (screen px) over ~0.8 s, mouse kept down.
 
     The handle moves while the gesture travels through WebDriver (slowly, on a loaded machine), so a
     press can land beside it, as a person's can; then the mouse is let go and the gesture repeated.
-    Press and pull go in one action chain: chromedriver ends the pointer capture between chains.
+    Press and pull go in one action chain: chromedriver ends the pointer capture between chains, and with
+    it the drag. ``targets``: the server's drag targets seen meanwhile (:func:`targets_seen`).
     """
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
@@ -177,8 +202,11 @@ def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5)
             mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
                                    round(start["y"] + a * (goal["y"] - start["y"])))
             mouse.pause(0.05)
+        for i in range(8):   # then held over the goal, so a page slowed by a loaded machine sends it too
+            mouse.move_to_location(round(goal["x"]) + i % 2, round(goal["y"]))
+            mouse.pause(0.1)
         actions.perform()
-        if runner.drag.target() is not None:
+        if targets:
             return
         release_mouse(driver)
     pytest.fail(f"the page took no drag in {attempts} presses on the handle\n{event_log(runner)}")
@@ -193,18 +221,22 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
     with chromium() as driver:
         driver.get(server.url)
         # start the sim once the page listens, so the drag surely begins while the pot is on its way
-        wait_for(lambda: driver.execute_script("return !!window.nudgebot"), what="the page's script")
+        wait_for(lambda: driver.execute_script("return !!(window.nudgebot && window.nudgebot.model())"),
+                 what="the page's script and the arm's model")
         runner.start()
         wait_for(lambda: driver.execute_script(
             "const s = window.nudgebot && window.nudgebot.state(); return s && s.snapshot.action;") == "place 'on the counter'",
             what="the page to show the robot carrying the pot to the counter")
-        z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
-        goal = driver.execute_script("return window.nudgebot.worldToScreen(arguments[0]);", [*STOVE, z])
+        z, goal = driver.execute_script("const z = window.nudgebot.state().snapshot.ee_position[2];"   # one round trip
+                                        "return [z, window.nudgebot.worldToScreen([...arguments[0], z])];", list(STOVE))
         ee_before = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
-        drag_handle_toward(driver, runner, goal)
-        target = runner.drag.target()   # the ray through the cursor, at the hand's height
-        assert target is not None and abs(target[2] - z) < 1e-3
-        assert np.linalg.norm(target[:2] - STOVE) < np.linalg.norm(ee_before[:2] - STOVE)
+        with targets_seen(runner) as targets:
+            drag_handle_toward(driver, runner, goal, targets)
+        # the cursor over the stove's point at the hand's height pulled there: its ray met the horizontal
+        # plane at the hand's height when it was pressed (the hand moves on between the test's reads)
+        closest = min(targets, key=lambda t: np.linalg.norm(t[:2] - STOVE))
+        assert np.linalg.norm(closest[:2] - STOVE) < 0.04, (closest, STOVE)
+        assert abs(closest[2] - z) < 0.05
 
         # hold 0.6 s of sim time, let go (sim time, not wall time: on a loaded machine the paced
         # sim falls behind the clock)

@@ -131,3 +131,35 @@ def test_another_sites_page_cannot_open_the_stream_or_read_the_model(viewer):
         wait_for(lambda: driver.execute_script("return !!(window.nudgebot && window.nudgebot.state());"),
                  what="the viewer's own page to receive the stream")
     assert runner.drag.target() is None
+
+
+@pytest.mark.slow
+def test_dragging_the_handle_in_3d_moves_the_arm(carry_pot):
+    from test_viewer import drag_handle_toward, release_mouse, targets_seen
+
+    # a script without replies: the arm holds where it is until the mouse pulls it
+    holding = replace(carry_pot, planner=replace(carry_pot.planner, replies=()))
+    runner = SimRunner(holding)
+    server = ViewerServer(runner, port=0)
+    server.start()
+    runner.start()
+    try:
+        with chromium() as driver:
+            driver.get(server.url)
+            wait_for(lambda: driver.execute_script("const n = window.nudgebot; return n && n.model() && n.state();"),
+                     what="the page to draw the arm")
+            ee = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
+            aim = ee + [0.0, 0.15, 0.0]          # 15 cm to the left, at the hand's height
+            goal = driver.execute_script("return window.nudgebot.worldToScreen(arguments[0]);", aim.tolist())
+            with targets_seen(runner) as targets:
+                drag_handle_toward(driver, runner, goal, targets)
+            release_mouse(driver)
+            closest = min(targets, key=lambda t: np.linalg.norm(t - aim))
+            assert np.linalg.norm(closest - aim) < 0.03, (closest, aim)   # the ray-cast put the target there
+            events = runner.events_since(0)
+            assert any(e["type"] == "drag_started" for e in events)
+            after = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
+            assert after[1] - ee[1] > 0.02, (ee, after)   # pulled left: the arm went that way
+    finally:
+        server.close()
+        runner.stop()

@@ -80,7 +80,7 @@ export class Scene3D {
     this.labelLayer = labels;
     this.post = post;
     this.getSnapshot = getSnapshot;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: true });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     container.prepend(this.renderer.domElement);
     this.canvas = this.renderer.domElement;
@@ -373,7 +373,7 @@ export class Scene3D {
              triangles: this.renderer.info.render.triangles, frames: this.frames || 0, renderMs: this.renderMs };
   }
 
-  pixelAt(p) {   // [r, g, b, a] of the drawn frame where world point p (3,) m appears
+  pixelAt(p) {   // [r, g, b, a] where world point p (3,) m appears, in a frame drawn now (read before it is shown)
     this.renderer.render(this.scene, this.camera);
     const gl = this.renderer.getContext();
     const local = this.toClientLocal(vec(p));
