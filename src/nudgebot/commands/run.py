@@ -17,7 +17,7 @@ def _run(args) -> int:
         scenario = resolve_scenario(args.scenario)
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
                            backend_name=args.backend, memory_mode=args.memory, robot=args.robot,
-                           calibration=args.calibration)
+                           calibration=args.calibration, record=args.record)
     done = sum(a["outcome"] == "succeeded" for a in summary["actions"])
     print(f"{summary['scenario']}: {done}/{len(summary['actions'])} actions completed, "
           f"{len(summary['corrections'])} correction(s), {summary['sim_time_s']:.1f} s simulated in "
@@ -56,4 +56,7 @@ def register(subparsers) -> None:
                              "control at 1 kHz; the scenario's objects are poses in its base frame)")
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="a real arm's joint friction, from nudgebot calibrate (default: a prior, uncompensated)")
+    parser.add_argument("--record", default=None, metavar="FILE.rrd",
+                        help="also record the run for Rerun (the arm, belief, scalars and events over time; "
+                             "needs the rerun extra); open it with: rerun FILE.rrd")
     parser.set_defaults(func=_run)

@@ -12,6 +12,7 @@ from nudgebot.errors import NudgebotError
 from nudgebot.planner.history import History
 from nudgebot.real.build import build_real_session, check_objects_reachable
 from nudgebot.real.run import parse_robot, run_on_arm
+from nudgebot.record.rerun_log import Sampler
 from nudgebot.scenario import Scenario
 from nudgebot.session.build import scenario_planner
 from nudgebot.session.events import EventLog
@@ -40,16 +41,30 @@ class PlannerProblems:
             self.last = self._finished
 
 
+def _recording(path: str | Path | None, kind: str):
+    if path is None:
+        return None
+    if kind != "sim":
+        raise NudgebotError("--record: recordings are of the simulated arm for now (the cost of logging on a "
+                            "real arm's 1 kHz control thread has not been measured)")
+    from nudgebot.record.arm_model import iiwa_model
+    from nudgebot.record.rerun_log import Recording
+
+    return Recording(path, iiwa_model())
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = None, plots: bool = False,
                  duration_s: float | None = None, backend_name: str | None = None,
                  memory_mode: str | None = None, progress: bool = True, robot: str = "sim",
-                 notice: TextIO = sys.stderr, calibration: str | Path | None = None) -> dict:
+                 notice: TextIO = sys.stderr, calibration: str | Path | None = None,
+                 record: str | Path | None = None) -> dict:
     """Run a scenario headless in the simulated kitchen (``robot="sim"``) or on a real arm
     (``"franka:HOST"``); writes events.jsonl, history.jsonl, summary.json, trace.json (and figures)
     into ``out_dir``. On a real arm the summary also holds the control timing and why the run ended;
     an error that ended it is raised once everything is written. ``calibration``: a real arm's friction
-    file (``nudgebot calibrate``)."""
+    file (``nudgebot calibrate``). ``record``: also a Rerun recording (``.rrd``) of the run."""
     kind, host = parse_robot(robot)
+    recording = _recording(record, kind)   # before an arm is touched: a missing extra is one line
     if calibration is not None and kind != "franka":
         raise NudgebotError("--calibration applies to a real arm (--robot franka:HOST); the simulated iiwa's "
                             "friction is its model's")
@@ -87,6 +102,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
     events = EventLog(events_path)
     problems = PlannerProblems()
     events.listeners.append(problems)
+    if recording is not None:
+        events.listeners.append(recording.on_event)
     history = History(out / "history.jsonl")
     ended, error = "", None
     try:
@@ -107,9 +124,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
         history.close()
         raise
     line = ProgressLine() if progress else None
+    if recording is not None:   # the state sampled ~20 times a sim second, the terminal line as before
+        line = Sampler(recording, line)
     try:
         if arm is None:
-            session.run(duration_s, until_idle=True, progress=line)
+            session.run(duration_s, until_idle=True, progress=line, progress_every_s=0.05 if recording else 0.5)
         else:
             ended, error = run_on_arm(session, duration_s, progress=line)
     finally:
@@ -127,6 +146,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
             summary["control"] = arm.timing._asdict()
         events.close()
         history.close()
+        if recording is not None:
+            recording.add_trace(session.trace)
+            recording.close()
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         session.trace.save(out / "trace.json")
     if plots:
