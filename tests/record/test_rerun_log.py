@@ -66,3 +66,30 @@ def test_push_to_stove_is_recorded_with_pose_belief_scalars_and_events_over_time
     assert all(len(p) > 10 for p in particles["Points3D:positions"])
     stove = [v[0] for v in columns["/mass/on\\ the\\ stove"]["Scalars:scalars"]]
     assert max(stove) > 0.5      # the belief moved to the stove while the person pushed
+
+
+def test_the_viewer_records_what_it_shows(tmp_path):
+    pytest.importorskip("rerun", reason="the rerun extra is not installed")
+    from nudgebot.record.rerun_log import Recording
+    from nudgebot.record.rerun_read import recorded_columns
+    from nudgebot.scenario import resolve_scenario
+    from nudgebot.viewer.runner import SimRunner
+
+    path = tmp_path / "view.rrd"
+    runner = SimRunner(resolve_scenario("push_to_stove"), recording=Recording(path, iiwa_model()))
+    runner.start()
+    try:
+        version = 0
+        while True:   # until a second of sim time has been published
+            version, state = runner.wait_state(version, 5.0)
+            if state is not None and state["snapshot"]["t"] >= 1.0:
+                break
+    finally:
+        runner.stop()
+    columns = recorded_columns(path)
+    texts = [row[0] for row in columns["/events"]["TextLog:text"]]
+    assert texts[0].startswith("session_started") and texts[-1].startswith("session_ended")
+    samples = columns["/world/arm/iiwa_link7"]["sim_time"]
+    assert len(samples) >= 5 and samples == sorted(samples)           # the published states, ~20 Hz of wall time
+    trace = columns["/scalars/confidence"]["sim_time"]
+    assert trace[0] == 0.0 and trace[-1] >= 1.0 - 0.02

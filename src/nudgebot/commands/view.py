@@ -33,6 +33,15 @@ def _view(args: argparse.Namespace) -> int:
     from nudgebot.viewer.server import ViewerServer
 
     kind, host = parse_robot(args.robot)
+    recording = None
+    if args.record is not None:
+        if kind != "sim":
+            raise NudgebotError("--record: recordings are of the simulated arm for now (the cost of logging on a "
+                                "real arm's 1 kHz control thread has not been measured)")
+        from nudgebot.record.arm_model import iiwa_model
+        from nudgebot.record.rerun_log import Recording
+
+        recording = Recording(args.record, iiwa_model())   # a missing extra: one line, before anything runs
     if kind == "franka":
         from nudgebot.real.calibration import franka_config
         from nudgebot.robot.franka import FrankaRobot
@@ -59,7 +68,8 @@ def _view(args: argparse.Namespace) -> int:
             scenario, build = cooking_scenario(), cooking_session
         else:
             scenario, build = resolve_scenario(args.scenario), build_session
-        runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build)
+        runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build,
+                           recording=recording)
     # bind first: a taken port or a bad --host fails before the sim is built
     server = ViewerServer(runner, port=args.port, host=args.host)
     try:
@@ -109,5 +119,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="with --robot franka:HOST: the arm's joint friction, from nudgebot calibrate")
+    parser.add_argument("--record", default=None, metavar="FILE.rrd",
+                        help="also record what the view shows for Rerun (needs the rerun extra): rerun FILE.rrd")
     parser.add_argument("--no-browser", action="store_true", help="only print the URL")
     parser.set_defaults(func=_view)

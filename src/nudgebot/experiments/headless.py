@@ -103,7 +103,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, seed: int | None = Non
     problems = PlannerProblems()
     events.listeners.append(problems)
     if recording is not None:
-        events.listeners.append(recording.on_event)
+        events.listeners.append(recording.begin_session())
     history = History(out / "history.jsonl")
     ended, error = "", None
     try:

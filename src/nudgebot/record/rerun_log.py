@@ -8,7 +8,7 @@ MuJoCo model, the end-effector pose, the belief's particles and estimate, the ob
 
 Entities (world frame, m): ``world/arm/<body>`` (static geoms under a moving transform), ``world/ee``,
 ``world/belief/particles``, ``world/belief/estimate``, ``world/objects``, ``world/force``,
-``world/ee_path``; ``scalars/*``, ``mass/<object>``; ``events``. Timeline ``sim_time`` (s).
+``world/ee_path/<n>`` (each session's hand path); ``scalars/*``, ``mass/<object>``; ``events``. Timeline ``sim_time`` (s).
 
 Rerun is an optional extra (``pip install -e ".[rerun]"``); without it :func:`open_recording` raises
 NudgebotError with the one line to fix it.
@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib
 import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -53,8 +53,9 @@ def _xyzw(wxyz) -> list[float]:
 
 
 class Recording:
-    """One ``.rrd`` file being written; thread-safe. ``on_event`` is an EventLog listener, ``sample`` a
-    progress callback; ``add_trace`` logs a session's trace; ``close`` finishes the file."""
+    """One ``.rrd`` file being written; thread-safe. ``begin_session`` gives a session's EventLog
+    listener, ``sample`` logs its state (a progress callback: :class:`Sampler`), ``add_trace`` its trace;
+    ``close`` finishes the file."""
 
     def __init__(self, path: str | Path, arm: ArmModel, application_id: str = "nudgebot") -> None:
         rr = rerun_module()
@@ -75,6 +76,8 @@ class Recording:
             raise NudgebotError(f"--record {self.path}: cannot write it: {error}") from None
         self._offset_s = 0.0     # sim time of the current session's 0 (a viewer's sessions follow each other)
         self._last_t = 0.0
+        self._sessions = 0
+        self._paths = 0          # one hand path per session's trace
         self._log_geometry()
 
     # -- the arm's shape, once ---------------------------------------------------------------------------
@@ -111,23 +114,28 @@ class Recording:
         return None
 
     # -- what the session says and does ----------------------------------------------------------------------
-    def new_session(self) -> None:
-        """The next events and samples belong to a new session, whose time starts where the last one ended."""
+    def begin_session(self) -> Callable[[dict], None]:
+        """The next session's clock starts where the last one's ended (a viewer's sessions follow each
+        other on one timeline); returns its EventLog listener. Samples go to the latest session begun."""
         with self._lock:
-            self._offset_s = self._last_t
+            if self._sessions:
+                self._offset_s = self._last_t
+            self._sessions += 1
+            offset = self._offset_s
+        return lambda event: self._event(event, offset)
 
-    def _at(self, t: float) -> None:
-        time_s = self._offset_s + float(t)
+    def _at(self, t: float, offset_s: float) -> None:
+        time_s = offset_s + float(t)
         self._last_t = max(self._last_t, time_s)
         self._stream.set_time(TIMELINE, duration=time_s)
 
-    def on_event(self, event: dict) -> None:
-        """An EventLog listener: the event as one text log line at its time."""
+    def _event(self, event: dict, offset_s: float) -> None:
+        """The event as one text log line at its time."""
         kind = event.get("type", "?")
         fields = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("type", "t", "seq", "session"))
         level = "WARN" if kind in _WARNINGS else "INFO" if kind in _NOTICES else "DEBUG"
         with self._lock:
-            self._at(event.get("t", 0.0))
+            self._at(event.get("t", 0.0), offset_s)
             self._stream.log("events", self._rr.TextLog(f"{kind} {fields}".strip(), level=level))
 
     def sample(self, session) -> None:
@@ -142,7 +150,7 @@ class Recording:
         categories = [session.scenario.scene[name].category for name in names]
         mass = session.object_mass()
         with self._lock:
-            self._at(session.time_s)
+            self._at(session.time_s, self._offset_s)
             log = self._stream.log
             for name, pose in zip(self._arm.bodies, poses):
                 log(f"world/arm/{name}", rr.Transform3D(translation=pose[:3], quaternion=rr.Quaternion(xyzw=_xyzw(pose[3:]))))
@@ -156,13 +164,14 @@ class Recording:
             for name in names:
                 log(f"mass/{rr.escape_entity_path_part(name)}", rr.Scalars(mass.get(name, 0.0)))
 
-    def add_trace(self, trace) -> None:
-        """A session's trace (its :class:`~nudgebot.session.trace.Trace`) as columns over sim time."""
+    def add_trace(self, trace, offset_s: float = 0.0) -> None:
+        """A session's trace (its :class:`~nudgebot.session.trace.Trace`) as columns over sim time, from
+        ``offset_s`` (:attr:`offset_s` when it was begun)."""
         if len(trace) == 0:
             return
         rr = self._rr
         with self._lock:
-            times = self._offset_s + trace.column("t")
+            times = offset_s + trace.column("t")
             index = rr.TimeColumn(TIMELINE, duration=times)
             for column, entity in SCALARS.items():
                 self._stream.send_columns(f"scalars/{entity}", indexes=[index],
@@ -171,8 +180,16 @@ class Recording:
             for axis, values in zip("xyz", ee.T):
                 self._stream.send_columns(f"scalars/ee_{axis}_m", indexes=[index],
                                           columns=rr.Scalars.columns(scalars=values))
-            self._stream.log("world/ee_path", rr.LineStrips3D([ee], colors=[[255, 90, 31]], radii=0.002), static=True)
+            self._stream.log(f"world/ee_path/{self._paths}", rr.LineStrips3D([ee], colors=[[255, 90, 31]], radii=0.002),
+                             static=True)
+            self._paths += 1
             self._last_t = max(self._last_t, float(times[-1]))
+
+    @property
+    def offset_s(self) -> float:
+        """Where the latest session begun starts on the recording's timeline (s)."""
+        with self._lock:
+            return self._offset_s
 
     def close(self) -> None:
         with self._lock:

@@ -25,6 +25,7 @@ from typing import Any, Callable
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.record.arm_model import ArmModel, iiwa_model
+from nudgebot.record.rerun_log import Recording
 from nudgebot.scenario import Scenario
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
@@ -49,12 +50,14 @@ class SimRunner:
         max_particles: particles per snapshot (subsampled).
         max_events: events kept for viewers that (re)connect.
         build: the session factory (tests may wrap :func:`build_session`).
+        recording: a Rerun recording to log every session to (its events, its state as published, its
+            trace when it ends), closed by :meth:`stop`.
     """
 
     def __init__(self, scenario: Scenario, backend: str | None = None, memory: str | None = None,
                  seed: int | None = None, drag: DragConfig = DragConfig(), chunk_s: float = 0.01,
                  snapshot_hz: float = 20.0, max_particles: int = 200, max_events: int = 5000,
-                 build: Callable[..., Session] = build_session) -> None:
+                 build: Callable[..., Session] = build_session, recording: Recording | None = None) -> None:
         backend = backend or scenario.planner.backend
         if backend not in BACKEND_NAMES:
             raise NudgebotError(f"unknown planner backend {backend!r}; expected one of: {', '.join(BACKEND_NAMES)}")
@@ -82,6 +85,8 @@ class SimRunner:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.instance = uuid.uuid4().hex[:12]       # a page seeing another value talks to a restarted server
+        self.recording = recording
+        self._recorded: dict[int, float] = {}          # session id -> its start on the recording's timeline
         self._arm: ArmModel | None = None
         self._arm_lock = threading.Lock()
 
@@ -102,6 +107,13 @@ class SimRunner:
             session, self._session = self._session, None
         if session is not None:
             session.close()
+            self._record_trace(session, self._session_id)
+        if self.recording is not None:
+            self.recording.close()
+
+    def _record_trace(self, session: Session, session_id: int) -> None:
+        if self.recording is not None:
+            self.recording.add_trace(session.trace, self._recorded.get(session_id, 0.0))
 
     @property
     def stopped(self) -> bool:
@@ -156,6 +168,9 @@ class SimRunner:
             session_id = self._built
         events = EventLog(None)
         events.listeners.append(lambda event: self._add_event(event, session_id))
+        if self.recording is not None:
+            events.listeners.append(self.recording.begin_session())
+            self._recorded[session_id] = self.recording.offset_s
         session = self._build_session(self.scenario, events, seed=self.seed, backend_name=backend,
                                       memory_mode=self.memory)
         return session, session_id
@@ -178,10 +193,12 @@ class SimRunner:
                 return
             old, self._session = self._session, session
             with self._published:
+                old_id = self._session_id
                 self._session_id, self._backend, self._switching = session_id, name, None
             self._note("backend_switched", t=0.0, backend=name)
         if old is not None:
             old.close()
+            self._record_trace(old, old_id)
 
     def _add_event(self, event: dict, session_id: int) -> None:
         with self._published:
@@ -245,6 +262,8 @@ class SimRunner:
     def _publish(self, session: Session, target) -> None:
         snapshot = session_snapshot(session, self.max_particles)
         snapshot["bodies"] = self.arm_model().body_poses(session.robot.read().q).round(4).tolist()
+        if self.recording is not None:
+            self.recording.sample(session)
         force = session.user_force
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),
