@@ -93,3 +93,24 @@ def test_the_viewer_records_what_it_shows(tmp_path):
     assert len(samples) >= 5 and samples == sorted(samples)           # the published states, ~20 Hz of wall time
     trace = columns["/scalars/confidence"]["sim_time"]
     assert trace[0] == 0.0 and trace[-1] >= 1.0 - 0.02
+
+
+@pytest.mark.slow
+def test_a_demo_records_its_episodes(capsys, tmp_path):
+    pytest.importorskip("rerun", reason="the rerun extra is not installed")
+    from nudgebot.record.rerun_read import recorded_columns
+
+    path = tmp_path / "demo.rrd"
+    args = ["demo", "--backend", "scripted", "--reply", "# Pick ; cooking pot &", "--episodes", "1", "--steps", "1",
+            "--out", str(tmp_path / "out"), "--no-plots", "--record", str(path)]
+    assert cli.main(args) == 0
+    capsys.readouterr()
+    columns = recorded_columns(path)
+    texts = [row[0] for row in columns["/events"]["TextLog:text"]]
+    assert any(t.startswith("action_completed") and "cooking pot" in t for t in texts)
+    assert len(columns["/world/belief/particles"]["sim_time"]) > 20
+
+
+def test_record_is_refused_with_compare_memory(capsys, tmp_path):
+    code = cli.main(["demo", "--compare-memory", "--out", str(tmp_path), "--record", str(tmp_path / "x.rrd")])
+    assert code == 2 and "--record: not with --compare-memory" in capsys.readouterr().err

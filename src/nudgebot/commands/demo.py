@@ -16,6 +16,8 @@ def _demo(args) -> int:
     from nudgebot.task.task_file import resolve_task
 
     task = check_task_reach(resolve_task(args.task), where=args.task)  # before the model loads
+    if args.compare_memory and args.record is not None:
+        raise NudgebotError("--record: not with --compare-memory; record one memory mode's demo at a time")
     if args.compare_memory and args.memory is not None:
         raise NudgebotError(f"--memory {args.memory}: not with --compare-memory, which runs memory off and hint")
 
@@ -40,7 +42,7 @@ def _demo(args) -> int:
 
             comparison = run_compare_memory(args.out, **common)
         else:
-            summary = run_demo(args.out, memory=args.memory or "hint", **common)
+            summary = run_demo(args.out, memory=args.memory or "hint", record=args.record, **common)
     except KeyboardInterrupt:
         print(f"nudgebot: interrupted; the history and a partial report are in {args.out}", file=sys.stderr)
         return INTERRUPTED
@@ -105,4 +107,6 @@ def register(subparsers) -> None:
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--record", default=None, metavar="FILE.rrd",
+                        help="also record every episode for Rerun (needs the rerun extra): rerun FILE.rrd")
     parser.set_defaults(func=_demo)

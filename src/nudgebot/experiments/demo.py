@@ -78,9 +78,10 @@ class LiveView:
 
 def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
              steps: int | None = None, seed: int = 0, episode_time_s: float = 600.0, backend_options=None,
-             stream=sys.stdout, plots: bool = True, task: Task = COOKING_TASK) -> dict:
+             stream=sys.stdout, plots: bool = True, task: Task = COOKING_TASK, record: str | Path | None = None) -> dict:
     """Run ``task``'s first ``steps`` steps (None: all) ``episodes`` times; writes history, events,
-    summary.json and report.md into ``out_dir``. A step the simulated arm cannot reach is refused first."""
+    summary.json and report.md into ``out_dir``. A step the simulated arm cannot reach is refused first.
+    ``record``: also a Rerun recording (``.rrd``) of every episode, one after the other."""
     from nudgebot.planner.backends import create
     from nudgebot.session.session import SessionConfig
     from nudgebot.sim.build import build_session
@@ -96,6 +97,12 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
             raise NudgebotError(f"--steps expected 1–{len(task.steps)}, got {steps}")
         task = task.first(steps)
     check_task_reach(task, where=f"task {task.name!r}")
+    recording = None
+    if record is not None:   # before the model loads: a missing extra is one line
+        from nudgebot.record.arm_model import iiwa_model
+        from nudgebot.record.rerun_log import Recording
+
+        recording = Recording(record, iiwa_model())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for stale in ("history.jsonl", "report.md", "summary.json"):
@@ -120,7 +127,7 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
             results.append(episode)
             try:
                 interrupted = _run_episode(episode, scenario, planner, task.steps, out, config, seed, stream,
-                                           build_session)
+                                           build_session, recording)
             except KeyboardInterrupt:   # while the episode's session was being built
                 episode.ended_because, interrupted = "interrupted (Ctrl-C)", True
             if interrupted:
@@ -131,6 +138,8 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
     finally:
         backend.close()
         history.close()
+        if recording is not None:
+            recording.close()
         summary = _summary(results, task, backend_name, memory, interrupted)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         from nudgebot.experiments.report import write_report
@@ -141,8 +150,10 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
     return summary
 
 
-def _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session) -> bool:
+def _run_episode(episode, scenario, planner, task, out, config, seed, stream, build_session, recording=None) -> bool:
     """Run one episode; True if it was interrupted (Ctrl-C)."""
+    from nudgebot.record.rerun_log import Sampler
+
     events_path = out / f"episode_{episode.number}_events.jsonl"
     events_path.unlink(missing_ok=True)
     events = EventLog(events_path)
@@ -170,11 +181,16 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
             session.stop_requested = True
 
     events.listeners.append(watch)
+    progress, every_s = view.progress, 0.5
+    if recording is not None:   # the state ~20 times a sim second, the progress line as before
+        events.listeners.append(recording.begin_session())
+        offset_s = recording.offset_s
+        progress, every_s = Sampler(recording, view.progress), 0.05
     stream.write(f"episode {episode.number}\n")
     start = time.perf_counter()
     interrupted = False
     try:
-        session.run(scenario.run.duration_s, until_idle=True, progress=view.progress)
+        session.run(scenario.run.duration_s, until_idle=True, progress=progress, progress_every_s=every_s)
         if session.idle and not person.done and not episode.ended_because:
             episode.ended_because = f"the planner gave up: {failures.get('error')}"
     except KeyboardInterrupt:
@@ -196,6 +212,8 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
         episode.trace_path = str(trace_path)
         session.close()
         events.close()
+        if recording is not None:
+            recording.add_trace(session.trace, offset_s)
     figures = proposal_figures(episode.proposals)
     stream.write(f"episode {episode.number}: {episode.ended_because}; {person.progress}/{len(task)} steps, "
                  f"{len(episode.summary['corrections'])} correction(s), right unaided "
