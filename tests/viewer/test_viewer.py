@@ -6,8 +6,8 @@ import json
 import socket
 import threading
 import time
-from contextlib import contextmanager
 import urllib.request
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
