@@ -38,6 +38,10 @@ def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_s
         version, state = runner.wait_state(0, 60.0)
         snapshot = state["snapshot"]
         assert len(snapshot["link_positions"]) == 9 and len(snapshot["ee_position"]) == 3
+        fr3 = runner.arm_model()          # franky-sim's FR3, posed by the arm's joint angles
+        assert fr3.name == "fr3" and len(snapshot["bodies"]) == len(fr3.bodies)
+        link7 = snapshot["bodies"][fr3.bodies.index("fr3_link7")][:3]
+        np.testing.assert_allclose(link7, snapshot["link_positions"][7], atol=2e-3)
         assert set(snapshot["objects"]) == {"pot", "counter", "stove"}
         with pytest.raises(NudgebotError, match="push the arm itself"):
             runner.drag.set([0.5, 0.0, 0.3])
@@ -52,6 +56,7 @@ def test_the_page_follows_the_arm_and_sees_the_persons_correction(start_franka_s
         assert {"correction_started", "correction_detected", "action_completed"} <= seen
         corrected = [e for e in runner.events_since(0) if e["type"] == "correction_detected"]
         assert (corrected[0]["from"], corrected[0]["to"]) == ("place 'counter'", "place 'stove'")
+        version, state = runner.wait_state(version, 5.0)   # a state published after the completion was seen
         assert state["snapshot"]["robot_holding"] is None and state["viewer"]["error"] is None
     finally:
         runner.stop()

@@ -62,6 +62,7 @@ class ArmRunner(SimRunner):
         return build_real_session(scenario, self.robot, events, planner, reachable=self._reachable, seed=seed)
 
     def start(self) -> None:
+        self.arm_model()      # the FR3's meshes compiled now, not in the publisher's first state
         self.robot.connect()  # a refused connection: NudgebotError here, before anything runs
         try:
             super().start()  # builds the session and starts the control thread (_loop)
