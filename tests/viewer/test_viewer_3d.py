@@ -150,9 +150,8 @@ def test_dragging_the_handle_in_3d_moves_the_arm(carry_pot):
                      what="the page to draw the arm")
             ee = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
             aim = ee + [0.0, 0.15, 0.0]          # 15 cm to the left, at the hand's height
-            goal = driver.execute_script("return window.nudgebot.worldToScreen(arguments[0]);", aim.tolist())
             with targets_seen(runner) as targets:
-                drag_handle_toward(driver, runner, goal, targets)
+                drag_handle_toward(driver, runner, aim.tolist(), targets)
             release_mouse(driver)
             closest = min(targets, key=lambda t: np.linalg.norm(t - aim))
             assert np.linalg.norm(closest - aim) < 0.03, (closest, aim)   # the ray-cast put the target there
