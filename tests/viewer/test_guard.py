@@ -149,3 +149,22 @@ def test_only_an_address_off_loopback_is_warned_about():
     assert exposure_warning("127.0.0.2") is None
     warning = exposure_warning("192.168.1.20")
     assert warning is not None and "192.168.1.20" in warning and "move the robot" in warning
+
+
+@pytest.mark.parametrize("headers, refused", [
+    ({"Host": "127.0.0.1:8765"}, False),                                                    # a script, curl
+    ({"Host": "localhost:8765", "Sec-Fetch-Site": "same-origin"}, False),                   # the page's EventSource
+    ({"Host": "127.0.0.1:8765", "Sec-Fetch-Site": "none"}, False),                          # typed into the address bar
+    ({"Host": "127.0.0.1:8765", "Origin": "http://127.0.0.1:8765", "Sec-Fetch-Site": "same-origin"}, False),
+    ({"Host": "127.0.0.1:8765", "Origin": "http://evil.example"}, True),                   # another site's EventSource
+    ({"Host": "127.0.0.1:8765", "Origin": "null"}, True),
+    ({"Host": "127.0.0.1:8765", "Sec-Fetch-Site": "cross-site"}, True),                     # a no-cors fetch, a <script>
+    ({"Host": "127.0.0.1:8765", "Sec-Fetch-Site": "same-site"}, True),                      # another port of this machine
+    ({"Host": "rebound.test:8765", "Sec-Fetch-Site": "same-origin"}, True),                 # DNS rebinding
+])
+def test_the_runs_data_is_read_only_by_the_viewers_own_page(headers, refused):
+    guard = Guard.for_address("127.0.0.1", 8765, TOKEN)
+    reason = guard.refuse_data(headers)
+    assert (reason is not None) == refused, reason
+    if refused:
+        assert TOKEN not in reason
