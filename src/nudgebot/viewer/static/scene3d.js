@@ -20,6 +20,8 @@ const FORCE_M_PER_N = 0.01;      // the force arrow: 1 cm per N
 const MASS_BAR_M = 0.3;          // a mass of 1 stands this tall above its object
 const MAX_PARTICLES = 400;
 const DS_MARK_S = 0.5;           // a mark on the DS path every 0.5 s of its motion
+const SOFTWARE_PIXEL_RATIO = 0.5;
+const SOFTWARE_FRAME_MS = 200;   // in software GL at most 5 frames a second: it competes with the page for the CPU
 
 // MuJoCo marks: z is up; quaternions are [w, x, y, z]
 const quat = (q) => new THREE.Quaternion(q[1], q[2], q[3], q[0]);
@@ -74,14 +76,28 @@ function objectMesh(category) {
     transparent: category === "B", opacity: category === "B" ? 0.85 : 1 }));
 }
 
+// Whether WebGL runs in software (SwiftShader, llvmpipe: no GPU), where multisampling costs the CPU more
+// than the whole scene: then the edges stay jagged and the page stays responsive.
+function softwareGL() {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return false;
+  const debug = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = String(debug ? gl.getParameter(debug.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER));
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|software/i.test(name);
+}
+
 export class Scene3D {
   constructor(container, labels, post, getSnapshot) {
     this.container = container;
     this.labelLayer = labels;
     this.post = post;
     this.getSnapshot = getSnapshot;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true });
-    this.renderer.setPixelRatio(window.devicePixelRatio || 1);
+    this.software = softwareGL();
+    this.renderer = new THREE.WebGLRenderer({ antialias: !this.software });
+    // software GL draws a quarter of the pixels (its cost is the fill), upscaled by the browser
+    this.renderer.setPixelRatio(this.software ? SOFTWARE_PIXEL_RATIO : window.devicePixelRatio || 1);
+    this.minFrameMs = this.software ? SOFTWARE_FRAME_MS : 0;
     container.prepend(this.renderer.domElement);
     this.canvas = this.renderer.domElement;
     this.canvas.setAttribute("aria-label", "3D view: drag the orange handle to push the arm; drag elsewhere to orbit");
@@ -266,14 +282,16 @@ export class Scene3D {
   render() {
     if (this.frameRequested) return;
     this.frameRequested = true;
-    requestAnimationFrame(() => {
+    const wait = Math.max(0, (this.lastFrame || 0) + this.minFrameMs - performance.now());
+    setTimeout(() => requestAnimationFrame(() => {
       this.frameRequested = false;
+      this.lastFrame = performance.now();
       const t0 = performance.now();
       this.renderer.render(this.scene, this.camera);
       this.placeLabels();
       this.frames = (this.frames || 0) + 1;
       this.renderMs = performance.now() - t0;
-    });
+    }), wait);
   }
 
   placeLabels() {
@@ -370,7 +388,8 @@ export class Scene3D {
     return { webgl2: typeof WebGL2RenderingContext !== "undefined" && gl instanceof WebGL2RenderingContext,
              renderer: gl.getParameter(gl.RENDERER), armMeshes: this.armMeshes, bodies: this.bodies.length,
              objects: this.objects.size, calls: this.renderer.info.render.calls,
-             triangles: this.renderer.info.render.triangles, frames: this.frames || 0, renderMs: this.renderMs };
+             triangles: this.renderer.info.render.triangles, frames: this.frames || 0, renderMs: this.renderMs,
+             software: this.software };
   }
 
   pixelAt(p) {   // [r, g, b, a] where world point p (3,) m appears, in a frame drawn now (read before it is shown)
