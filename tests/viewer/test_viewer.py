@@ -248,7 +248,8 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         # (how far the hand moved between the test's read of it and the press), and a loaded page sends
         # the cursor's latest position late: most of the way, not to the centimetre
         closest = min(targets, key=lambda t: np.linalg.norm(t[:2] - STOVE))
-        assert np.linalg.norm(closest[:2] - STOVE) < 0.5 * np.linalg.norm(ee_before[:2] - STOVE), (closest, ee_before)
+        assert np.linalg.norm(closest[:2] - STOVE) < 0.5 * np.linalg.norm(ee_before[:2] - STOVE), (
+            closest, ee_before, len(targets), targets[0], targets[-1], event_log(runner))
         same_plane = np.array([t for t in targets if abs(t[2] - closest[2]) < 1e-3])   # the press's plane
         assert np.ptp(same_plane[:, 0]) + np.ptp(same_plane[:, 1]) > 0.05   # the drag moved in x–y at one height
         assert 0.0 < closest[2] < z + 0.1          # the hand's height, not the cursor's depth

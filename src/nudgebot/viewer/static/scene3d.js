@@ -13,7 +13,7 @@ export const CATEGORY_LOOK = {
 const COLORS = { handle: 0xff5a1f, particle: 0x8048e6, estimate: 0x7a3fe0, goal: 0x1f9d6b, goalOld: 0xa4abb7,
                  force: 0xe0245e, person: 0xd48400, mass: 0x7a3fe0 };
 const HANDLE_M = 0.035;          // radius of the end-effector handle
-const GRAB_SLACK_PX = 14;        // a press this far from the handle's centre on screen still grabs it
+const GRAB_SLACK_PX = 24;        // a press this far from the handle's centre on screen still grabs it (it moves)
 const DRAG_RESEND_MS = 100;      // the server drops a drag not renewed within its lease (1 s)
 const DRAG_MIN_GAP_MS = 30;      // at most ~30 drag requests a second
 const FORCE_M_PER_N = 0.01;      // the force arrow: 1 cm per N
