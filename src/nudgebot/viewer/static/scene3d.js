@@ -20,6 +20,7 @@ const FORCE_M_PER_N = 0.01;      // the force arrow: 1 cm per N
 const MASS_BAR_M = 0.3;          // a mass of 1 stands this tall above its object
 const MAX_PARTICLES = 400;
 const DS_MARK_S = 0.5;           // a mark on the DS path every 0.5 s of its motion
+const MAX_POLAR_RAD = 1.3;       // the camera at least 15° above the horizon
 const SOFTWARE_PIXEL_RATIO = 0.5;
 const SOFTWARE_FRAME_MS = 200;   // in software GL at most 5 frames a second: it competes with the page for the CPU
 
@@ -108,6 +109,9 @@ export class Scene3D {
     this.camera.position.set(1.55, -1.35, 1.05);
     this.controls = new OrbitControls(this.camera, this.canvas);
     this.controls.target.set(0.4, 0.0, 0.15);
+    // never under the table, nor level with the hand: the drag's ray must meet the plane at its height
+    this.controls.maxPolarAngle = MAX_POLAR_RAD;
+    this.controls.maxDistance = 6;
     this.controls.update();
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8c8c99, 1.6));
     const sun = new THREE.DirectionalLight(0xffffff, 1.8);
