@@ -103,3 +103,16 @@ def test_co_carry_effort_the_robot_takes_its_share_and_holds_what_is_let_go():
     assert alone["corrections"] == together["corrections"] == 0
     assert together["mean_lift_n"] < alone["mean_lift_n"] <= alone["pot_weight_n"] + 1.0
     assert let_go["said_at_s"] is not None and let_go["said_at_s"] >= let_go["let_go_at_s"]
+
+
+@pytest.mark.slow
+def test_recording_figure_draws_a_recorded_run(tmp_path):
+    pytest.importorskip("rerun", reason="the rerun extra is not installed")
+    recording = tmp_path / "x.rrd"
+    done = subprocess.run([sys.executable, "-m", "nudgebot", "run", "push_to_stove", "--out", str(tmp_path / "run"),
+                           "--duration", "4", "--record", str(recording)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "recording.png"
+    tool("recording_figure", str(recording), "--out", str(out))
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

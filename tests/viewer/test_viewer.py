@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 import socket
+import threading
 import time
 import urllib.request
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import pytest
@@ -73,9 +76,11 @@ def test_endpoints_validate_and_answer_json(viewer):
     assert status == 404
     with urllib.request.urlopen(server.url, timeout=5) as page:
         html = page.read().decode()
-    assert 'id="view-top"' in html
-    for asset in ("/style.css", "/views.js", "/drag.js", "/app.js"):   # everything local: works offline
+    assert 'id="scene"' in html
+    for asset in ("/style.css", "/app.js", "/vendor/three.module.min.js"):   # everything local: works offline
         assert f'"{asset}"' in html
+    for asset in ("/style.css", "/app.js", "/scene3d.js", "/vendor/three.module.min.js", "/vendor/three.core.min.js",
+                  "/vendor/OrbitControls.js"):
         with urllib.request.urlopen(server.url.rstrip("/") + asset, timeout=5) as response:
             assert response.status == 200 and response.read()
     assert "http" not in html.replace(server.url, "")
@@ -146,6 +151,27 @@ def test_a_taken_port_is_a_one_line_error(monkeypatch, capsys):
 
 
 # -- the page, in a real browser ----------------------------------------------------------------------------------------
+@contextmanager
+def targets_seen(runner: SimRunner, every_s: float = 0.02) -> Iterator[list[np.ndarray]]:
+    """The drag targets the server holds while the block runs, polled from another thread."""
+    seen: list[np.ndarray] = []
+    done = threading.Event()
+
+    def poll() -> None:
+        while not done.wait(every_s):
+            target = runner.drag.target()
+            if target is not None:
+                seen.append(target)
+
+    thread = threading.Thread(target=poll, daemon=True)
+    thread.start()
+    try:
+        yield seen
+    finally:
+        done.set()
+        thread.join(timeout=5.0)
+
+
 def release_mouse(driver) -> None:
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
@@ -154,17 +180,25 @@ def release_mouse(driver) -> None:
     release.perform()
 
 
-def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5) -> None:
-    """Press on the moving end-effector handle and pull it to ``goal`` (screen px) over ~0.8 s, mouse kept down.
+def drag_handle_toward(driver, runner: SimRunner, aim: list[float], targets: list, attempts: int = 5,
+                       screen: tuple[dict, dict] | None = None) -> None:
+    """Press on the moving end-effector handle and pull it to where world point ``aim`` (3,) m shows,
+    over ~0.8 s, then hold it there ~0.8 s, mouse kept down.
 
     The handle moves while the gesture travels through WebDriver (slowly, on a loaded machine), so a
-    press can land beside it, as a person's can; then the mouse is let go and the gesture repeated.
-    Press and pull go in one action chain: chromedriver ends the pointer capture between chains.
+    press can land beside it, as a person's can, and turn the view instead; then the mouse is let go
+    and the gesture repeated, aimed anew.
+    Press and pull go in one action chain: chromedriver ends the pointer capture between chains, and with
+    it the drag. ``targets``: the server's drag targets seen meanwhile (:func:`targets_seen`); ``screen``:
+    (the handle, the aim) on screen (px) for the first press, if the caller has just read them.
     """
     from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
-    for _ in range(attempts):
-        start = driver.execute_script("return window.nudgebot.eeScreenPosition('top');")
+    for attempt in range(attempts):
+        if attempt or screen is None:
+            screen = driver.execute_script("const n = window.nudgebot;"
+                                           "return [n.eeScreenPosition(), n.worldToScreen(arguments[0])];", list(aim))
+        start, goal = screen
         actions = ActionBuilder(driver, duration=0)
         mouse = actions.pointer_action
         mouse.move_to_location(round(start["x"]), round(start["y"]))
@@ -175,8 +209,11 @@ def drag_handle_toward(driver, runner: SimRunner, goal: dict, attempts: int = 5)
             mouse.move_to_location(round(start["x"] + a * (goal["x"] - start["x"])),
                                    round(start["y"] + a * (goal["y"] - start["y"])))
             mouse.pause(0.05)
+        for i in range(8):   # then held over the goal, so a page slowed by a loaded machine sends it too
+            mouse.move_to_location(round(goal["x"]) + i % 2, round(goal["y"]))
+            mouse.pause(0.1)
         actions.perform()
-        if runner.drag.target() is not None:
+        if targets:
             return
         release_mouse(driver)
     pytest.fail(f"the page took no drag in {attempts} presses on the handle\n{event_log(runner)}")
@@ -191,14 +228,31 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
     with chromium() as driver:
         driver.get(server.url)
         # start the sim once the page listens, so the drag surely begins while the pot is on its way
-        wait_for(lambda: driver.execute_script("return !!window.nudgebot"), what="the page's script")
+        wait_for(lambda: driver.execute_script("return !!(window.nudgebot && window.nudgebot.model())"),
+                 what="the page's script and the arm's model")
         runner.start()
-        wait_for(lambda: driver.execute_script(
-            "const s = window.nudgebot && window.nudgebot.state(); return s && s.snapshot.action;") == "place 'on the counter'",
+        # the carry seen at the server, then one round trip: the hand's height, the stove there and the
+        # handle on screen (WebDriver is slow on a loaded machine, and the carry lasts 7 s)
+        wait_for(lambda: "action_started" in event_types(runner), what="the carry to start")
+        z, goal, start = wait_for(lambda: driver.execute_script(
+            "const n = window.nudgebot, s = n && n.state();"
+            "if (!s || !s.snapshot.action) return null;"
+            "const z = s.snapshot.ee_position[2];"
+            "return [z, n.worldToScreen([...arguments[0], z]), n.eeScreenPosition()];", list(STOVE)),
             what="the page to show the robot carrying the pot to the counter")
-        z = driver.execute_script("return window.nudgebot.state().snapshot.ee_position[2];")
-        goal = driver.execute_script("return window.nudgebot.worldToScreen('top', arguments[0]);", [*STOVE, z])
-        drag_handle_toward(driver, runner, goal)
+        ee_before = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
+        with targets_seen(runner) as targets:
+            drag_handle_toward(driver, runner, [*STOVE, z], targets, screen=(start, goal))
+        # the cursor over the stove's point at the hand's height pulled toward it: its ray met the
+        # horizontal plane at the hand's height when it was pressed. The target keeps the grab's offset
+        # (how far the hand moved between the test's read of it and the press), and a loaded page sends
+        # the cursor's latest position late: most of the way, not to the centimetre
+        closest = min(targets, key=lambda t: np.linalg.norm(t[:2] - STOVE))
+        assert np.linalg.norm(closest[:2] - STOVE) < 0.5 * np.linalg.norm(ee_before[:2] - STOVE), (
+            closest, ee_before, len(targets), targets[0], targets[-1], event_log(runner))
+        same_plane = np.array([t for t in targets if abs(t[2] - closest[2]) < 1e-3])   # the press's plane
+        assert np.ptp(same_plane[:, 0]) + np.ptp(same_plane[:, 1]) > 0.05   # the drag moved in x–y at one height
+        assert 0.0 < closest[2] < z + 0.1          # the hand's height, not the cursor's depth
 
         # hold 0.6 s of sim time, let go (sim time, not wall time: on a loaded machine the paced
         # sim falls behind the clock)
@@ -207,7 +261,10 @@ def test_dragging_the_hand_to_the_stove_is_a_correction(idle_viewer):
         wait_for(lambda: sim_time() - held_from >= 0.3, what="0.3 s of sim time with the hand held")
         driver.save_screenshot(str(ARTIFACTS / "viewer-drag.png"))   # mid-drag: the spring, the particles
         wait_for(lambda: sim_time() - held_from >= 0.6, what="0.6 s of sim time with the hand held")
+        ee_held = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
         release_mouse(driver)
+        # the drag moved the arm toward the stove
+        assert np.linalg.norm(ee_held[:2] - STOVE) < np.linalg.norm(ee_before[:2] - STOVE) - 0.02
 
         detected = wait_for(
             lambda: driver.find_elements(By.CSS_SELECTOR, "#history li[data-type='correction_detected']"),

@@ -24,6 +24,8 @@ from typing import Any, Callable
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
+from nudgebot.record.arm_model import ArmModel, iiwa_model
+from nudgebot.record.rerun_log import Recording
 from nudgebot.scenario import Scenario
 from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
@@ -48,12 +50,14 @@ class SimRunner:
         max_particles: particles per snapshot (subsampled).
         max_events: events kept for viewers that (re)connect.
         build: the session factory (tests may wrap :func:`build_session`).
+        recording: a Rerun recording to log every session to (its events, its state as published, its
+            trace when it ends), closed by :meth:`stop`.
     """
 
     def __init__(self, scenario: Scenario, backend: str | None = None, memory: str | None = None,
                  seed: int | None = None, drag: DragConfig = DragConfig(), chunk_s: float = 0.01,
                  snapshot_hz: float = 20.0, max_particles: int = 200, max_events: int = 5000,
-                 build: Callable[..., Session] = build_session) -> None:
+                 build: Callable[..., Session] = build_session, recording: Recording | None = None) -> None:
         backend = backend or scenario.planner.backend
         if backend not in BACKEND_NAMES:
             raise NudgebotError(f"unknown planner backend {backend!r}; expected one of: {', '.join(BACKEND_NAMES)}")
@@ -81,6 +85,10 @@ class SimRunner:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.instance = uuid.uuid4().hex[:12]       # a page seeing another value talks to a restarted server
+        self.recording = recording
+        self._recorded: dict[int, float] = {}          # session id -> its start on the recording's timeline
+        self._arm: ArmModel | None = None
+        self._arm_lock = threading.Lock()
 
     # -- lifecycle ---------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -99,6 +107,13 @@ class SimRunner:
             session, self._session = self._session, None
         if session is not None:
             session.close()
+            self._record_trace(session, self._session_id)
+        if self.recording is not None:
+            self.recording.close()
+
+    def _record_trace(self, session: Session, session_id: int) -> None:
+        if self.recording is not None:
+            self.recording.add_trace(session.trace, self._recorded.get(session_id, 0.0))
 
     @property
     def stopped(self) -> bool:
@@ -114,6 +129,16 @@ class SimRunner:
                 raise NudgebotError(f"already switching to the {self._switching} backend; wait for it")
             self._switching = name
         threading.Thread(target=self._switch, args=(name,), name="viewer-switch", daemon=True).start()
+
+    def arm_model(self) -> ArmModel:
+        """The shown arm's model (built once): the simulated iiwa."""
+        with self._arm_lock:
+            if self._arm is None:
+                self._arm = self._make_arm_model()
+            return self._arm
+
+    def _make_arm_model(self) -> ArmModel:
+        return iiwa_model()
 
     def wait_state(self, after_version: int, timeout_s: float) -> tuple[int, dict[str, Any] | None]:
         """The next published state after ``after_version`` (or the current one on timeout)."""
@@ -143,6 +168,9 @@ class SimRunner:
             session_id = self._built
         events = EventLog(None)
         events.listeners.append(lambda event: self._add_event(event, session_id))
+        if self.recording is not None:
+            events.listeners.append(self.recording.begin_session())
+            self._recorded[session_id] = self.recording.offset_s
         session = self._build_session(self.scenario, events, seed=self.seed, backend_name=backend,
                                       memory_mode=self.memory)
         return session, session_id
@@ -165,10 +193,12 @@ class SimRunner:
                 return
             old, self._session = self._session, session
             with self._published:
+                old_id = self._session_id
                 self._session_id, self._backend, self._switching = session_id, name, None
             self._note("backend_switched", t=0.0, backend=name)
         if old is not None:
             old.close()
+            self._record_trace(old, old_id)
 
     def _add_event(self, event: dict, session_id: int) -> None:
         with self._published:
@@ -231,6 +261,9 @@ class SimRunner:
 
     def _publish(self, session: Session, target) -> None:
         snapshot = session_snapshot(session, self.max_particles)
+        snapshot["bodies"] = self.arm_model().body_poses(session.robot.read().q).round(4).tolist()
+        if self.recording is not None:
+            self.recording.sample(session)
         force = session.harness.user_force if session.harness is not None else None  # None on a real arm
         snapshot["drag"] = None if target is None else {
             "target": target.round(4).tolist(),
