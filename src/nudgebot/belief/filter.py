@@ -215,11 +215,28 @@ class BeliefFilter:
         columns[POS], columns[QUAT] = position.T, orientation.T
         columns[A_P] = np.clip(np.asarray(candidates.a_pos, dtype=float), *self.config.a_pos_range)
         columns[A_O] = np.clip(np.asarray(candidates.a_rot, dtype=float), *self.config.a_rot_range)
+        self._cycle_index = np.arange(self.config.particles + k) % k
+        self._install_candidates(columns, position, orientation)
+
+    def move_candidates(self, position: np.ndarray) -> None:
+        """:meth:`set_candidates` with the current candidates' orientations and gains at new positions (K, 3)
+        m world, the same K: the hand-intent filter's objects as they move (no quaternion or gain to check)."""
+        position = np.asarray(position, dtype=float)
+        columns = self._candidate_columns
+        if self.candidates is None or position.shape != (columns.shape[1], 3) or not np.isfinite(position).all():
+            raise NudgebotError("BeliefFilter.move_candidates: expected finite positions (K, 3) of the K candidates set")
+        columns = columns.copy()
+        columns[POS] = position.T
+        self._install_candidates(columns, position, columns[QUAT].T)
+
+    def _install_candidates(self, columns: np.ndarray, position: np.ndarray, orientation: np.ndarray) -> None:
+        """columns (10, K): the candidates as particle columns; position (K, 3), orientation (K, 4) unit."""
+        k = columns.shape[1]
         self.candidates = DSActionSet(columns[POS].T, columns[QUAT].T, columns[A_P], columns[A_O])
         self._candidate_columns = columns
         # (10, N + K): the candidates repeated in turn; any N consecutive columns from a start < K
         # hold each candidate ⌊N/K⌋ or ⌈N/K⌉ times (the replenishment's source)
-        self._candidate_cycle = columns.take(np.arange(self.config.particles + k) % k, axis=1)
+        self._candidate_cycle = columns.take(self._cycle_index, axis=1)
         # (10, K), or (10, 2K) observing rotation: the particles' state times these columns gives, per
         # particle and candidate, |c|² − 2 c·p* (the squared distance less the particle's own |p*|², which
         # the argmin over candidates ignores), then the quaternion products q_c·q*: one product for the bins

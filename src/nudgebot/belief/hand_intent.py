@@ -82,7 +82,8 @@ class HandIntent:
             moved = np.linalg.norm(points - self._points, axis=1) > MOVED_M
             if moved.any():
                 self._arrivals[moved] = self._updates
-                self._set_points(points)
+                self._points, self._close = points, coincident(points)
+                belief.move_candidates(points)
         if float(np.linalg.norm(velocity)) <= MOVING_M_S:
             # still: it stays at the object it reached while that is within reach, else at none. The
             # filter's answer would not be used, so it does not run (no filter update for a still hand).
