@@ -356,3 +356,35 @@ def test_weights_too_small_to_square_still_give_a_finite_ess(observe_rotation):
     # the ESS the weights imply, from the normalised weights (whose squares do not underflow)
     assert est.ess == pytest.approx(1.0 / float(np.sum(weights ** 2)), rel=1e-9)
     assert 1.0 <= est.ess <= 200.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-2.0, 2.0), min_size=12, max_size=12), st.lists(st.floats(-2.0, 2.0), min_size=12, max_size=12),
+       st.booleans(), st.integers(0, 2**32 - 1))
+def test_moving_the_candidates_equals_setting_them_at_the_new_positions(before, after, rotation, seed):
+    k = 4
+    quats = np.tile([0.0, 1.0, 0.0, 0.0], (k, 1))
+    a_pos, a_rot = np.linspace(-0.3, -2.0, k), np.linspace(-0.4, -1.5, k)
+    config = BeliefConfig(particles=64, observe_rotation=rotation)
+    moved, fresh = (BeliefFilter(config, np.random.default_rng(seed)) for _ in range(2))
+    moved.set_candidates(DSActionSet(np.reshape(before, (k, 3)), quats, a_pos, a_rot))
+    moved.move_candidates(np.reshape(after, (k, 3)))
+    fresh.set_candidates(DSActionSet(np.reshape(after, (k, 3)), quats, a_pos, a_rot))
+    for got, want in zip(moved.candidates, fresh.candidates):
+        assert np.array_equal(got, want)
+    for belief in (moved, fresh):
+        belief.reset_to(DSAction([0.1, 0.2, 0.3], [0.0, 1.0, 0.0, 0.0]))
+    observation = ([0.1, 0.2, 0.3], [0.0, 1.0, 0.0, 0.0] if rotation else None, [0.05, -0.02, 0.01] + [0.0] * 3 * rotation)
+    for _ in range(3):
+        a, b = moved.update(*observation, 0.3), fresh.update(*observation, 0.3)
+        assert np.array_equal(a.mass, b.mass) and np.array_equal(a.action.position, b.action.position)
+
+
+def test_moving_the_candidates_needs_finite_positions_of_the_candidates_set():
+    belief = BeliefFilter(BeliefConfig(particles=16), np.random.default_rng(0))
+    with pytest.raises(NudgebotError):
+        belief.move_candidates(np.zeros((2, 3)))  # none set yet
+    belief.set_candidates(DSActionSet(np.zeros((2, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)), [-0.5] * 2, [-0.5] * 2))
+    for bad in (np.zeros((3, 3)), np.array([[0.0, 0.0, np.nan], [0.0, 0.0, 0.0]])):
+        with pytest.raises(NudgebotError):
+            belief.move_candidates(bad)
