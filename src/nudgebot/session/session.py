@@ -88,6 +88,7 @@ class Session:
         self._estimate_last = None
         self._steps = 0
         self._every = {name: max(1, round(1.0 / (getattr(config, field) * self.dt))) for name, field in RATES.items()}
+        self._periods = (self._every["hand"], self._every["belief"], self._every["record"])  # unpacked at 1 kHz
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
@@ -197,7 +198,8 @@ class Session:
     def _tick(self) -> None:
         """One control period (one compiled kernel: nudgebot.session.controller); the belief, the hand, the
         executor's supervision and the trace at their rates (:data:`RATES`)."""
-        step, robot, executor, harness, every = self._steps, self.robot, self.executor, self.harness, self._every
+        step, robot, executor, harness, (hand_every, belief_every, record_every) = (
+            self._steps, self.robot, self.executor, self.harness, self._periods)
         t = step * self.dt
         if executor.running is None:
             executor.plan(t)
@@ -212,14 +214,14 @@ class Session:
         # the command goes out first: a real arm's cycle ends there. The belief update and the checks act on
         # this tick's state and take effect from the next command on
         robot.send_wrench_unchecked(command)
-        if harness is not None and step % every["hand"] == 0:
+        if harness is not None and step % hand_every == 0:
             self._update_hand(t)
-        if step % every["belief"] == 0:
+        if step % belief_every == 0:
             self._update_belief(state, ramp)
             for name, t_push, fields in (harness.push_events() if harness is not None else ()):
                 self.events.emit(name, t_push, **fields)  # a push began before the watch can see it: first
-            executor.supervise(t, every["belief"] * self.dt, confidence.value, self.monitor.mean_error[0], state)
-        if step % every["record"] == 0:
+            executor.supervise(t, belief_every * self.dt, confidence.value, self.monitor.mean_error[0], state)
+        if step % record_every == 0:
             force = wrench[:3] if harness is not None else self.external_force()
             self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
         if harness is not None:
