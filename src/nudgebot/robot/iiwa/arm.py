@@ -375,9 +375,9 @@ class MujocoRobot(Robot):
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
         observe = self._observe
-        loaded = self._load_n != 0.0
+        push = self._ext_active or self._load_n != 0.0  # neither changes while stepping
         for _ in range(n):
-            if self._ext_active or loaded:
+            if push:
                 self._push_external()
             _step2(m, d)
             _step1(m, d)
