@@ -116,3 +116,28 @@ def test_recording_figure_draws_a_recorded_run(tmp_path):
     out = tmp_path / "recording.png"
     tool("recording_figure", str(recording), "--out", str(out))
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_viewer_screenshot_of_a_running_view(tmp_path):
+    import re
+    import signal
+
+    view = subprocess.Popen([sys.executable, "-m", "nudgebot", "view", "push_to_stove", "--port", "0", "--no-browser"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        url = None
+        for line in view.stdout:
+            found = re.search(r"at (http://\S+)", line)
+            if found:
+                url = found.group(1)
+                break
+        assert url is not None, "nudgebot view printed no URL"
+        out = tmp_path / "viewer.png"
+        (line,) = tool("viewer_screenshot", url, "--out", str(out), "--after", "action_started", "--wait", "180",
+                       "--settle", "0.5", "--size", "800x600")
+        assert line.startswith(f"{out}: t = ") and "place 'on the counter'" in line
+        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    finally:
+        view.send_signal(signal.SIGINT)
+        view.wait(timeout=30)
