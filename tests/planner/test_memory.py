@@ -265,3 +265,104 @@ def test_a_hint_is_the_newest_valid_correction_of_its_own_situation_never_one_co
         assert all(f != found.corrected_to for f, _ in mine[last + 1:])  # not corrected away since
         if mine[-1][1] in state.valid_actions:
             assert found.corrected_to == mine[-1][1]  # the newest correction wins
+
+
+# ------------------------------------------------------------ accepted steps and where things stand
+
+GALLON = SemanticAction.parse_text("pick 'gallon of water'")
+TILT = SemanticAction.parse_text("tilt 'cooking pot'")
+
+
+def _states_of(scene, steps):
+    """The planner states before each of ``steps`` done in order from ``scene`` (objects moved as placed)."""
+    from nudgebot.task.state import scene_after
+
+    last, states = None, []
+    for action in steps:
+        fields = {} if last is None else {"last_action": last, "last_outcome": "succeeded"}
+        states.append(PlannerState.from_scene(scene, **fields))
+        scene, last = scene_after(scene, action), action
+    return states
+
+
+# the held-out task of docs/history.md: the gallon is picked twice, with the same holdings and last action
+GALLON_TWICE = [SemanticAction.parse_text(t) for t in (
+    "pick 'gallon of water'", "place 'in the sink'", "pick 'cooking pot'", "place 'on the counter'",
+    "pick 'gallon of water'", "tilt 'cooking pot'", "untilt 'cooking pot'", "place 'on the stove'")]
+
+
+def test_two_steps_with_the_same_holdings_and_last_action_are_told_apart_by_where_things_stand():
+    states = _states_of(kitchen(), GALLON_TWICE)
+    first, second = states[1], states[5]   # both: holding the gallon, just picked it
+    assert Situation.of(first)[:5] == Situation.of(second)[:5]
+    assert Situation.of(first) != Situation.of(second)
+    assert dict(first.placements)["cooking pot"] is None and dict(second.placements)["cooking pot"] == "on the counter"
+    memory = CorrectionMemory()
+    memory.remember(first, TILT, SINK)
+    memory.remember(second, SINK, TILT)
+    assert memory.lookup(first) == SINK and memory.lookup(second) == TILT
+    replayed = CorrectionMemory()
+    for correction in memory:
+        replayed.apply_record({"type": "correction", **correction.to_record()})
+    assert replayed.lookup(first) == SINK and replayed.lookup(second) == TILT
+
+
+def test_an_accepted_action_is_remembered_for_its_situation_and_a_newer_correction_wins():
+    memory = CorrectionMemory()
+    accepted = memory.accept(STATE, STOVE)
+    assert accepted.accepted and accepted.corrected_from is None
+    assert memory.lookup(STATE) == STOVE
+    assert memory.lookup(STATE, proposed=COUNTER) is None  # nothing was corrected
+    memory.remember(STATE, STOVE, SINK)     # later the person corrects it away: the correction is newer
+    assert memory.lookup(STATE) == SINK
+    memory.accept(STATE, COUNTER)           # and later lets another action run there: newest wins
+    assert memory.lookup(STATE) == COUNTER
+    assert memory.forget(STATE, COUNTER) == 1 and memory.lookup(STATE) == SINK
+    with pytest.raises(NudgebotError, match="no corrected_from"):
+        Correction(Situation.of(STATE), COUNTER, STOVE, accepted=True)
+
+
+def test_accepted_outcome_records_replay_and_malformed_ones_raise():
+    situation = Situation.of(STATE).to_record()
+    memory = CorrectionMemory()
+    memory.apply_record({"type": "outcome", "situation": situation, "action": STOVE.text, "outcome": "succeeded",
+                         "accepted": False})
+    assert memory.lookup(STATE) is None and len(memory) == 0
+    memory.apply_record({"type": "outcome", "situation": situation, "action": STOVE.text, "outcome": "succeeded",
+                         "accepted": True})
+    assert memory.lookup(STATE) == STOVE
+    assert list(memory)[0].accepted
+    for bad in ({"accepted": True, "outcome": "failed"}, {"accepted": "yes", "outcome": "succeeded"}):
+        with pytest.raises(NudgebotError, match="accepted"):
+            memory.apply_record({"type": "outcome", "situation": situation, "action": STOVE.text, **bad})
+
+
+def test_a_record_without_placements_fits_wherever_things_stand():
+    states = _states_of(kitchen(), GALLON_TWICE)
+    record = {"type": "correction", **CorrectionMemory().remember(states[1], TILT, SINK).to_record()}
+    del record["situation"]["placements"]
+    memory = CorrectionMemory()
+    memory.apply_record(record)
+    assert memory.lookup(states[1]) == SINK and memory.lookup(states[5]) == SINK
+    with pytest.raises(NudgebotError, match="placements"):
+        CorrectionMemory().apply_record({**record, "situation": {**record["situation"], "placements": ["pot"]}})
+
+
+def test_in_the_gallon_task_every_step_of_episode_two_is_hinted_with_what_episode_one_did():
+    states = _states_of(kitchen(), GALLON_TWICE)
+    planner = Planner(ScriptedBackend([a.reply for a in GALLON_TWICE] * 2), memory_mode="hint", scene=kitchen())
+    hints = []
+    for episode in range(2):
+        for k, (state, wanted) in enumerate(zip(states, GALLON_TWICE)):
+            decision = planner.decide(state)
+            hints.append(decision.prompt.partition("Last time")[2])
+            corrected = episode == 0 and k == 5   # the tilt was corrected from the sink; every other step ran
+            if corrected:
+                planner.record_correction(state, SINK, wanted)
+            planner.record_outcome(state, wanted, "succeeded", accepted=not corrected)
+    assert hints[:8] == [""] * 8
+    for k, (hint, wanted) in enumerate(zip(hints[8:], GALLON_TWICE)):
+        assert wanted.reply in hint
+        assert ("corrected the robot to" in hint) == (k == 5) and ("let it run" in hint) == (k != 5)
+    with pytest.raises(NudgebotError, match="accepted"):
+        planner.record_outcome(states[0], GALLON_TWICE[0], "failed", accepted=True)

@@ -1,12 +1,22 @@
 """The planner's state now and after a running action: holdings, moved objects, useful actions."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nudgebot.errors import NudgebotError
 from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb
 from nudgebot.task.scene import kitchen
-from nudgebot.task.state import at_attractor, at_attractor_one, expected_state, scene_after, useful_actions
+from nudgebot.task.state import (
+    PlannerState,
+    at_attractor,
+    at_attractor_one,
+    expected_state,
+    placements_of,
+    scene_after,
+    useful_actions,
+)
 
 PLACE_STOVE = SemanticAction(Verb.PLACE, "on the stove")
 PICK_POT = SemanticAction(Verb.PICK, "cooking pot")
@@ -62,3 +72,21 @@ def test_the_scalar_attractor_check_agrees_with_the_batched_one(seed, position_m
     want = bool(at_attractor(position, orientation, ee_position, ee_quat, position_m, angle_rad))
     assert at_attractor_one(position, orientation, ee_position, ee_quat, position_m, angle_rad) is want
     assert at_attractor_one(position, orientation, position, orientation, 1e-9, 1e-6)  # there (acos: ~1e-8 rad)
+
+
+def test_placements_say_where_each_container_nobody_holds_stands():
+
+    scene = kitchen()
+    assert placements_of(scene) == (("cooking pot", None), ("cutting board", None), ("gallon of water", None))
+    held = scene_after(scene, SemanticAction.parse_text("pick 'cooking pot'"))
+    assert [name for name, _ in placements_of(held)] == ["cutting board", "gallon of water"]
+    placed = scene_after(held, SemanticAction.parse_text("place 'on the stove'"))
+    assert dict(placements_of(placed))["cooking pot"] == "on the stove"
+    state = PlannerState.from_scene(placed)
+    assert state.placements == placements_of(placed)
+    assert PlannerState.from_dict(state.to_dict()) == state
+    assert PlannerState.from_dict({k: v for k, v in state.to_dict().items() if k != "placements"}).placements == ()
+    with pytest.raises(NudgebotError, match="placements"):
+        PlannerState(placements=(("pot", "stove"), ("pot", None)))
+    with pytest.raises(NudgebotError, match="placements"):
+        PlannerState(placements=(("pot",),))

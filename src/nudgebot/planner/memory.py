@@ -20,8 +20,14 @@ holdings to the place it reports.
 
 The memory persists as records in the session history (``"correction"`` and
 ``"outcome"`` lines) and is rebuilt from them with :meth:`CorrectionMemory.apply_record`.
-Records written before the situation held the last action and outcome are read
-too (docs/history.md).
+Records written before the situation held the last action and outcome, or where the
+containers stand, are read too (docs/history.md).
+
+Every step is remembered, not only the corrected ones: an action the person let run to completion
+is remembered as *accepted* in the situation it was chosen in ("here the robot did X and the person
+let it run"), so a step the planner once got right by itself is hinted as well. The situation also
+holds where every container stands (which place it is at), so two steps with the same holdings and
+the same last action — the gallon picked once to go to the sink, once to pour — are told apart.
 """
 
 from __future__ import annotations
@@ -37,22 +43,34 @@ from nudgebot.task.actions import SemanticAction
 _HOLDINGS = ("robot_holding", "human_holding", "human_approaching")
 
 
+Placements = tuple[tuple[str, str | None], ...]
+
+
 class Situation(NamedTuple):
     """The part of a state a correction is remembered under: holdings and approach (names or None),
-    the last action (None at a task's start) and its outcome ("succeeded", "failed" or None)."""
+    the last action (None at a task's start), its outcome ("succeeded", "failed" or None), and where
+    each container nobody holds stands ((name, place or None) sorted by name; None: not recorded, a
+    record of the older form, which then matches wherever things stand)."""
 
     robot_holding: str | None
     human_holding: str | None
     human_approaching: str | None
     last_action: SemanticAction | None = None
     last_outcome: str | None = None
+    placements: Placements | None = ()
 
     @classmethod
     def of(cls, state: PlannerState) -> "Situation":
         if not isinstance(state, PlannerState):
             raise NudgebotError(f"correction memory: expected a PlannerState, got {type(state).__name__}")
         return cls(state.robot_holding, state.human_holding, state.human_approaching, state.last_action,
-                   state.last_outcome)
+                   state.last_outcome, state.placements)
+
+    def fits(self, other: "Situation") -> bool:
+        """The same situation; a side whose placements were not recorded (None) fits any placements."""
+        if self[:5] != other[:5]:
+            return False
+        return self.placements is None or other.placements is None or self.placements == other.placements
 
     @property
     def text(self) -> str:
@@ -66,16 +84,23 @@ class Situation(NamedTuple):
         return {"robot_holding": self.robot_holding, "human_holding": self.human_holding,
                 "human_approaching": self.human_approaching,
                 "last_action": None if self.last_action is None else self.last_action.text,
-                "last_outcome": self.last_outcome}
+                "last_outcome": self.last_outcome,
+                "placements": None if self.placements is None else dict(self.placements)}
 
 
 @dataclass(frozen=True)
 class Correction:
-    """One remembered correction: in ``situation``, ``corrected_from`` (None = unknown) became ``corrected_to``."""
+    """One remembered step: in ``situation``, ``corrected_from`` (None = unknown) became ``corrected_to``;
+    or, ``accepted``, the robot did ``corrected_to`` and the person let it run (``corrected_from`` None)."""
 
     situation: Situation
     corrected_from: SemanticAction | None
     corrected_to: SemanticAction
+    accepted: bool = False
+
+    def __post_init__(self) -> None:
+        if self.accepted and self.corrected_from is not None:
+            raise NudgebotError("correction memory: an accepted action has no corrected_from")
 
     def to_record(self) -> dict[str, Any]:
         return {"situation": self.situation.to_record(),
@@ -113,7 +138,18 @@ def _situation_from(raw: Any, record: Mapping[str, Any]) -> Situation:
     if outcome not in (None, *OUTCOMES) or (outcome is not None and last is None):
         raise NudgebotError(f"record: situation.last_outcome expected succeeded, failed or null (null without "
                             f"a last action), got {outcome!r}")
-    return Situation(*values, last, outcome)
+    return Situation(*values, last, outcome, _placements_from(raw.get("placements")))
+
+
+def _placements_from(raw: Any) -> Placements | None:
+    """A record's placements ({container: place or null}); None when absent (the older form)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, Mapping) or not all(
+            isinstance(k, str) and k and (v is None or (isinstance(v, str) and v)) for k, v in raw.items()):
+        raise NudgebotError(f"record: situation.placements expected an object of container: place or null, "
+                            f"got {raw!r}")
+    return tuple(sorted(raw.items()))
 
 
 def _partial(record: Mapping[str, Any]) -> bool:
@@ -139,14 +175,14 @@ class CorrectionMemory:
     def __init__(self, corrections: tuple[Correction, ...] | list[Correction] = ()) -> None:
         self._lock = threading.RLock()
         # Insertion order is recency order: remembering again moves a key to the end.
-        self._entries: dict[tuple[Situation, SemanticAction | None], Correction] = {}
+        self._entries: dict[tuple[Situation, SemanticAction | None, bool], Correction] = {}
         for correction in corrections:
             self._put(correction)
 
     def _put(self, correction: Correction) -> None:
         if not isinstance(correction, Correction):
             raise NudgebotError(f"correction memory: expected a Correction, got {type(correction).__name__}")
-        key = (correction.situation, correction.corrected_from)
+        key = (correction.situation, correction.corrected_from, correction.accepted)
         with self._lock:
             self._entries.pop(key, None)
             self._entries[key] = correction
@@ -167,10 +203,18 @@ class CorrectionMemory:
         self._put(correction)
         return correction
 
+    def accept(self, state: PlannerState, action: SemanticAction) -> Correction:
+        """Store that in ``state``'s situation the robot did ``action`` and the person let it run."""
+        if not isinstance(action, SemanticAction):
+            raise NudgebotError(f"correction memory: action expected a SemanticAction, got {type(action).__name__}")
+        accepted = Correction(Situation.of(state), None, action, accepted=True)
+        self._put(accepted)
+        return accepted
+
     def forget(self, state: PlannerState, action: SemanticAction) -> int:
-        """Drop the corrections to ``action`` in ``state``'s situation; returns how many."""
+        """Drop what is remembered to do in ``state``'s situation if it is ``action``; returns how many."""
         situation = Situation.of(state)
-        return self._drop(lambda c: c.situation == situation, action)
+        return self._drop(lambda c: c.situation.fits(situation), action)
 
     def _drop(self, in_situation, action: SemanticAction) -> int:
         with self._lock:
@@ -180,8 +224,8 @@ class CorrectionMemory:
         return len(keys)
 
     def entry(self, state: PlannerState, proposed: SemanticAction | None = None) -> Correction | None:
-        """The newest correction in ``state``'s situation whose action is valid in ``state`` and was not
-        corrected away in that situation since (a later correction from it), or None.
+        """The newest correction or accepted action in ``state``'s situation whose action is valid in
+        ``state`` and was not corrected away in that situation since (a later correction from it), or None.
 
         With ``proposed``, only a correction of exactly that planner action counts. A state reporting a
         correction under way (see the module docstring) is the corrected step's situation, whatever its
@@ -192,10 +236,10 @@ class CorrectionMemory:
             item = state.correction.item
 
             def matches(c: Correction) -> bool:
-                return c.situation.holdings == situation.holdings and c.corrected_to.item == item
+                return not c.accepted and c.situation.holdings == situation.holdings and c.corrected_to.item == item
         else:
             def matches(c: Correction) -> bool:
-                return c.situation == situation
+                return c.situation.fits(situation)
         valid = set(state.valid_actions)
         corrected_away: set[SemanticAction] = set()
         with self._lock:
@@ -214,13 +258,19 @@ class CorrectionMemory:
         return None if found is None else found.corrected_to
 
     def apply_record(self, record: Mapping[str, Any]) -> None:
-        """Replay one history record: ``correction`` remembers, a failed ``outcome`` forgets.
+        """Replay one history record: ``correction`` remembers, an accepted ``outcome`` (``"accepted":
+        true``, succeeded) remembers the action as accepted, a failed ``outcome`` forgets.
 
         Raises NudgebotError on a malformed record of those types; other types are ignored.
         """
         kind = record.get("type")
         if kind == "correction":
             self._put(Correction.from_record(record))
+        elif kind == "outcome" and record.get("accepted", False) is not False:
+            action = _action_from(record.get("action"), "action")
+            if record.get("accepted") is not True or record.get("outcome") != "succeeded" or action is None:
+                raise NudgebotError("outcome record: accepted expected true with a succeeded action, or false")
+            self._put(Correction(_situation_from(record.get("situation"), record), None, action, accepted=True))
         elif kind == "outcome" and record.get("outcome") == "failed":
             action = _action_from(record.get("action"), "action")
             if action is None:
@@ -229,7 +279,7 @@ class CorrectionMemory:
             if _partial(record):  # the older form: any last action
                 self._drop(lambda c: c.situation.holdings == situation.holdings, action)
             else:
-                self._drop(lambda c: c.situation == situation, action)
+                self._drop(lambda c: c.situation.fits(situation), action)
 
     def __len__(self) -> int:
         return len(self._entries)

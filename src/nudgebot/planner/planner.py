@@ -265,14 +265,16 @@ class Planner:
     def _prompt(self, state: PlannerState) -> tuple[Correction | None, str | None, str]:
         """(the remembered correction for ``state`` or None, its hint sentence or None, the user prompt)."""
         remembered = self.memory.entry(state) if self.memory_mode != "off" else None
-        hint = (hint_sentence(state, remembered.corrected_to)
+        hint = (hint_sentence(state, remembered.corrected_to, remembered.accepted)
                 if remembered is not None and self.memory_mode == "hint" else None)
         return remembered, hint, user_prompt(state, hint)
 
     def _from_memory(self, state: PlannerState, prompt: str, remembered: Correction, start: float) -> Decision:
         action = remembered.corrected_to
+        what = (f"the robot did {action.text} and the human let it run" if remembered.accepted
+                else f"the human corrected the robot to {action.text}")
         reply = (f"{action.reply}\nReasoning: Last time in this same situation ({remembered.situation.text}) "
-                 f"the human corrected the robot to {action.text}, so the robot does that.")
+                 f"{what}, so the robot does that.")
         messages = [{"role": "user", "content": prompt}, {"role": "assistant", "content": reply}]
         self._push(messages)
         return self._finish(state, prompt, messages, action, reply, [], None, "memory", {}, start)
@@ -297,17 +299,24 @@ class Planner:
 
     # ------------------------------------------------------------ feedback
 
-    def record_outcome(self, state: PlannerState, action: SemanticAction, outcome: str) -> None:
-        """Log how ``action`` (decided in ``state``) ended; a remembered action that failed there is forgotten."""
+    def record_outcome(self, state: PlannerState, action: SemanticAction, outcome: str,
+                       accepted: bool = False) -> None:
+        """Log how ``action`` (decided in ``state``) ended; a remembered action that failed there is forgotten.
+        ``accepted``: it succeeded and the person let it run (no correction): remembered for the situation."""
         if not isinstance(action, SemanticAction):
             raise NudgebotError(f"record_outcome: action expected a SemanticAction, got {type(action).__name__}")
         if outcome not in OUTCOMES:
             raise NudgebotError(f"record_outcome: outcome expected one of {', '.join(OUTCOMES)}, got {outcome!r}")
+        if not isinstance(accepted, bool) or (accepted and outcome != "succeeded"):
+            raise NudgebotError(f"record_outcome: accepted expected true only with succeeded, got {accepted!r} "
+                                f"with {outcome!r}")
         situation = Situation.of(state)
         if outcome == "failed":
             self.memory.forget(state, action)
+        elif accepted:
+            self.memory.accept(state, action)
         self._log({"type": "outcome", "situation": situation.to_record(), "action": action.text,
-                   "outcome": outcome})
+                   "outcome": outcome, "accepted": accepted})
 
     def record_correction(self, state: PlannerState, corrected_from: SemanticAction | None,
                           corrected_to: SemanticAction) -> Correction:

@@ -101,13 +101,15 @@ def situation_text(robot_holding: str | None, human_holding: str | None, human_a
             f"the human approaching '{_name(human_approaching)}'")
 
 
-def hint_sentence(state: PlannerState, action: SemanticAction) -> str:
-    """The correction-memory hint (the retrieval the paper names as future work)."""
+def hint_sentence(state: PlannerState, action: SemanticAction, accepted: bool = False) -> str:
+    """The correction-memory hint (the retrieval the paper names as future work); ``accepted``: the
+    remembered action is one the robot did there and the person let run, not a correction."""
     situation = situation_text(state.robot_holding, state.human_holding, state.human_approaching)
+    what = (f"the robot did {action.text} and the human let it run" if accepted
+            else f"the human corrected the robot to: {action.text}")
     # the reply form spelled out: a small model copies a token sequence far more reliably
     # than it maps "tilt 'cooking pot'" onto "# Tilt ; cooking pot &"
-    return (f"Last time in this same situation ({situation}) the human corrected the robot to: "
-            f"{action.text}. Choose that action: {action.reply}")
+    return f"Last time in this same situation ({situation}) {what}. Choose that action: {action.reply}"
 
 
 def actions_text(actions: tuple[SemanticAction, ...]) -> str:

@@ -440,7 +440,9 @@ class Session:
         self.actions.append({"action": run.executing.text, "t_start": round(run.t_start, 3), "t_end": round(t, 3),
                              "outcome": outcome,
                              "corrected_from": run.corrected_from.text if run.corrected_from else None})
-        self.planner.record_outcome(run.state, run.executing, outcome)
+        # let run without a correction: remembered as accepted in the situation it was chosen in
+        self.planner.record_outcome(run.state, run.executing, outcome,
+                                    accepted=outcome == "succeeded" and run.corrected_from is None)
         self._last = {"action": run.executing, "outcome": outcome, "executed": run.executing,
                       "correction": run.executing if run.corrected_from is not None else None}
         self._running = None

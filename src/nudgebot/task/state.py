@@ -11,6 +11,7 @@ now. The prediction only saves time: the decision is made for the real state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -23,11 +24,47 @@ from nudgebot.task.actions import ActionDictionary, SemanticAction, Verb, holdin
 from nudgebot.task.scene import Scene
 
 OUTCOMES = ("succeeded", "failed")
+# A container stands at a place when it is this close to the place's position, horizontally (m): a
+# place action puts it exactly there, and the kitchen's places are tens of centimetres apart.
+PLACED_WITHIN_M = 0.05
 
 
 def _check_name(value: Any, what: str) -> None:
     if value is not None and (not isinstance(value, str) or not value.strip()):
         raise NudgebotError(f"PlannerState.{what}: expected an object name or None, got {value!r}")
+
+
+def _check_placements(value: Any) -> tuple[tuple[str, str | None], ...]:
+    """``value`` as (container, place or None) pairs sorted by container, or a NudgebotError."""
+    pairs = tuple(value.items()) if isinstance(value, Mapping) else value
+    if isinstance(pairs, (str, bytes)) or not hasattr(pairs, "__iter__"):
+        raise NudgebotError(f"PlannerState.placements: expected (object, place or None) pairs, got {value!r}")
+    checked = []
+    for pair in pairs:
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2 or not isinstance(pair[0], str) or not pair[0] \
+                or not (pair[1] is None or (isinstance(pair[1], str) and pair[1])):
+            raise NudgebotError(f"PlannerState.placements: expected (object, place or None) pairs, got {pair!r}")
+        checked.append((pair[0], pair[1]))
+    if len({name for name, _ in checked}) != len(checked):
+        raise NudgebotError("PlannerState.placements: expected each object once, got duplicates")
+    return tuple(sorted(checked))
+
+
+def placements_of(scene: Scene) -> tuple[tuple[str, str | None], ...]:
+    """Where each container nobody holds stands: (its name, the place it is at or None where no place
+    is within :data:`PLACED_WITHIN_M`), sorted by name. Only containers move (pick and place)."""
+    places = scene.of_category("B")
+    pairs = []
+    for obj in scene.of_category("A"):
+        if obj.name in (scene.robot_holding, scene.human_holding):
+            continue
+        at = None
+        for place in places:
+            if math.dist(obj.position[:2], place.position[:2]) < PLACED_WITHIN_M:
+                at = place.name
+                break
+        pairs.append((obj.name, at))
+    return tuple(sorted(pairs))
 
 
 def _check_action(value: Any, what: str) -> None:
@@ -47,6 +84,8 @@ class PlannerState:
     correction: the action the person pushed the robot to in the previous step, or None.
     executed: the final action the robot executed in the previous step (shown with a correction).
     valid_actions: every action the robot may choose now, in prompt order.
+    placements: where each container nobody holds stands, (name, place or None) sorted by name
+        (:func:`placements_of`); () = not known. Not in the prompt: it tells situations apart in memory.
     """
 
     robot_holding: str | None = None
@@ -58,8 +97,10 @@ class PlannerState:
     correction: SemanticAction | None = None
     executed: SemanticAction | None = None
     valid_actions: tuple[SemanticAction, ...] = field(default=())
+    placements: tuple[tuple[str, str | None], ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "placements", _check_placements(self.placements))
         for name in ("robot_holding", "human_holding", "robot_approaching", "human_approaching"):
             _check_name(getattr(self, name), name)
         for name in ("last_action", "correction", "executed"):
@@ -84,11 +125,11 @@ class PlannerState:
     @classmethod
     def from_scene(cls, scene: Scene, **fields: Any) -> "PlannerState":
         """Holdings and valid actions from ``scene``; every other field by keyword."""
-        for name in ("robot_holding", "human_holding", "valid_actions"):
+        for name in ("robot_holding", "human_holding", "valid_actions", "placements"):
             if name in fields:
                 raise NudgebotError(f"PlannerState.from_scene: {name} comes from the scene; do not pass it")
         return cls(robot_holding=scene.robot_holding, human_holding=scene.human_holding,
-                   valid_actions=tuple(valid_actions(scene)), **fields)
+                   valid_actions=tuple(valid_actions(scene)), placements=placements_of(scene), **fields)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (actions in the prompt form ``place 'on the stove'``)."""
@@ -100,6 +141,7 @@ class PlannerState:
             "last_action": text(self.last_action), "last_outcome": self.last_outcome,
             "correction": text(self.correction), "executed": text(self.executed),
             "valid_actions": [a.text for a in self.valid_actions],
+            "placements": dict(self.placements),
         }
 
     @classmethod
@@ -122,7 +164,7 @@ class PlannerState:
                    robot_approaching=data.get("robot_approaching"), human_approaching=data.get("human_approaching"),
                    last_action=action(data.get("last_action")), last_outcome=data.get("last_outcome"),
                    correction=action(data.get("correction")), executed=action(data.get("executed")),
-                   valid_actions=tuple(action(a) for a in raw_valid))
+                   valid_actions=tuple(action(a) for a in raw_valid), placements=data.get("placements", ()))
 
 
 # ---------------------------------------------------------------- system prompt
@@ -164,7 +206,8 @@ def planner_state(scene: Scene, last: dict, human_approaching: str | None, dicti
         robot_approaching=executed.item if executed is not None else None, human_approaching=human_approaching,
         last_action=last["action"], last_outcome=last["outcome"], correction=last["correction"],
         executed=executed if last["correction"] else None,
-        valid_actions=useful_actions(dictionary, ee_position, ee_quat, position_m, angle_rad))
+        valid_actions=useful_actions(dictionary, ee_position, ee_quat, position_m, angle_rad),
+        placements=placements_of(scene))
 
 
 def scene_after(scene: Scene, action: SemanticAction) -> Scene:
