@@ -126,3 +126,53 @@ def test_scrub_redacts_by_key_and_by_value():
                      "completion_tokens": 5, "token": "t"})
     assert cleaned == {"api_key": "[redacted]", "nested": [{"Authorization": "[redacted]"}],
                        "text": "use [redacted] now", "completion_tokens": 5, "token": "[redacted]"}
+
+
+# a history as sessions wrote it before the situation held where things stand and outcomes said
+# whether the person let the action run: one correction, one succeeded outcome
+OLD_FORMAT = [
+    {"type": "session", "backend": "scripted", "memory_mode": "hint", "max_retries": 2, "max_interactions": 30,
+     "system": "…", "time": 1.0},
+    {"type": "interaction", "index": 0, "backend": "scripted", "memory_mode": "hint", "source": "llm",
+     "hinted": False, "state": {"robot_holding": "cooking pot", "human_holding": None, "robot_approaching": None,
+                                "human_approaching": None, "last_action": "pick 'cooking pot'",
+                                "last_outcome": "succeeded", "correction": None, "executed": None,
+                                "valid_actions": ["place 'on the stove'", "place 'on the counter'"]},
+     "prompt": "…", "messages": [{"role": "user", "content": "…"},
+                                 {"role": "assistant", "content": "# Place ; on the counter &"}],
+     "reply": "# Place ; on the counter &", "action": "place 'on the counter'", "attempts": [], "error": None,
+     "meta": {}, "latency_s": 0.1, "time": 2.0},
+    {"type": "correction", "situation": {"robot_holding": "cooking pot", "human_holding": None,
+                                         "human_approaching": None, "last_action": "pick 'cooking pot'",
+                                         "last_outcome": "succeeded"},
+     "corrected_from": "place 'on the counter'", "corrected_to": "place 'on the stove'", "state": {}, "time": 3.0},
+    {"type": "outcome", "situation": {"robot_holding": "cooking pot", "human_holding": None,
+                                      "human_approaching": None, "last_action": "pick 'cooking pot'",
+                                      "last_outcome": "succeeded"},
+     "action": "place 'on the stove'", "outcome": "succeeded", "time": 4.0},
+]
+
+
+def test_a_history_of_the_older_form_resumes_and_its_correction_fits_wherever_things_stand(tmp_path):
+    from nudgebot.task.state import scene_after
+
+    path = tmp_path / "old.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in OLD_FORMAT))
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    after_pick = PlannerState.from_scene(scene_after(kitchen(), picked), last_action=picked, last_outcome="succeeded")
+    assert after_pick.placements  # the state now says where things stand; the old record does not
+    with History.resume(path) as resumed:
+        assert resumed.skipped == [] and resumed.interaction_count == 1
+        assert len(resumed.memory) == 1 and not list(resumed.memory)[0].accepted
+        assert resumed.memory.lookup(after_pick) == STOVE
+        # on a resumed history, the new records carry placements and accepted
+        planner = Planner(ScriptedBackend(["# Place ; on the stove &"]), memory_mode="hint", scene=kitchen(),
+                          history=resumed)
+        decision = planner.decide(after_pick)
+        assert decision.hinted and STOVE.reply in decision.prompt
+        planner.record_outcome(after_pick, STOVE, "succeeded", accepted=True)
+    records = [json.loads(line) for line in path.read_text().splitlines()]
+    assert records[-1]["accepted"] is True and "cooking pot" not in records[-1]["situation"]["placements"]
+    again = History.resume(path)
+    assert [c.accepted for c in again.memory] == [False, True]
+    again.close()
