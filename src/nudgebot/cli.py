@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "nudgebot.commands.serve_model",
     "nudgebot.commands.sweep",
     "nudgebot.commands.calibrate",
+    "nudgebot.commands.tasks",
 )
 
 
