@@ -24,6 +24,10 @@ def _tasks(args) -> int:
     if not tasks:
         raise NudgebotError("expected --task FILE|NAME (repeatable) and/or --generated N")
     options = {"model_path": args.model} if args.backend == "local" and args.model else {}
+    if args.threads is not None:
+        if args.backend != "local" or args.threads < 1:
+            raise NudgebotError(f"--threads: expected an integer >= 1 with --backend local, got {args.threads}")
+        options["n_threads"] = args.threads
     if args.backend == "scripted":
         if not args.reply:
             raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
@@ -53,6 +57,8 @@ def register(subparsers) -> None:
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--backend", choices=["local", "scripted"], default="local")
     parser.add_argument("--model", default=None, help="GGUF path (local backend)")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="local backend: CPU threads of the model (default 2; 1 when several runs share the cores)")
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--episode-time", type=float, default=600.0,
                         help="sim seconds an episode may take, the planner's thinking included (default 600)")
