@@ -6,10 +6,10 @@ import pytest
 
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.task_gen import TaskGenConfig, generate_task, generate_tasks
-from nudgebot.task.task_reach import check_task_reach
 from nudgebot.task.actions import Verb, valid_actions
 from nudgebot.task.reach_check import check_scene_reach
 from nudgebot.task.task_file import Task, task_from_mapping
+from nudgebot.task.task_reach import check_task_reach
 
 
 @pytest.fixture(scope="module")

@@ -36,6 +36,7 @@ import numpy as np
 
 from nudgebot.belief.estimate import BeliefEstimate
 from nudgebot.belief.filter import BeliefConfig, BeliefFilter, validate_observation
+from nudgebot.belief.warm import warm_up
 from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.errors import NudgebotError
 
@@ -88,6 +89,7 @@ def _answer_messages(conn) -> None:
     gc.disable()
     config, rng = pickle.loads(conn.recv_bytes())
     belief = BeliefFilter(config, rng)
+    warm_up(config)  # the compiled update loaded now, not during the first answer a loop waits for
     while True:
         # busy while updates come in fast (a session running faster than real time), asleep when
         # they stop (a session paced to the wall clock, paused, or done)

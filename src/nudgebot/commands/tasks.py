@@ -10,9 +10,9 @@ from nudgebot.errors import NudgebotError
 
 def _tasks(args) -> int:
     from nudgebot.experiments.task_gen import generate_tasks
-    from nudgebot.task.task_reach import check_task_reach
     from nudgebot.experiments.two_episodes import run_tasks
     from nudgebot.task.task_file import resolve_task
+    from nudgebot.task.task_reach import check_task_reach
 
     if args.generated < 0:
         raise NudgebotError(f"--generated: expected an integer >= 0, got {args.generated}")

@@ -24,12 +24,12 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.dense import DenseLayoutConfig, dense_scene
 from nudgebot.experiments.sweep.cases import CaseConfig
-from nudgebot.task.task_reach import check_task_reach
 from nudgebot.task.actions import SemanticAction, Verb
 from nudgebot.task.reach_check import check_scene_reach
 from nudgebot.task.scene import Scene
 from nudgebot.task.state import placements_of, scene_after
 from nudgebot.task.task_file import Task, TaskStep
+from nudgebot.task.task_reach import check_task_reach
 
 MAX_DRAWS = 200
 

@@ -21,6 +21,7 @@ class CompliantController:
 
     def __init__(self, confidence: ConfidenceConfig, impedance: ImpedanceConfig, start_ramp_s: float,
                  dt_s: float) -> None:
+        self._built_with = (confidence, impedance, start_ramp_s, dt_s)
         self.monitor = ConfidenceMonitor(confidence, dt_s)
         self.impedance = impedance
         self.start_ramp_s = start_ramp_s
@@ -34,6 +35,13 @@ class CompliantController:
         self._wrench = self._out[kernel.OUT_WRENCH:kernel.OUT_WRENCH + 6]
         self._desired = self._out[kernel.OUT_DESIRED:kernel.OUT_DESIRED + 6]
         self._step = kernel.control_step
+
+    def warm_up(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: np.ndarray) -> None:
+        """Load the compiled kernel before a loop starts, for arrays like these (the arm's first state):
+        numba compiles or reads its cache on a kernel's first call (0.1–2 s, docs/performance.md), which a
+        real arm's 1 kHz loop must not wait for. A throwaway controller runs it: this one's state is untouched."""
+        scratch = CompliantController(*self._built_with)
+        scratch.command(tracked, ee_position, ee_quat, twist, 1.0, False, 1.0)
 
     def start(self, t: float, ramp_from: float = 0.0) -> None:
         """A new DS starts at sim time t (s): confident, its velocity ramped in from ``ramp_from`` of it

@@ -21,6 +21,7 @@ import numpy as np
 
 from nudgebot.belief.filter import BeliefFilter
 from nudgebot.belief.hand_intent import HandIntent
+from nudgebot.belief.warm import warm_up as warm_up_belief
 from nudgebot.belief.worker import BeliefWorker
 from nudgebot.ds import DSAction
 from nudgebot.planner.planner import Planner
@@ -85,6 +86,11 @@ class Session:
         self.executor = ActionExecutor(config, events, planner, robot, world, self.belief, self.controller, harness,
                                        lambda: self.hand_intent.approaching, reachable, route)
         self.actions, self.corrections = self.executor.actions, self.executor.corrections  # the run's records
+        # the compiled kernels loaded before the loop runs: a real arm's first period must not wait for them
+        start = robot.read()
+        self.controller.warm_up(self.executor.tracked, start.ee_position, start.ee_quat, start.ee_twist)
+        if not config.belief_worker:
+            warm_up_belief(config.belief)
         self._estimate_last = None
         self._steps = 0
         self._every = {name: max(1, round(1.0 / (getattr(config, field) * self.dt))) for name, field in RATES.items()}

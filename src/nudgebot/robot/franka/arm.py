@@ -158,6 +158,7 @@ class FrankaRobot(Robot):
         self._reset_timing()
         self._started = False
         self._fill(first)
+        self._warm_up(first)
 
     def disconnect(self) -> None:
         """End torque control (a final zero command marked ``motion_finished``), stop, close; idempotent."""
@@ -358,6 +359,20 @@ class FrankaRobot(Robot):
         # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
         contact.update(mass, np.array(model.coriolis(state)), np.array(model.gravity(state)), np.array(state.tau_J),
                        self._qd, dt, -self._payload_tau() if self._payload_n else None)
+
+    def _warm_up(self, state) -> None:
+        """Load the compiled kernels of the cycle (the observer, its wrench, the friction compensation) on
+        scratch copies with this state's arrays, before torque control starts: numba compiles or reads its
+        cache on a kernel's first call (0.1–2 s), which a 1 kHz cycle must never wait for."""
+        mass = np.reshape(self._model.mass(state), (7, 7))
+        scratch = ContactEstimate(self.config.friction, self.config.observer)
+        arrays = (np.array(self._model.coriolis(state)), np.array(self._model.gravity(state)), np.array(state.tau_J))
+        scratch.update(mass, *arrays, self._qd, CONTROL_PERIOD_S, None)
+        scratch.update(mass, *arrays, self._qd, CONTROL_PERIOD_S, -self._jac_t[:, 2] * 1.0)
+        scratch.wrench(self._jac_t.T)
+        extra = np.array(self._tau_null)
+        friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
+                                                  self._friction_rows, BREAKAWAY_RAD_S2, extra)
 
     def _payload_tau(self) -> np.ndarray:
         """Jᵀ [0, 0, m g] (7,) N·m: the joint torques that carry the payload's weight at the EE point."""
