@@ -6,7 +6,7 @@ import pytest
 from nudgebot.scenario import scenario_from_mapping
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
-from nudgebot.session.session import RATES
+from nudgebot.session.session import RATES, Periods
 from nudgebot.sim.build import build_session
 from nudgebot.task.scene import kitchen
 
@@ -66,6 +66,6 @@ def test_the_trace_is_written_at_its_rate_in_the_table():
                             EventLog(None), config=config)
     session.run(1.0)
     session.close()
-    assert set(RATES.values()) <= set(SessionConfig.__dataclass_fields__)
+    assert set(RATES.values()) <= set(SessionConfig.__dataclass_fields__) and tuple(RATES) == Periods._fields
     t = session.trace.column("t")
     assert len(t) == 50 and np.allclose(np.diff(t), 1.0 / 50.0)

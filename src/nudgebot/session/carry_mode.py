@@ -36,6 +36,10 @@ class CarryMode:
         self.state.enter(item, self.world.scene[item].mass_kg, t)
         self.gain = self.state.config.gain_scale
 
+    def action_started(self) -> None:
+        """A new action runs: no lead seen in it yet."""
+        self.state.action_started()
+
     def started(self, item: str, t: float) -> None:
         """``co-carry 'item'`` completed at time t (s): the person holds it too."""
         self.enter(item, t)

@@ -209,7 +209,7 @@ class ActionExecutor:
         self.watch.reset()
         self.stall.reset()
         self.running = RunningAction(action, action, ds, t, state)
-        self.carry.state.action_started()
+        self.carry.action_started()
         if self.harness is not None:
             self.harness.action_started(action, t, self._aim)
         self.prefetch_next()

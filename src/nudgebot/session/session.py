@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -38,15 +38,23 @@ from nudgebot.task.actions import SemanticAction
 from nudgebot.task.route import RoutePlanner
 from nudgebot.task.world import World
 
-__all__ = ["RATES", "Session", "SessionConfig"]
+__all__ = ["RATES", "Periods", "Session", "SessionConfig"]
 
 # The loop's rates besides the arm's own (one control period per state it sends): each a SessionConfig
 # field in Hz, run every round(1 / (rate · dt)) periods.
 RATES = {
-    "belief": "belief_hz",   # the belief update, then the executor's supervision (contact, completion)
     "hand": "hand_hz",       # the simulated person's hand and the hand-intent filter
+    "belief": "belief_hz",   # the belief update, then the executor's supervision (contact, completion)
     "record": "record_hz",   # one row of the trace
 }
+
+
+class Periods(NamedTuple):
+    """Each rate of :data:`RATES` as the control periods between its runs."""
+
+    hand: int
+    belief: int
+    record: int
 
 
 class Session:
@@ -93,8 +101,8 @@ class Session:
             warm_up_belief(config.belief)
         self._estimate_last = None
         self._steps = 0
-        self._every = {name: max(1, round(1.0 / (getattr(config, field) * self.dt))) for name, field in RATES.items()}
-        self._periods = (self._every["hand"], self._every["belief"], self._every["record"])  # unpacked at 1 kHz
+        self._periods = Periods(**{name: max(1, round(1.0 / (getattr(config, field) * self.dt)))
+                                   for name, field in RATES.items()})
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
@@ -257,7 +265,7 @@ class Session:
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:
-        hand = self.harness.hand(t, self._every["hand"] * self.dt, lambda name: self.world.positions[name])
+        hand = self.harness.hand(t, self._periods.hand * self.dt, lambda name: self.world.positions[name])
         if hand is not None and self.hand_intent.update(*hand, self.world.positions):
             self.events.emit("human_intent", t, approaching=self.hand_intent.approaching)
             self.executor.prefetch_next()  # the next prompt names what the person approaches

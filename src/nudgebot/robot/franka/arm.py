@@ -368,7 +368,7 @@ class FrankaRobot(Robot):
         scratch = ContactEstimate(self.config.friction, self.config.observer)
         arrays = (np.array(self._model.coriolis(state)), np.array(self._model.gravity(state)), np.array(state.tau_J))
         scratch.update(mass, *arrays, self._qd, CONTROL_PERIOD_S, None)
-        scratch.update(mass, *arrays, self._qd, CONTROL_PERIOD_S, -self._jac_t[:, 2] * 1.0)
+        scratch.update(mass, *arrays, self._qd, CONTROL_PERIOD_S, -self._payload_tau())  # as with a payload
         scratch.wrench(self._jac_t.T)
         extra = np.array(self._tau_null)
         friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
