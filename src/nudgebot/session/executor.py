@@ -128,14 +128,16 @@ class ActionExecutor:
         contact = self.watch.in_contact(estimate, tracking_error)
         if contact and self.carry.active and estimate is not None and self.watch.interaction is None:
             contact = not self.carry.leads_along(t, estimate, state.ee_position, run)  # where the plan goes
-        cfg, target = self.config, self.tracked.position
+        cfg, target, target_q = self.config, self.tracked.position, self.tracked.orientation
         hand_m = state.ee_position
-        settled = (math.dist(hand_m, target) < cfg.complete_position_m
+        distance_m, angle_rad = pose_error_norms(target, target_q, hand_m, state.ee_quat)
+        settled = (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
                    and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
-        outcome, inter = self.watch.update(t, dt, c, contact, hand_m, target, settled)
+        outcome, inter = self.watch.update(t, dt, c, contact, hand_m, target, settled, state.ee_quat, target_q)
         if outcome is Outcome.STARTED:
             self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
-                             contact=contact, force_n=round(self.watch.force_n, 2))
+                             contact=contact, force_n=round(self.watch.force_n, 2),
+                             moment_nm=round(self.watch.moment_nm, 2))
             return
         if outcome is Outcome.NONE:
             return
@@ -145,7 +147,8 @@ class ActionExecutor:
             self.watch.baseline.absorb(estimate)
             self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3),
                              reason=("contact without end" if inter.pushed_s >= self.config.correction.max_push_s
-                                     else "nothing moved"), force_n=round(self.watch.force_n, 2))
+                                     else "nothing moved"), force_n=round(self.watch.force_n, 2),
+                             moment_nm=round(self.watch.moment_nm, 2))
             self.follow(self.legs.start(self._joints, run.ds))  # on to its attractor, by a route from here
             self.monitor.reset(1.0, settle=True)
             return
@@ -183,7 +186,10 @@ class ActionExecutor:
         if baseline.tared and not was_tared:
             self.events.emit("contact_tared", t, bias_n=[round(float(v), 3) for v in baseline.bias],
                              noise_n=round(baseline.noise_n, 3), on_n=round(baseline.on_n, 3),
-                             off_n=round(baseline.off_n, 3))
+                             off_n=round(baseline.off_n, 3),
+                             bias_nm=[round(float(v), 3) for v in baseline.bias_moment],
+                             noise_nm=round(baseline.noise_nm, 3), on_nm=round(baseline.on_nm, 3),
+                             off_nm=round(baseline.off_nm, 3))
 
     # -- the lifecycle ---------------------------------------------------------------------------------------
     def hold(self, ds: DSAction) -> None:
