@@ -78,7 +78,9 @@ def test_a_person_who_turns_the_hand_corrects_tilt_to_untilt_and_back(seed):
     planned, wanted = ("Tilt", "Untilt") if rng.random() < 0.5 else ("Untilt", "Tilt")
     scenario = scenario_from_mapping({
         "objects": [{"name": "mug", "category": "A", "position": position},
-                    {"name": "on the table", "category": "B", "position": [0.56, -0.3, 0.0]}],
+                    {"name": "kettle", "category": "A", "position": [0.46, -0.4, 0.04]},
+                {"name": "on the table", "category": "B", "position": [0.56, -0.3, 0.0]}],
+    "robot": {"holding": "kettle"},
         "planner": {"backend": "scripted", "replies": [f"# {planned} ; mug &"]}}, name="test")
     person = TaskPerson((TaskStep(SemanticAction.parse_text(f"{wanted.lower()} 'mug'")),))
     session = build_session(scenario, EventLog(None), human=person, config=SessionConfig(belief_worker=False))
