@@ -8,10 +8,12 @@ from hypothesis import strategies as st
 
 from nudgebot.geometry import quat_from_axis_angle, quat_multiply
 from nudgebot.scenario import scenario_from_mapping
+from nudgebot.session.config import SessionConfig
 from nudgebot.session.correction import CorrectionWatch, Outcome
 from nudgebot.session.events import EventLog
-from nudgebot.session.config import SessionConfig
 from nudgebot.sim.build import build_session
+from nudgebot.sim.co_carry_person import CoCarryPerson, CoCarryPersonConfig, toward
+from nudgebot.sim.human import SimulatedHuman
 from nudgebot.sim.task_person import TaskPerson
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.task_file import TaskStep
@@ -93,3 +95,42 @@ def test_a_person_who_turns_the_hand_corrects_tilt_to_untilt_and_back(seed):
     assert [(c["from"], c["to"]) for c in session.corrections] == [
         (f"{planned.lower()} 'mug'", f"{wanted.lower()} 'mug'")]
     assert [(a["action"], a["outcome"]) for a in session.actions] == [(f"{wanted.lower()} 'mug'", "succeeded")]
+
+
+POT = {"name": "cooking pot", "category": "A", "position": [0.66, 0.10, 0.0], "heavy": True, "mass_kg": 3.0}
+NOBODY = {
+    "free move": ({"objects": [{"name": "mug", "category": "A", "position": [0.5, 0.3, 0.1]}],
+                   "planner": {"backend": "scripted", "replies": ["# Move ; mug &"]}}, 15.0),
+    "holding": ({"scene": "kitchen", "robot": {"holding": "gallon of water"},
+                 "planner": {"backend": "scripted", "replies": ["# Tilt ; cooking pot &", "# Untilt ; cooking pot &",
+                                                                "# Place ; on the counter &"]}}, 40.0),
+    "co-carry": ({"scene": "kitchen", "objects": [POT], "robot": {"holding": "cooking pot"},
+                  "planner": {"backend": "scripted", "replies": ["# Co-carry ; cooking pot &", "# Place ; on the stove &"]}},
+                 30.0),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(NOBODY))
+def test_nobody_turning_the_hand_gives_no_contact_from_the_moment(case):
+    # the momentum observer with joint friction (the simulated iiwa's default estimate): free motion, a held
+    # item tilted and placed, and a co-carry whose person only bears their share and leads where the plan goes
+    mapping, seconds = NOBODY[case]
+    scenario = scenario_from_mapping(mapping, name="test")
+    human = None
+    if case == "co-carry":
+        human = CoCarryPerson(SimulatedHuman(scenario.pushes, scenario.hand), {"cooking pot": 3.0},
+                              toward("on the stove"), CoCarryPersonConfig())
+    session = build_session(scenario, EventLog(None), config=SessionConfig(belief_worker=False), human=human)
+    moments = []
+
+    def look(s):
+        baseline, wrench = s.executor.watch.baseline, s.robot.external_wrench_estimate()
+        if baseline.tared and wrench is not None:
+            moments.append(float(np.linalg.norm(baseline.corrected_moment(wrench))) / baseline.on_nm)
+
+    session.run(seconds, until_idle=True, progress=look, progress_every_s=0.01)
+    session.close()
+    assert len(moments) > 100 and max(moments) < 0.5  # measured: 0 (free, holding), 0.26 (co-carry)
+    assert [e for e in session.events.events if e["type"] == "correction_started"] == []
+    assert all(a["outcome"] == "succeeded" for a in session.actions) and session.actions
