@@ -155,7 +155,11 @@ class ActionExecutor:
         target = run.executing if outcome is Outcome.BUMP else self.dictionary.correction_target(
             self.tracked.position, self.tracked.orientation, run.executing)
         if target == run.executing:
-            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3))
+            # the reason says which rule dismissed it: contact shorter than min_push_s, or an estimate that
+            # maps back to the running action
+            self.events.emit("correction_dismissed", t, action=run.executing, pushed_s=round(inter.pushed_s, 3),
+                             reason="bump" if outcome is Outcome.BUMP else "ended at the running action",
+                             peak_force_n=round(inter.peak_force_n, 2), peak_moment_nm=round(inter.peak_moment_nm, 2))
             # a bump, or a push that ended where the action was going: its own attractor, which completion checks
             self.follow(self.legs.start(self._joints, run.ds))
             if outcome is Outcome.BUMP:

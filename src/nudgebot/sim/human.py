@@ -72,7 +72,9 @@ class HumanConfig:
     few cm off keeps being held); release_s: force ramp-down time; repushes: how many times a person
     who let go pushes again when the robot then does not come to their target (heading more than
     repush_angle_deg off it, or slower than repush_speed_share of the speed they would guide it at, for
-    repush_after_s, farther than arrived_m); 0: one push only; hand_*: the reaching hand."""
+    repush_after_s, farther than arrived_m); 0: one push only; repush_firmer: each push again guides
+    this many times as firmly as the one before (the guide gains scaled, the force still bounded by the
+    rule's and the torque by max_torque_nm): a person not understood pushes harder; hand_*: the reaching hand."""
 
     guide_speed_m_s: float = 0.25
     approach_rate_per_s: float = 0.5
@@ -92,6 +94,7 @@ class HumanConfig:
     repush_angle_deg: float = 35.0
     repush_speed_share: float = 0.5
     repush_after_s: float = 0.3
+    repush_firmer: float = 1.0
     hand_rest_m: tuple[float, float, float] = (1.0, 0.0, 0.35)
     hand_speed_m_s: float = 0.3
     hand_height_m: float = 0.12
@@ -106,6 +109,8 @@ class HumanConfig:
         if self.agree_m >= self.arrived_m:
             raise NudgebotError(f"HumanConfig.agree_m: expected less than arrived_m ({self.arrived_m} m), "
                                 f"got {self.agree_m} m")
+        if not self.repush_firmer >= 1.0:
+            raise NudgebotError(f"HumanConfig.repush_firmer: expected a factor >= 1, got {self.repush_firmer!r}")
         if isinstance(self.repushes, bool) or not isinstance(self.repushes, int) or self.repushes < 0:
             raise NudgebotError(f"HumanConfig.repushes: expected an integer >= 0, got {self.repushes!r}")
 
@@ -236,7 +241,8 @@ class SimulatedHuman:
             turn = None if push.target_wxyz is None else orientation_error_floats(push.target_wxyz, ee_quat.tolist())
             inv, speed = max(distance, 1e-9), min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
             wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
-            gain = guide_gain(distance, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m)
+            firmer = cfg.repush_firmer ** push.repushes if push.repushes else 1.0
+            gain = firmer * guide_gain(distance, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m)
             needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
             effortless = norm3(*needed) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
@@ -250,7 +256,7 @@ class SimulatedHuman:
             if turn is not None:
                 angle = norm3(*turn)
                 inv, rate = max(angle, 1e-9), min(cfg.guide_speed_rad_s, 2.0 * angle)
-                gain = cfg.guide_gain_nm_s_rad
+                gain = firmer * cfg.guide_gain_nm_s_rad
                 torque = bounded3((gain * (turn[0] / inv * rate - wx), gain * (turn[1] / inv * rate - wy),
                                     gain * (turn[2] / inv * rate - wz)), cfg.max_torque_nm * fade)
         magnitude = norm3(*force)

@@ -4,7 +4,9 @@ and Fig. 3), and a person who knows it.
 The person wants the steps done in order. Whenever the robot starts an action
 that is not the step they want next, they push (and if need be twist) the
 robot's hand toward that step's attractor — the correction — and let go once
-the robot heads there by itself. Their hand also moves about the kitchen
+the robot heads there by itself. While the wrong action keeps running (the
+push was not taken for a correction) they push again after a short pause,
+firmer each time, up to ``TASK_PERSON.repushes`` times. Their hand also moves about the kitchen
 (reaching for the beans, adding them to the pot), which the robot perceives
 through its hand-intent filter and the planner reads in its prompt.
 """
@@ -16,12 +18,17 @@ from nudgebot.sim.human import HumanConfig, SimulatedHuman
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.task_file import Task, TaskStep, builtin_tasks, load_task
 
-__all__ = ["COOKING_BEANS", "COOKING_TASK", "TaskPerson", "TaskStep", "cooking_scenario", "cooking_session",
+__all__ = ["COOKING_BEANS", "COOKING_TASK", "TASK_PERSON", "TaskPerson", "TaskStep", "cooking_scenario", "cooking_session",
            "task_scenario"]
 
 # The built-in task file src/nudgebot/tasks/cooking_beans.toml: the default of `nudgebot demo --task`.
 COOKING_TASK: Task = load_task(builtin_tasks()["cooking_beans"])
 COOKING_BEANS: tuple[TaskStep, ...] = COOKING_TASK.steps
+
+
+# A person who keeps correcting while the robot does the wrong thing: pushes again 0.3 s after the robot
+# turns away from where they want it, each time half again as firm, three times at most.
+TASK_PERSON = HumanConfig(repushes=3, repush_firmer=1.5, repush_after_s=0.3)
 
 
 def cooking_session(scenario: Scenario, events, steps: tuple[TaskStep, ...] = COOKING_BEANS, **build_options):
@@ -56,7 +63,7 @@ class TaskPerson(SimulatedHuman):
     """
 
     def __init__(self, steps: tuple[TaskStep, ...] = COOKING_BEANS, force_n: float = 15.0, after_s: float = 0.6,
-                 config: HumanConfig = HumanConfig()) -> None:
+                 config: HumanConfig = TASK_PERSON) -> None:
         super().__init__((), (), config)
         self.steps = steps
         self.force_n = force_n
