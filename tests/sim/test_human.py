@@ -117,6 +117,37 @@ def test_a_person_who_let_go_pushes_again_if_the_robot_then_heads_elsewhere_as_o
         assert not forces.any()
 
 
+def test_each_push_again_is_firmer_up_to_the_rules_bound():
+    # the robot stands still far from the aim while a push is on (the same shortfall each time, so the force
+    # measures the person's firmness), heads to the aim until they let go, then away again
+    rule = PushRule(WHEN, "on the stove", force_n=40.0, after_s=0.0)
+    human = SimulatedHuman((rule,), (), HumanConfig(repushes=3, repush_firmer=1.5))
+    position, aim = np.array([0.5, 0.0, 0.35]), np.array([0.4, 0.4, 0.2])
+    direction = (aim - position) / np.linalg.norm(aim - position)
+    speed = min(human.config.guide_speed_m_s, human.config.approach_rate_per_s * np.linalg.norm(aim - position))
+    toward = np.concatenate((direction * speed, np.zeros(3)))  # m/s: the speed the person guides at
+    away = -toward
+    human.arm(rule, 0.0, aim, None)
+    steady, t = [], 0.0
+    for _ in range(4):
+        count = len(human.records)
+        while len(human.records) == count:  # heading away until the person pushes (again)
+            human.force(t, DT, position, LEVEL, toward, away)
+            t += DT
+        start = t
+        while t - start < 0.3:  # past the ramp, the robot still: the force the shortfall asks for
+            force = human.force(t, DT, position, LEVEL, np.zeros(6), away)
+            t += DT
+        steady.append(float(np.linalg.norm(force[:3])))
+        while human.records[-1].t_end is None:  # the robot heads to the aim: they let go
+            human.force(t, DT, position, LEVEL, toward, toward)
+            t += DT
+    assert len(human.records) == 4
+    gain = human.config.guide_gain_n_s_m * speed  # N, the first push's
+    expected = [min(40.0, gain * 1.5 ** k) for k in range(4)]
+    np.testing.assert_allclose(steady, expected, rtol=1e-6)
+
+
 def test_no_push_again_once_the_action_is_over():
     rule = PushRule(WHEN, "on the stove", force_n=15.0, after_s=0.0)
     human = SimulatedHuman((rule,), (), HumanConfig(repushes=2))
