@@ -129,6 +129,7 @@ class CorrectionWatch:
         self.touching = False   # contact known from a force estimate; the monitor counts a held robot as error
         self.force_n = 0.0      # the last estimated external force (N) less the bias, 0 when the arm cannot tell
         self.moment_nm = 0.0    # the last estimated external moment (N·m) less its bias, likewise
+        self.twist_only = False  # the touch on began by its moment alone (a turn of the hand, no push)
 
     def reset(self) -> None:
         """A new action: no interaction (contact is physical and carries over)."""
@@ -147,17 +148,23 @@ class CorrectionWatch:
 
     def in_contact(self, wrench_estimate: np.ndarray | None, tracking_error_m_s: float) -> bool:
         """Is someone pushing the robot? ``wrench_estimate`` (6,) [N, N·m] world, or None if the arm
-        cannot tell (then the tracking error, m/s, decides). Contact: the force or the moment above its
-        threshold (the release one while a touch is on). Updates :attr:`touching`."""
+        cannot tell (then the tracking error, m/s, decides). Contact starts with the force or the moment
+        above its threshold; a touch begun by its moment alone (a twist) ends when both are below their
+        release thresholds, one begun by a push when its force is. Updates :attr:`touching`."""
         cfg, baseline = self.config, self.baseline
         if wrench_estimate is None:
-            self.touching, self.force_n, self.moment_nm = False, 0.0, 0.0
+            self.touching, self.twist_only, self.force_n, self.moment_nm = False, False, 0.0, 0.0
             return tracking_error_m_s > cfg.push_error_m_s
-        on_n, on_nm = (baseline.off_n, baseline.off_nm) if self.touching else (baseline.on_n, baseline.on_nm)
         force, moment = baseline.corrected(wrench_estimate), baseline.corrected_moment(wrench_estimate)
         self.force_n = math.sqrt(float(np.dot(force, force)))
         self.moment_nm = math.sqrt(float(np.dot(moment, moment)))
-        self.touching = self.force_n > on_n or self.moment_nm > on_nm
+        if not self.touching:
+            self.touching = self.force_n > baseline.on_n or self.moment_nm > baseline.on_nm
+            self.twist_only = self.touching and self.force_n <= baseline.on_n
+        elif self.twist_only:
+            self.touching = self.force_n > baseline.off_n or self.moment_nm > baseline.off_nm
+        else:  # a push's touch ends with its force: the moment's tail after a push and turn is no hand
+            self.touching = self.force_n > baseline.off_n
         return self.touching
 
     def between_actions(self, t: float, dt: float, wrench_estimate: np.ndarray | None) -> None:
