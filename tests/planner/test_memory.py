@@ -366,3 +366,38 @@ def test_in_the_gallon_task_every_step_of_episode_two_is_hinted_with_what_episod
         assert ("corrected the robot to" in hint) == (k == 5) and ("let it run" in hint) == (k != 5)
     with pytest.raises(NudgebotError, match="accepted"):
         planner.record_outcome(states[0], GALLON_TWICE[0], "failed", accepted=True)
+
+
+def test_what_ends_a_step_after_failed_tries_is_remembered_where_the_step_began(tmp_path):
+    # episode 1: the first correction's action stalls (failed), the person corrects again from there and
+    # that one succeeds; the next episode meets the step where it began, with nothing failed before it
+    from nudgebot.planner.history import History
+
+    picked = SemanticAction.parse_text("pick 'cooking pot'")
+    start = PlannerState.from_scene(POT, human_approaching="beans", last_action=picked, last_outcome="succeeded")
+    after_failure = PlannerState.from_scene(POT, human_approaching="beans", last_action=COUNTER,
+                                            last_outcome="failed")
+    path = tmp_path / "h.jsonl"
+    planner = Planner(ScriptedBackend(["# Place ; in the sink &"] * 3), memory_mode="hint", scene=kitchen(),
+                      history=History(path))
+    planner.decide(start)
+    planner.record_correction(start, SINK, COUNTER)
+    planner.record_outcome(start, COUNTER, "failed")
+    assert planner.memory.lookup(start) is None  # the corrected action failed there: forgotten
+    planner.decide(after_failure)
+    planner.record_correction(after_failure, SINK, STOVE)
+    planner.record_outcome(after_failure, STOVE, "succeeded")
+    assert planner.memory.lookup(after_failure) == STOVE and planner.memory.lookup(start) == STOVE
+    assert "# Place ; on the stove &" in planner.decide(start).prompt.partition("Last time")[2]
+    planner.history.close()
+    assert History.resume(path).memory.lookup(start) == STOVE  # the history file replays it
+
+    # an action the person lets run after a failed try is accepted where the step began too
+    accepting = Planner(ScriptedBackend(["# Place ; in the sink &"] * 2), memory_mode="hint", scene=kitchen())
+    accepting.record_outcome(start, COUNTER, "failed")
+    accepting.record_outcome(after_failure, STOVE, "succeeded", accepted=True)
+    assert accepting.memory.lookup(start) == STOVE
+    # with no step known to have begun before the failure, only the state itself remembers
+    fresh = Planner(ScriptedBackend(["# Place ; in the sink &"]), memory_mode="hint", scene=kitchen())
+    fresh.record_outcome(after_failure, STOVE, "succeeded", accepted=True)
+    assert fresh.memory.lookup(start) is None and fresh.memory.lookup(after_failure) == STOVE

@@ -141,6 +141,7 @@ class Planner:
         self._index = history.interaction_count if history is not None else 0
         self.system = ""
         self._scene_key: tuple | None = None
+        self._step_state: PlannerState | None = None  # the state the step under way began in
         self.set_scene(scene)
 
     # ------------------------------------------------------------ chat
@@ -310,19 +311,34 @@ class Planner:
         if not isinstance(accepted, bool) or (accepted and outcome != "succeeded"):
             raise NudgebotError(f"record_outcome: accepted expected true only with succeeded, got {accepted!r} "
                                 f"with {outcome!r}")
-        situation = Situation.of(state)
-        if outcome == "failed":
-            self.memory.forget(state, action)
-        elif accepted:
-            self.memory.accept(state, action)
-        self._log({"type": "outcome", "situation": situation.to_record(), "action": action.text,
-                   "outcome": outcome, "accepted": accepted})
+        step_start = self._step_start(state)
+        for decided_in in (state,) if step_start is None else (state, step_start):
+            if outcome == "failed":
+                self.memory.forget(decided_in, action)
+            elif accepted:
+                self.memory.accept(decided_in, action)
+            self._log({"type": "outcome", "situation": Situation.of(decided_in).to_record(), "action": action.text,
+                       "outcome": outcome, "accepted": accepted})
+
+    def _step_start(self, state: PlannerState) -> PlannerState | None:
+        """The state the step under way began in, if ``state`` follows failed tries of it (a failed action
+        changes nothing in the world, so the step whose tries failed is still the one to do), else None.
+        What ends such a step is remembered for its first state too, where the next episode meets it."""
+        if state.last_outcome != "failed":
+            self._step_state = state
+            return None
+        start = self._step_state
+        return None if start is None or Situation.of(start) == Situation.of(state) else start
 
     def record_correction(self, state: PlannerState, corrected_from: SemanticAction | None,
                           corrected_to: SemanticAction) -> Correction:
         """Remember that in ``state`` the person corrected ``corrected_from`` to ``corrected_to``, and log it."""
         correction = self.memory.remember(state, corrected_from, corrected_to)
         self._log({"type": "correction", **correction.to_record(), "state": state.to_dict()})
+        step_start = self._step_start(state)
+        if step_start is not None and corrected_from != corrected_to:
+            at_start = self.memory.remember(step_start, corrected_from, corrected_to)
+            self._log({"type": "correction", **at_start.to_record(), "state": step_start.to_dict()})
         return correction
 
     def __repr__(self) -> str:
