@@ -44,6 +44,13 @@ class ContactEstimate:
                         doc="(n,) N·m: the observer's residual less the known external torque, before the band.")
     external = property(lambda self: self._external.copy(), doc="(n,) N·m: the part friction cannot explain.")
 
+    def kernel_state(self) -> tuple:
+        """The arguments of :func:`~nudgebot.robot.friction_kernel.contact_step` from ``gain_per_s`` on but the
+        known torque: (K_O 1/s, friction (4, n), p̂, r, the previous M, the band, the flags, the raw and the
+        unexplained torque), the live arrays, for a caller that steps them in its own compiled loop."""
+        return (self._gain, self._friction, self._p_hat, self._residual, self._mass_prev, self._band, self._flags,
+                self._raw, self._external)
+
     def reset(self) -> None:
         """The arm jumped (a teleport, a long gap): the observer and the band restart from the next state."""
         self._flags[:] = 0.0

@@ -58,6 +58,16 @@ class CompliantController:
         rest = max(0.0, 1.0 - (self._ramp_until - t) / self.start_ramp_s)
         return self._ramp_from + (1.0 - self._ramp_from) * rest
 
+    def kernel_args(self, tracked: DSAction, held: bool, gain_scale: float) -> tuple:
+        """The control kernel's state for a compiled caller that runs several periods itself (the simulated
+        arm's quiet batch): (ds (13,), ramp_until s, ramp_from, start_ramp_s s, held, gain_scale, Λ (6, 6),
+        feedforward, impedance (8,), limits (6,), monitor (8,), errors (2, W), out (17,)); the arrays are live."""
+        inertia, monitor = self.inertia, self.monitor
+        return (tracked.packed, float(self._ramp_until), float(self._ramp_from), float(self.start_ramp_s),
+                bool(held), float(gain_scale),
+                self._no_inertia if inertia is None else inertia, inertia is not None, self._impedance,
+                monitor.limits, monitor.state, monitor.errors, self._out)
+
     def command(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: np.ndarray,
                 ramp: float, held: bool, gain_scale: float
                 ) -> tuple[np.ndarray, np.ndarray, Confidence, float, float]:

@@ -29,6 +29,15 @@ class Physics(Protocol):
     def step(self) -> None:
         """Advance by one control period, holding the last command."""
 
+    def quiet_room(self) -> int:
+        """How many periods a compiled loop may run now (0: none)."""
+
+    def quiet_batch(self):
+        """What a compiled loop of periods needs (``nudgebot.robot.iiwa.arm.QuietArm``)."""
+
+    def quiet_done(self, periods: int) -> None:
+        """``periods`` ran in a compiled loop since :meth:`quiet_batch`."""
+
 
 @dataclass
 class PushRecord:
@@ -81,6 +90,15 @@ class Harness(Protocol):
 
     def step(self) -> None:
         """Advance the physics by one control period, holding the last command."""
+
+    def quiet_periods(self, step: int, n: int, dt: float) -> int:
+        """How many of the periods ``step`` … ``step + n − 1`` nobody applies a force in (from the first)
+        and the physics can run in one batch: :meth:`run_quiet`."""
+
+    def run_quiet(self, step: int, n: int, control: tuple) -> int:
+        """Periods ``step`` … ``step + n − 1`` of command and physics in one compiled call (``control``: the
+        control kernel's state, ``CompliantController.kernel_args``); returns how many ran (the next one, if
+        fewer, must run through :meth:`wrench` and :meth:`step`)."""
 
     def action_started(self, action: SemanticAction, t: float,
                        aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:

@@ -184,7 +184,16 @@ class Session:
                              unreachable=[a.text for a in self.executor.dictionary.unreachable])
         try:
             while self._steps < end_step and not self.stop_requested:
-                self._tick()
+                quiet = self._quiet_periods(end_step, report_every if progress is not None else 0)
+                if quiet:
+                    executor = self.executor
+                    done = self.harness.run_quiet(self._steps, quiet, self.controller.kernel_args(
+                        executor.tracked, executor.watch.touching, executor.carry.gain))
+                    self._steps += done
+                    if done < quiet:  # a push ends in the next period: Python's
+                        self._tick()
+                else:
+                    self._tick()
                 if progress is not None and self._steps % report_every == 0:
                     progress(self)
                 if until_idle and self.idle:
@@ -209,6 +218,30 @@ class Session:
         self.robot.disconnect()
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
+    def _quiet_periods(self, end_step: int, report_every: int) -> int:
+        """How many periods from now the simulation can run as one batch (0: the next goes through
+        :meth:`_tick`): none of them runs a slower rate, asks the planner or waits for it, reports progress
+        (every ``report_every``, 0: never) or needs the person in Python (:meth:`Harness.quiet_periods`)."""
+        step, harness, dt = self._steps, self.harness, self.dt
+        if harness is None:
+            return 0
+        n = end_step - step
+        for every in self._periods:
+            rest = step % every
+            if rest == 0:
+                return 0
+            n = min(n, every - rest)
+        if report_every:
+            n = min(n, report_every - step % report_every)
+        if self.executor.running is None:  # between actions: the planner's poll does nothing until its query
+            planning = self.executor.planning
+            if planning.thinking:
+                return 0
+            due = planning.next_query_s
+            while due is not None and n > 0 and not (step + n - 1) * dt < due:
+                n -= 1
+        return harness.quiet_periods(step, n, dt) if n > 0 else 0
+
     def _tick(self) -> None:
         """One control period (one compiled kernel: nudgebot.session.controller); the belief, the hand, the
         executor's supervision and the trace at their rates (:data:`RATES`)."""

@@ -122,6 +122,20 @@ class CoCarryPerson:
     def step_hand(self, t: float, dt: float, position_of):
         return self.inner.step_hand(t, dt, position_of)
 
+    def quiet_until(self) -> float:
+        """As the wrapped person's (``SimulatedHuman.quiet_until``) while no item is held; −inf while one
+        is (the grip is a force every period), or when the wrapped person cannot tell."""
+        inner = getattr(self.inner, "quiet_until", None)
+        return -math.inf if self.holding is not None or inner is None else inner()
+
+    def push_kernel_state(self):
+        """The wrapped person's (``SimulatedHuman.push_kernel_state``) while no item is held, else None."""
+        inner = getattr(self.inner, "push_kernel_state", None)
+        return None if self.holding is not None or inner is None else inner()
+
+    def absorb_push_state(self, state) -> None:
+        self.inner.absorb_push_state(state)
+
     def push_events(self):
         return self.inner.push_events()
 

@@ -4,12 +4,14 @@ person's callbacks."""
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
 from nudgebot.scenario import PushRule
 from nudgebot.session.interfaces import ZERO_WRENCH, Person, Physics, PushRecord
+from nudgebot.sim import quiet_batch
 from nudgebot.task.actions import SemanticAction
 
 __all__ = ["SimHarness"]
@@ -23,6 +25,7 @@ class SimHarness:
         self.physics, self.person = physics, person
         self.user_force: np.ndarray | None = None
         self._applied = False  # the physics holds a nonzero wrench from an earlier period
+        self._push = None  # the push on, for the compiled periods (quiet_periods sets it)
 
     @property
     def pushes(self) -> Sequence[PushRecord]:
@@ -41,6 +44,40 @@ class SimHarness:
     def step(self) -> None:
         self.physics.step()
 
+    def quiet_periods(self, step: int, n: int, dt: float) -> int:
+        """How many of the periods ``step`` … ``step + n − 1`` (at ``step · dt`` s), from the first, can run as
+        one compiled call (:meth:`run_quiet`): no drag, and the person either pushes nothing until then or is
+        in the middle of a push (its start, its end and a push again run in Python); 0: none."""
+        self._push = None
+        if self.user_force is not None:
+            return 0
+        person = self.person
+        if person is not None:
+            quiet_until = getattr(person, "quiet_until", None)
+            if quiet_until is None:  # a person who cannot tell: every period through force()
+                return 0
+            until = quiet_until()
+            if until == -math.inf:
+                self._push = getattr(person, "push_kernel_state", _none)()
+                if self._push is None:
+                    return 0
+            else:
+                while n > 0 and not (step + n - 1) * dt < until:
+                    n -= 1
+        return min(n, self.physics.quiet_room())
+
+    def run_quiet(self, step: int, n: int, control: tuple) -> int:
+        """Periods ``step`` … ``step + n − 1`` of command, push and physics in one compiled call
+        (:mod:`nudgebot.sim.quiet_batch`), the control kernel's state ``control``
+        (``CompliantController.kernel_args``); ``n`` from :meth:`quiet_periods`, called just before. Returns
+        the periods run: fewer when a push ends at the next, which then runs in Python."""
+        arm = self.physics.quiet_batch()
+        _, done, self._applied = quiet_batch.run_periods(step, n, control, arm, self._push, self._applied)
+        if self._push is not None:
+            self.person.absorb_push_state(self._push[1])
+        self.physics.quiet_done(done)
+        return done
+
     def action_started(self, action: SemanticAction, t: float,
                        aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:
         if self.person is not None:
@@ -56,3 +93,7 @@ class SimHarness:
 
     def push_events(self) -> Iterable[tuple[str, float, dict]]:
         return () if self.person is None else self.person.push_events()
+
+
+def _none():
+    return None

@@ -49,6 +49,8 @@ shifted to its CoM, redone every physics step — until changed or cleared.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import mujoco
 import numpy as np
 
@@ -60,11 +62,12 @@ from nudgebot.robot import friction_kernel, limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
+from nudgebot.robot.iiwa import mujoco_c
 from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
+__all__ = ["FORCE_ESTIMATES", "MujocoRobot", "QuietArm"]
 
 FORCE_ESTIMATES = ("observer", "exact")
 # The friction model the arm's controller and estimate use: the MJCF's own frictionloss and damping, known
@@ -77,6 +80,23 @@ _LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
 # module globals: one attribute lookup less per call at 1 kHz
 _step1, _step2, _jac_site, _mat2quat = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat
 _dot = np.dot
+
+
+class QuietArm(NamedTuple):
+    """What :meth:`MujocoRobot.quiet_batch` hands a compiled loop: ``arm`` and ``observer`` as
+    :mod:`nudgebot.robot.iiwa.batch` takes them, whether to observe, the external wrench (6,) [N, N·m] world
+    (live) and whether it is applied, the payload's and the hanging load's weight (N), whether friction is
+    compensated, the period (s)."""
+
+    arm: tuple
+    observer: tuple
+    observe: bool
+    ext: np.ndarray
+    ext_active: bool
+    payload_n: float
+    load_n: float
+    compensate: bool
+    dt: float
 
 
 class MujocoRobot(Robot):
@@ -197,6 +217,18 @@ class MujocoRobot(Robot):
         self._add_compensation = friction_kernel.add_friction_compensation
         self._command_torques = friction_kernel.command_torques
         self._tau_w_arm, self._qdd_arm = self._tau_w[0, self._dsl], self._qdd_w[0, self._dsl]  # (7,) views
+        self._known = np.zeros(7)  # (7,) N·m, the payload's weight as joint torques (the batch's observer)
+        functions = mujoco_c.c_functions()
+        # the buffers of the compiled periods (nudgebot.robot.iiwa.batch, in its order)
+        self._batch_arm = (
+            np.array(functions, dtype=np.int64), mujoco_c.model_address(m), mujoco_c.data_address(d), int(self._site),
+            self._quat_is_body, self._qvel, self._bias, self._ctrl, self._ee_pos, self._quat, self._ee_mat, self._com,
+            self._xfrc, self._jac_full, self._jac, self._twist, self._tau_null, self._tau_w, self._tau_w_arm,
+            self._qdd_w, self._qdd_arm, self._w_carried, self._friction_rows, float(BREAKAWAY_RAD_S2),
+            self._mass_full, self._mass_full[self._dsl, self._dsl], self._actuator_force, self._zeros7, self._known)
+        self._batch_observer = (self._contact.kernel_state() if self._contact is not None else
+                                ContactEstimate(self.friction, observer).kernel_state())  # unused placeholder
+        self._quiet_t0 = 0.0
 
     # -- properties ---------------------------------------------------------
 
@@ -386,6 +418,28 @@ class MujocoRobot(Robot):
         self._steps += n
         self._jac_fresh = False
         if abs(d.time - t0 - n * self._dt) > self._half_dt or (t0 == 0.0 and self._warn_qacc.number != qacc_warnings):
+            raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
+
+    def quiet_room(self) -> int:
+        """How many periods the compiled loop may run now (:meth:`quiet_batch`): 0 while a joint is near its limit, else the periods
+        until the near-limit check and the posture term fall due (they run in :meth:`send_wrench_unchecked`)."""
+        return 0 if self._near_joints or not self._connected else max(0, self._aux_due - self._steps)
+
+    def quiet_batch(self) -> QuietArm:
+        """The buffers and settings of the compiled periods (:mod:`nudgebot.robot.iiwa.batch`) for up to
+        :meth:`quiet_room` periods; call :meth:`quiet_done` after them."""
+        self._quiet_t0 = self._d.time
+        return QuietArm(self._batch_arm, self._batch_observer, self._observe is not None, self._ext,
+                        self._ext_active, self._payload_n, self._load_n, self._compensate, self._dt)
+
+    def quiet_done(self, periods: int) -> None:
+        """``periods`` compiled periods (each a read, a send and a step) ran since :meth:`quiet_batch`: the
+        robot's clock and caches follow, the external wrench as they left it; raises as :meth:`step` does
+        if MuJoCo reset a diverged state."""
+        self._steps += periods
+        self._jac_fresh = False
+        self._ext_active = any(self._ext.tolist())
+        if abs(self._d.time - self._quiet_t0 - periods * self._dt) > self._half_dt:
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     # -- internals ----------------------------------------------------------

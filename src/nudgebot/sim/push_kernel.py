@@ -1,0 +1,138 @@
+"""The simulated person's push at the control rate, compiled (numba, cached on disk): one period of
+:meth:`nudgebot.sim.human.SimulatedHuman.force` while a push is on, for the compiled periods of
+:mod:`nudgebot.sim.quiet_batch`. The Python method is the reference it is tested against.
+
+Only the periods in the middle of a push run here: its start (a new record), its end (the bump's time is up,
+or the released force has faded out) and a push again stay in Python; :func:`push_ends` tells the end before
+a period starts, so a period is either run here whole or not at all.
+
+``params`` (:data:`PARAMS_SIZE`,): the push (``P_*``) and the person's settings; ``state`` (4,): the time
+the robot was first seen heading right (NaN: not), the release's time (NaN: not released), the record's
+peak force N and impulse N·s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from nudgebot.geometry import SMALL_ANGLE_RAD
+
+(P_BUMP, P_FORCE_N, P_RAMP_S, P_DURATION_S, P_T_START, P_DIR, P_TARGET, P_TURN, P_TARGET_Q, P_GUIDE_SPEED,
+ P_APPROACH_RATE, P_GUIDE_GAIN, P_HOLD_GAIN, P_ARRIVED, P_SATISFIED_FORCE, P_SATISFIED_SPEED, P_SATISFIED_HOLD,
+ P_COS_SATISFIED, P_AGREE, P_RELEASE_S, P_GUIDE_SPEED_ROT, P_GUIDE_GAIN_ROT, P_MAX_TORQUE, P_TURN_DONE) = (
+    0, 1, 2, 3, 4, 5, 8, 11, 12, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30)
+PARAMS_SIZE = 31
+S_SATISFIED_SINCE, S_RELEASED_AT, S_PEAK_N, S_IMPULSE_NS = 0, 1, 2, 3
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _norm3(x, y, z):
+    return math.sqrt(x * x + y * y + z * z)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _aligned(cx, cy, cz, wx, wy, wz, wanted_size, done, min_speed, cos_limit):
+    speed = _norm3(cx, cy, cz)
+    along = cx * wx + cy * wy + cz * wz
+    return wanted_size < done or (speed > min_speed and along >= cos_limit * speed * wanted_size)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bounded(x, y, z, limit):
+    norm = math.sqrt(x * x + y * y + z * z)
+    if norm <= limit:
+        return x, y, z
+    scale = limit / norm
+    return x * scale, y * scale, z * scale
+
+
+@njit(cache=True, error_model="numpy")
+def push_ends(t, params, state):
+    """The push ends (or may: its first instant) in the period at ``t`` s: that period must run in Python."""
+    elapsed = t - params[P_T_START]
+    if params[P_BUMP] != 0.0:
+        return elapsed >= params[P_DURATION_S]
+    fade = min(1.0, elapsed / params[P_RAMP_S])
+    if fade <= 0.0:  # a release at the very start would end it at once
+        return True
+    released = state[S_RELEASED_AT]
+    return released == released and fade * (1.0 - (t - released) / params[P_RELEASE_S]) <= 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def push_force(t, dt, position, quat, twist, heading, params, state, out):
+    """The person's wrench (6,) [N, N·m] world into ``out`` for the period at ``t`` s (``push_ends`` false):
+    the EE's position (3,), quaternion (4,) wxyz and twist (6,), the robot's commanded twist ``heading`` (6,);
+    ``state`` updated."""
+    elapsed = t - params[P_T_START]
+    px, py, pz = position[0], position[1], position[2]
+    vx, vy, vz, wx, wy, wz = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
+    tox, toy, toz = params[P_TARGET] - px, params[P_TARGET + 1] - py, params[P_TARGET + 2] - pz
+    distance = _norm3(tox, toy, toz)
+    mx, my, mz = 0.0, 0.0, 0.0
+    if params[P_BUMP] != 0.0:
+        ramp = min(params[P_RAMP_S], params[P_DURATION_S] / 3.0)
+        scale = min(1.0, elapsed / ramp)
+        force_n = params[P_FORCE_N]
+        fx = params[P_DIR] * force_n * scale
+        fy = params[P_DIR + 1] * force_n * scale
+        fz = params[P_DIR + 2] * force_n * scale
+    else:
+        fade = min(1.0, elapsed / params[P_RAMP_S])
+        turn = params[P_TURN] != 0.0
+        rx = ry = rz = 0.0
+        if turn:  # orientation_error_floats(target, ee quat): the rotation vector from the EE to the aim
+            w, x, y, z = params[P_TARGET_Q], params[P_TARGET_Q + 1], params[P_TARGET_Q + 2], params[P_TARGET_Q + 3]
+            sw, sx, sy, sz = quat[0], quat[1], quat[2], quat[3]
+            rw = w * sw + x * sx + y * sy + z * sz
+            if rw < 0.0:
+                sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
+            qx = (sw * x - w * sx) - (y * sz - z * sy)
+            qy = (sw * y - w * sy) - (z * sx - x * sz)
+            qz = (sw * z - w * sz) - (x * sy - y * sx)
+            n = math.sqrt(qx * qx + qy * qy + qz * qz)
+            s = 2.0 * math.atan2(n, rw) / n if n > SMALL_ANGLE_RAD else 2.0 / rw
+            rx, ry, rz = s * qx, s * qy, s * qz
+        inv = max(distance, 1e-9)
+        speed = min(params[P_GUIDE_SPEED], params[P_APPROACH_RATE] * distance)
+        wanted_x, wanted_y, wanted_z = tox / inv * speed, toy / inv * speed, toz / inv * speed
+        arrived = params[P_ARRIVED]
+        far, near = params[P_GUIDE_GAIN], params[P_HOLD_GAIN]
+        gain = far if distance >= arrived else near + (far - near) * distance / arrived
+        nx, ny, nz = gain * (wanted_x - vx), gain * (wanted_y - vy), gain * (wanted_z - vz)
+        effortless = _norm3(nx, ny, nz) < params[P_SATISFIED_FORCE]
+        released = state[S_RELEASED_AT]
+        if released != released:  # not yet: satisfied? (SimulatedHuman._satisfied)
+            rate, cos_limit, min_speed = params[P_APPROACH_RATE], params[P_COS_SATISFIED], params[P_SATISFIED_SPEED]
+            if distance < arrived:
+                ok = _norm3(heading[0] / rate - tox, heading[1] / rate - toy,
+                            heading[2] / rate - toz) <= params[P_AGREE]
+            else:
+                ok = effortless and _aligned(heading[0], heading[1], heading[2], tox, toy, toz, distance, 0.0,
+                                             min_speed, cos_limit)
+            if turn:
+                ok = ok and _aligned(heading[3], heading[4], heading[5], rx, ry, rz, _norm3(rx, ry, rz),
+                                     params[P_TURN_DONE], min_speed, cos_limit)
+            if ok:
+                if state[S_SATISFIED_SINCE] != state[S_SATISFIED_SINCE]:
+                    state[S_SATISFIED_SINCE] = t
+                if t - state[S_SATISFIED_SINCE] >= params[P_SATISFIED_HOLD]:
+                    state[S_RELEASED_AT] = released = t
+            else:
+                state[S_SATISFIED_SINCE] = np.nan
+        if released == released:
+            fade *= 1.0 - (t - released) / params[P_RELEASE_S]
+        fx, fy, fz = _bounded(nx, ny, nz, params[P_FORCE_N] * fade)
+        if turn:
+            angle = _norm3(rx, ry, rz)
+            inv, rate = max(angle, 1e-9), min(params[P_GUIDE_SPEED_ROT], 2.0 * angle)
+            g = params[P_GUIDE_GAIN_ROT]
+            mx, my, mz = _bounded(g * (rx / inv * rate - wx), g * (ry / inv * rate - wy), g * (rz / inv * rate - wz),
+                                  params[P_MAX_TORQUE] * fade)
+    magnitude = _norm3(fx, fy, fz)
+    state[S_PEAK_N] = max(state[S_PEAK_N], magnitude)
+    state[S_IMPULSE_NS] += magnitude * dt
+    out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
