@@ -106,6 +106,9 @@ class Session:
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
+        # the quiet periods between the slower rates as one compiled call (Harness.run_quiet); False: every
+        # period through the Python tick, the reference the compiled periods are tested against
+        self.compiled_periods = True
 
     # -- public ------------------------------------------------------------------------------------------
     @property
@@ -223,7 +226,7 @@ class Session:
         :meth:`_tick`): none of them runs a slower rate, asks the planner or waits for it, reports progress
         (every ``report_every``, 0: never) or needs the person in Python (:meth:`Harness.quiet_periods`)."""
         step, harness, dt = self._steps, self.harness, self.dt
-        if harness is None:
+        if harness is None or not self.compiled_periods:
             return 0
         n = end_step - step
         for every in self._periods:
