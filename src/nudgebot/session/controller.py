@@ -68,6 +68,12 @@ class CompliantController:
                 self._no_inertia if inertia is None else inertia, inertia is not None, self._impedance,
                 monitor.limits, monitor.state, monitor.errors, self._out)
 
+    def last_command(self) -> tuple[np.ndarray, np.ndarray, Confidence, float, float]:
+        """What the last period's command (this controller's or a compiled caller's with :meth:`kernel_args`)
+        gave, as :meth:`command` returns it."""
+        c, c_trans, c_rot, g_trans, g_rot = self._out[kernel.OUT_C:].tolist()
+        return self._wrench, self._desired, Confidence(c, c_trans, c_rot), g_trans, g_rot
+
     def command(self, tracked: DSAction, ee_position: np.ndarray, ee_quat: np.ndarray, twist: np.ndarray,
                 ramp: float, held: bool, gain_scale: float
                 ) -> tuple[np.ndarray, np.ndarray, Confidence, float, float]:

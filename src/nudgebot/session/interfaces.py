@@ -91,14 +91,20 @@ class Harness(Protocol):
     def step(self) -> None:
         """Advance the physics by one control period, holding the last command."""
 
-    def quiet_periods(self, step: int, n: int, dt: float) -> int:
-        """How many of the periods ``step`` … ``step + n − 1`` nobody applies a force in (from the first)
-        and the physics can run in one batch: :meth:`run_quiet`."""
+    def quiet_periods(self, step: int, n: int, dt: float, pending: bool = False) -> tuple[int, int]:
+        """How many of the periods ``step`` … ``step + n − 1`` (from the first) can run as one compiled call
+        (:meth:`run_quiet`) as far as others' forces go, and how many commands the physics can send in one;
+        ``pending``: the period before ``step`` is sent, not yet stepped."""
 
-    def run_quiet(self, step: int, n: int, control: tuple) -> int:
-        """Periods ``step`` … ``step + n − 1`` of command and physics in one compiled call (``control``: the
-        control kernel's state, ``CompliantController.kernel_args``); returns how many ran (the next one, if
-        fewer, must run through :meth:`wrench` and :meth:`step`)."""
+    def run_quiet(self, step: int, n: int, control: tuple, first_step: bool = False, trailing: bool = False,
+                  trailing_send: bool = True) -> tuple[int, bool]:
+        """The pending step if ``first_step``, periods ``step`` … ``step + n − 1`` of command and physics, and
+        the next one's command if ``trailing`` (sent if ``trailing_send``), in one compiled call (``control``: the control kernel's
+        state, ``CompliantController.kernel_args``); returns the periods run whole (the next one, if fewer,
+        must run through :meth:`wrench` and :meth:`step`) and whether the trailing command is out."""
+
+    def last_wrench(self) -> np.ndarray:
+        """The wrench (6,) others applied in the trailing period of :meth:`run_quiet`."""
 
     def action_started(self, action: SemanticAction, t: float,
                        aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:

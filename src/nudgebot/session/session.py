@@ -109,6 +109,7 @@ class Session:
         # the quiet periods between the slower rates as one compiled call (Harness.run_quiet); False: every
         # period through the Python tick, the reference the compiled periods are tested against
         self.compiled_periods = True
+        self._sent = False  # the command of period _steps is out, its slower work done, its step not yet
 
     # -- public ------------------------------------------------------------------------------------------
     @property
@@ -187,20 +188,15 @@ class Session:
                              unreachable=[a.text for a in self.executor.dictionary.unreachable])
         try:
             while self._steps < end_step and not self.stop_requested:
-                quiet = self._quiet_periods(end_step, report_every if progress is not None else 0)
-                if quiet:
-                    executor = self.executor
-                    done = self.harness.run_quiet(self._steps, quiet, self.controller.kernel_args(
-                        executor.tracked, executor.watch.touching, executor.carry.gain))
-                    self._steps += done
-                    if done < quiet:  # a push ends in the next period: Python's
-                        self._tick()
-                else:
-                    self._tick()
+                self._advance(end_step, report_every if progress is not None else 0)
+                if self._sent:  # a period's command is out and its slower work done: its step comes first
+                    continue
                 if progress is not None and self._steps % report_every == 0:
                     progress(self)
                 if until_idle and self.idle:
                     break
+            if self._sent:
+                self._step_sent()
         finally:
             self.wall_time_s += time.perf_counter() - start_wall
 
@@ -221,49 +217,97 @@ class Session:
         self.robot.disconnect()
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
-    def _quiet_periods(self, end_step: int, report_every: int) -> int:
-        """How many periods from now the simulation can run as one batch (0: the next goes through
-        :meth:`_tick`): none of them runs a slower rate, asks the planner or waits for it, reports progress
-        (every ``report_every``, 0: never) or needs the person in Python (:meth:`Harness.quiet_periods`)."""
-        step, harness, dt = self._steps, self.harness, self.dt
+    def _advance(self, end_step: int, report_every: int) -> None:
+        """One period through :meth:`_tick`, or the quiet periods up to the next slower work as one compiled
+        call (:meth:`Harness.run_quiet`), the next period's command with them when it can be; then that
+        period's slower work, its step left to the next call (``_sent``)."""
+        sent, harness = self._sent, self.harness
+        step = self._steps + sent  # the first period not begun
+        n, trailing, trailing_send = self._quiet_periods(step, end_step, report_every)
+        if not (n or trailing):
+            if sent:
+                self._step_sent()
+            else:
+                self._tick()
+            return
+        executor = self.executor
+        done, trailed = harness.run_quiet(step, n, self.controller.kernel_args(
+            executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send)
+        self._steps, self._sent = step + done, trailed
+        if trailed:
+            t = self._steps * self.dt
+            command, desired, confidence, g_trans, g_rot = self.controller.last_command()
+            if not trailing_send:  # the robot's slower terms fall due with this command: its own send
+                self.robot.send_wrench_unchecked(command)
+            self._slower(self._steps, t, self.robot.read_unchecked(), self._ramp_at(t), desired, confidence,
+                         g_trans, g_rot, harness.last_wrench())
+        elif done < n or trailing:  # a push ends in the next period: Python's
+            self._tick()
+
+    def _step_sent(self) -> None:
+        self.harness.step()
+        self._steps += 1
+        self._sent = False
+
+    def _quiet_periods(self, step: int, end_step: int, report_every: int) -> tuple[int, bool, bool]:
+        """How many periods from ``step`` the simulation can run as one compiled call, and whether the next
+        one's command can join it, and whether its send can too ((0, False, False): the next goes through
+        :meth:`_tick`). None of them runs a slower
+        rate (the one joined runs them after its command), asks the planner or waits for it, reports
+        progress (every ``report_every``, 0: never) or needs the person in Python (:meth:`Harness.quiet_periods`)."""
+        harness, dt = self.harness, self.dt
         if harness is None or not self.compiled_periods:
-            return 0
+            return 0, False, False
         n = end_step - step
         for every in self._periods:
-            rest = step % every
-            if rest == 0:
-                return 0
-            n = min(n, every - rest)
+            n = min(n, every - step % every if step % every else 0)
         if report_every:
             n = min(n, report_every - step % report_every)
+        # the period after them joins if a slower rate, not the run's end or a report, stops them
+        joins = step + n < end_step and not (report_every and (step + n) % report_every == 0)
+        joins = joins and any((step + n) % every == 0 for every in self._periods)
+        total = n + joins
         if self.executor.running is None:  # between actions: the planner's poll does nothing until its query
             planning = self.executor.planning
             if planning.thinking:
-                return 0
+                return 0, False, False
             due = planning.next_query_s
-            while due is not None and n > 0 and not (step + n - 1) * dt < due:
-                n -= 1
-        return harness.quiet_periods(step, n, dt) if n > 0 else 0
+            while due is not None and total > 0 and not (step + total - 1) * dt < due:
+                total -= 1
+        quiet, room = harness.quiet_periods(step, total, dt, self._sent) if total > 0 else (0, 0)
+        if joins and quiet == n + 1 and room >= n:
+            return n, True, room > n
+        return min(quiet, room, n), False, False
 
+    # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One control period (one compiled kernel: nudgebot.session.controller); the belief, the hand, the
-        executor's supervision and the trace at their rates (:data:`RATES`)."""
-        step, robot, executor, harness, (hand_every, belief_every, record_every) = (
-            self._steps, self.robot, self.executor, self.harness, self._periods)
+        """One control period through Python (the compiled control kernel: nudgebot.session.controller); the
+        belief, the hand, the executor's supervision and the trace at their rates (:meth:`_slower`)."""
+        step, robot, executor, harness = self._steps, self.robot, self.executor, self.harness
         t = step * self.dt
         if executor.running is None:
             executor.plan(t)
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
-        twist = state.ee_twist  # (6,) [m/s, rad/s] world
         command, desired, confidence, g_trans, g_rot = self._command(  # co-carry's compliance, else 1
-            executor.tracked, state.ee_position, state.ee_quat, twist, ramp, executor.watch.touching,
+            executor.tracked, state.ee_position, state.ee_quat, state.ee_twist, ramp, executor.watch.touching,
             executor.carry.gain)
         wrench = ZERO_WRENCH if harness is None else harness.wrench(t, self.dt, state, desired)
         # the command goes out first: a real arm's cycle ends there. The belief update and the checks act on
         # this tick's state and take effect from the next command on
         robot.send_wrench_unchecked(command)
+        self._slower(step, t, state, ramp, desired, confidence, g_trans, g_rot, wrench)
+        if harness is not None:
+            harness.step()
+        self._steps += 1
+
+    def _slower(self, step: int, t: float, state, ramp: float, desired, confidence, g_trans: float, g_rot: float,
+                wrench: np.ndarray) -> None:
+        """Period ``step``'s work at the slower rates (:data:`RATES`), its command sent: ``state`` the robot's,
+        ``ramp`` the start ramp, the controller's desired twist (6,), confidence and gains, ``wrench`` (6,) what
+        others applied (the harness's)."""
+        harness, executor, (hand_every, belief_every, record_every) = self.harness, self.executor, self._periods
         if harness is not None and step % hand_every == 0:
             self._update_hand(t)
         if step % belief_every == 0:
@@ -273,10 +317,7 @@ class Session:
             executor.supervise(t, belief_every * self.dt, confidence.value, self.monitor.mean_error[0], state)
         if step % record_every == 0:
             force = wrench[:3] if harness is not None else self.external_force()
-            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
-        if harness is not None:
-            harness.step()
-        self._steps += 1
+            self._record(t, state, state.ee_twist, desired, confidence, (g_trans, g_rot), force)
 
     def _update_belief(self, state, ramp: float) -> None:
         """Only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise

@@ -26,6 +26,8 @@ class SimHarness:
         self.user_force: np.ndarray | None = None
         self._applied = False  # the physics holds a nonzero wrench from an earlier period
         self._push = None  # the push on, for the compiled periods (quiet_periods sets it)
+        self._wrench = np.zeros(6)  # (6,) the compiled periods' wrench of the person
+        self._last = ZERO_WRENCH
 
     @property
     def pushes(self) -> Sequence[PushRecord]:
@@ -44,39 +46,54 @@ class SimHarness:
     def step(self) -> None:
         self.physics.step()
 
-    def quiet_periods(self, step: int, n: int, dt: float) -> int:
+    def quiet_periods(self, step: int, n: int, dt: float, pending: bool = False) -> tuple[int, int]:
         """How many of the periods ``step`` … ``step + n − 1`` (at ``step · dt`` s), from the first, can run as
-        one compiled call (:meth:`run_quiet`): no drag, and the person either pushes nothing until then or is
-        in the middle of a push (its start, its end and a push again run in Python); 0: none."""
+        one compiled call (:meth:`run_quiet`) as far as the person goes: no drag, and the person either pushes
+        nothing until then or is in the middle of a push (its start, its end and a push again run in Python);
+        and how many commands the physics can send compiled (``MujocoRobot.quiet_room``). ``pending``: the
+        period before ``step`` is sent, not yet stepped (:meth:`run_quiet`'s ``first_step``)."""
         self._push = None
         if self.user_force is not None:
-            return 0
+            return 0, 0
         person = self.person
         if person is not None:
             quiet_until = getattr(person, "quiet_until", None)
             if quiet_until is None:  # a person who cannot tell: every period through force()
-                return 0
+                return 0, 0
             until = quiet_until()
             if until == -math.inf:
                 self._push = getattr(person, "push_kernel_state", _none)()
                 if self._push is None:
-                    return 0
+                    return 0, 0
             else:
                 while n > 0 and not (step + n - 1) * dt < until:
                     n -= 1
-        return min(n, self.physics.quiet_room())
+        return n, max(0, self.physics.quiet_room() - pending)
 
-    def run_quiet(self, step: int, n: int, control: tuple) -> int:
-        """Periods ``step`` … ``step + n − 1`` of command, push and physics in one compiled call
-        (:mod:`nudgebot.sim.quiet_batch`), the control kernel's state ``control``
-        (``CompliantController.kernel_args``); ``n`` from :meth:`quiet_periods`, called just before. Returns
-        the periods run: fewer when a push ends at the next, which then runs in Python."""
+    def run_quiet(self, step: int, n: int, control: tuple, first_step: bool = False, trailing: bool = False,
+                  trailing_send: bool = True) -> tuple[int, bool]:
+        """In one compiled call (:mod:`nudgebot.sim.quiet_batch`): the physics step of the period before
+        ``step`` if ``first_step`` (its command out, not stepped), periods ``step`` … ``step + n − 1`` of
+        command, push and physics, and if ``trailing`` the command of period ``step + n`` without its step
+        (made, not sent, unless ``trailing_send``: the caller sends it);
+        the control kernel's state ``control`` (``CompliantController.kernel_args``); ``n`` and ``trailing``
+        within :meth:`quiet_periods`, called just before (over n + 1 periods for ``trailing``). Returns the
+        periods run whole (fewer when a push ends at the next, which then runs in Python) and whether the
+        trailing command is out (:meth:`last_wrench` its wrench)."""
         arm = self.physics.quiet_batch()
-        _, done, self._applied = quiet_batch.run_periods(step, n, control, arm, self._push, self._applied)
+        status, done, self._applied = quiet_batch.run_periods(first_step, step, n, trailing, trailing_send, control,
+                                                              arm, self._push, self._applied, self._wrench)
         if self._push is not None:
             self.person.absorb_push_state(self._push[1])
-        self.physics.quiet_done(done)
-        return done
+        self.physics.quiet_done(done + bool(first_step))
+        trailed = status == quiet_batch.TRAILED
+        if trailed:
+            self._last = self._wrench.copy() if self._push is not None else ZERO_WRENCH
+        return done, trailed
+
+    def last_wrench(self) -> np.ndarray:
+        """The wrench (6,) [f N, m N·m] world others applied in the trailing period of :meth:`run_quiet`."""
+        return self._last
 
     def action_started(self, action: SemanticAction, t: float,
                        aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:

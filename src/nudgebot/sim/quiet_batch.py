@@ -28,21 +28,25 @@ from nudgebot.robot.iiwa.arm import QuietArm
 from nudgebot.robot.iiwa.batch import read_period, send_period, step_period
 from nudgebot.sim.push_kernel import push_ends, push_force
 
-__all__ = ["OK", "PUSH_ENDS", "run_periods"]
+__all__ = ["OK", "PUSH_ENDS", "TRAILED", "run_periods"]
 
-OK, BAD_TWIST, BAD_OBSERVER_PERIOD, PUSH_ENDS = 0, 1, 2, 3
+OK, BAD_TWIST, BAD_OBSERVER_PERIOD, PUSH_ENDS, TRAILED = 0, 1, 2, 3, 4
 
 
 @njit(cache=True, error_model="numpy")
-def _periods(step0, n, dt, control, arm, observer, observe, ext, ext_active, payload_n, load_n, compensate,
-             pushing, push_params, push_state, wrench, applied):
-    """``n`` periods from the session's period ``step0``; returns (status, periods done, applied)."""
+def _periods(first_step, step0, n, trailing, trailing_send, dt, control, arm, observer, observe, ext, ext_active, payload_n,
+             load_n, compensate, pushing, push_params, push_state, wrench, applied):
+    """The step of the period before ``step0`` if ``first_step``, ``n`` periods from the session's period
+    ``step0``, then the command of the next one (read to send, no step; the send too if ``trailing_send``)
+    if ``trailing``; returns (status, periods done, applied); status TRAILED once that command is made."""
     (ds, ramp_until, ramp_from, start_ramp_s, held, gain_scale, inertia, feedforward, impedance, limits,
      monitor, errors, out) = control
     ee_pos, quat, twist = arm[8], arm[9], arm[15]
     ramp_rate = (1.0 - ramp_from) / start_ramp_s
     desired = out[OUT_DESIRED:OUT_DESIRED + 6]
-    for k in range(n):
+    if first_step and step_period(arm, observer, observe, ext, ext_active, load_n, payload_n, dt) != CONTACT_OK:
+        return BAD_OBSERVER_PERIOD, 0, applied
+    for k in range(n + 1 if trailing else n):
         t = (step0 + k) * dt
         if pushing and push_ends(t, push_params, push_state):
             return PUSH_ENDS, k, applied
@@ -68,23 +72,29 @@ def _periods(step0, n, dt, control, arm, observer, observe, ext, ext_active, pay
                 for i in range(6):
                     arm[12][i] = 0.0  # xfrc_applied
             applied = ext_active
+        if k == n and not trailing_send:
+            return TRAILED, n, applied
         send_period(arm, out, payload_n, compensate)
+        if k == n:
+            return TRAILED, n, applied
         if step_period(arm, observer, observe, ext, ext_active, load_n, payload_n, dt) != CONTACT_OK:
             return BAD_OBSERVER_PERIOD, k + 1, applied
     return OK, n, applied
 
 
-def run_periods(step0: int, n: int, control: tuple, arm: QuietArm, push: tuple[np.ndarray, np.ndarray] | None,
-                applied: bool) -> tuple[int, int, bool]:
-    """Up to ``n`` periods from ``step0`` (module doc); ``push``: the push on, (params, state) of
-    :mod:`nudgebot.sim.push_kernel`, or None; ``applied``: the physics holds a wrench from an earlier period.
-    Returns (OK or PUSH_ENDS, periods done, whether a wrench is applied now); raises for a non-finite twist
-    or a bad observer period, as the Python periods do."""
+def run_periods(first_step: bool, step0: int, n: int, trailing: bool, trailing_send: bool, control: tuple,
+                arm: QuietArm,
+                push: tuple[np.ndarray, np.ndarray] | None, applied: bool, wrench: np.ndarray) -> tuple[int, int, bool]:
+    """The pending step if ``first_step``, up to ``n`` periods from ``step0``, and the next one's command if
+    ``trailing`` (sent if ``trailing_send``; module doc); ``push``: the push on, (params, state) of :mod:`nudgebot.sim.push_kernel`, or
+    None; ``applied``: the physics holds a wrench from an earlier period; ``wrench`` (6,): the person's
+    wrench of the last period run, out. Returns (OK, PUSH_ENDS or TRAILED, periods done, whether a wrench is
+    applied now); raises for a non-finite twist or a bad observer period, as the Python periods do."""
     pushing = push is not None
     params, state = push if pushing else (_NO_PARAMS, _NO_STATE)
-    status, done, applied = _periods(step0, n, arm.dt, control, arm.arm, arm.observer, arm.observe, arm.ext,
-                                     arm.ext_active, arm.payload_n, arm.load_n, arm.compensate, pushing, params,
-                                     state, _WRENCH, bool(applied))
+    status, done, applied = _periods(bool(first_step), step0, n, bool(trailing), bool(trailing_send), arm.dt, control, arm.arm,
+                                     arm.observer, arm.observe, arm.ext, arm.ext_active, arm.payload_n, arm.load_n,
+                                     arm.compensate, pushing, params, state, wrench, bool(applied))
     if status == BAD_TWIST:
         raise NudgebotError("CompliantController.command: expected finite twists (6,)")
     if status == BAD_OBSERVER_PERIOD:
@@ -92,4 +102,4 @@ def run_periods(step0: int, n: int, control: tuple, arm: QuietArm, push: tuple[n
     return status, done, applied
 
 
-_NO_PARAMS, _NO_STATE, _WRENCH = np.zeros(31), np.zeros(4), np.zeros(6)
+_NO_PARAMS, _NO_STATE = np.zeros(31), np.zeros(4)

@@ -421,8 +421,9 @@ class MujocoRobot(Robot):
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
     def quiet_room(self) -> int:
-        """How many periods the compiled loop may run now (:meth:`quiet_batch`): 0 while a joint is near its limit, else the periods
-        until the near-limit check and the posture term fall due (they run in :meth:`send_wrench_unchecked`)."""
+        """How many commands a compiled loop may send now (:meth:`quiet_batch`): 0 while a joint is near its
+        limit, else the periods until the near-limit check and the posture term fall due (they run in
+        :meth:`send_wrench_unchecked`)."""
         return 0 if self._near_joints or not self._connected else max(0, self._aux_due - self._steps)
 
     def quiet_batch(self) -> QuietArm:
