@@ -7,21 +7,8 @@ Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
 
 - ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes (``mj_jacSite``).
 - ``qfrc_bias``: exact gravity + Coriolis compensation: zero wrench holds still.
-- ``τ_null = n nᵀ (−K_p (q − q_home) − K_d q̇)``: a weak posture spring/damper
-  in the arm's one-dimensional self-motion (elbow) null space, so the elbow
-  does not drift after pushes. ``n`` is J's unit null vector (signed 6×6
-  minors; ``n nᵀ = I − J⁺J``), so ``J⁺ᵀ τ_null = 0``: no wrench at the EE.
-  Refreshed every ``null_space_period_steps`` (40 ms) and held in between —
-  one refresh (seven 6×6 determinants, on cold caches) costs as much as a
-  dozen control ticks, and the elbow is slow; zero near singularities
-  (manipulability < 1e-4).
-- ``τ_limit = K_lim (clip(q, lo + margin, hi − margin) − q)``: a spring out of
-  the last ``limit_margin_rad`` before each limit (K_lim: half the joint's
-  torque limit per margin), computed only while a joint is near its margin
-  (checked every 20 ms with a band no joint under 4 rad/s crosses between
-  checks; KUKA rates the iiwa 14's fastest joints at 135°/s = 2.4 rad/s).
-  MuJoCo's joint limits (stiffened in the MJCF) back it up. Plus the resistance
-  η9 (``nudgebot.robot.limits``) to ``Jᵀ w + τ_null`` driving a joint deeper in.
+- ``τ_null`` (posture, in the null space) and ``τ_limit`` (out of the margin before
+  each joint limit, with the resistance η9): :mod:`nudgebot.robot.iiwa.joint_terms`.
 
 - friction compensation (:func:`nudgebot.robot.friction.friction_compensation`, compiled in
   :mod:`nudgebot.robot.friction_kernel`):
@@ -49,8 +36,6 @@ shifted to its CoM, redone every physics step — until changed or cleared.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import mujoco
 import numpy as np
 
@@ -63,11 +48,13 @@ from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
 from nudgebot.robot.iiwa import mujoco_c
+from nudgebot.robot.iiwa.batch import QuietArm
+from nudgebot.robot.iiwa.hand_forces import HandForces
+from nudgebot.robot.iiwa.joint_terms import JointTerms
 from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
-from nudgebot.robot.posture import null_space_torque
 
-__all__ = ["FORCE_ESTIMATES", "MujocoRobot", "QuietArm"]
+__all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
 
 FORCE_ESTIMATES = ("observer", "exact")
 # The friction model the arm's controller and estimate use: the MJCF's own frictionloss and damping, known
@@ -75,28 +62,9 @@ FORCE_ESTIMATES = ("observer", "exact")
 FRICTION_SPREAD = 0.05
 FRICTION_MARGIN_NM = 0.1
 
-_BAND_SPEED_RAD_S = 4.0  # joint speed the near-limit band is sized for
-_LIMIT_CHECK_STEPS = 20  # physics steps between near-limit checks
 # module globals: one attribute lookup less per call at 1 kHz
 _step1, _step2, _jac_site, _mat2quat = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, mujoco.mju_mat2Quat
 _dot = np.dot
-
-
-class QuietArm(NamedTuple):
-    """What :meth:`MujocoRobot.quiet_batch` hands a compiled loop: ``arm`` and ``observer`` as
-    :mod:`nudgebot.robot.iiwa.batch` takes them, whether to observe, the external wrench (6,) [N, N·m] world
-    (live) and whether it is applied, the payload's and the hanging load's weight (N), whether friction is
-    compensated, the period (s)."""
-
-    arm: tuple
-    observer: tuple
-    observe: bool
-    ext: np.ndarray
-    ext_active: bool
-    payload_n: float
-    load_n: float
-    compensate: bool
-    dt: float
 
 
 class MujocoRobot(Robot):
@@ -148,21 +116,9 @@ class MujocoRobot(Robot):
                                       tuple(m.dof_damping[self._dsl].tolist()), (FRICTION_MARGIN_NM,) * 7,
                                       FRICTION_SPREAD, source="the model's frictionloss and damping")
         self._contact = ContactEstimate(self.friction, observer) if force_estimate == "observer" else None
-        self._keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
-        self._margin = float(limit_margin_rad)
-        self._kp = float(posture_stiffness)
-        self._kd = float(posture_damping)
-        self._ns_period = int(null_space_period_steps)
+        keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
         self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
         self._tau_min = -self._tau_max
-        lo_soft, hi_soft = self._lo + limit_margin_rad, self._hi - limit_margin_rad  # (7,) rad
-        k_lim = 0.5 * self._tau_max / limit_margin_rad  # (7,) N·m/rad
-        # as floats: the limit torque is computed per joint, for the joints near a limit
-        self._soft_lists = (lo_soft.tolist(), hi_soft.tolist(), k_lim.tolist())
-        # Near-limit band: 4 rad/s (1.7 × the fastest rated joint speed) × the check period, so no
-        # joint can enter the margin unseen between two checks.
-        band = limit_margin_rad + _BAND_SPEED_RAD_S * _LIMIT_CHECK_STEPS * self._dt
-        self._lo_band_list, self._hi_band_list = (self._lo + band).tolist(), (self._hi - band).tolist()
 
         d = self._d
         # Views into MjData (stable for the data's lifetime).
@@ -196,19 +152,12 @@ class MujocoRobot(Robot):
         self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
         self._zeros7 = np.zeros(7)
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
-        self._tau_lim = np.zeros(7)  # (7,) N·m
+        self._terms = JointTerms(self._lo, self._hi, self._home, posture_stiffness, posture_damping, limit_margin_rad,
+                                 keep, self._tau_max, self._dt, null_space_period_steps, self._tau_null)
         self._command = np.zeros(7)  # (7,) N·m, Jᵀ w + τ_null while near a limit
-        self._near_joints: list[int] = []  # joints in the near-limit band at the last check (none: skip τ_limit)
-        self._aux_due = 0  # step count of the next near-limit check
-        self._null_due = 0  # ... and of the next τ_null refresh
         self._steps = 0
-        self._home_list = self._home.tolist()
-        self._ext = np.zeros(6)  # (6,) [f N, m N·m] world, at the EE point
-        self._ext_active = False
-        self._gravity_m_s2 = float(-m.opt.gravity[2])  # m/s², the model's
+        self._forces = HandForces(float(-m.opt.gravity[2]), self._ee_pos, self._com, self._xfrc)
         self._w_carried = np.zeros(6)  # (6,) the command's wrench with the payload's weight carried
-        self._payload_n = 0.0  # N: the weight the command carries and the estimate leaves out (set_payload)
-        self._load_n = 0.0  # N: the weight that hangs on the hand in the physics (set_hand_load)
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
         self._observe = self._observe_step if self._contact is not None else None
@@ -275,7 +224,8 @@ class MujocoRobot(Robot):
             self._require_connected()
         w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
         self._joint_torques(w, self._tau)
-        return self._apply(self._tau, w, self._tau_null + self._tau_lim if self._near_joints else self._tau_null)
+        terms = self._terms
+        return self._apply(self._tau, w, self._tau_null + terms.tau_lim if terms.near_joints else self._tau_null)
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
         """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
@@ -296,10 +246,11 @@ class MujocoRobot(Robot):
         self._require_connected()
         t = finite_vector(tau, 7, "tau (N·m)")
         self._refresh_jacobian()
-        if self._steps >= self._aux_due:
-            self._refresh_aux(with_null_space=False)
+        terms = self._terms
+        if self._steps >= terms.check_due:
+            terms.refresh(self._steps, self._qpos, self._qvel, self._jac, with_null_space=False)
         self._tau[:] = t
-        extra = self._limit_torque() if self._near_joints else self._zeros7
+        extra = terms.limit_torque(self._qpos) if terms.near_joints else self._zeros7
         self._tau += extra
         return self._apply(self._tau, None, extra)
 
@@ -309,8 +260,7 @@ class MujocoRobot(Robot):
         """Time 0, at rest at ``q`` (default home), no command, no external force."""
         mujoco.mj_resetData(self._m, self._d)
         self._steps = 0
-        self._aux_due = self._null_due = 0
-        self._tau_null[:] = 0.0
+        self._terms.restart(0, clear=True)
         self.clear_external_force()
         self.set_joint_positions(self._home if q is None else q)
 
@@ -319,15 +269,15 @@ class MujocoRobot(Robot):
         the command carries that weight at the EE point (``Jᵀ [0, 0, m g]``) and the force estimate
         leaves it out, as a real arm's load model does. What actually hangs on the hand is
         :meth:`set_hand_load`'s; the difference reads as an external force (a person lifting, or not)."""
-        self._payload_n = _weight_n(mass_kg, self._gravity_m_s2, "set_payload")
+        self._forces.set_payload(mass_kg)
 
     def set_hand_load(self, mass_kg: float) -> None:
         """The simulation: an item of ``mass_kg`` (kg, 0..14) hangs on the hand; its weight acts at the
         EE point on every physics step (a force only: the item's own inertia is not simulated)."""
-        self._load_n = _weight_n(mass_kg, self._gravity_m_s2, "set_hand_load")
+        self._forces.set_hand_load(mass_kg)
 
-    payload_kg = property(lambda self: self._payload_n / self._gravity_m_s2, doc="kg, as set_payload set it.")
-    hand_load_kg = property(lambda self: self._load_n / self._gravity_m_s2, doc="kg, as set_hand_load set it.")
+    payload_kg = property(lambda self: self._forces.payload_kg, doc="kg, as set_payload set it.")
+    hand_load_kg = property(lambda self: self._forces.hand_load_kg, doc="kg, as set_hand_load set it.")
 
     def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Teleport the arm to ``q`` (7,) rad with velocity ``qd`` (7,) rad/s (default 0)."""
@@ -338,7 +288,7 @@ class MujocoRobot(Robot):
         self._qvel[:] = v
         mujoco.mj_forward(self._m, self._d)
         self._jac_fresh = False
-        self._aux_due = self._null_due = self._steps  # posture/limit terms recomputed at the new q
+        self._terms.restart(self._steps)  # posture/limit terms recomputed at the new q
         if self._contact is not None:  # a teleport: the momentum integral restarts at the new state
             self._contact.reset()
 
@@ -355,19 +305,12 @@ class MujocoRobot(Robot):
         """:meth:`apply_external_force` for a wrench (6,) [f N, m N·m] world, without validation: the
         simulated person's force at 1 kHz (a non-finite one shows up as a diverged simulation).
         Returns whether any force or moment is now applied."""
-        ext = self._ext
-        ext[:] = wrench_world
-        self._ext_active = any(ext.tolist())
-        if not self._ext_active:
-            self._xfrc[:] = 0.0
-        return self._ext_active
+        return self._forces.apply(wrench_world)
 
     def clear_external_force(self) -> None:
-        self._ext[:] = 0.0
-        self._ext_active = False
-        self._xfrc[:] = 0.0
+        self._forces.clear()
 
-    external_wrench = property(lambda self: self._ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
+    external_wrench = property(lambda self: self._forces.ext.copy(), doc="(6,) [f N, m N·m] world, at the EE.")
 
     def link_positions(self) -> np.ndarray:
         """(L, 3) m world: the origins of the model's bodies that are not mocap markers (the arm's links)."""
@@ -390,9 +333,7 @@ class MujocoRobot(Robot):
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
         the applied external wrench itself (``force_estimate="exact"``)."""
         if self._contact is None:
-            exact = self._ext.copy()
-            exact[2] += self._payload_n - self._load_n  # the item's weight beyond what the model carries
-            return exact
+            return self._forces.exact()
         self._refresh_jacobian()
         return self._contact.wrench(self._jac)
 
@@ -407,10 +348,11 @@ class MujocoRobot(Robot):
         # which only the qacc warning counter reveals.
         qacc_warnings = self._warn_qacc.number if t0 == 0.0 else 0
         observe = self._observe
-        push = self._ext_active or self._load_n != 0.0  # neither changes while stepping
+        forces = self._forces
+        push = forces.active or forces.load_n != 0.0  # neither changes while stepping
         for _ in range(n):
             if push:
-                self._push_external()
+                forces.push()
             _step2(m, d)
             _step1(m, d)
             if observe is not None:
@@ -424,14 +366,16 @@ class MujocoRobot(Robot):
         """How many commands a compiled loop may send now (:meth:`quiet_batch`): 0 while a joint is near its
         limit, else the periods until the near-limit check and the posture term fall due (they run in
         :meth:`send_wrench_unchecked`)."""
-        return 0 if self._near_joints or not self._connected else max(0, self._aux_due - self._steps)
+        terms = self._terms
+        return 0 if terms.near_joints or not self._connected else max(0, terms.check_due - self._steps)
 
     def quiet_batch(self) -> QuietArm:
         """The buffers and settings of the compiled periods (:mod:`nudgebot.robot.iiwa.batch`) for up to
         :meth:`quiet_room` periods; call :meth:`quiet_done` after them."""
         self._quiet_t0 = self._d.time
-        return QuietArm(self._batch_arm, self._batch_observer, self._observe is not None, self._ext,
-                        self._ext_active, self._payload_n, self._load_n, self._compensate, self._dt)
+        forces = self._forces
+        return QuietArm(self._batch_arm, self._batch_observer, self._observe is not None, forces.ext, forces.active,
+                        forces.payload_n, forces.load_n, self._compensate, self._dt)
 
     def quiet_done(self, periods: int) -> None:
         """``periods`` compiled periods (each a read, a send and a step) ran since :meth:`quiet_batch`: the
@@ -439,7 +383,7 @@ class MujocoRobot(Robot):
         if MuJoCo reset a diverged state."""
         self._steps += periods
         self._jac_fresh = False
-        self._ext_active = any(self._ext.tolist())
+        self._forces.settle()
         if abs(self._d.time - self._quiet_t0 - periods * self._dt) > self._half_dt:
             raise NudgebotError("simulation diverged (MuJoCo reset the state); reduce gains or forces")
 
@@ -451,33 +395,36 @@ class MujocoRobot(Robot):
         mujoco.mj_fullM(self._m, self._d, self._mass_full)
         dsl, qd = self._dsl, self._qvel
         known = None
-        if self._payload_n:  # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
+        payload_n = self._forces.payload_n
+        if payload_n:  # the payload's weight is an external torque the model knows: Jᵀ [0, 0, −m g]
             self._jac_fresh = False
             self._refresh_jacobian()
-            known = self._jac[2] * -self._payload_n
+            known = self._jac[2] * -payload_n
         self._contact.update(self._mass_full[dsl, dsl], self._bias, self._zeros7, self._actuator_force, qd, self._dt,
                              known)
 
     def _joint_torques(self, w: np.ndarray, tau: np.ndarray) -> None:
         """τ = Jᵀ w + qfrc_bias + τ_null + τ_limit into ``tau`` (7,) N·m, before clipping, for the
-        wrench w (6,) world (τ_limit also in ``_tau_lim`` while near a limit)."""
+        wrench w (6,) world (τ_limit also in the terms' ``tau_lim`` while near a limit)."""
         if not self._jac_fresh:
             self._refresh_jacobian()
-        if self._steps >= self._aux_due:
-            self._refresh_aux(with_null_space=True)
-        if self._payload_n:  # the payload's weight, carried
+        terms = self._terms
+        if self._steps >= terms.check_due:
+            terms.refresh(self._steps, self._qpos, self._qvel, self._jac, with_null_space=True)
+        payload_n = self._forces.payload_n
+        if payload_n:  # the payload's weight, carried
             self._w_carried[:] = w
-            self._w_carried[2] += self._payload_n
+            self._w_carried[2] += payload_n
             w = self._w_carried
         self._command_torques(w, self._jac, self._bias, self._tau_null, tau, self._tau_w_arm)  # Jᵀ w + bias + τ_null
         if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
-            if self._payload_n:  # the payload's carried weight meets the load on the hand: it accelerates nothing
-                self._tau_w_arm -= self._jac[2] * self._payload_n
+            if payload_n:  # the payload's carried weight meets the load on the hand: it accelerates nothing
+                self._tau_w_arm -= self._jac[2] * payload_n
             mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
             self._add_compensation(self._qvel, self._qdd_arm, self._friction_rows, BREAKAWAY_RAD_S2, tau)
-        if self._near_joints:
+        if terms.near_joints:
             np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
-            tau += self._limit_torque(self._command)
+            tau += terms.limit_torque(self._qpos, self._command)
 
     def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
         """Clip ``tau`` (7,) into ctrl and report what was applied.
@@ -502,41 +449,10 @@ class MujocoRobot(Robot):
             wrench = wrench.copy()
         return Applied(wrench, ctrl.copy(), clipped)
 
-    def _refresh_aux(self, *, with_null_space: bool) -> None:
-        """The slow part: the near-limit check (50 Hz) and, when due (and wanted), τ_null."""
-        self._aux_due = self._steps + _LIMIT_CHECK_STEPS
-        self._near_joints = limits.joints_outside(self._qpos.tolist(), self._lo_band_list, self._hi_band_list)
-        if with_null_space and self._steps >= self._null_due:
-            self._null_due = self._steps + self._ns_period
-            self._refresh_null_space()
-
-    def _limit_torque(self, command: np.ndarray | None = None) -> np.ndarray:
-        """τ_limit (7,) N·m into ``_tau_lim``, for the joints in the band at the last check only: the band
-        keeps every other joint out of its margin. With ``command`` (7,) N·m, its resistance is added."""
-        q, joints, (lo_soft, hi_soft, k_lim) = self._qpos, self._near_joints, self._soft_lists
-        tau = limits.soft_limit_torque(q, joints, lo_soft, hi_soft, k_lim, out=self._tau_lim)
-        return tau if command is None else limits.add_resistance(command, q, joints, lo_soft, hi_soft, self._margin,
-                                                                 self._keep, tau)
-
-    def _refresh_null_space(self) -> None:
-        self._refresh_jacobian()
-        tau = null_space_torque(self._jac, self._qpos.tolist(), self._qvel.tolist(), self._home_list,
-                                self._kp, self._kd)
-        self._tau_null[:] = 0.0 if tau is None else tau
-
     def _refresh_jacobian(self) -> None:
         if not self._jac_fresh:
             _jac_site(self._m, self._d, self._jacp, self._jacr, self._site)
             self._jac_fresh = True
-
-    def _push_external(self) -> None:
-        """xfrc_applied on the last link: the EE-point force, moment shifted to the CoM."""
-        fx, fy, fz, tx, ty, tz = self._ext.tolist()
-        fz -= self._load_n  # the item hanging on the hand
-        px, py, pz = self._ee_pos.tolist()
-        cx, cy, cz = self._com.tolist()
-        rx, ry, rz = px - cx, py - cy, pz - cz
-        self._xfrc[:] = (fx, fy, fz, tx + ry * fz - rz * fy, ty + rz * fx - rx * fz, tz + rx * fy - ry * fx)
 
     def _require_connected(self) -> None:
         if not self._connected:
@@ -550,10 +466,3 @@ class MujocoRobot(Robot):
                 f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
             )
 
-
-def _weight_n(mass_kg: float, gravity_m_s2: float, what: str) -> float:
-    """The weight (N) of ``mass_kg``, checked to be a number of kg within the iiwa14's payload (0..14)."""
-    if isinstance(mass_kg, bool) or not isinstance(mass_kg, (int, float)) or not 0.0 <= mass_kg <= 14.0:
-        raise NudgebotError(f"MujocoRobot.{what}: expected a mass in kg within 0..14 (the iiwa14's payload), "
-                            f"got {mass_kg!r}")
-    return float(mass_kg) * gravity_m_s2

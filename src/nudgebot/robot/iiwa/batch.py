@@ -8,7 +8,7 @@ friction compensation through ``mj_solveM``), :func:`step_period` one ``step`` (
 EE point, ``mj_step2``, ``mj_step1``, the momentum observer's sample through ``mj_fullM``). MuJoCo's
 functions are called at their addresses (:mod:`nudgebot.robot.iiwa.mujoco_c`).
 
-``arm`` (tuple, :meth:`MujocoRobot.quiet_batch`): fns (6,) int64 the C functions (``mujoco_c.CFunctions``
+``arm`` (tuple, ``MujocoRobot.quiet_batch``): fns (6,) int64 the C functions (``mujoco_c.CFunctions``
 order), mjModel*, mjData*, the EE site, whether the quaternion is the body's, then views of MjData and the
 robot's buffers: q̇ (7,), qfrc_bias (7,), ctrl (7,), the EE position (3,), quaternion (4,), matrix (9,), the
 last link's CoM (3,), its xfrc_applied (6,), J (8, nv) with its (6, 7) arm view, the twist (6,), τ_null
@@ -19,11 +19,31 @@ known torque (7,). ``observer``: ``ContactEstimate.kernel_state()``.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from numba import njit
 
 from nudgebot.robot.friction_kernel import OK as CONTACT_OK
 from nudgebot.robot.friction_kernel import add_friction_compensation, command_torques, contact_step
 from nudgebot.robot.iiwa.mujoco_c import call_pp, call_ppp, call_ppppi
+
+class QuietArm(NamedTuple):
+    """What :meth:`MujocoRobot.quiet_batch` hands a compiled loop: ``arm`` and ``observer`` as
+    :mod:`nudgebot.robot.iiwa.batch` takes them, whether to observe, the external wrench (6,) [N, N·m] world
+    (live) and whether it is applied, the payload's and the hanging load's weight (N), whether friction is
+    compensated, the period (s)."""
+
+    arm: tuple
+    observer: tuple
+    observe: bool
+    ext: np.ndarray
+    ext_active: bool
+    payload_n: float
+    load_n: float
+    compensate: bool
+    dt: float
+
 
 _STEP1, _STEP2, _JAC_SITE, _FULL_M, _SOLVE_M, _MAT2QUAT = 0, 1, 2, 3, 4, 5
 
