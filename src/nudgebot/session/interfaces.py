@@ -97,11 +97,12 @@ class Harness(Protocol):
         ``pending``: the period before ``step`` is sent, not yet stepped."""
 
     def run_quiet(self, step: int, n: int, control: tuple, first_step: bool = False, trailing: bool = False,
-                  trailing_send: bool = True) -> tuple[int, bool]:
+                  trailing_send: bool = True, trailing_inertia: bool = False) -> tuple[int, bool, np.ndarray | None]:
         """The pending step if ``first_step``, periods ``step`` … ``step + n − 1`` of command and physics, and
         the next one's command if ``trailing`` (sent if ``trailing_send``), in one compiled call (``control``: the control kernel's
         state, ``CompliantController.kernel_args``); returns the periods run whole (the next one, if fewer,
-        must run through :meth:`wrench` and :meth:`step`) and whether the trailing command is out."""
+        must run through :meth:`wrench` and :meth:`step`), whether the trailing command is out, and the arm's
+        task inertia Λ (6, 6) at its state if ``trailing_inertia`` (None if not computed)."""
 
     def last_wrench(self) -> np.ndarray:
         """The wrench (6,) others applied in the trailing period of :meth:`run_quiet`."""

@@ -230,9 +230,10 @@ class Session:
             else:
                 self._tick()
             return
-        executor = self.executor
-        done, trailed = harness.run_quiet(step, n, self.controller.kernel_args(
-            executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send)
+        executor, belief_every = self.executor, self._periods.belief
+        done, trailed, inertia = harness.run_quiet(step, n, self.controller.kernel_args(
+            executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send,
+            self.config.feedforward and (step + n) % belief_every == 0)
         self._steps, self._sent = step + done, trailed
         if trailed:
             t = self._steps * self.dt
@@ -240,7 +241,7 @@ class Session:
             if not trailing_send:  # the robot's slower terms fall due with this command: its own send
                 self.robot.send_wrench_unchecked(command)
             self._slower(self._steps, t, self.robot.read_unchecked(), self._ramp_at(t), desired, confidence,
-                         g_trans, g_rot, harness.last_wrench())
+                         g_trans, g_rot, harness.last_wrench(), inertia)
         elif done < n or trailing:  # a push ends in the next period: Python's
             self._tick()
 
@@ -303,15 +304,15 @@ class Session:
         self._steps += 1
 
     def _slower(self, step: int, t: float, state, ramp: float, desired, confidence, g_trans: float, g_rot: float,
-                wrench: np.ndarray) -> None:
+                wrench: np.ndarray, inertia: np.ndarray | None = None) -> None:
         """Period ``step``'s work at the slower rates (:data:`RATES`), its command sent: ``state`` the robot's,
         ``ramp`` the start ramp, the controller's desired twist (6,), confidence and gains, ``wrench`` (6,) what
-        others applied (the harness's)."""
+        others applied (the harness's); ``inertia``: Λ (6, 6) at this state if already computed."""
         harness, executor, (hand_every, belief_every, record_every) = self.harness, self.executor, self._periods
         if harness is not None and step % hand_every == 0:
             self._update_hand(t)
         if step % belief_every == 0:
-            self._update_belief(state, ramp)
+            self._update_belief(state, ramp, inertia)
             for name, t_push, fields in (harness.push_events() if harness is not None else ()):
                 self.events.emit(name, t_push, **fields)  # a push began before the watch can see it: first
             executor.supervise(t, belief_every * self.dt, confidence.value, self.monitor.mean_error[0], state)
@@ -319,7 +320,7 @@ class Session:
             force = wrench[:3] if harness is not None else self.external_force()
             self._record(t, state, state.ee_twist, desired, confidence, (g_trans, g_rot), force)
 
-    def _update_belief(self, state, ramp: float) -> None:
+    def _update_belief(self, state, ramp: float, inertia: np.ndarray | None = None) -> None:
         """Only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
         raised; only during an interaction does the arm track its estimate, else the executing action's own
         DS (docs/design.md: the arm's own lag is not a person)."""
@@ -338,7 +339,7 @@ class Session:
             if person:
                 self.executor.tracked = estimate.action
         if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
-            self.controller.inertia = self.robot.task_inertia()
+            self.controller.inertia = self.robot.task_inertia() if inertia is None else inertia
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:

@@ -71,25 +71,28 @@ class SimHarness:
         return n, max(0, self.physics.quiet_room() - pending)
 
     def run_quiet(self, step: int, n: int, control: tuple, first_step: bool = False, trailing: bool = False,
-                  trailing_send: bool = True) -> tuple[int, bool]:
+                  trailing_send: bool = True, trailing_inertia: bool = False) -> tuple[int, bool, np.ndarray | None]:
         """In one compiled call (:mod:`nudgebot.sim.quiet_batch`): the physics step of the period before
         ``step`` if ``first_step`` (its command out, not stepped), periods ``step`` … ``step + n − 1`` of
         command, push and physics, and if ``trailing`` the command of period ``step + n`` without its step
         (made, not sent, unless ``trailing_send``: the caller sends it);
         the control kernel's state ``control`` (``CompliantController.kernel_args``); ``n`` and ``trailing``
         within :meth:`quiet_periods`, called just before (over n + 1 periods for ``trailing``). Returns the
-        periods run whole (fewer when a push ends at the next, which then runs in Python) and whether the
-        trailing command is out (:meth:`last_wrench` its wrench)."""
+        periods run whole (fewer when a push ends at the next, which then runs in Python), whether the
+        trailing command is made (:meth:`last_wrench` its wrench), and the arm's task inertia Λ (6, 6) at its
+        state if ``trailing_inertia`` asked for it and it could be computed (else None; a buffer, overwritten
+        by the next call)."""
         arm = self.physics.quiet_batch()
-        status, done, self._applied = quiet_batch.run_periods(first_step, step, n, trailing, trailing_send, control,
-                                                              arm, self._push, self._applied, self._wrench)
+        status, done, self._applied = quiet_batch.run_periods(first_step, step, n, trailing, trailing_send,
+                                                              trailing_inertia, control, arm, self._push,
+                                                              self._applied, self._wrench)
         if self._push is not None:
             self.person.absorb_push_state(self._push[1])
         self.physics.quiet_done(done + bool(first_step))
-        trailed = status == quiet_batch.TRAILED
+        trailed = status == quiet_batch.TRAILED or status == quiet_batch.TRAILED_INERTIA
         if trailed:
             self._last = self._wrench.copy() if self._push is not None else ZERO_WRENCH
-        return done, trailed
+        return done, trailed, arm.inertia if status == quiet_batch.TRAILED_INERTIA else None
 
     def last_wrench(self) -> np.ndarray:
         """The wrench (6,) [f N, m N·m] world others applied in the trailing period of :meth:`run_quiet`."""

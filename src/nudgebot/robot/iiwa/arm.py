@@ -103,12 +103,6 @@ class MujocoRobot(Robot):
         self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
         self._home = finite_vector(home_q, 7, "home_q")
         self._check_in_range(self._home, "home_q")
-        if not (posture_stiffness >= 0.0 and posture_damping >= 0.0):
-            raise NudgebotError("posture_stiffness and posture_damping must be ≥ 0 (N·m/rad, N·m·s/rad)")
-        if null_space_period_steps < 1:
-            raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
-        if not 0.0 < limit_margin_rad < 0.5:
-            raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {limit_margin_rad}")
         if force_estimate not in FORCE_ESTIMATES:
             raise NudgebotError(f"force_estimate: expected one of {FORCE_ESTIMATES}, got {force_estimate!r}")
         self.force_estimate = force_estimate
@@ -116,7 +110,6 @@ class MujocoRobot(Robot):
                                       tuple(m.dof_damping[self._dsl].tolist()), (FRICTION_MARGIN_NM,) * 7,
                                       FRICTION_SPREAD, source="the model's frictionloss and damping")
         self._contact = ContactEstimate(self.friction, observer) if force_estimate == "observer" else None
-        keep = limits.check_limit_resistance("MujocoRobot", limit_resistance)
         self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
         self._tau_min = -self._tau_max
 
@@ -153,7 +146,7 @@ class MujocoRobot(Robot):
         self._zeros7 = np.zeros(7)
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._terms = JointTerms(self._lo, self._hi, self._home, posture_stiffness, posture_damping, limit_margin_rad,
-                                 keep, self._tau_max, self._dt, null_space_period_steps, self._tau_null)
+                                 limit_resistance, self._tau_max, self._dt, null_space_period_steps, self._tau_null)
         self._command = np.zeros(7)  # (7,) N·m, Jᵀ w + τ_null while near a limit
         self._steps = 0
         self._forces = HandForces(float(-m.opt.gravity[2]), self._ee_pos, self._com, self._xfrc)
@@ -174,10 +167,12 @@ class MujocoRobot(Robot):
             self._quat_is_body, self._qvel, self._bias, self._ctrl, self._ee_pos, self._quat, self._ee_mat, self._com,
             self._xfrc, self._jac_full, self._jac, self._twist, self._tau_null, self._tau_w, self._tau_w_arm,
             self._qdd_w, self._qdd_arm, self._w_carried, self._friction_rows, float(BREAKAWAY_RAD_S2),
-            self._mass_full, self._mass_full[self._dsl, self._dsl], self._actuator_force, self._zeros7, self._known)
+            self._mass_full, self._mass_full[self._dsl, self._dsl], self._actuator_force, self._zeros7, self._known,
+            self._minv_jt)
         self._batch_observer = (self._contact.kernel_state() if self._contact is not None else
                                 ContactEstimate(self.friction, observer).kernel_state())  # unused placeholder
         self._quiet_t0 = 0.0
+        self._quiet_inertia = np.empty((6, 6))  # Λ of a compiled trailing period
 
     # -- properties ---------------------------------------------------------
 
@@ -375,7 +370,7 @@ class MujocoRobot(Robot):
         self._quiet_t0 = self._d.time
         forces = self._forces
         return QuietArm(self._batch_arm, self._batch_observer, self._observe is not None, forces.ext, forces.active,
-                        forces.payload_n, forces.load_n, self._compensate, self._dt)
+                        forces.payload_n, forces.load_n, self._compensate, self._dt, self._quiet_inertia)
 
     def quiet_done(self, periods: int) -> None:
         """``periods`` compiled periods (each a read, a send and a step) ran since :meth:`quiet_batch`: the

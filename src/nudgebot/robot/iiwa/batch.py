@@ -14,7 +14,7 @@ robot's buffers: q̇ (7,), qfrc_bias (7,), ctrl (7,), the EE position (3,), quat
 last link's CoM (3,), its xfrc_applied (6,), J (8, nv) with its (6, 7) arm view, the twist (6,), τ_null
 (7,), Jᵀ w (1, nv) with its (7,) view, M⁻¹ Jᵀ w likewise, the carried wrench (6,), friction rows (4, n),
 the breakaway acceleration, M (nv, nv) with its (7, 7) arm view, the actuator force (7,), zeros (7,), the
-known torque (7,). ``observer``: ``ContactEstimate.kernel_state()``.
+known torque (7,), (M⁻¹ Jᵀ)ᵀ (6, nv). ``observer``: ``ContactEstimate.kernel_state()``.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from nudgebot.control.kernel import task_inertia_into
 from nudgebot.robot.friction_kernel import OK as CONTACT_OK
 from nudgebot.robot.friction_kernel import add_friction_compensation, command_torques, contact_step
 from nudgebot.robot.iiwa.mujoco_c import call_pp, call_ppp, call_ppppi
@@ -32,7 +33,7 @@ class QuietArm(NamedTuple):
     """What :meth:`MujocoRobot.quiet_batch` hands a compiled loop: ``arm`` and ``observer`` as
     :mod:`nudgebot.robot.iiwa.batch` takes them, whether to observe, the external wrench (6,) [N, N·m] world
     (live) and whether it is applied, the payload's and the hanging load's weight (N), whether friction is
-    compensated, the period (s)."""
+    compensated, the period (s), a buffer for Λ."""
 
     arm: tuple
     observer: tuple
@@ -43,6 +44,7 @@ class QuietArm(NamedTuple):
     load_n: float
     compensate: bool
     dt: float
+    inertia: np.ndarray  # (6, 6) Λ of the trailing period, out
 
 
 _STEP1, _STEP2, _JAC_SITE, _FULL_M, _SOLVE_M, _MAT2QUAT = 0, 1, 2, 3, 4, 5
@@ -53,7 +55,7 @@ def read_period(arm):
     """J, the twist J q̇ and the quaternion of the current state into the arm's buffers."""
     (fns, model, data, site, quat_is_body, qvel, bias, ctrl, ee_pos, quat, ee_mat, com, xfrc, jac_full, jac, twist,
      tau_null, tau_w, tau_w_arm, qdd_w, qdd_arm, w_carried, friction_rows, breakaway, mass_full, mass_arm,
-     actuator_force, zeros, known) = arm
+     actuator_force, zeros, known, minv_jt) = arm
     call_ppppi(fns[_JAC_SITE], model, data, jac_full[:3].ctypes.data, jac_full[3:6].ctypes.data, site)
     for r in range(6):
         acc = 0.0
@@ -70,7 +72,7 @@ def send_period(arm, wrench, payload_n, compensate):
     of the last :func:`read_period`; no joint near its limit."""
     (fns, model, data, site, quat_is_body, qvel, bias, ctrl, ee_pos, quat, ee_mat, com, xfrc, jac_full, jac, twist,
      tau_null, tau_w, tau_w_arm, qdd_w, qdd_arm, w_carried, friction_rows, breakaway, mass_full, mass_arm,
-     actuator_force, zeros, known) = arm
+     actuator_force, zeros, known, minv_jt) = arm
     for i in range(6):
         w_carried[i] = wrench[i]
     w_carried[2] += payload_n
@@ -89,7 +91,7 @@ def step_period(arm, observer, observe, ext, ext_active, load_n, payload_n, dt):
     ``ext_active`` or a load hangs), then the observer's sample if ``observe``; returns the observer's status."""
     (fns, model, data, site, quat_is_body, qvel, bias, ctrl, ee_pos, quat, ee_mat, com, xfrc, jac_full, jac, twist,
      tau_null, tau_w, tau_w_arm, qdd_w, qdd_arm, w_carried, friction_rows, breakaway, mass_full, mass_arm,
-     actuator_force, zeros, known) = arm
+     actuator_force, zeros, known, minv_jt) = arm
     if ext_active or load_n != 0.0:
         fx, fy, fz, tx, ty, tz = ext[0], ext[1], ext[2] - load_n, ext[3], ext[4], ext[5]
         rx, ry, rz = ee_pos[0] - com[0], ee_pos[1] - com[1], ee_pos[2] - com[2]
@@ -108,3 +110,13 @@ def step_period(arm, observer, observe, ext, ext_active, load_n, payload_n, dt):
     gain, friction, p_hat, residual, mass_prev, band, flags, raw, external = observer
     return contact_step(mass_arm, bias, zeros, actuator_force, qvel, dt, gain, known if has_known else zeros,
                         has_known, friction, p_hat, residual, mass_prev, band, flags, raw, external)
+
+
+@njit(cache=True, error_model="numpy")
+def inertia_period(arm, regularisation, out):
+    """Λ (6, 6) world into ``out`` as ``MujocoRobot.task_inertia`` computes it, J of the last
+    :func:`read_period`; returns the status of :func:`~nudgebot.control.kernel.task_inertia_into`."""
+    fns, model, data, jac_full, minv_jt = arm[0], arm[1], arm[2], arm[13], arm[29]
+    jac = jac_full[:6]
+    call_ppppi(fns[_SOLVE_M], model, data, minv_jt.ctypes.data, jac.ctypes.data, 6)
+    return task_inertia_into(jac, minv_jt, regularisation, out)

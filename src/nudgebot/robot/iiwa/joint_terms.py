@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nudgebot.errors import NudgebotError
 from nudgebot.robot import limits
 from nudgebot.robot.posture import null_space_torque
 
@@ -35,12 +36,20 @@ class JointTerms:
     the joints near a limit at the last check, and the step counts at which the check and τ_null fall due.
 
     lo, hi (7,) rad the joint limits; home (7,) rad; stiffness N·m/rad, damping N·m·s/rad (null space
-    only); margin_rad; keep: η9; tau_max (7,) N·m; dt s; null_space_period_steps."""
+    only); margin_rad; resistance: η9 in [0, 1]; tau_max (7,) N·m; dt s; null_space_period_steps. Checked
+    here, named as the arm's settings (:class:`~nudgebot.robot.iiwa.arm.MujocoRobot`)."""
 
     def __init__(self, lo: np.ndarray, hi: np.ndarray, home: np.ndarray, stiffness: float, damping: float,
-                 margin_rad: float, keep: float, tau_max: np.ndarray, dt: float, null_space_period_steps: int,
+                 margin_rad: float, resistance: float, tau_max: np.ndarray, dt: float, null_space_period_steps: int,
                  tau_null: np.ndarray) -> None:
-        self._margin, self._keep = float(margin_rad), keep
+        if not (stiffness >= 0.0 and damping >= 0.0):
+            raise NudgebotError("posture_stiffness and posture_damping must be ≥ 0 (N·m/rad, N·m·s/rad)")
+        if null_space_period_steps < 1:
+            raise NudgebotError(f"null_space_period_steps must be ≥ 1, got {null_space_period_steps}")
+        if not 0.0 < margin_rad < 0.5:
+            raise NudgebotError(f"limit_margin_rad must be in (0, 0.5) rad, got {margin_rad}")
+        self._keep = limits.check_limit_resistance("MujocoRobot", resistance)
+        self._margin = float(margin_rad)
         self._kp, self._kd = float(stiffness), float(damping)
         self._ns_period = int(null_space_period_steps)
         self._home_list = home.tolist()
