@@ -25,8 +25,7 @@ from nudgebot.control.kernel import OK as CONTROL_OK
 from nudgebot.control.kernel import OUT_DESIRED, control_step
 from nudgebot.errors import NudgebotError
 from nudgebot.robot.friction_kernel import OK as CONTACT_OK
-from nudgebot.robot.iiwa.batch import QuietArm
-from nudgebot.robot.iiwa.batch import inertia_period, read_period, send_period, step_period
+from nudgebot.robot.iiwa.batch import QuietArm, inertia_period, read_period, send_period, step_period
 from nudgebot.sim.push_kernel import push_ends, push_force
 
 __all__ = ["OK", "PUSH_ENDS", "TRAILED", "TRAILED_INERTIA", "run_periods"]

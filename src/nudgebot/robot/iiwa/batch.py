@@ -29,6 +29,7 @@ from nudgebot.robot.friction_kernel import OK as CONTACT_OK
 from nudgebot.robot.friction_kernel import add_friction_compensation, command_torques, contact_step
 from nudgebot.robot.iiwa.mujoco_c import call_pp, call_ppp, call_ppppi
 
+
 class QuietArm(NamedTuple):
     """What :meth:`MujocoRobot.quiet_batch` hands a compiled loop: ``arm`` and ``observer`` as
     :mod:`nudgebot.robot.iiwa.batch` takes them, whether to observe, the external wrench (6,) [N, N·m] world
