@@ -33,6 +33,7 @@ from nudgebot.session.controller import CompliantController
 from nudgebot.session.events import EventLog
 from nudgebot.session.executor import ActionExecutor
 from nudgebot.session.interfaces import ZERO_WRENCH, Harness, PushRecord
+from nudgebot.session.quiet_periods import quiet_periods
 from nudgebot.session.trace import Trace
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.route import RoutePlanner
@@ -216,21 +217,24 @@ class Session:
         self.belief.close()
         self.robot.disconnect()
 
-    # -- the 1 kHz tick ------------------------------------------------------------------------------------
+    # -- the periods ----------------------------------------------------------------------------------------
     def _advance(self, end_step: int, report_every: int) -> None:
         """One period through :meth:`_tick`, or the quiet periods up to the next slower work as one compiled
-        call (:meth:`Harness.run_quiet`), the next period's command with them when it can be; then that
-        period's slower work, its step left to the next call (``_sent``)."""
+        call (:meth:`Harness.run_quiet`; which: nudgebot.session.quiet_periods), the next period's command
+        with them when it can be; then that period's slower work, its step left to the next call (``_sent``)."""
         sent, harness = self._sent, self.harness
         step = self._steps + sent  # the first period not begun
-        n, trailing, trailing_send = self._quiet_periods(step, end_step, report_every)
+        executor = self.executor
+        n, trailing, trailing_send = (0, False, False) if harness is None or not self.compiled_periods else (
+            quiet_periods(step, end_step, report_every, self._periods, self.dt, harness, executor.running is None,
+                          executor.planning.thinking, executor.planning.next_query_s, sent))
         if not (n or trailing):
             if sent:
                 self._step_sent()
             else:
                 self._tick()
             return
-        executor, belief_every = self.executor, self._periods.belief
+        belief_every = self._periods.belief
         done, trailed, inertia = harness.run_quiet(step, n, self.controller.kernel_args(
             executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send,
             self.config.feedforward and (step + n) % belief_every == 0)
@@ -249,36 +253,6 @@ class Session:
         self.harness.step()
         self._steps += 1
         self._sent = False
-
-    def _quiet_periods(self, step: int, end_step: int, report_every: int) -> tuple[int, bool, bool]:
-        """How many periods from ``step`` the simulation can run as one compiled call, and whether the next
-        one's command can join it, and whether its send can too ((0, False, False): the next goes through
-        :meth:`_tick`). None of them runs a slower
-        rate (the one joined runs them after its command), asks the planner or waits for it, reports
-        progress (every ``report_every``, 0: never) or needs the person in Python (:meth:`Harness.quiet_periods`)."""
-        harness, dt = self.harness, self.dt
-        if harness is None or not self.compiled_periods:
-            return 0, False, False
-        n = end_step - step
-        for every in self._periods:
-            n = min(n, every - step % every if step % every else 0)
-        if report_every:
-            n = min(n, report_every - step % report_every)
-        # the period after them joins if a slower rate, not the run's end or a report, stops them
-        joins = step + n < end_step and not (report_every and (step + n) % report_every == 0)
-        joins = joins and any((step + n) % every == 0 for every in self._periods)
-        total = n + joins
-        if self.executor.running is None:  # between actions: the planner's poll does nothing until its query
-            planning = self.executor.planning
-            if planning.thinking:
-                return 0, False, False
-            due = planning.next_query_s
-            while due is not None and total > 0 and not (step + total - 1) * dt < due:
-                total -= 1
-        quiet, room = harness.quiet_periods(step, total, dt, self._sent) if total > 0 else (0, 0)
-        if joins and quiet == n + 1 and room >= n:
-            return n, True, room > n
-        return min(quiet, room, n), False, False
 
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:

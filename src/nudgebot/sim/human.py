@@ -214,34 +214,15 @@ class SimulatedHuman:
         push = self._active
         if push is None or push.record is None or push.record.t_end is not None:
             return None
-        rule, cfg, record = push.rule, self.config, push.record
-        params = np.zeros(push_kernel.PARAMS_SIZE)
-        params[push_kernel.P_BUMP] = rule.duration_s is not None
-        params[push_kernel.P_FORCE_N], params[push_kernel.P_RAMP_S] = rule.force_n, rule.ramp_s
-        params[push_kernel.P_DURATION_S] = 0.0 if rule.duration_s is None else rule.duration_s
-        params[push_kernel.P_T_START] = record.t_start
-        params[push_kernel.P_DIR:push_kernel.P_DIR + 3] = push.direction
-        params[push_kernel.P_TARGET:push_kernel.P_TARGET + 3] = push.target_xyz
-        if push.target_wxyz is not None:
-            params[push_kernel.P_TURN] = 1.0
-            params[push_kernel.P_TARGET_Q:push_kernel.P_TARGET_Q + 4] = push.target_wxyz
-        params[push_kernel.P_GUIDE_SPEED:] = (
-            cfg.guide_speed_m_s, cfg.approach_rate_per_s, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m,
-            cfg.satisfied_force_n, cfg.satisfied_speed_m_s, cfg.satisfied_hold_s, self._cos_satisfied, cfg.agree_m,
-            cfg.release_s, cfg.guide_speed_rad_s, cfg.guide_gain_nm_s_rad, cfg.max_torque_nm, _TURN_DONE_RAD)
-        nan = math.nan
-        state = np.array([nan if push.satisfied_since is None else push.satisfied_since,
-                          nan if push.released_at is None else push.released_at, record.peak_force_n,
-                          record.impulse_ns])
-        return params, state
+        return push_kernel.pack(push.rule, self.config, self._cos_satisfied, _TURN_DONE_RAD, push.record,
+                                push.direction, push.target_xyz, push.target_wxyz, push.satisfied_since,
+                                push.released_at)
 
     def absorb_push_state(self, state: np.ndarray) -> None:
         """The state (4,) :func:`~nudgebot.sim.push_kernel.push_force` left after periods it ran of the push on."""
         push = self._active
-        since, released, peak, impulse = state.tolist()
-        push.satisfied_since = None if since != since else since
-        push.released_at = None if released != released else released
-        push.record.peak_force_n, push.record.impulse_ns = peak, impulse
+        push.satisfied_since, push.released_at, push.record.peak_force_n, push.record.impulse_ns = (
+            push_kernel.unpack_state(state))
 
     @property
     def pushing(self) -> bool:

@@ -28,6 +28,38 @@ PARAMS_SIZE = 31
 S_SATISFIED_SINCE, S_RELEASED_AT, S_PEAK_N, S_IMPULSE_NS = 0, 1, 2, 3
 
 
+def pack(rule, config, cos_satisfied: float, turn_done_rad: float, record, direction, target_xyz, target_wxyz,
+         satisfied_since: float | None, released_at: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """``params`` and ``state`` of a push on: its ``rule`` (a PushRule), the person's ``config`` (HumanConfig)
+    with the cosine of its satisfied angle and the turn it counts as done (rad), the push's ``record``
+    (PushRecord), a bump's ``direction`` (3,), the aim (3 floats, and 4 or None), the times it was first
+    satisfied and released (s, or None)."""
+    params = np.zeros(PARAMS_SIZE)
+    params[P_BUMP] = rule.duration_s is not None
+    params[P_FORCE_N], params[P_RAMP_S] = rule.force_n, rule.ramp_s
+    params[P_DURATION_S] = 0.0 if rule.duration_s is None else rule.duration_s
+    params[P_T_START] = record.t_start
+    params[P_DIR:P_DIR + 3] = direction
+    params[P_TARGET:P_TARGET + 3] = target_xyz
+    if target_wxyz is not None:
+        params[P_TURN] = 1.0
+        params[P_TARGET_Q:P_TARGET_Q + 4] = target_wxyz
+    c = config
+    params[P_GUIDE_SPEED:] = (c.guide_speed_m_s, c.approach_rate_per_s, c.guide_gain_n_s_m, c.hold_gain_n_s_m,
+                              c.arrived_m, c.satisfied_force_n, c.satisfied_speed_m_s, c.satisfied_hold_s, cos_satisfied,
+                              c.agree_m, c.release_s, c.guide_speed_rad_s, c.guide_gain_nm_s_rad, c.max_torque_nm,
+                              turn_done_rad)
+    state = np.array([math.nan if satisfied_since is None else satisfied_since,
+                      math.nan if released_at is None else released_at, record.peak_force_n, record.impulse_ns])
+    return params, state
+
+
+def unpack_state(state: np.ndarray) -> tuple[float | None, float | None, float, float]:
+    """(first satisfied s or None, released s or None, peak force N, impulse N·s) from ``state`` (4,)."""
+    since, released, peak, impulse = state.tolist()
+    return None if since != since else since, None if released != released else released, peak, impulse
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _norm3(x, y, z):
     return math.sqrt(x * x + y * y + z * z)
