@@ -29,6 +29,7 @@ from nudgebot.geometry import bounded3, norm3, orientation_error_floats
 from nudgebot.robot.reach import why_unreachable
 from nudgebot.scenario import HandWaypoint, PushRule
 from nudgebot.session.interfaces import ZERO_WRENCH, PushRecord
+from nudgebot.sim import push_kernel
 from nudgebot.task.actions import SemanticAction, Verb, attractor_pose
 from nudgebot.task.scene import Scene
 
@@ -196,6 +197,37 @@ class SimulatedHuman:
                                                          "impulse_ns": round(record.impulse_ns, 3)}))
                 self._reported[index] = 2
         return out
+
+    def quiet_until(self) -> float:
+        """The sim time (s) before which :meth:`force` is ZERO_WRENCH whatever the arm does, and changes
+        nothing: inf with no push armed or one over for good (a bump, or no push again left), the push's
+        start if it has not begun, else −inf (a push on, or one that may begin again)."""
+        push = self._active
+        if push is None:
+            return math.inf
+        if push.record is None:
+            return push.t_begin
+        if push.record.t_end is not None and (push.rule.duration_s is not None
+                                              or push.repushes >= self.config.repushes):
+            return math.inf
+        return -math.inf
+
+    def push_kernel_state(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """While a push is on (begun, not ended): its ``params`` and ``state`` for
+        :func:`nudgebot.sim.push_kernel.push_force` (fresh arrays; :meth:`absorb_push_state` takes the
+        state back), else None."""
+        push = self._active
+        if push is None or push.record is None or push.record.t_end is not None:
+            return None
+        return push_kernel.pack(push.rule, self.config, self._cos_satisfied, _TURN_DONE_RAD, push.record,
+                                push.direction, push.target_xyz, push.target_wxyz, push.satisfied_since,
+                                push.released_at)
+
+    def absorb_push_state(self, state: np.ndarray) -> None:
+        """The state (4,) :func:`~nudgebot.sim.push_kernel.push_force` left after periods it ran of the push on."""
+        push = self._active
+        push.satisfied_since, push.released_at, push.record.peak_force_n, push.record.impulse_ns = (
+            push_kernel.unpack_state(state))
 
     @property
     def pushing(self) -> bool:
