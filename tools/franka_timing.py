@@ -6,8 +6,9 @@
 For each planner it starts a simulated FR3 in its own process (tests/robot/franka_server.py, joint
 friction on, as franky-sim ships; calibrated by ``nudgebot calibrate`` first unless ``--calibration``),
 runs the loop for the given arm-clock seconds with the belief at 100 Hz, and prints the summary's control
-timing: cycles, cycles computed in over 0.5 ms, the longest compute, the largest gap between states,
-missed states, libfranka errors. ``local`` is the embedded model as `nudgebot run` sets it up on a real
+timing: cycles, cycles computed in over 0.5 ms, the compute's mean, p50, p99, p99.9 and longest (state
+in → command out), the largest gap between states, missed states, libfranka errors, the SCHED_FIFO
+priority the loop ran at (0: an ordinary thread) and the machine's load average (1 min) before and after. ``local`` is the embedded model as `nudgebot run` sets it up on a real
 arm (in a child process of its own, niced); ``served`` the same model behind `nudgebot serve-model`,
 started with `nice -n 10` so that its threads yield the cores to the control loop.
 """
@@ -109,6 +110,7 @@ def measure(planner: str, seconds: float, host: str, folder: Path, calibration: 
         scenario.write_text(SCENARIO.format(backend=backend, replies=json.dumps(TASK), options=options,
                                             seconds=seconds))
         out = folder / planner
+        load_before = os.getloadavg()[0]
         done = subprocess.run([sys.executable, "-m", "nudgebot", "run", str(scenario), "--robot", f"franka:{host}",
                                "--out", str(out), "--duration", str(seconds), "--calibration", str(calibration)],
                               capture_output=True, text=True)
@@ -118,10 +120,15 @@ def measure(planner: str, seconds: float, host: str, folder: Path, calibration: 
         control = summary["control"]
         return {"planner": planner, "cycles": control["cycles"], "slow_cycles": control["slow_cycles"],
                 "within_0.5ms": round(1.0 - control["slow_cycles"] / max(1, control["cycles"]), 5),
-                "max_compute_ms": round(control["max_compute_s"] * 1e3, 2),
                 "mean_compute_ms": round(control["total_compute_s"] / max(1, control["cycles"]) * 1e3, 3),
+                "p50_compute_ms": round(control["compute_p50_s"] * 1e3, 3),
+                "p99_compute_ms": round(control["compute_p99_s"] * 1e3, 3),
+                "p99.9_compute_ms": round(control["compute_p999_s"] * 1e3, 3),
+                "max_compute_ms": round(control["max_compute_s"] * 1e3, 3),
                 "max_gap_ms": round(control["max_gap_s"] * 1e3, 1), "missed_states": control["missed_states"],
-                "errors": control["errors"], "actions": len(summary["actions"]), "ended": summary["ended_because"]}
+                "errors": control["errors"], "loop_priority": control["loop_priority"],
+                "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
+                "actions": len(summary["actions"]), "ended": summary["ended_because"]}
     finally:
         for process in (model, server):
             if process is not None:

@@ -11,8 +11,9 @@ waits for the next state (``readOnce``, one per millisecond) and ``send_wrench_u
 
 Frames: the robot's base frame is the world frame; the EE point is libfranka's EE frame
 (``O_T_EE``, the flange plus ``F_T_EE``: the Franka Hand's fingertip centre by default).
-libfranka's matrices are column-major: ``O_T_EE`` (16,) is read as ``T[r, c] = O_T_EE[4c + r]`` and
-``zero_jacobian`` (42,) as J[r, c] = zero_jacobian[6c + r], rows [v; ω].
+libfranka's matrices are column-major: ``O_T_EE`` (16,) is read as ``T[r, c] = O_T_EE[4c + r]``. The
+Jacobian at the EE point, rows [v; ω] (what ``Model.zero_jacobian`` gives), comes from the compiled
+kinematics of :mod:`nudgebot.robot.franka.jacobian`: one call into libfranka's model fewer per cycle.
 
 The external wrench is the FR3's own estimate (``O_F_ext_hat_K``, from its joint torque sensors)
 when it reports one; otherwise (franky-sim reports zeros) a momentum observer
@@ -35,7 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import NamedTuple, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -45,7 +46,9 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot import friction_kernel
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
+from nudgebot.robot.franka.command_kernel import band_rows, shape_wrench_command
 from nudgebot.robot.franka.config import CONTROL_PERIOD_S, FrankaConfig
+from nudgebot.robot.franka.jacobian import ee_state_into
 from nudgebot.robot.franka.kinematics import fr3_link_origins
 from nudgebot.robot.franka.lib import import_pylibfranka, one_line_cause, quat_from_column_major
 from nudgebot.robot.franka.realtime import LoopScheduling
@@ -55,6 +58,7 @@ from nudgebot.robot.franka.safety import (
     limit_torques,
     saturate_wrench,
 )
+from nudgebot.robot.franka.timing import ComputeHistogram, ControlTiming
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2
 from nudgebot.robot.posture import null_space_torque
 
@@ -62,18 +66,6 @@ __all__ = ["ControlTiming", "FrankaRobot", "import_pylibfranka", "one_line_cause
 
 STANDARD_GRAVITY_M_S2 = (0.0, 0.0, -9.81)  # base frame, for a state that reports no base acceleration
 _perf = time.perf_counter
-
-
-class ControlTiming(NamedTuple):
-    """The control loop's timing since connect."""
-
-    cycles: int  # commands sent
-    slow_cycles: int  # cycles whose compute (state in → command out) exceeded the budget
-    max_compute_s: float  # the longest compute, s
-    total_compute_s: float  # the sum of all cycles' compute, s (÷ cycles: the mean)
-    max_gap_s: float  # the longest wall-clock gap between two states, s
-    missed_states: int  # states the arm sent between two that the loop read (its clock says so)
-    errors: int  # libfranka exceptions met
 
 
 class FrankaRobot(Robot):
@@ -90,35 +82,43 @@ class FrankaRobot(Robot):
         self.host = host
         self.config = config
         self._bands = LimitBands.of(config)
-        self._tool_turn = (math.cos(0.5 * config.tool_yaw_rad), math.sin(0.5 * config.tool_yaw_rad))
+        self._band_rows = band_rows(self._bands)  # (6, 7) the command kernel's
+        # (cos, sin) of half the tool's turn about its z axis: q ⊗ (c, 0, 0, s)
+        self._tool_turn = np.array([math.cos(0.5 * config.tool_yaw_rad), math.sin(0.5 * config.tool_yaw_rad)])
         self._max_step_nm = config.max_torque_rate_nm_s * CONTROL_PERIOD_S
-        self._lib = None
+        self._lib = self._torques = None  # pylibfranka, its Torques
         self._robot = None  # pylibfranka.Robot
         self._model = None  # pylibfranka.Model
         self._control = None  # pylibfranka.ActiveControlBase while torque control runs
         self._started = False  # torque control was started since connect
-        self._scheduling = LoopScheduling()  # libfranka's real-time policy: the loop's thread only
+        self._histogram = ComputeHistogram()  # the cycles' compute
+        # real time for the loop's thread only
+        self._scheduling = LoopScheduling(config.realtime, config.realtime_priority, f"FrankaRobot at {host}")
         self._state = None  # the latest pylibfranka.RobotState
         self._contact = ContactEstimate(config.friction, config.observer)  # used while the arm reports none
         self._friction_rows = friction_kernel.friction_rows(config.friction)
         self._payload_n = 0.0  # N, the weight of what the hand holds beyond libfranka's load
         self._period_s = CONTROL_PERIOD_S  # s, the robot's clock between the last two states read
         # the state's buffers (read_unchecked hands out views of them)
-        self._q = np.zeros(7)  # (7,) rad
-        self._qd = np.zeros(7)  # (7,) rad/s
+        # q (7,) rad, q̇ (7,) rad/s and O_T_EE (16,) column-major, as libfranka sends them: one buffer, filled
+        # from the state's lists at once
+        self._read = np.zeros(30)
+        self._q, self._qd, self._pose = self._read[:7], self._read[7:14], self._read[14:]
         self._position = np.zeros(3)  # (3,) m base frame
         self._quat = np.zeros(4)  # (4,) wxyz base frame
         self._jac_t = np.zeros((7, 6))  # (7, 6) Jᵀ, base frame, rows: joints; libfranka's column-major J as is
         self._twist = np.zeros(6)  # (6,) [v m/s, ω rad/s] base frame
+        self._tool_offset = np.zeros(3)  # (3,) m, the EE point in the flange frame (F_T_EE's translation)
         self._time_s = 0.0
         self._t0_s = 0.0  # the robot's clock at connect, s
         self._q_list: list[float] = [0.0] * 7
         self._qd_list: list[float] = [0.0] * 7
-        self._last_tau: list[float] = [0.0] * 7  # N·m, the previous command (the rate limit's reference)
+        self._last_tau = np.zeros(7)  # (7,) N·m, the previous command (the rate limit's reference)
+        self._tau = np.zeros(7)  # (7,) N·m, the command being shaped (swapped with _last_tau once sent)
         self._tau_null: list[float] = [0.0] * 7  # N·m, held between refreshes
         # N·m, added to every wrench command: τ_null, the friction compensation and the payload's weight,
         # computed after each command for the next
-        self._tau_extra: list[float] = [0.0] * 7
+        self._tau_extra = np.zeros(7)  # (7,)
         self._tau_wrench = np.zeros(7)  # (7,) N·m, Jᵀ w of the last wrench command
         self._posture: list[float] = [0.0] * 7  # rad
         self._own_estimate = False  # the arm reports O_F_ext_hat_K
@@ -134,6 +134,7 @@ class FrankaRobot(Robot):
         if self._robot is not None:
             return
         lib = self._lib = import_pylibfranka()
+        self._torques = lib.Torques
         try:
             with self._scheduling.connecting():
                 robot = lib.Robot(self.host, lib.RealtimeConfig.kIgnore)
@@ -148,12 +149,13 @@ class FrankaRobot(Robot):
         except Exception as exc:
             raise NudgebotError(f"FrankaRobot: cannot set up {self.host}: {one_line_cause(exc)}") from None
         self._robot = robot
+        self._tool_offset[:] = first.F_T_EE[12:15]  # fixed while a motion runs (setEE is refused then)
         self._t0_s = first.time.to_sec()
-        self._last_tau = list(first.tau_J_d)
+        self._last_tau[:] = first.tau_J_d
         self._posture = list(first.q) if c.posture_q is None else list(c.posture_q)
         self._gravity_fixed = not any(first.O_ddP_O)
         self._tau_null = [0.0] * 7
-        self._tau_extra = [0.0] * 7
+        self._tau_extra = np.zeros(7)
         self._contact.reset()
         self._reset_timing()
         self._started = False
@@ -197,31 +199,34 @@ class FrankaRobot(Robot):
         except Exception as exc:
             raise self._failure("reading the state", exc) from None
         now = _perf()
-        if self._t_state:
-            gap = now - self._t_state
+        self._account()  # a state read and not answered: its bookkeeping now
+        self._t_previous, self._t_state, self._pending = self._t_state, now, period
+        return self._fill(state)
+
+    def _account(self) -> None:
+        """The gap and the states missed before the state last read, and its period: once its command is out."""
+        if self._pending is None:
+            return
+        period_s = self._pending.to_sec()
+        self._pending = None
+        if self._t_previous:
+            gap = self._t_state - self._t_previous
             if gap > self._max_gap_s:
                 self._max_gap_s = gap
-            missed = round(period.to_sec() / CONTROL_PERIOD_S) - 1
+            missed = round(period_s / CONTROL_PERIOD_S) - 1
             if missed > 0:
                 self._missed += missed
-        self._t_state = now
-        self._period_s = period.to_sec() or CONTROL_PERIOD_S  # 0 for the first state of a motion
-        return self._fill(state)
+        self._period_s = period_s or CONTROL_PERIOD_S  # 0 for the first state of a motion
 
     def _fill(self, state) -> RobotState:
         """The robot's buffers from a pylibfranka state; views of them."""
         self._state = state
         q, qd, pose = state.q, state.dq, state.O_T_EE
         self._q_list, self._qd_list = q, qd
-        self._q[:] = q
-        self._qd[:] = qd
-        self._position[:] = pose[12:15]
-        w, x, y, z = quat_from_column_major(pose)
-        c, s = self._tool_turn  # q ⊗ (c, 0, 0, s): the tool frame turned about its z axis
-        self._quat[:] = (w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s)
-        self._jac_t[:] = np.reshape(self._model.zero_jacobian(state), (7, 6))
+        self._read[:] = q + qd + pose
+        ee_state_into(self._q, self._qd, self._pose, self._tool_offset, self._tool_turn, self._position, self._quat,
+                      self._jac_t, self._twist)  # the pose, Jᵀ and J q̇
         jac = self._jac_t.T  # (6, 7) view
-        np.dot(jac, self._qd, out=self._twist)
         self._time_s = state.time.to_sec() - self._t0_s
         return RobotState(self._position, self._quat, self._twist, jac, self._q, self._qd, self._time_s)
 
@@ -230,28 +235,29 @@ class FrankaRobot(Robot):
         self._require_state()
         w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
         applied = saturate_wrench(w.tolist(), self.config.max_force_n, self.config.max_moment_nm)
-        self._tau_wrench = tau = self._jac_t.dot(applied)
-        tau = [t + n for t, n in zip(tau.tolist(), self._tau_extra)]
+        self._tau_wrench[:] = self._jac_t.dot(applied)
+        tau = (self._tau_wrench + self._tau_extra).tolist()
         clipped = self._command(tau)
         return self._report(tau, applied, clipped, with_null=True)
 
     def send_wrench_unchecked(self, wrench_world: Sequence[float]) -> None:
         """:meth:`send_wrench` for the control loop: ``wrench_world``, 6 finite floats [f N, m N·m] base frame
         (a tuple, list or (6,) array), is not checked; nothing is reported."""
-        c = self.config
-        if wrench_world.__class__ is np.ndarray:  # the session's kernel output: floats are cheaper per joint
-            wrench_world = wrench_world.tolist()
-        applied = saturate_wrench(wrench_world, c.max_force_n, c.max_moment_nm)
-        self._tau_wrench = tau = self._jac_t.dot(applied)
-        extra = self._tau_extra
-        self._command([t + n for t, n in zip(tau.tolist(), extra)])
+        if wrench_world.__class__ is not np.ndarray:  # the session's kernel output is one already
+            wrench_world = np.array(wrench_world, dtype=float)
+        c, bands, tau = self.config, self._bands, self._tau
+        shape_wrench_command(wrench_world, self._jac_t, self._tau_extra, self._q, self._qd, self._last_tau,
+                             self._band_rows, bands.margin_rad, bands.limit_resistance, c.max_force_n,
+                             c.max_moment_nm, self._max_step_nm, self._tau_wrench, tau)
+        self._send(tau.tolist())
+        self._tau, self._last_tau = self._last_tau, tau
 
     def send_torques(self, tau: np.ndarray) -> Applied:
         """Command joint torques (7,) N·m beyond the FR3's own gravity compensation (limit springs,
         clipping and the rate limit still apply)."""
         self._require_state()
         t = finite_vector(tau, 7, "tau (N·m)").tolist()
-        self._tau_wrench = np.zeros(7)  # joint torques are the caller's: no friction break-away added
+        self._tau_wrench[:] = 0.0  # joint torques are the caller's: no friction break-away added
         clipped = self._command(t)
         return self._report(t, None, clipped, with_null=False)
 
@@ -299,8 +305,10 @@ class FrankaRobot(Robot):
 
     @property
     def timing(self) -> ControlTiming:
+        quantile = self._histogram.quantile
         return ControlTiming(self._cycles, self._slow, self._max_compute_s, self._total_compute_s, self._max_gap_s,
-                             self._missed, self._errors)
+                             self._missed, self._errors, quantile(0.5), quantile(0.99), quantile(0.999),
+                             self._scheduling.loop_priority)
 
     @property
     def connected(self) -> bool:
@@ -314,8 +322,14 @@ class FrankaRobot(Robot):
         Returns whether the limits clipped it."""
         clipped = limit_torques(tau, self._q_list, self._qd_list, self._bands)
         clipped |= limit_rate(tau, self._last_tau, self._max_step_nm)
+        self._send(tau)
+        self._last_tau[:] = tau
+        return clipped
+
+    def _send(self, tau: list[float]) -> None:
+        """Send the shaped ``tau`` (7 floats N·m), count the cycle's compute, then do its deferred work."""
         try:
-            self._control.writeOnce(self._lib.Torques(tau))
+            self._control.writeOnce(self._torques(tau))
         except Exception as exc:
             raise self._failure("sending the command", exc) from None
         compute = _perf() - self._t_state
@@ -325,9 +339,9 @@ class FrankaRobot(Robot):
         if compute > self._max_compute_s:
             self._max_compute_s = compute
         self._total_compute_s += compute
-        self._last_tau = tau
+        self._histogram.add(compute)
+        self._account()
         self._after_command()
-        return clipped
 
     def _after_command(self) -> None:
         """The work that can wait until the command is out: the observer and the posture term."""
@@ -346,7 +360,7 @@ class FrankaRobot(Robot):
                                                       self._friction_rows, BREAKAWAY_RAD_S2, extra)
         if self._payload_n:
             extra += self._payload_tau()
-        self._tau_extra = extra.tolist()
+        self._tau_extra = extra
         if self._own_estimate:
             return
         if self._gravity_fixed:
@@ -361,9 +375,10 @@ class FrankaRobot(Robot):
                        self._qd, dt, -self._payload_tau() if self._payload_n else None)
 
     def _warm_up(self, state) -> None:
-        """Load the compiled kernels of the cycle (the observer, its wrench, the friction compensation) on
-        scratch copies with this state's arrays, before torque control starts: numba compiles or reads its
-        cache on a kernel's first call (0.1–2 s), which a 1 kHz cycle must never wait for."""
+        """Load the compiled kernels of the cycle (the observer, its wrench, the friction compensation, the
+        command's shaping; the Jacobian's loaded with the first state) on scratch copies with this state's
+        arrays, before torque control starts: numba compiles or reads its cache on a kernel's first call
+        (0.1–2 s), which a 1 kHz cycle must never wait for."""
         mass = np.reshape(self._model.mass(state), (7, 7))
         scratch = ContactEstimate(self.config.friction, self.config.observer)
         arrays = (np.array(self._model.coriolis(state)), np.array(self._model.gravity(state)), np.array(state.tau_J))
@@ -373,6 +388,10 @@ class FrankaRobot(Robot):
         extra = np.array(self._tau_null)
         friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
                                                   self._friction_rows, BREAKAWAY_RAD_S2, extra)
+        c, bands = self.config, self._bands
+        shape_wrench_command(np.zeros(6), self._jac_t, extra, self._q, self._qd, self._last_tau.copy(),
+                             self._band_rows, bands.margin_rad, bands.limit_resistance, c.max_force_n,
+                             c.max_moment_nm, self._max_step_nm, np.zeros(7), np.zeros(7))
 
     def _payload_tau(self) -> np.ndarray:
         """Jᵀ [0, 0, m g] (7,) N·m: the joint torques that carry the payload's weight at the EE point."""
@@ -410,7 +429,9 @@ class FrankaRobot(Robot):
         self._budget_s = self.config.compute_budget_s
         self._cycles = self._slow = self._missed = self._errors = 0
         self._max_compute_s = self._total_compute_s = self._max_gap_s = 0.0
-        self._t_state = 0.0
+        self._t_state = self._t_previous = 0.0
+        self._pending = None  # the period (pylibfranka Duration) of the state last read, until it is answered
+        self._histogram.clear()
 
     def _start_control(self):
         """Torque control, once per connect: after a libfranka error it stays ended."""
@@ -418,13 +439,14 @@ class FrankaRobot(Robot):
         if self._started:
             raise NudgebotError(f"FrankaRobot at {self.host}: torque control has ended; connect again to restart it")
         self._started = True
-        self._scheduling.raise_loop_thread()
+        self._scheduling.raise_loop_thread()  # before the motion: realtime='enforce' refused starts none
         try:
             self._control = self._robot.start_torque_control()
         except Exception as exc:
             self._scheduling.lower()
             raise NudgebotError(f"FrankaRobot: cannot start torque control on {self.host}: "
                                 f"{one_line_cause(exc)}") from None
+        self._scheduling.hold()  # libfranka's start sets a policy of its own on the calling thread
         return self._control
 
     def _require_connected(self) -> None:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from nudgebot._checks import check_nonnegative, positive_fields
 from nudgebot.errors import NudgebotError
+from nudgebot.robot.franka.realtime import REALTIME_MODES, RealtimeMode
 from nudgebot.robot.friction import JointFriction
 from nudgebot.robot.limits import JOINT_LIMIT_RESISTANCE, check_limit_resistance
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
@@ -56,7 +57,10 @@ class FrankaConfig:
     longer counts as slow. tool_yaw_rad: the end-effector frame nudgebot reads is ``O_T_EE`` turned
     by this angle about its own z axis; π makes the FR3's ready pose (hand down, fingers along the
     base's y axis) the actions' "pointing down" orientation, which joint 7 then reaches without
-    turning half a revolution (twists, wrenches and the EE point are unaffected).
+    turning half a revolution (twists, wrenches and the EE point are unaffected). realtime: the
+    control loop's thread under ``SCHED_FIFO`` at ``realtime_priority`` (1–99), as libfranka's
+    ``RealtimeConfig::kEnforce`` runs its own: ``"prefer"`` (where the OS refuses, a one-line
+    ``RealtimeWarning`` and an ordinary thread), ``"enforce"`` (an error instead) or ``"off"``.
     """
 
     collision_torque_nm: tuple[float, ...] = _PERSON_THRESHOLDS_NM
@@ -77,6 +81,8 @@ class FrankaConfig:
     friction: JointFriction = FR3_FRICTION_PRIOR
     compute_budget_s: float = 0.5e-3
     tool_yaw_rad: float = math.pi
+    realtime: RealtimeMode = "prefer"
+    realtime_priority: int = 80  # below the kernel's own per-CPU real-time threads (99)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.tool_yaw_rad):
@@ -104,6 +110,12 @@ class FrankaConfig:
             raise NudgebotError(f"FrankaConfig.speed_fraction: expected < 1, got {self.speed_fraction}")
         if not isinstance(self.friction, JointFriction) or self.friction.n_joints != 7:
             raise NudgebotError(f"FrankaConfig.friction: expected a JointFriction of 7 joints, got {self.friction!r}")
+        if self.realtime not in REALTIME_MODES:
+            raise NudgebotError(f"FrankaConfig.realtime: expected one of {', '.join(REALTIME_MODES)}, "
+                                f"got {self.realtime!r}")
+        if not (isinstance(self.realtime_priority, int) and 1 <= self.realtime_priority <= 99):
+            raise NudgebotError(f"FrankaConfig.realtime_priority: expected an integer in 1..99 (SCHED_FIFO), "
+                                f"got {self.realtime_priority!r}")
         if not isinstance(self.observer, MomentumObserverConfig):
             raise NudgebotError(f"FrankaConfig.observer: expected a MomentumObserverConfig, got "
                                 f"{type(self.observer).__name__}")
