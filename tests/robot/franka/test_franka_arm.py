@@ -7,6 +7,7 @@ simulator is a Python 1 kHz loop on a shared machine (pytest -s shows them).
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import threading
@@ -24,9 +25,9 @@ from nudgebot.robot.base import Applied, RobotState  # noqa: E402
 from nudgebot.robot.franka.arm import FrankaRobot  # noqa: E402
 from nudgebot.robot.franka.config import FR3_TORQUE_LIMITS_NM, MAX_TORQUE_RATE_NM_S, FrankaConfig  # noqa: E402
 from nudgebot.robot.franka.hand import FrankaHand  # noqa: E402
-from nudgebot.robot.franka.kinematics import fr3_link_origins  # noqa: E402
+from nudgebot.robot.franka.kinematics import fr3_frames, fr3_link_origins  # noqa: E402
 from nudgebot.robot.franka.lib import quat_from_column_major  # noqa: E402
-from nudgebot.robot.franka.realtime import is_realtime, thread_policy  # noqa: E402
+from nudgebot.robot.franka.realtime import ThreadPolicy, is_realtime, thread_policy  # noqa: E402
 from nudgebot.robot.franka.safety import (  # noqa: E402
     LimitBands,
     limit_rate,
@@ -321,12 +322,14 @@ def test_disconnect_is_clean(start_franka_server, stop_franka_server) -> None:
 
 
 @pytest.mark.slow
-def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(start_franka_server) -> None:
+@pytest.mark.parametrize("mode", ["prefer", "off"])
+def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(start_franka_server, mode) -> None:
     """libfranka raises the connecting thread to SCHED_FIFO 99 where it may; a browser or worker started
-    from a raised thread then spins at that priority and stalls the machine."""
+    from a raised thread then spins at that priority and stalls the machine. The loop's thread runs at
+    FrankaConfig.realtime_priority where the OS allows it (realtime='prefer'), ordinary with 'off'."""
     server = start_franka_server()
     own = thread_policy()
-    robot = FrankaRobot(server.host)
+    robot = FrankaRobot(server.host, FrankaConfig(realtime=mode, realtime_priority=70))
     robot.connect()
     seen: dict = {}
     running, stop = threading.Event(), threading.Event()
@@ -339,6 +342,10 @@ def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(
         seen["child"] = subprocess.run(
             [sys.executable, "-c", "import os; print(os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK)"],
             capture_output=True, text=True, check=True).stdout.strip()
+        for _ in range(200):
+            robot.read_unchecked()
+            robot.send_wrench_unchecked(np.zeros(6))
+        seen["still"] = thread_policy()
         running.set()
         stop.wait(30)
         seen["after"] = thread_policy()
@@ -352,10 +359,45 @@ def test_only_the_loops_thread_runs_real_time_and_nothing_it_starts_inherits_it(
         robot.disconnect()                                # from another thread than the loop's
         stop.set()
         thread.join()
-    # where this process may use real time, libfranka grants it and the loop's thread, only it, runs at it
-    assert is_realtime(seen["loop"]) == realtime_permitted()
+    if mode == "prefer" and realtime_permitted():
+        assert seen["loop"] == seen["still"] == ThreadPolicy(os.SCHED_FIFO, 70)
+        assert robot.timing.loop_priority == 70
+    else:
+        assert not is_realtime(seen["loop"]) and not is_realtime(seen["still"])
+        assert robot.timing.loop_priority == 0
     assert seen["child"] == str(own.policy)               # an ordinary child, whatever the loop runs at
     assert seen["after"] == seen["before"]                # the loop's thread is lowered again
+
+
+@pytest.mark.slow
+def test_the_cycle_leaves_no_allocation_behind_and_its_kinematics_are_the_arms(start_franka_server) -> None:
+    """Over cycles of a moving arm the interpreter's allocated blocks do not grow (nothing kept per cycle: no
+    garbage for a collector to find), and the compiled kinematics (whose Jacobian is their derivative:
+    test_franka_kernels) put the EE point where the arm's O_T_EE does at every state read."""
+    server = start_franka_server()
+    robot = FrankaRobot(server.host)
+    robot.connect()
+    blocks = []
+    worst_m = 0.0
+    start_q = robot.read().q
+    try:
+        push = np.array([0.0, 8.0, 0.0, 0.0, 0.0, 0.0])  # N: the arm drifts sideways, its joints moving
+        for cycle in range(3000):
+            state = robot.read_unchecked()
+            if cycle % 100 == 0:
+                flange = fr3_frames(state.q)[7]
+                kinematics = flange[:3, :3] @ np.array([0.0, 0.0, 0.1034]) + flange[:3, 3]  # the hand's F_T_EE
+                worst_m = max(worst_m, float(np.abs(kinematics - state.ee_position).max()))
+            robot.send_wrench_unchecked(push)
+            if cycle in (1000, 2999):
+                blocks.append(sys.getallocatedblocks())
+        travelled = float(np.abs(state.q - start_q).max())
+    finally:
+        robot.disconnect()
+    assert blocks[1] - blocks[0] < 50, blocks    # 2000 cycles: not one block per cycle
+    assert travelled > 0.01 and worst_m < 1e-6, (travelled, worst_m)
+    print(f"\nallocated blocks over 2000 cycles: {blocks[1] - blocks[0]:+d}; kinematics within {worst_m:.1e} m "
+          f"of O_T_EE over {travelled:.3f} rad")
 
 
 def test_refused_connection_names_the_host(unused_loopback_address) -> None:

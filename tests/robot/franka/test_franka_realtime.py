@@ -4,6 +4,7 @@ SCHED_FIFO (root, or an rtprio limit as a real-arm workstation has) and are skip
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import threading
 
 import pytest
 
+from nudgebot.errors import NudgebotError
 from nudgebot.robot.franka.realtime import LoopScheduling, ThreadPolicy, is_realtime, set_thread_policy, thread_policy
 from realtime_rights import FIFO_1, ORDINARY, realtime_permitted
 
@@ -72,7 +74,7 @@ def test_without_the_reset_flag_children_inherit_real_time_and_with_it_they_do_n
 def test_a_connects_grant_moves_to_the_loops_thread_and_back() -> None:
     if not realtime_permitted():
         pytest.skip("this process may not use SCHED_FIFO")
-    scheduling = LoopScheduling()
+    scheduling = LoopScheduling("prefer", FIFO_1.priority)
 
     def connect() -> ThreadPolicy:
         with scheduling.connecting():
@@ -106,16 +108,103 @@ def test_a_connects_grant_moves_to_the_loops_thread_and_back() -> None:
     assert thread_policy() == ORDINARY
 
 
-def test_an_ordinary_grant_changes_nothing() -> None:
-    scheduling = LoopScheduling()
+def test_without_a_grant_the_loops_thread_still_takes_the_configured_priority() -> None:
+    if not realtime_permitted():
+        pytest.skip("this process may not use SCHED_FIFO")
+    scheduling = LoopScheduling("prefer", 3)
     with scheduling.connecting():
-        pass
+        pass                                  # a driver that grants nothing (libfranka without the right)
     assert scheduling.granted == ORDINARY
 
-    def loop() -> ThreadPolicy:
+    def loop() -> tuple[ThreadPolicy, int, ThreadPolicy]:
         scheduling.raise_loop_thread()
+        seen = thread_policy(), child_policy()
+        scheduling.lower()
+        return (*seen, thread_policy())
+
+    assert in_thread(loop) == (ThreadPolicy(os.SCHED_FIFO, 3), ORDINARY.policy, ORDINARY)
+    assert scheduling.loop_priority == 3
+
+
+def test_off_keeps_the_loops_thread_ordinary_whatever_the_driver_sets() -> None:
+    scheduling = LoopScheduling("off")
+
+    def loop() -> ThreadPolicy | None:
+        scheduling.raise_loop_thread()
+        set_thread_policy(FIFO_1)             # a driver's start of control raising its thread, where it may
+        scheduling.hold()
         return thread_policy()
 
     assert in_thread(loop) == ORDINARY
+    assert scheduling.loop_priority == 0
     scheduling.lower()
-    assert thread_policy() == ORDINARY
+
+
+def test_the_mode_and_priority_are_checked() -> None:
+    with pytest.raises(NudgebotError, match="realtime mode: expected one of prefer, enforce, off, got 'on'"):
+        LoopScheduling("on")
+    with pytest.raises(NudgebotError, match=r"real-time priority: expected an integer in 1\.\.99"):
+        LoopScheduling("prefer", 0)
+
+
+# A child with no right to real time: RLIMIT_RTPRIO 0, and (for root) CAP_SYS_NICE out of its bounding set
+REFUSED_CHILD = """
+import json, os, threading, warnings
+from nudgebot.errors import NudgebotError
+from nudgebot.robot.franka.realtime import LoopScheduling, RealtimeWarning, thread_policy
+out = {"permitted": True}
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+except PermissionError:
+    out["permitted"] = False
+
+def prefer():
+    scheduling = LoopScheduling("prefer", 80, "FrankaRobot at 172.16.0.2")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scheduling.raise_loop_thread()
+    out["warnings"] = [(w.category.__name__, str(w.message)) for w in caught]
+    out["policy"] = list(thread_policy())
+    out["priority"] = scheduling.loop_priority
+    scheduling.lower()
+
+def enforce():
+    try:
+        LoopScheduling("enforce", 80, "FrankaRobot at 172.16.0.2").raise_loop_thread()
+    except NudgebotError as exc:
+        out["error"] = str(exc)
+    out["policy_after_error"] = list(thread_policy())
+
+if not out["permitted"]:
+    for work in (prefer, enforce):
+        thread = threading.Thread(target=work)
+        thread.start()
+        thread.join()
+print(json.dumps(out))
+"""
+
+
+def _no_realtime_rights() -> None:
+    import ctypes
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(24, 23, 0, 0, 0)  # PR_CAPBSET_DROP CAP_SYS_NICE: the exec'd child has no such capability
+
+
+def test_where_the_os_refuses_prefer_warns_once_and_enforce_raises() -> None:
+    done = subprocess.run([sys.executable, "-c", REFUSED_CHILD], capture_output=True, text=True, timeout=120,
+                          preexec_fn=_no_realtime_rights)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    if out["permitted"]:
+        pytest.skip("this machine grants real time even with an rtprio limit of 0 (a capability held)")
+    assert len(out["warnings"]) == 1
+    category, message = out["warnings"][0]
+    assert category == "RealtimeWarning" and "\n" not in message
+    assert message.startswith("FrankaRobot at 172.16.0.2: the OS refuses SCHED_FIFO priority 80")
+    assert "it runs as an ordinary thread" in message
+    assert out["policy"] == [ORDINARY.policy, 0] and out["priority"] == 0  # the fallback
+    assert "realtime='prefer'" in out["error"] and "refuses SCHED_FIFO priority 80" in out["error"]
+    assert out["policy_after_error"] == [ORDINARY.policy, 0]

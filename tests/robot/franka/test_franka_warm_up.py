@@ -16,6 +16,7 @@ import json, sys
 from nudgebot.belief import compiled
 from nudgebot.control import kernel
 from nudgebot.robot import friction_kernel
+from nudgebot.robot.franka import command_kernel, jacobian
 from nudgebot.robot.franka.arm import FrankaRobot
 from nudgebot.scenario import scenario_from_mapping
 from nudgebot.real.build import build_real_session
@@ -26,7 +27,8 @@ from nudgebot.session.events import EventLog
 def loaded():
     return {name: len(getattr(module, name).signatures) for module, name in (
         (kernel, "control_step"), (friction_kernel, "contact_step"), (friction_kernel, "external_wrench_into"),
-        (friction_kernel, "add_friction_compensation"), (compiled, "update_pass"))}
+        (friction_kernel, "add_friction_compensation"), (compiled, "update_pass"),
+        (jacobian, "ee_state_into"), (command_kernel, "shape_wrench_command"))}
 
 before = loaded()
 robot = FrankaRobot(sys.argv[1])
@@ -51,5 +53,6 @@ def test_connecting_and_building_load_every_kernel_of_the_cycle(start_franka_ser
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert not any(report["before"].values())  # nothing loaded by importing alone
     assert all(report["connected"][name] for name in ("contact_step", "external_wrench_into",
-                                                      "add_friction_compensation"))
+                                                      "add_friction_compensation", "ee_state_into",
+                                                      "shape_wrench_command"))
     assert all(report["built"].values()) and report["cycles"] == 0  # all before the first control cycle

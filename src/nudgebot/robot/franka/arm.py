@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import time
+from array import array
 from typing import Sequence
 
 import numpy as np
@@ -104,6 +105,7 @@ class FrankaRobot(Robot):
         # from the state's lists at once
         self._read = np.zeros(30)
         self._q, self._qd, self._pose = self._read[:7], self._read[7:14], self._read[14:]
+        self._read_view = memoryview(self._read)
         self._position = np.zeros(3)  # (3,) m base frame
         self._quat = np.zeros(4)  # (4,) wxyz base frame
         self._jac_t = np.zeros((7, 6))  # (7, 6) Jᵀ, base frame, rows: joints; libfranka's column-major J as is
@@ -223,7 +225,7 @@ class FrankaRobot(Robot):
         self._state = state
         q, qd, pose = state.q, state.dq, state.O_T_EE
         self._q_list, self._qd_list = q, qd
-        self._read[:] = q + qd + pose
+        self._read_view[:] = array("d", q + qd + pose)  # one copy, cheaper than numpy converting lists
         ee_state_into(self._q, self._qd, self._pose, self._tool_offset, self._tool_turn, self._position, self._quat,
                       self._jac_t, self._twist)  # the pose, Jᵀ and J q̇
         jac = self._jac_t.T  # (6, 7) view
