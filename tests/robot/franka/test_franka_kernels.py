@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nudgebot.robot.franka.command_kernel import band_rows, shape_wrench_command
+from nudgebot.robot.franka.command_kernel import limit_rows, shape_wrench_command
 from nudgebot.robot.franka.config import (
     FR3_JOINT_LOWER_RAD,
     FR3_JOINT_SPEED_RAD_S,
@@ -95,9 +95,10 @@ def test_the_command_kernel_shapes_as_the_plain_functions(wrench, q, qd, extra, 
     max_step = MAX_TORQUE_RATE_NM_S * 1e-3
     want_wrench, want, want_clipped = reference_command(wrench, jac_t, extra, q, qd, previous, bands, config, max_step)
     tau_wrench, tau = np.full(7, np.nan), np.full(7, np.nan)
-    clipped = shape_wrench_command(np.array(wrench), jac_t, np.array(extra), np.array(q), np.array(qd),
-                                   np.array(previous), band_rows(bands), bands.margin_rad, bands.limit_resistance,
-                                   config.max_force_n, config.max_moment_nm, max_step, tau_wrench, tau)
+    read = np.concatenate([q, qd, np.zeros(16)])
+    limits = limit_rows(bands, config.max_force_n, config.max_moment_nm, max_step)
+    clipped = shape_wrench_command(np.array(wrench), read, jac_t, np.array(extra), np.array(previous), limits,
+                                   tau_wrench, tau)
     np.testing.assert_allclose(tau_wrench, want_wrench, rtol=1e-12, atol=1e-11)
     np.testing.assert_allclose(tau, want, rtol=1e-12, atol=1e-10)
     # a command within rounding of a limit may count as held by one and not the other
@@ -109,19 +110,20 @@ def test_the_command_kernel_shapes_as_the_plain_functions(wrench, q, qd, extra, 
 def test_the_command_kernel_holds_each_limit() -> None:
     config = FrankaConfig()
     bands = LimitBands.of(config)
-    rows = band_rows(bands)
-    q, qd, jac_t = np.array([0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0]), np.zeros(7), np.zeros((7, 6))
+    read = np.concatenate([[0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0], np.zeros(7 + 16)])  # q, q̇ = 0, O_T_EE unused
+    jac_t = np.zeros((7, 6))
     jac_t[:, 0] = 1.0  # every joint takes the wrench's x force
-    args = (rows, bands.margin_rad, bands.limit_resistance, config.max_force_n, config.max_moment_nm)
     tau_wrench, tau = np.zeros(7), np.zeros(7)
     # a force far over max_force_n is bounded to it, then the rate limit holds each joint to one step
-    clipped = shape_wrench_command(np.array([1e3, 0, 0, 0, 0, 0.0]), jac_t, np.zeros(7), q, qd, np.zeros(7), *args,
-                                   0.5, tau_wrench, tau)
+    limits = limit_rows(bands, config.max_force_n, config.max_moment_nm, 0.5)
+    clipped = shape_wrench_command(np.array([1e3, 0, 0, 0, 0, 0.0]), read, jac_t, np.zeros(7), np.zeros(7), limits,
+                                   tau_wrench, tau)
     assert clipped and np.allclose(tau_wrench, config.max_force_n) and np.allclose(tau, 0.5)
     # the torque limits, from a previous command already at them
-    limits = np.array(bands.torque_limit_nm)
-    clipped = shape_wrench_command(np.zeros(6), jac_t, 2 * limits, q, qd, limits, *args, 1.0, tau_wrench, tau)
-    assert clipped and np.allclose(tau, limits)
+    torque_limits = np.array(bands.torque_limit_nm)
+    limits = limit_rows(bands, config.max_force_n, config.max_moment_nm, 1.0)
+    clipped = shape_wrench_command(np.zeros(6), read, jac_t, 2 * torque_limits, torque_limits, limits, tau_wrench, tau)
+    assert clipped and np.allclose(tau, torque_limits)
 
 
 def test_the_histograms_quantiles_bound_the_computes_from_above_by_one_bin() -> None:
@@ -160,13 +162,15 @@ def test_the_state_kernels_pose_is_the_plain_quaternion_turned_by_the_tool(quat,
     transform = np.eye(4)
     transform[:3, :3], transform[:3, 3] = rotation, position
     pose = transform.T.reshape(16)  # column-major, as libfranka sends O_T_EE
-    turn = np.array([math.cos(0.5 * yaw), math.sin(0.5 * yaw)])
-    out = [np.full(3, np.nan), np.full(4, np.nan), np.full((7, 6), np.nan), np.full(6, np.nan)]
-    ee_state_into(np.array(q), np.zeros(7), pose, np.zeros(3), turn, *out)
+    c, s = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    qd = np.linspace(-1.0, 1.0, 7)
+    tool = np.array([0.01, -0.02, 0.1, c, s])
+    ee, jac_t_out = np.full(13, np.nan), np.full((7, 6), np.nan)
+    ee_state_into(np.concatenate([q, qd, pose]), tool, ee, jac_t_out)
     w, x, y, z = quat_from_column_major(pose.tolist())
-    c, s = turn
-    np.testing.assert_allclose(out[0], position, atol=0.0)
-    np.testing.assert_allclose(out[1], [w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s], atol=1e-15)
+    np.testing.assert_allclose(ee[:3], position, atol=0.0)
+    np.testing.assert_allclose(ee[3:7], [w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s], atol=1e-15)
     jac_t, twist = np.zeros((7, 6)), np.zeros(6)
-    ee_jacobian_t(np.array(q), np.zeros(7), np.zeros(3), jac_t, twist)
-    np.testing.assert_array_equal(out[2], jac_t)
+    ee_jacobian_t(np.array(q), qd, tool[:3], jac_t, twist)
+    np.testing.assert_array_equal(jac_t_out, jac_t)
+    np.testing.assert_array_equal(ee[7:], twist)

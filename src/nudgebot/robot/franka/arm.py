@@ -47,7 +47,7 @@ from nudgebot.errors import NudgebotError
 from nudgebot.robot import friction_kernel
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
-from nudgebot.robot.franka.command_kernel import band_rows, shape_wrench_command
+from nudgebot.robot.franka.command_kernel import limit_rows, shape_wrench_command
 from nudgebot.robot.franka.config import CONTROL_PERIOD_S, FrankaConfig
 from nudgebot.robot.franka.jacobian import ee_state_into
 from nudgebot.robot.franka.kinematics import fr3_link_origins
@@ -83,10 +83,11 @@ class FrankaRobot(Robot):
         self.host = host
         self.config = config
         self._bands = LimitBands.of(config)
-        self._band_rows = band_rows(self._bands)  # (6, 7) the command kernel's
-        # (cos, sin) of half the tool's turn about its z axis: q ⊗ (c, 0, 0, s)
-        self._tool_turn = np.array([math.cos(0.5 * config.tool_yaw_rad), math.sin(0.5 * config.tool_yaw_rad)])
         self._max_step_nm = config.max_torque_rate_nm_s * CONTROL_PERIOD_S
+        self._limits = limit_rows(self._bands, config.max_force_n, config.max_moment_nm, self._max_step_nm)  # (7, 7)
+        # the EE point (3,) m in the flange frame (F_T_EE's, set at connect), then (cos, sin) of half the tool's
+        # turn about its z axis: q ⊗ (c, 0, 0, s)
+        self._tool = np.array([0.0, 0.0, 0.0, math.cos(0.5 * config.tool_yaw_rad), math.sin(0.5 * config.tool_yaw_rad)])
         self._lib = self._torques = None  # pylibfranka, its Torques
         self._robot = None  # pylibfranka.Robot
         self._model = None  # pylibfranka.Model
@@ -106,11 +107,11 @@ class FrankaRobot(Robot):
         self._read = np.zeros(30)
         self._q, self._qd, self._pose = self._read[:7], self._read[7:14], self._read[14:]
         self._read_view = memoryview(self._read)
-        self._position = np.zeros(3)  # (3,) m base frame
-        self._quat = np.zeros(4)  # (4,) wxyz base frame
+        self._ee = np.zeros(13)  # the three below, filled by one compiled call
+        self._position = self._ee[:3]  # (3,) m base frame
+        self._quat = self._ee[3:7]  # (4,) wxyz base frame
+        self._twist = self._ee[7:]  # (6,) [v m/s, ω rad/s] base frame
         self._jac_t = np.zeros((7, 6))  # (7, 6) Jᵀ, base frame, rows: joints; libfranka's column-major J as is
-        self._twist = np.zeros(6)  # (6,) [v m/s, ω rad/s] base frame
-        self._tool_offset = np.zeros(3)  # (3,) m, the EE point in the flange frame (F_T_EE's translation)
         self._time_s = 0.0
         self._t0_s = 0.0  # the robot's clock at connect, s
         self._q_list: list[float] = [0.0] * 7
@@ -151,7 +152,7 @@ class FrankaRobot(Robot):
         except Exception as exc:
             raise NudgebotError(f"FrankaRobot: cannot set up {self.host}: {one_line_cause(exc)}") from None
         self._robot = robot
-        self._tool_offset[:] = first.F_T_EE[12:15]  # fixed while a motion runs (setEE is refused then)
+        self._tool[:3] = first.F_T_EE[12:15]  # fixed while a motion runs (setEE is refused then)
         self._t0_s = first.time.to_sec()
         self._last_tau[:] = first.tau_J_d
         self._posture = list(first.q) if c.posture_q is None else list(c.posture_q)
@@ -161,7 +162,7 @@ class FrankaRobot(Robot):
         self._contact.reset()
         self._reset_timing()
         self._started = False
-        self._fill(first)
+        self._fill(first, 0.0)
         self._warm_up(first)
 
     def disconnect(self) -> None:
@@ -201,16 +202,18 @@ class FrankaRobot(Robot):
         except Exception as exc:
             raise self._failure("reading the state", exc) from None
         now = _perf()
-        self._account()  # a state read and not answered: its bookkeeping now
-        self._t_previous, self._t_state, self._pending = self._t_state, now, period
-        return self._fill(state)
+        if self._pending is not None:  # a state read and not answered: its bookkeeping now
+            self._account()
+        period_s = period.to_sec()  # 0 for the first state of a motion
+        self._t_previous, self._t_state, self._pending = self._t_state, now, period_s
+        # the arm's clock: its periods since the motion's first state (one call fewer than state.time)
+        return self._fill(state, self._time_s + period_s if period_s else state.time.to_sec() - self._t0_s)
 
     def _account(self) -> None:
         """The gap and the states missed before the state last read, and its period: once its command is out."""
         if self._pending is None:
             return
-        period_s = self._pending.to_sec()
-        self._pending = None
+        period_s, self._pending = self._pending, None
         if self._t_previous:
             gap = self._t_state - self._t_previous
             if gap > self._max_gap_s:
@@ -220,16 +223,16 @@ class FrankaRobot(Robot):
                 self._missed += missed
         self._period_s = period_s or CONTROL_PERIOD_S  # 0 for the first state of a motion
 
-    def _fill(self, state) -> RobotState:
-        """The robot's buffers from a pylibfranka state; views of them."""
+    def _fill(self, state, time_s: float) -> RobotState:
+        """The robot's buffers from a pylibfranka state at ``time_s`` on the arm's clock since connect; views
+        of them."""
         self._state = state
         q, qd, pose = state.q, state.dq, state.O_T_EE
         self._q_list, self._qd_list = q, qd
         self._read_view[:] = array("d", q + qd + pose)  # one copy, cheaper than numpy converting lists
-        ee_state_into(self._q, self._qd, self._pose, self._tool_offset, self._tool_turn, self._position, self._quat,
-                      self._jac_t, self._twist)  # the pose, Jᵀ and J q̇
+        ee_state_into(self._read, self._tool, self._ee, self._jac_t)  # the pose, J q̇ and Jᵀ
         jac = self._jac_t.T  # (6, 7) view
-        self._time_s = state.time.to_sec() - self._t0_s
+        self._time_s = time_s
         return RobotState(self._position, self._quat, self._twist, jac, self._q, self._qd, self._time_s)
 
     def send_wrench(self, wrench_world: np.ndarray) -> Applied:
@@ -247,10 +250,9 @@ class FrankaRobot(Robot):
         (a tuple, list or (6,) array), is not checked; nothing is reported."""
         if wrench_world.__class__ is not np.ndarray:  # the session's kernel output is one already
             wrench_world = np.array(wrench_world, dtype=float)
-        c, bands, tau = self.config, self._bands, self._tau
-        shape_wrench_command(wrench_world, self._jac_t, self._tau_extra, self._q, self._qd, self._last_tau,
-                             self._band_rows, bands.margin_rad, bands.limit_resistance, c.max_force_n,
-                             c.max_moment_nm, self._max_step_nm, self._tau_wrench, tau)
+        tau = self._tau
+        shape_wrench_command(wrench_world, self._read, self._jac_t, self._tau_extra, self._last_tau, self._limits,
+                             self._tau_wrench, tau)
         self._send(tau.tolist())
         self._tau, self._last_tau = self._last_tau, tau
 
@@ -390,10 +392,8 @@ class FrankaRobot(Robot):
         extra = np.array(self._tau_null)
         friction_kernel.add_friction_compensation(self._qd, np.linalg.solve(mass, self._tau_wrench + extra),
                                                   self._friction_rows, BREAKAWAY_RAD_S2, extra)
-        c, bands = self.config, self._bands
-        shape_wrench_command(np.zeros(6), self._jac_t, extra, self._q, self._qd, self._last_tau.copy(),
-                             self._band_rows, bands.margin_rad, bands.limit_resistance, c.max_force_n,
-                             c.max_moment_nm, self._max_step_nm, np.zeros(7), np.zeros(7))
+        shape_wrench_command(np.zeros(6), self._read, self._jac_t, extra, self._last_tau.copy(), self._limits,
+                             np.zeros(7), np.zeros(7))
 
     def _payload_tau(self) -> np.ndarray:
         """Jᵀ [0, 0, m g] (7,) N·m: the joint torques that carry the payload's weight at the EE point."""
@@ -432,7 +432,7 @@ class FrankaRobot(Robot):
         self._cycles = self._slow = self._missed = self._errors = 0
         self._max_compute_s = self._total_compute_s = self._max_gap_s = 0.0
         self._t_state = self._t_previous = 0.0
-        self._pending = None  # the period (pylibfranka Duration) of the state last read, until it is answered
+        self._pending = None  # the period, s, of the state last read, until it is answered
         self._histogram.clear()
 
     def _start_control(self):

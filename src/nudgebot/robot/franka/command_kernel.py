@@ -4,9 +4,10 @@
     τ_w = Jᵀ saturate(w);  τ = rate_limit(clip(limits(τ_w + τ_extra, q, q̇)), τ_previous)
 
 The plain-float functions of :mod:`nudgebot.robot.franka.safety` are the reference it is tested against.
-``bands`` (6, 7): the rows of :class:`~nudgebot.robot.franka.safety.LimitBands` (lower and upper soft
-limit rad, limit stiffness N·m/rad, soft speed rad/s, speed damping N·m·s/rad, torque limit N·m)
-(:func:`band_rows`)."""
+``limits`` (7, 7) (:func:`limit_rows`): the rows of :class:`~nudgebot.robot.franka.safety.LimitBands`
+(lower and upper soft limit rad, limit stiffness N·m/rad, soft speed rad/s, speed damping N·m·s/rad,
+torque limit N·m), then (band width rad, η9, max force N, max moment N·m, max torque step N·m, 0, 0):
+one array, since each argument of a compiled call costs its dispatch."""
 
 from __future__ import annotations
 
@@ -17,13 +18,15 @@ from numba import njit
 
 from nudgebot.robot.franka.safety import LimitBands
 
-__all__ = ["band_rows", "shape_wrench_command"]
+__all__ = ["limit_rows", "shape_wrench_command"]
 
 
-def band_rows(bands: LimitBands) -> np.ndarray:
-    """The kernel's ``bands`` (6, 7) from :class:`LimitBands`."""
+def limit_rows(bands: LimitBands, max_force_n: float, max_moment_nm: float, max_step_nm: float) -> np.ndarray:
+    """The kernel's ``limits`` (7, 7) from :class:`LimitBands`, the wrench's bounds and the rate limit's step."""
     return np.array([bands.lower_soft_rad, bands.upper_soft_rad, bands.limit_stiffness_nm_rad,
-                     bands.speed_soft_rad_s, bands.speed_damping_nms_rad, bands.torque_limit_nm], dtype=float)
+                     bands.speed_soft_rad_s, bands.speed_damping_nms_rad, bands.torque_limit_nm,
+                     [bands.margin_rad, bands.limit_resistance, max_force_n, max_moment_nm, max_step_nm, 0.0, 0.0]],
+                    dtype=float)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -34,14 +37,15 @@ def _scale(x, y, z, limit):
 
 
 @njit(cache=True, error_model="numpy")
-def shape_wrench_command(wrench, jac_t, extra, q, qd, previous, bands, margin, keep, max_force, max_moment,
-                         max_step, tau_wrench, tau):
-    """Fill ``tau_wrench`` (7,) N·m with Jᵀ w, w the wrench (6,) [f N, m N·m] base frame with its force
-    bounded by ``max_force`` N and its moment by ``max_moment`` N·m, and ``tau`` (7,) N·m with the command:
-    τ_w + ``extra`` (7,), the joint-limit resistance (η9 = ``keep``) and springs in the band ``margin`` rad
-    before each limit and the speed dampers (q (7,) rad, q̇ (7,) rad/s), clipped to the torque limits, then
-    moved at most ``max_step`` N·m from ``previous`` (7,). jac_t (7, 6) Jᵀ. Returns whether the limits
-    clipped or the rate limit held any joint."""
+def shape_wrench_command(wrench, read, jac_t, extra, previous, limits, tau_wrench, tau):
+    """Fill ``tau_wrench`` (7,) N·m with Jᵀ w, w the wrench (6,) [f N, m N·m] base frame with its force and
+    its moment bounded (``limits``' last row), and ``tau`` (7,) N·m with the command: τ_w + ``extra`` (7,),
+    the joint-limit resistance (η9) and springs in the band before each limit and the speed dampers (q
+    (7,) rad and q̇ (7,) rad/s: ``read[:14]``), clipped to the torque limits, then moved at most the step
+    from ``previous`` (7,). jac_t (7, 6) Jᵀ. Returns whether the limits clipped or the rate limit held any
+    joint."""
+    bands = limits
+    margin, keep, max_force, max_moment, max_step = limits[6, 0], limits[6, 1], limits[6, 2], limits[6, 3], limits[6, 4]
     f = _scale(wrench[0], wrench[1], wrench[2], max_force)
     m = _scale(wrench[3], wrench[4], wrench[5], max_moment)
     w0, w1, w2 = wrench[0] * f, wrench[1] * f, wrench[2] * f
@@ -52,7 +56,7 @@ def shape_wrench_command(wrench, jac_t, extra, q, qd, previous, bands, margin, k
               + jac_t[j, 5] * w5)
         tau_wrench[j] = tw
         t = tw + extra[j]
-        qj, lo, hi, k_limit = q[j], bands[0, j], bands[1, j], bands[2, j]
+        qj, lo, hi, k_limit = read[j], bands[0, j], bands[1, j], bands[2, j]
         if qj < lo or qj > hi:
             depth = 0.0  # the resistance: of a torque driving deeper into the band, 1 − (1 − η9) s remains
             if t > 0.0 and qj > hi:
@@ -61,7 +65,7 @@ def shape_wrench_command(wrench, jac_t, extra, q, qd, previous, bands, margin, k
                 depth = (lo - qj) / margin
             t += -(1.0 - keep) * (depth if depth < 1.0 else 1.0) * t
             t += k_limit * ((lo if qj < lo else hi) - qj)
-        v, speed_soft, k_speed = qd[j], bands[3, j], bands[4, j]
+        v, speed_soft, k_speed = read[7 + j], bands[3, j], bands[4, j]
         if v > speed_soft:
             t -= k_speed * (v - speed_soft)
         elif v < -speed_soft:

@@ -63,13 +63,15 @@ def ee_jacobian_t(q, qd, tool_offset_m, jac_t, twist):
 
 
 @njit(cache=True, error_model="numpy")
-def ee_state_into(q, qd, pose, tool_offset_m, tool_turn, position, quat, jac_t, twist):
-    """The robot state's EE buffers from one libfranka state: ``position`` (3,) m and ``quat`` (4,) wxyz,
-    w >= 0, base frame, from ``pose`` (16,) (``O_T_EE``, column-major: R[r][c] = pose[4c + r]) with the tool
-    frame turned about its own z axis by ``tool_turn`` (cos, sin) of half the angle: q ⊗ (c, 0, 0, s);
-    ``jac_t`` and ``twist`` as :func:`ee_jacobian_t`. Shepperd's method, as
+def ee_state_into(read, tool, ee, jac_t):
+    """The robot state's EE buffers from one libfranka state ``read`` (30,): q (7,) rad, q̇ (7,) rad/s and
+    ``O_T_EE`` (16,) (column-major: R[r][c] = pose[4c + r]). ``tool`` (5,): the EE point (3,) m in the
+    flange frame, then (cos, sin) of half the tool frame's turn about its own z axis: q ⊗ (c, 0, 0, s).
+    Fills ``ee`` (13,): position (3,) m and quaternion (4,) wxyz, w >= 0, base frame, then the twist (6,)
+    [v m/s, ω rad/s]; and ``jac_t`` (7, 6) as :func:`ee_jacobian_t`. Shepperd's method, as
     :func:`nudgebot.robot.franka.lib.quat_from_column_major`."""
-    position[0], position[1], position[2] = pose[12], pose[13], pose[14]
+    pose = read[14:]
+    ee[0], ee[1], ee[2] = pose[12], pose[13], pose[14]
     m00, m10, m20, m01, m11, m21, m02, m12, m22 = (pose[0], pose[1], pose[2], pose[4], pose[5], pose[6], pose[8],
                                                    pose[9], pose[10])
     trace = m00 + m11 + m22
@@ -89,6 +91,6 @@ def ee_state_into(q, qd, pose, tool_offset_m, tool_turn, position, quat, jac_t, 
     if w < 0.0:
         n = -n
     w, x, y, z = w / n, x / n, y / n, z / n
-    c, s = tool_turn[0], tool_turn[1]
-    quat[0], quat[1], quat[2], quat[3] = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s
-    ee_jacobian_t(q, qd, tool_offset_m, jac_t, twist)
+    c, s = tool[3], tool[4]
+    ee[3], ee[4], ee[5], ee[6] = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s
+    ee_jacobian_t(read[:7], read[7:14], tool[:3], jac_t, ee[7:13])
