@@ -1,13 +1,53 @@
 """Which control periods a simulated session can run as one compiled call (``Harness.run_quiet``), and
-which must go through its Python tick (:class:`nudgebot.session.session.Session`)."""
+which must go through its Python tick (:class:`nudgebot.session.session.Session`); and that call made."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
+from nudgebot.robot.base import Robot
+from nudgebot.session.controller import CompliantController
+from nudgebot.session.executor import ActionExecutor
 from nudgebot.session.interfaces import Harness
 
-__all__ = ["quiet_periods"]
+__all__ = ["QuietCall", "quiet_periods", "run_quiet"]
+
+
+class QuietCall(NamedTuple):
+    """What :func:`run_quiet` did: ``steps`` the periods begun now; ``slower``: the arguments of the last
+    one's slower work after ``step`` and ``t`` (state, ramp, desired, confidence, g_trans, g_rot, wrench,
+    inertia; its command sent, its physics step not yet taken), or None; ``tick``: the next period must go
+    through the Python tick (a push ends in it)."""
+
+    steps: int
+    slower: tuple | None
+    tick: bool
+
+
+def run_quiet(step: int, end_step: int, report_every: int, periods: Sequence[int], belief_every: int, dt: float,
+              harness: Harness, executor: ActionExecutor, controller: CompliantController, robot: Robot,
+              pending: bool, feedforward: bool) -> QuietCall | None:
+    """The quiet periods from ``step`` (:func:`quiet_periods`; ``belief_every``: the belief's periods,
+    ``feedforward``: Λ wanted at its periods) as one call of :meth:`Harness.run_quiet`, the next period's
+    command with them when it can be (the robot's own send if its slower terms fall due then), or None:
+    the next period goes through the Python tick (after the pending step, if ``pending``)."""
+    planning = executor.planning
+    n, trailing, trailing_send = quiet_periods(step, end_step, report_every, periods, dt, harness,
+                                               executor.running is None, planning.thinking, planning.next_query_s,
+                                               pending)
+    if not (n or trailing):
+        return None
+    done, trailed, inertia = harness.run_quiet(step, n, controller.kernel_args(
+        executor.tracked, executor.watch.touching, executor.carry.gain), pending, trailing, trailing_send,
+        feedforward and (step + n) % belief_every == 0)
+    if not trailed:
+        return QuietCall(done, None, done < n or trailing)
+    t = (step + done) * dt
+    command, desired, confidence, g_trans, g_rot = controller.last_command()
+    if not trailing_send:  # the robot's slower terms fall due with this command: its own send
+        robot.send_wrench_unchecked(command)
+    return QuietCall(done, (robot.read_unchecked(), controller.ramp(t), desired, confidence, g_trans, g_rot,
+                            harness.last_wrench(), inertia), False)
 
 
 def quiet_periods(step: int, end_step: int, report_every: int, periods: Sequence[int], dt: float, harness: Harness,

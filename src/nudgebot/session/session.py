@@ -25,15 +25,14 @@ from nudgebot.belief.warm import warm_up as warm_up_belief
 from nudgebot.belief.worker import BeliefWorker
 from nudgebot.ds import DSAction
 from nudgebot.planner.planner import Planner
-from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
 from nudgebot.scenario import Scenario
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.controller import CompliantController
 from nudgebot.session.events import EventLog
 from nudgebot.session.executor import ActionExecutor
-from nudgebot.session.interfaces import ZERO_WRENCH, Harness, PushRecord
-from nudgebot.session.quiet_periods import quiet_periods
+from nudgebot.session.interfaces import ZERO_WRENCH, Harness
+from nudgebot.session.quiet_periods import run_quiet
 from nudgebot.session.trace import Trace
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.route import RoutePlanner
@@ -113,63 +112,33 @@ class Session:
         self._sent = False  # the command of period _steps is out, its slower work done, its step not yet
 
     # -- public ------------------------------------------------------------------------------------------
-    @property
-    def human_approaching(self) -> str | None:
-        """The object the person's hand is approaching (hand-intent filter), or None."""
-        return self.hand_intent.approaching
-
-    @property
-    def running_action(self) -> SemanticAction | None:
-        """The action the arm executes now (the correction, once one is detected), or None."""
-        running = self.executor.running
-        return running.executing if running is not None else None
-
-    @property
-    def planned_action(self) -> SemanticAction | None:
-        """The planner's choice for the action running now, or None."""
-        running = self.executor.running
-        return running.planned if running is not None else None
-
-    @property
-    def thinking(self) -> bool:
-        """A planner decision is pending."""
-        return self.executor.planning.thinking
+    human_approaching = property(lambda self: self.hand_intent.approaching,
+                                 doc="The object the person's hand is approaching (hand-intent filter), or None.")
+    running_action = property(lambda self: None if (r := self.executor.running) is None else r.executing,
+                              doc="The action the arm executes now (the correction, once one is detected), or None.")
+    planned_action = property(lambda self: None if (r := self.executor.running) is None else r.planned,
+                              doc="The planner's choice for the action running now, or None.")
+    thinking = property(lambda self: self.executor.planning.thinking, doc="A planner decision is pending.")
+    expected_next_state = property(
+        lambda self: self.executor.planning.expected_next_state,
+        doc="The planner state the running action is expected to end in, if it was prepared for a prefetch.")
+    rejected_replies = property(lambda self: self.executor.planning.rejected_replies,
+                                doc="Planner replies rejected so far (unparsable or not a valid action).")
+    unreachable_actions = property(
+        lambda self: tuple(self.executor.dictionary.unreachable),
+        doc="The scene's actions the arm cannot reach from rest, so never offered to the planner.")
+    pushes = property(lambda self: tuple(self.harness.pushes) if self.harness is not None else (),
+                      doc="The simulated person's pushes so far (none on a real arm).")
+    watch = property(lambda self: self.executor.watch,
+                     doc="The executor's watch for a person (:class:`~nudgebot.session.correction.CorrectionWatch`).")
+    legs = property(lambda self: self.executor.legs,
+                    doc="The running action's route (:class:`~nudgebot.task.route.Legs`).")
 
     @property
     def tracked(self) -> DSAction:
         """The DS the arm tracks now: the running action's, the belief's estimate during an
         interaction, or a hold at the pose where the last action ended."""
         return self.executor.tracked
-
-    @property
-    def expected_next_state(self) -> PlannerState | None:
-        """The planner state the running action is expected to end in, if it was prepared for a prefetch."""
-        return self.executor.planning.expected_next_state
-
-    @property
-    def rejected_replies(self) -> int:
-        """Planner replies rejected so far (unparsable or not a valid action)."""
-        return self.executor.planning.rejected_replies
-
-    @property
-    def unreachable_actions(self) -> tuple:
-        """The scene's actions the arm cannot reach from rest, so never offered to the planner."""
-        return tuple(self.executor.dictionary.unreachable)
-
-    @property
-    def pushes(self) -> tuple[PushRecord, ...]:
-        """The simulated person's pushes so far (none on a real arm)."""
-        return tuple(self.harness.pushes) if self.harness is not None else ()
-
-    @property
-    def watch(self):
-        """The executor's watch for a person (:class:`~nudgebot.session.correction.CorrectionWatch`)."""
-        return self.executor.watch
-
-    @property
-    def legs(self):
-        """The running action's route (:class:`~nudgebot.task.route.Legs`)."""
-        return self.executor.legs
 
     @property
     def time_s(self) -> float:
@@ -220,33 +189,20 @@ class Session:
     # -- the periods ----------------------------------------------------------------------------------------
     def _advance(self, end_step: int, report_every: int) -> None:
         """One period through :meth:`_tick`, or the quiet periods up to the next slower work as one compiled
-        call (:meth:`Harness.run_quiet`; which: nudgebot.session.quiet_periods), the next period's command
-        with them when it can be; then that period's slower work, its step left to the next call (``_sent``)."""
-        sent, harness = self._sent, self.harness
+        call (nudgebot.session.quiet_periods), the next period's command with them when it can be; then that
+        period's slower work, its step left to the next call (``_sent``)."""
+        sent, periods = self._sent, self._periods
         step = self._steps + sent  # the first period not begun
-        executor = self.executor
-        n, trailing, trailing_send = (0, False, False) if harness is None or not self.compiled_periods else (
-            quiet_periods(step, end_step, report_every, self._periods, self.dt, harness, executor.running is None,
-                          executor.planning.thinking, executor.planning.next_query_s, sent))
-        if not (n or trailing):
-            if sent:
-                self._step_sent()
-            else:
-                self._tick()
+        call = None if self.harness is None or not self.compiled_periods else run_quiet(
+            step, end_step, report_every, periods, periods.belief, self.dt, self.harness, self.executor,
+            self.controller, self.robot, sent, self.config.feedforward)
+        if call is None:  # the pending step, else the next period through Python
+            (self._step_sent if sent else self._tick)()
             return
-        belief_every = self._periods.belief
-        done, trailed, inertia = harness.run_quiet(step, n, self.controller.kernel_args(
-            executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send,
-            self.config.feedforward and (step + n) % belief_every == 0)
-        self._steps, self._sent = step + done, trailed
-        if trailed:
-            t = self._steps * self.dt
-            command, desired, confidence, g_trans, g_rot = self.controller.last_command()
-            if not trailing_send:  # the robot's slower terms fall due with this command: its own send
-                self.robot.send_wrench_unchecked(command)
-            self._slower(self._steps, t, self.robot.read_unchecked(), self._ramp_at(t), desired, confidence,
-                         g_trans, g_rot, harness.last_wrench(), inertia)
-        elif done < n or trailing:  # a push ends in the next period: Python's
+        self._steps, self._sent = step + call.steps, call.slower is not None
+        if self._sent:
+            self._slower(self._steps, self._steps * self.dt, *call.slower)
+        elif call.tick:  # a push ends in the next period: Python's
             self._tick()
 
     def _step_sent(self) -> None:
