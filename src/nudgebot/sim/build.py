@@ -17,8 +17,9 @@ from nudgebot.session.events import EventLog
 from nudgebot.session.session import Session
 from nudgebot.sim.co_carry_person import CoCarryPerson
 from nudgebot.sim.harness import SimHarness
-from nudgebot.sim.human import HumanConfig, SimulatedHuman, check_push_aims
+from nudgebot.sim.human import HumanConfig, SimulatedHuman
 from nudgebot.sim.kitchen import KitchenWorld
+from nudgebot.sim.push_aims import check_push_aims
 
 __all__ = ["build_session"]
 

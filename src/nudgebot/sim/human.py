@@ -23,15 +23,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from nudgebot._checks import plain_floats, positive_fields
+from nudgebot._checks import positive_fields
 from nudgebot.errors import NudgebotError
 from nudgebot.geometry import bounded3, norm3, orientation_error_floats
-from nudgebot.robot.reach import why_unreachable
 from nudgebot.scenario import HandWaypoint, PushRule
 from nudgebot.session.interfaces import ZERO_WRENCH, PushRecord
 from nudgebot.sim import push_kernel
-from nudgebot.task.actions import SemanticAction, Verb, attractor_pose
-from nudgebot.task.scene import Scene
+from nudgebot.task.actions import SemanticAction
 
 _TURN_DONE_RAD = math.radians(5.0)  # a wanted turn this small counts as done
 
@@ -393,22 +391,3 @@ class SimulatedHuman:
             vx = vy = vz = 0.0
         self._hand = (x + vx * dt, y + vy * dt, z + vz * dt)
         return np.array(self._hand), np.array((vx, vy, vz))
-
-
-def check_push_aims(rules: tuple[PushRule, ...], scene: Scene) -> None:
-    """Every push of ``rules`` aims where the simulated iiwa can go, else a NudgebotError naming it."""
-    for i, rule in enumerate(rules):
-        check_push_aim(rule.when, rule.to, scene, f"human.push[{i}].to")
-
-
-def check_push_aim(when: SemanticAction, to: str, scene: Scene, where: str) -> None:
-    """The person pushes the hand to ``when``'s verb on ``to``, or over it: one of them must be reachable."""
-    reasons = []
-    for verb in dict.fromkeys((when.verb, Verb.MOVE)):
-        position, orientation = attractor_pose(verb, scene[to].position)
-        why = why_unreachable(position, orientation)
-        if why is None:
-            return
-        reasons.append(f"{verb.value} at {plain_floats(position)} is {why}")
-    raise NudgebotError(f"{where}: {to!r} at {plain_floats(scene[to].position)}: the person would push the hand where "
-                        f"the arm cannot go ({'; '.join(reasons)}); expected an object the arm can reach")
