@@ -12,6 +12,7 @@ reaching there reaches for the one that arrived last — the one on top.
 
 from __future__ import annotations
 
+import math
 from typing import Mapping
 
 import numpy as np
@@ -48,7 +49,8 @@ def approached(mass: np.ndarray, points: np.ndarray, arrivals: np.ndarray, posit
     if not pooled[best] > 0.5:
         return None
     offset = points[best] - position
-    distance, speed = float(np.linalg.norm(offset)), float(np.linalg.norm(velocity))
+    # ‖·‖ as np.linalg.norm forms it for a vector (the square root of the dot product), without its overhead
+    distance, speed = math.sqrt(float(offset @ offset)), math.sqrt(float(velocity @ velocity))
     if distance > REACHED_M and float(offset @ velocity) < HEADING_COS * distance * speed:
         return None
     group = np.flatnonzero(close[best])
@@ -78,18 +80,19 @@ class HandIntent:
         if self._points is None:
             self._set_points(points)
             belief.reset_to(DSAction(position, _IDENTITY))
-        else:
+        elif not np.array_equal(points, self._points):  # most updates: nothing moved
             moved = np.linalg.norm(points - self._points, axis=1) > MOVED_M
             if moved.any():
                 self._arrivals[moved] = self._updates
                 self._points, self._close = points, coincident(points)
                 belief.move_candidates(points)
-        if float(np.linalg.norm(velocity)) <= MOVING_M_S:
+        if math.sqrt(float(velocity @ velocity)) <= MOVING_M_S:
             # still: it stays at the object it reached while that is within reach, else at none. The
             # filter's answer would not be used, so it does not run (no filter update for a still hand).
             approaching = self._still_at(position)
         else:
-            estimate = belief.update(position, None, velocity, self.confidence)
+            # the simulation's hand is finite by construction: the filter's checks of it are left out
+            estimate = belief.update_validated(position, None, velocity, self.confidence, 1.0)
             best = approached(estimate.mass, self._points, self._arrivals, position, velocity, self._close)
             approaching = None if best is None else names[best]
         changed = approaching != self.approaching
@@ -106,7 +109,8 @@ class HandIntent:
         if self.approaching is None:
             return None
         index = self.names.index(self.approaching)
-        if np.linalg.norm(self._points[index] - position) > REACHED_M:
+        offset = self._points[index] - position
+        if math.sqrt(float(offset @ offset)) > REACHED_M:
             return None  # it was taken away, or the hand never got there
         group = np.flatnonzero(self._close[index])
         return self.names[int(group[np.argmax(self._arrivals[group])])]
