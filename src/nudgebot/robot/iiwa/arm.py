@@ -1,20 +1,12 @@
 """The KUKA LBR iiwa 14 R820 in MuJoCo, behind :class:`nudgebot.robot.base.Robot`.
 
 Torque control at 1 kHz (timestep 1 ms, ``<motor>`` actuators, gear 1).
-``send_wrench(w)`` applies, per joint (7,) N·m, clipped to the torque limits::
-
-    τ = Jᵀ w + qfrc_bias + τ_null + τ_limit
-
-- ``Jᵀ w``: the wrench (6,) [f, m] at the EE site, world axes (``mj_jacSite``).
-- ``qfrc_bias``: exact gravity + Coriolis compensation: zero wrench holds still.
-- ``τ_null`` (posture, in the null space) and ``τ_limit`` (out of the margin before
-  each joint limit, with the resistance η9): :mod:`nudgebot.robot.iiwa.joint_terms`.
-
-- friction compensation (:func:`nudgebot.robot.friction.friction_compensation`, compiled in
-  :mod:`nudgebot.robot.friction_kernel`):
-  the joints have Coulomb friction (``frictionloss``) and viscous damping in the
-  MJCF, as a real arm's do; the command adds back what the friction model is
-  sure of, as a real arm's identified model would.
+``send_wrench(w)`` applies, per joint (7,) N·m, clipped to the torque limits,
+τ = Jᵀ w + qfrc_bias + τ_null + τ_limit and the friction compensation
+(:mod:`nudgebot.robot.iiwa.torques`): ``Jᵀ w`` the wrench (6,) [f, m] at the EE site, world axes
+(``mj_jacSite``); ``qfrc_bias`` exact gravity + Coriolis compensation: zero wrench holds still;
+``τ_null`` (posture, in the null space) and ``τ_limit`` (out of the margin before each joint limit,
+with the resistance η9): :mod:`nudgebot.robot.iiwa.joint_terms`.
 
 ``send_torques(τ)`` applies τ + the limit spring, clipped, with no compensation
 added (τ may hold gravity compensation, so it is not resisted).
@@ -43,7 +35,7 @@ from nudgebot._checks import finite_vector
 from nudgebot.control import kernel as control_kernel
 from nudgebot.control.feedforward import INERTIA_REGULARISATION, regularised_inertia
 from nudgebot.errors import NudgebotError
-from nudgebot.robot import friction_kernel, limits
+from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
 from nudgebot.robot.contact_estimate import ContactEstimate
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
@@ -52,6 +44,7 @@ from nudgebot.robot.iiwa.batch import QuietArm
 from nudgebot.robot.iiwa.hand_forces import HandForces
 from nudgebot.robot.iiwa.joint_terms import JointTerms
 from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
+from nudgebot.robot.iiwa.torques import JointTorques
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 
 __all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
@@ -111,7 +104,6 @@ class MujocoRobot(Robot):
                                       FRICTION_SPREAD, source="the model's frictionloss and damping")
         self._contact = ContactEstimate(self.friction, observer) if force_estimate == "observer" else None
         self._tau_max = TORQUE_LIMITS_NM.copy()  # (7,) N·m
-        self._tau_min = -self._tau_max
 
         d = self._d
         # Views into MjData (stable for the data's lifetime).
@@ -121,15 +113,12 @@ class MujocoRobot(Robot):
         self._ctrl = d.ctrl[self._asl]  # (7,) N·m
         self._actuator_force = d.actuator_force[self._asl]  # (7,) N·m, what the motors applied last step
         self._mass_full = np.zeros((m.nv, m.nv))  # (nv, nv) kg·m², the observer's M
-        self._tau_w = np.zeros((1, m.nv))  # (1, nv) N·m, Jᵀ w of the command
-        self._qdd_w = np.zeros((1, m.nv))  # (1, nv) rad/s², M⁻¹ Jᵀ w
         self._ee_pos = d.site_xpos[self._site]  # (3,) world
         self._ee_mat = d.site_xmat[self._site]  # (9,) world
         self._com = d.xipos[self._body]  # (3,) world, last link CoM
         self._xfrc = d.xfrc_applied[self._body]  # (6,) world, at CoM
         # Preallocated work arrays.
-        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then a spare row and τ_null (τ = Jᵀ w + qfrc_bias
-        # + τ_null is one compiled call: friction_kernel.command_torques)
+        # (8, nv): the EE Jacobian (6 rows, world [lin; ang]), then a spare row and τ_null (one compiled call)
         self._jac_full = np.zeros((8, m.nv))
         self._jacp, self._jacr = self._jac_full[:3], self._jac_full[3:6]
         self._jac = self._jac_full[:6, self._dsl]  # (6, 7) world, a view
@@ -142,31 +131,25 @@ class MujocoRobot(Robot):
         self._quat = d.xquat[self._body] if self._quat_is_body else np.zeros(4)
         self._twist = np.zeros(6)  # (6,) world
         self._tau = np.zeros(7)  # (7,) N·m, before clipping
-        self._diff = np.zeros(7)  # (7,) N·m, commanded − applied
         self._zeros7 = np.zeros(7)
         self._tau_null = self._jac_full[7, self._dsl]  # (7,) N·m view, held between refreshes
         self._terms = JointTerms(self._lo, self._hi, self._home, posture_stiffness, posture_damping, limit_margin_rad,
                                  limit_resistance, self._tau_max, self._dt, null_space_period_steps, self._tau_null)
-        self._command = np.zeros(7)  # (7,) N·m, Jᵀ w + τ_null while near a limit
         self._steps = 0
         self._forces = HandForces(float(-m.opt.gravity[2]), self._ee_pos, self._com, self._xfrc)
-        self._w_carried = np.zeros(6)  # (6,) the command's wrench with the payload's weight carried
         self._warn_qacc = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]  # live view
         self._link_bodies = [i for i in range(1, m.nbody) if m.body_mocapid[i] < 0]  # the arm's links
         self._observe = self._observe_step if self._contact is not None else None
-        self._compensate = max(self.friction.coulomb_nm) > 0.0 or max(self.friction.viscous_nms_rad) > 0.0
-        self._friction_rows = friction_kernel.friction_rows(self.friction)
-        self._add_compensation = friction_kernel.add_friction_compensation
-        self._command_torques = friction_kernel.command_torques
-        self._tau_w_arm, self._qdd_arm = self._tau_w[0, self._dsl], self._qdd_w[0, self._dsl]  # (7,) views
+        law = self._law = JointTorques(m, d, self._dsl, self._jac, self._bias, self._qpos, self._qvel, self._tau_null,
+                                       self._terms, self._forces, self.friction, self._tau_max)
         self._known = np.zeros(7)  # (7,) N·m, the payload's weight as joint torques (the batch's observer)
         functions = mujoco_c.c_functions()
         # the buffers of the compiled periods (nudgebot.robot.iiwa.batch, in its order)
         self._batch_arm = (
             np.array(functions, dtype=np.int64), mujoco_c.model_address(m), mujoco_c.data_address(d), int(self._site),
             self._quat_is_body, self._qvel, self._bias, self._ctrl, self._ee_pos, self._quat, self._ee_mat, self._com,
-            self._xfrc, self._jac_full, self._jac, self._twist, self._tau_null, self._tau_w, self._tau_w_arm,
-            self._qdd_w, self._qdd_arm, self._w_carried, self._friction_rows, float(BREAKAWAY_RAD_S2),
+            self._xfrc, self._jac_full, self._jac, self._twist, self._tau_null, law.tau_w, law.tau_w_arm,
+            law.qdd_w, law.qdd_arm, law.w_carried, law.friction_rows, float(BREAKAWAY_RAD_S2),
             self._mass_full, self._mass_full[self._dsl, self._dsl], self._actuator_force, self._zeros7, self._known,
             self._minv_jt)
         self._batch_observer = (self._contact.kernel_state() if self._contact is not None else
@@ -220,7 +203,8 @@ class MujocoRobot(Robot):
         w = finite_vector(wrench_world, 6, "wrench_world (f N, m N·m)")
         self._joint_torques(w, self._tau)
         terms = self._terms
-        return self._apply(self._tau, w, self._tau_null + terms.tau_lim if terms.near_joints else self._tau_null)
+        return self._law.apply(self._tau, self._ctrl, w,
+                               self._tau_null + terms.tau_lim if terms.near_joints else self._tau_null)
 
     def send_wrench_unchecked(self, wrench_world: np.ndarray) -> None:
         """:meth:`send_wrench` without validation or report: the same torques, unclipped, into ctrl.
@@ -247,7 +231,7 @@ class MujocoRobot(Robot):
         self._tau[:] = t
         extra = terms.limit_torque(self._qpos) if terms.near_joints else self._zeros7
         self._tau += extra
-        return self._apply(self._tau, None, extra)
+        return self._law.apply(self._tau, self._ctrl, None, extra)
 
     # -- simulation ---------------------------------------------------------
 
@@ -370,7 +354,7 @@ class MujocoRobot(Robot):
         self._quiet_t0 = self._d.time
         forces = self._forces
         return QuietArm(self._batch_arm, self._batch_observer, self._observe is not None, forces.ext, forces.active,
-                        forces.payload_n, forces.load_n, self._compensate, self._dt, self._quiet_inertia)
+                        forces.payload_n, forces.load_n, self._law.compensate, self._dt, self._quiet_inertia)
 
     def quiet_done(self, periods: int) -> None:
         """``periods`` compiled periods (each a read, a send and a step) ran since :meth:`quiet_batch`: the
@@ -406,43 +390,7 @@ class MujocoRobot(Robot):
         terms = self._terms
         if self._steps >= terms.check_due:
             terms.refresh(self._steps, self._qpos, self._qvel, self._jac, with_null_space=True)
-        payload_n = self._forces.payload_n
-        if payload_n:  # the payload's weight, carried
-            self._w_carried[:] = w
-            self._w_carried[2] += payload_n
-            w = self._w_carried
-        self._command_torques(w, self._jac, self._bias, self._tau_null, tau, self._tau_w_arm)  # Jᵀ w + bias + τ_null
-        if self._compensate:  # what the joints' friction takes, given back; sticking, toward M⁻¹ (Jᵀ w + τ_null)
-            if payload_n:  # the payload's carried weight meets the load on the hand: it accelerates nothing
-                self._tau_w_arm -= self._jac[2] * payload_n
-            mujoco.mj_solveM(self._m, self._d, self._qdd_w, self._tau_w)
-            self._add_compensation(self._qvel, self._qdd_arm, self._friction_rows, BREAKAWAY_RAD_S2, tau)
-        if terms.near_joints:
-            np.subtract(tau, self._bias, out=self._command)  # Jᵀ w + τ_null: what the resistance acts on
-            tau += terms.limit_torque(self._qpos, self._command)
-
-    def _apply(self, tau: np.ndarray, wrench: np.ndarray | None, extra: np.ndarray) -> Applied:
-        """Clip ``tau`` (7,) into ctrl and report what was applied.
-
-        ``extra`` (7,) N·m is the part of ``tau`` that is neither Jᵀw nor
-        qfrc_bias (null-space and limit terms), removed when the applied
-        wrench has to be recovered from clipped torques.
-        """
-        ctrl = self._ctrl
-        np.minimum(tau, self._tau_max, out=ctrl)
-        np.maximum(ctrl, self._tau_min, out=ctrl)
-        diff = self._diff
-        np.subtract(tau, ctrl, out=diff)
-        clipped = float(np.dot(diff, diff)) != 0.0
-        if wrench is None or clipped:
-            # Least squares: the EE wrench the applied torques exert beyond
-            # compensation (τ_null lies in J's null space, so it drops out).
-            rhs = ctrl - self._bias
-            rhs -= extra
-            wrench = np.linalg.lstsq(self._jac.T, rhs, rcond=None)[0]
-        else:
-            wrench = wrench.copy()
-        return Applied(wrench, ctrl.copy(), clipped)
+        self._law.joint_torques(w, tau)
 
     def _refresh_jacobian(self) -> None:
         if not self._jac_fresh:
