@@ -32,8 +32,6 @@ import mujoco
 import numpy as np
 
 from nudgebot._checks import finite_vector
-from nudgebot.control import kernel as control_kernel
-from nudgebot.control.feedforward import INERTIA_REGULARISATION, regularised_inertia
 from nudgebot.errors import NudgebotError
 from nudgebot.robot import limits
 from nudgebot.robot.base import Applied, Robot, RobotState
@@ -43,8 +41,8 @@ from nudgebot.robot.iiwa import mujoco_c
 from nudgebot.robot.iiwa.batch import QuietArm
 from nudgebot.robot.iiwa.hand_forces import HandForces
 from nudgebot.robot.iiwa.joint_terms import JointTerms
-from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, load_model
-from nudgebot.robot.iiwa.torques import JointTorques
+from nudgebot.robot.iiwa.model import HOME_Q, TORQUE_LIMITS_NM, arm_indices, check_within_limits, load_model
+from nudgebot.robot.iiwa.torques import JointTorques, task_inertia
 from nudgebot.robot.momentum_observer import MomentumObserverConfig
 
 __all__ = ["FORCE_ESTIMATES", "MujocoRobot"]
@@ -95,7 +93,7 @@ class MujocoRobot(Robot):
         self._lo = m.jnt_range[self._joint_ids, 0].copy()  # (7,) rad
         self._hi = m.jnt_range[self._joint_ids, 1].copy()  # (7,) rad
         self._home = finite_vector(home_q, 7, "home_q")
-        self._check_in_range(self._home, "home_q")
+        check_within_limits(self._home, self._lo, self._hi, "home_q")
         if force_estimate not in FORCE_ESTIMATES:
             raise NudgebotError(f"force_estimate: expected one of {FORCE_ESTIMATES}, got {force_estimate!r}")
         self.force_estimate = force_estimate
@@ -261,7 +259,7 @@ class MujocoRobot(Robot):
     def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Teleport the arm to ``q`` (7,) rad with velocity ``qd`` (7,) rad/s (default 0)."""
         q = finite_vector(q, 7, "q (rad)")
-        self._check_in_range(q, "q")
+        check_within_limits(q, self._lo, self._hi, "q")
         v = np.zeros(7) if qd is None else finite_vector(qd, 7, "qd (rad/s)")
         self._qpos[:] = q
         self._qvel[:] = v
@@ -301,12 +299,7 @@ class MujocoRobot(Robot):
         (``mj_solveM``: no inverse of M formed)."""
         self._require_connected()
         self._refresh_jacobian()
-        jac = self._jac_full[:6]  # (6, nv) world
-        mujoco.mj_solveM(self._m, self._d, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
-        inertia = np.empty((6, 6))
-        if control_kernel.task_inertia_into(jac, self._minv_jt, INERTIA_REGULARISATION, inertia) != control_kernel.OK:
-            return regularised_inertia(jac @ self._minv_jt.T)  # raises, naming what is wrong
-        return inertia
+        return task_inertia(self._m, self._d, self._jac_full[:6], self._minv_jt)
 
     def external_wrench_estimate(self) -> np.ndarray:
         """(6,) [f N, m N·m] world at the EE: the momentum observer's, beyond the friction band (default), or
@@ -400,12 +393,3 @@ class MujocoRobot(Robot):
     def _require_connected(self) -> None:
         if not self._connected:
             raise NudgebotError("MujocoRobot is not connected: call connect() first")
-
-    def _check_in_range(self, q: np.ndarray, name: str) -> None:
-        bad = (q < self._lo) | (q > self._hi)
-        if np.any(bad):
-            raise NudgebotError(
-                f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
-                f"expected {np.round(self._lo, 4)} ≤ {name} ≤ {np.round(self._hi, 4)} rad"
-            )
-

@@ -13,7 +13,7 @@ import numpy as np
 from nudgebot.errors import NudgebotError
 
 __all__ = ["ACTUATOR_NAMES", "EE_BODY", "EE_SITE", "HOME_Q", "JOINT_NAMES", "TORQUE_LIMITS_NM", "ArmIndices", "arm_indices",
-           "iiwa14_spec", "iiwa14_xml", "load_model"]
+           "check_within_limits", "iiwa14_spec", "iiwa14_xml", "load_model"]
 
 JOINT_NAMES = tuple(f"iiwa_joint{i}" for i in range(1, 8))
 ACTUATOR_NAMES = tuple(f"iiwa_motor{i}" for i in range(1, 8))
@@ -91,3 +91,13 @@ def arm_indices(model: mujoco.MjModel) -> ArmIndices:
         slices.append(slice(int(adr[0]), int(adr[0]) + 7))
     return ArmIndices(joint_ids, _id(model, mujoco.mjtObj.mjOBJ_SITE, EE_SITE),
                       _id(model, mujoco.mjtObj.mjOBJ_BODY, EE_BODY), *slices)
+
+
+def check_within_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str) -> None:
+    """``q`` (7,) rad within ``lower`` … ``upper`` (7,) rad, the joint limits, else a NudgebotError naming ``name``."""
+    bad = (q < lower) | (q > upper)
+    if np.any(bad):
+        raise NudgebotError(
+            f"{name} outside the joint limits at joints {np.flatnonzero(bad) + 1}: "
+            f"expected {np.round(lower, 4)} ≤ {name} ≤ {np.round(upper, 4)} rad"
+        )

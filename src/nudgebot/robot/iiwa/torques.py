@@ -1,4 +1,5 @@
-"""The simulated iiwa's joint torques for a commanded wrench, and what a clipped command applied.
+"""The simulated iiwa's joint torques for a commanded wrench, what a clipped command applied, and the
+task-space inertia Λ at its hand that the feed-forward uses.
 
 τ = Jᵀ w + qfrc_bias + τ_null + τ_limit (:class:`~nudgebot.robot.iiwa.joint_terms.JointTerms`), the
 payload's weight carried, plus the friction compensation (:func:`nudgebot.robot.friction.friction_compensation`,
@@ -13,13 +14,15 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from nudgebot.control import kernel as control_kernel
+from nudgebot.control.feedforward import INERTIA_REGULARISATION, regularised_inertia
 from nudgebot.robot import friction_kernel
 from nudgebot.robot.base import Applied
 from nudgebot.robot.friction import BREAKAWAY_RAD_S2, JointFriction
 from nudgebot.robot.iiwa.hand_forces import HandForces
 from nudgebot.robot.iiwa.joint_terms import JointTerms
 
-__all__ = ["JointTorques"]
+__all__ = ["JointTorques", "task_inertia"]
 
 
 class JointTorques:
@@ -88,3 +91,14 @@ class JointTorques:
         else:
             wrench = wrench.copy()
         return Applied(wrench, ctrl.copy(), clipped)
+
+
+def task_inertia(m: mujoco.MjModel, d: mujoco.MjData, jac: np.ndarray, minv_jt: np.ndarray) -> np.ndarray:
+    """Λ (6, 6) world [lin; ang] at the EE site: (J M⁻¹ Jᵀ + ε I)⁻¹ (nudgebot.control.feedforward; compiled:
+    nudgebot.control.kernel.task_inertia_into) for ``jac`` (6, nv) world of the current state, from MuJoCo's
+    factorised mass matrix (``mj_solveM``: no inverse of M formed); ``minv_jt`` (6, nv): a buffer, out."""
+    mujoco.mj_solveM(m, d, minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
+    inertia = np.empty((6, 6))
+    if control_kernel.task_inertia_into(jac, minv_jt, INERTIA_REGULARISATION, inertia) != control_kernel.OK:
+        return regularised_inertia(jac @ minv_jt.T)  # raises, naming what is wrong
+    return inertia
