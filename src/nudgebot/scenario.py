@@ -14,6 +14,7 @@ from typing import Any, Mapping
 from nudgebot._checks import check_keys
 from nudgebot.errors import NudgebotError
 from nudgebot.files import load_toml_file, shown
+from nudgebot.planner.conformal import AskConfig
 from nudgebot.task.actions import ActionDictionary, SemanticAction, parse_action_in, valid_actions
 from nudgebot.task.scene import Scene, packaged_toml_files, scene_from_mapping
 from nudgebot.task.state import scene_after
@@ -74,6 +75,7 @@ class PlannerSettings:
     replies: tuple[str, ...] = ()
     memory: str = "hint"
     options: Mapping[str, Any] = field(default_factory=dict)  # backend keyword options
+    ask: AskConfig | None = None   # asking by waiting (docs/asking.md; `--ask`); None: off
 
 
 @dataclass(frozen=True)

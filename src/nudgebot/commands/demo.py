@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from nudgebot.commands.ask_flags import add_ask_flags, ask_config
 from nudgebot.commands.exit_codes import INTERRUPTED, NOTHING_DONE, OK
 from nudgebot.commands.ranking_flags import add_ranking_flags, ranking_options
 from nudgebot.errors import NudgebotError
@@ -22,6 +23,7 @@ def _demo(args) -> int:
         raise NudgebotError(f"--memory {args.memory}: not with --compare-memory, which runs memory off and hint")
 
     options = ranking_options(args)
+    ask = ask_config(args)
     if args.backend == "scripted":
         if not args.reply:
             raise NudgebotError("--backend scripted needs at least one --reply '# Verb ; item &'")
@@ -35,7 +37,8 @@ def _demo(args) -> int:
     elif args.backend == "local" and args.model:
         options["model_path"] = args.model
     common = dict(episodes=args.episodes, backend_name=args.backend, steps=args.steps, seed=args.seed,
-                  episode_time_s=args.episode_time, backend_options=options, plots=not args.no_plots, task=task)
+                  episode_time_s=args.episode_time, backend_options=options, plots=not args.no_plots, task=task,
+                  ask=ask)
     try:
         if args.compare_memory:
             from nudgebot.experiments.compare_memory import run_compare_memory
@@ -104,6 +107,7 @@ def register(subparsers) -> None:
                         help="reply length bound (openai backend); a reasoning cut off here is followed by "
                              "a request for the action alone")
     add_ranking_flags(parser)
+    add_ask_flags(parser)
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")
     parser.add_argument("--no-plots", action="store_true")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from nudgebot.commands.ask_flags import add_ask_flags, ask_config, with_ask
 from nudgebot.commands.exit_codes import NOTHING_DONE, OK
 
 
@@ -15,6 +16,7 @@ def _run(args) -> int:
 
     with loading_for("fr3" if parse_robot(args.robot)[0] == "franka" else "iiwa"):  # the arm it runs on
         scenario = resolve_scenario(args.scenario)
+    scenario = with_ask(scenario, ask_config(args))
     summary = run_scenario(scenario, args.out, seed=args.seed, plots=args.plots, duration_s=args.duration,
                            backend_name=args.backend, memory_mode=args.memory, robot=args.robot,
                            calibration=args.calibration, record=args.record)
@@ -56,6 +58,7 @@ def register(subparsers) -> None:
     parser.add_argument("--robot", default="sim", metavar="sim|franka:HOST",
                         help="the simulated iiwa (default), or a Franka FR3 at HOST through libfranka (torque "
                              "control at 1 kHz; the scenario's objects are poses in its base frame)")
+    add_ask_flags(parser)
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="a real arm's joint friction, from nudgebot calibrate (default: a prior, uncompensated)")
     parser.add_argument("--record", default=None, metavar="FILE.rrd",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from nudgebot.commands.ask_flags import add_ask_flags, ask_config
 from nudgebot.commands.exit_codes import INTERRUPTED, OK
 from nudgebot.errors import NudgebotError
 
@@ -18,6 +19,7 @@ def _tasks(args) -> int:
         raise NudgebotError(f"--generated: expected an integer >= 0, got {args.generated}")
     if args.first < 0:
         raise NudgebotError(f"--first: expected an integer >= 0, got {args.first}")
+    ask = ask_config(args)
     tasks = [check_task_reach(resolve_task(name), where=name) for name in args.task]  # before the model loads
     if args.generated:
         tasks += generate_tasks(args.seed, args.generated, first=args.first)
@@ -34,7 +36,7 @@ def _tasks(args) -> int:
         options = {"replies": args.reply, "repeat_last": True}
     try:
         summary = run_tasks(args.out, tasks, episodes=args.episodes, backend_name=args.backend, seed=args.session_seed,
-                            episode_time_s=args.episode_time, backend_options=options, plots=False)
+                            episode_time_s=args.episode_time, backend_options=options, plots=False, ask=ask)
     except KeyboardInterrupt:
         print(f"nudgebot: interrupted; the tasks that finished are in {args.out}/results.jsonl", file=sys.stderr)
         return INTERRUPTED
@@ -62,5 +64,6 @@ def register(subparsers) -> None:
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--episode-time", type=float, default=600.0,
                         help="sim seconds an episode may take, the planner's thinking included (default 600)")
+    add_ask_flags(parser)
     parser.add_argument("--out", default="tasks-out", help="folder for the report (default: tasks-out)")
     parser.set_defaults(func=_tasks)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nudgebot.commands.ask_flags import add_ask_flags, ask_config, with_ask
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends import BACKEND_NAMES
 from nudgebot.planner.planner import MEMORY_MODES
@@ -54,7 +55,7 @@ def _view(args: argparse.Namespace) -> int:
         from nudgebot.task.reach_check import loading_for
 
         with loading_for("fr3"):  # its objects checked against the FR3's reach, not the simulated iiwa's
-            scenario = resolve_scenario(args.scenario)
+            scenario = with_ask(resolve_scenario(args.scenario), ask_config(args))
         config, uncalibrated = franka_config(args.calibration)
         runner = ArmRunner(scenario, FrankaRobot(host, config), reachable=fr3_reachable, why_unreachable=why_fr3_unreachable,
                            arm_name="FR3", backend=args.backend, memory=args.memory, seed=args.seed)
@@ -68,6 +69,7 @@ def _view(args: argparse.Namespace) -> int:
             scenario, build = cooking_scenario(), cooking_session
         else:
             scenario, build = resolve_scenario(args.scenario), build_session
+        scenario = with_ask(scenario, ask_config(args))
         runner = SimRunner(scenario, backend=args.backend, memory=args.memory, seed=args.seed, build=build,
                            recording=recording)
     # bind first: a taken port or a bad --host fails before the sim is built
@@ -117,6 +119,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--memory", choices=MEMORY_MODES, default=None,
                         help="correction memory mode (default: the scenario's)")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    add_ask_flags(parser)
     parser.add_argument("--calibration", default=None, metavar="FILE",
                         help="with --robot franka:HOST: the arm's joint friction, from nudgebot calibrate")
     parser.add_argument("--record", default=None, metavar="FILE.rrd",

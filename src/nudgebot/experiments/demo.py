@@ -18,6 +18,7 @@ from pathlib import Path
 
 from nudgebot.errors import NudgebotError
 from nudgebot.experiments.proposals import ProposalLog, StepProposal, proposal_figures
+from nudgebot.planner.conformal import AskConfig
 from nudgebot.planner.history import History
 from nudgebot.planner.planner import Planner
 from nudgebot.session.events import EventLog
@@ -44,6 +45,7 @@ class Episode:
     wall_time_s: float = 0.0
     trace_path: str = ""
     proposals: tuple[StepProposal, ...] = ()   # the planner's first proposal per step
+    asking: dict = field(default_factory=lambda: {"asks": 0, "answered": 0, "timed_out": 0, "candidates": []})
     corrected_steps: tuple[int, ...] = ()      # the step (index) each correction was made at
 
 
@@ -68,6 +70,10 @@ class LiveView:
             "object_attached": lambda e: f"holding '{e.get('object')}'",
             "object_released": lambda e: f"put '{e.get('object')}' {e.get('at')}",
             "human_intent": lambda e: f"the person reaches for '{e.get('approaching')}'" if e.get("approaching") else None,
+            "asking": lambda e: f"ASKING: {' or '.join(e.get('candidates', []))}? (nudge to choose; "
+                                f"{e.get('top')} in {e.get('wait_s')} s)",
+            "asking_answered": lambda e: f"the person chose {e.get('action')}",
+            "asking_timed_out": lambda e: f"no nudge: {e.get('action')}",
         }.get(kind)
         line = text(event) if text else None
         if line:
@@ -88,10 +94,12 @@ def wanted_goal(person: TaskPerson):
 
 def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local", memory: str = "hint",
              steps: int | None = None, seed: int = 0, episode_time_s: float = 600.0, backend_options=None,
-             stream=sys.stdout, plots: bool = True, task: Task = COOKING_TASK, record: str | Path | None = None) -> dict:
+             stream=sys.stdout, plots: bool = True, task: Task = COOKING_TASK, record: str | Path | None = None,
+             ask: AskConfig | None = None) -> dict:
     """Run ``task``'s first ``steps`` steps (None: all) ``episodes`` times; writes history, events,
     summary.json and report.md into ``out_dir``. A step the simulated arm cannot reach is refused first.
-    ``record``: also a Rerun recording (``.rrd``) of every episode, one after the other."""
+    ``record``: also a Rerun recording (``.rrd``) of every episode, one after the other. ``ask``: asking by
+    waiting when the planner is unsure (nudgebot.session.asking); None: off."""
     from nudgebot.planner.backends import create
     from nudgebot.session.session import SessionConfig
     from nudgebot.sim.build import build_session
@@ -128,7 +136,7 @@ def run_demo(out_dir: str | Path, episodes: int = 2, backend_name: str = "local"
     planner = Planner(backend, history=history, memory_mode=memory, scene=scenario.scene)
     # no planner prefetch: the demo's sim runs faster than real time, so an action leaves the model
     # too little time to prepare the next prompt, and its threads slow the loop (docs/performance.md)
-    config = SessionConfig(first_query_s=1.5, prefetch_planner=False)
+    config = SessionConfig(first_query_s=1.5, prefetch_planner=False, ask=ask)
     results: list[Episode] = []
     interrupted = False
     try:
@@ -191,6 +199,11 @@ def _run_episode(episode, scenario, planner, task, out, config, seed, stream, bu
             failures["n"] = 0
         elif event["type"] == "action_completed" and person.done:
             session.stop_requested = True
+        elif event["type"] == "asking":
+            episode.asking["asks"] += 1
+            episode.asking["candidates"].append(len(event.get("candidates", [])))
+        elif event["type"] in ("asking_answered", "asking_timed_out"):
+            episode.asking["answered" if event["type"] == "asking_answered" else "timed_out"] += 1
 
     events.listeners.append(watch)
     progress, every_s = view.progress, 0.5
@@ -253,12 +266,16 @@ def _summary(results: list[Episode], task: Task, backend_name: str, memory: str,
             "human_effort": {"pushes": len(pushes),
                              "peak_force_n": max((p["peak_force_n"] for p in pushes), default=0.0),
                              "impulse_ns": round(sum(p["impulse_ns"] for p in pushes), 3),
+                             # the person's hand on the arm: each push from its start to its end (or the run's)
+                             "contact_s": round(sum((p["t_end"] if p["t_end"] is not None else s.get("sim_time_s", 0.0))
+                                                    - p["t_start"] for p in pushes), 3),
                              **({"co_carry": s["co_carry_effort"]} if "co_carry_effort" in s else {})},
             "time_to_complete_s": s.get("sim_time_s") if ep.completed else None,
             "sim_time_s": s.get("sim_time_s"),
             "wall_time_s": round(ep.wall_time_s, 3),
             "ends_as_planned": _ends_as_planned(s, task.states[-1]),
             "corrected_steps": list(ep.corrected_steps),
+            "asking": ep.asking,
             **proposal_figures(proposals),
         })
     # a correction belongs to the step the person wanted then (a task may want one action twice)
@@ -271,6 +288,8 @@ def _summary(results: list[Episode], task: Task, backend_name: str, memory: str,
             "steps_done_per_episode": [e["steps_done"] for e in episodes],
             "unaided_share_per_episode": [e["unaided_share"] for e in episodes],
             "first_proposal_share_per_episode": [e["first_proposal_share"] for e in episodes],
+            "human_effort_per_episode": [e["human_effort"] for e in episodes],
+            "asking_per_episode": [{k: e["asking"][k] for k in ("asks", "answered", "timed_out")} for e in episodes],
             "repeated_corrections": repeated, "interrupted": interrupted,
             "wall_time_s": round(sum(e["wall_time_s"] for e in episodes), 3)}
 

@@ -57,6 +57,13 @@ def _transcript(events_path: Path) -> list[str]:
     return lines
 
 
+def _asks(asking: dict | None) -> str:
+    """An episode's questions to the person: how many, answered by a nudge, timed out."""
+    if not asking:
+        return "-"
+    return f"{asking['asks']} ({asking['answered']}, {asking['timed_out']})"
+
+
 def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -> Path:
     """Write ``out/report.md`` (and its figures); safe to call on a partial run."""
     lines = [f"# nudgebot demo: {summary.get('task_name', 'cooking beans')}", "",
@@ -65,14 +72,15 @@ def write_report(out: Path, summary: dict, episodes, task, plots: bool = True) -
     if summary.get("interrupted"):
         lines += ["**The run was interrupted; this report is partial.**", ""]
     lines += ["| episode | completed | steps | corrections | right unaided | right at first proposal | pushes | "
-              "peak force (N) | impulse (N·s) | sim time (s) | wall time (s) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "peak force (N) | impulse (N·s) | contact (s) | asks (answered, timed out) | sim time (s) | wall time (s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in summary["episodes"]:
         effort = e["human_effort"]
         lines.append(f"| {e['episode']} | {'yes' if e['completed'] else 'no — ' + e['ended_because']} | "
                      f"{e['steps_done']}/{len(task)} | {len(e['corrections'])} | {share(e.get('unaided_share'))} | "
                      f"{share(e.get('first_proposal_share'))} | {effort['pushes']} | "
-                     f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {_seconds(e['sim_time_s'])} | "
+                     f"{effort['peak_force_n']:.1f} | {effort['impulse_ns']:.2f} | {effort.get('contact_s', 0.0):.2f} | "
+                     f"{_asks(e.get('asking'))} | {_seconds(e['sim_time_s'])} | "
                      f"{e['wall_time_s']:.1f} |")
     lines.append("")
     for e in summary["episodes"]:  # a heavy item carried together: what the person lifted (nudgebot.sim.co_carry_person)

@@ -9,8 +9,9 @@ from nudgebot.session.config import SessionConfig
 
 
 def scenario_config(scenario: Scenario) -> SessionConfig:
-    """The scenario's belief rate and particle count, the rest defaults."""
-    return SessionConfig(belief_hz=scenario.run.belief_hz, belief=BeliefConfig(particles=scenario.run.particles))
+    """The scenario's belief rate, particle count and asking, the rest defaults."""
+    return SessionConfig(belief_hz=scenario.run.belief_hz, belief=BeliefConfig(particles=scenario.run.particles),
+                         ask=scenario.planner.ask)
 
 
 def scenario_planner(scenario: Scenario, backend_name: str | None = None, memory_mode: str | None = None,

@@ -8,6 +8,7 @@ from nudgebot.belief.filter import BeliefConfig
 from nudgebot.control.confidence import ConfidenceConfig
 from nudgebot.control.impedance import ImpedanceConfig
 from nudgebot.errors import NudgebotError
+from nudgebot.planner.conformal import AskConfig
 from nudgebot.session.co_carry import CoCarryConfig
 from nudgebot.session.contact import ContactConfig
 from nudgebot.session.correction import CorrectionConfig
@@ -44,6 +45,7 @@ class SessionConfig:
     correction: CorrectionConfig = field(default_factory=CorrectionConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)  # the force estimate's tare and thresholds
     co_carry: CoCarryConfig = field(default_factory=CoCarryConfig)  # the mode for heavy items (session.co_carry)
+    ask: AskConfig | None = None          # asking by waiting when the planner is unsure (session.asking); None: off
 
     def __post_init__(self) -> None:
         if not 100.0 <= self.belief_hz <= 1000.0:
@@ -54,3 +56,5 @@ class SessionConfig:
             if not isinstance(getattr(self, name), kind):
                 raise NudgebotError(f"SessionConfig.{name}: expected a {kind.__name__}, got "
                                     f"{type(getattr(self, name)).__name__}")
+        if self.ask is not None and not isinstance(self.ask, AskConfig):
+            raise NudgebotError(f"SessionConfig.ask: expected an AskConfig or None, got {type(self.ask).__name__}")

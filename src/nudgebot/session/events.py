@@ -23,7 +23,7 @@ EVENT_TYPES = frozenset({
     "contact_tared", "correction_started", "correction_detected", "correction_dismissed",
     "push_started", "push_ended",
     "object_attached", "object_released", "co_carry_started", "co_carry_lead", "co_carry_ended",
-    "human_intent",
+    "human_intent", "asking", "asking_answered", "asking_timed_out",
 })
 
 

@@ -22,7 +22,9 @@ from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
+from nudgebot.planner.conformal import Asker
 from nudgebot.robot.base import Robot
+from nudgebot.session.asking import Ask, ask_candidates, candidate_set, nearest_candidate
 from nudgebot.session.carry_mode import CarryMode
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.controller import CompliantController
@@ -80,6 +82,8 @@ class ActionExecutor:
         self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
                                     config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
+        self.asker = Asker(config.ask) if config.ask is not None else None  # asking by waiting (session.asking)
+        self.asking: Ask | None = None   # a question to the person in progress
         self.carry = CarryMode(config.co_carry, robot, world, events, self.watch.baseline)  # heavy items
         if world.scene.co_carried is not None:  # a run that starts in co-carry: the person's share from the start
             self.carry.enter(world.scene.co_carried, 0.0)
@@ -102,10 +106,74 @@ class ActionExecutor:
                                    self.approaching(), cfg.complete_position_m, cfg.complete_angle_rad, self._reachable)
 
     def plan(self, t: float) -> None:
-        """Between actions: start the planner's choice once it has one."""
+        """Between actions: start the planner's choice once it has one, or ask which of several it means
+        when asking is on and the prediction set holds more than one (session.asking)."""
+        if self.asking is not None:
+            return
         chosen = self.planning.poll(t, self.planner_state, lambda: self.world.scene)
-        if chosen is not None:
-            self._start(*chosen, t)
+        if chosen is None:
+            return
+        if self.asker is not None:
+            candidates = ask_candidates(self.asker, self.planning.last_decision, self.dictionary)
+            if len(candidates) > 1:
+                return self._ask(chosen[0], candidates, chosen[1], t)
+        self._start(*chosen, t)
+
+    # -- asking by waiting (session.asking) --------------------------------------------------------------------
+    def _ask(self, top: SemanticAction, candidates: tuple[SemanticAction, ...], state: PlannerState,
+             t: float) -> None:
+        """Hold compliant where the arm is, the belief's candidates the candidates' attractors alone."""
+        self.asking = Ask(top, candidates, state, t)
+        self._hold_asking()
+        self.events.emit("asking", t, candidates=self.asking.texts, top=top,
+                         wait_s=self.config.ask.wait_s)
+        if self.harness is not None:
+            # the person sees the top option offered first: a simulated one answers as to its start
+            self.harness.action_started(top, t, self._aim)
+
+    def _hold_asking(self) -> None:
+        pose = self.robot.read()
+        self.hold(DSAction(pose.ee_position, pose.ee_quat))
+        self.belief.set_candidates(candidate_set(self.dictionary, self.asking.candidates))
+        self.watch.reset()
+        self.monitor.reset(1.0, settle=True)
+
+    def _supervise_asking(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
+        """A nudge (an interaction that ends) chooses the candidate nearest the belief's estimate; with
+        none begun within the wait, the top one."""
+        ask, estimate = self.asking, self.robot.external_wrench_estimate()
+        contact = self.watch.in_contact(estimate, tracking_error)
+        cfg, target = self.config, self.tracked.position
+        settled = (math.dist(state.ee_position, target) < cfg.complete_position_m
+                   and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
+        outcome, inter = self.watch.update(t, dt, c, contact, state.ee_position, target, settled)
+        if outcome is Outcome.STARTED:
+            ask.nudged = True
+            self.events.emit("correction_started", t, action=ask.top, confidence=round(c, 3), contact=contact,
+                             force_n=round(self.watch.force_n, 2), asking=True)
+        elif outcome is Outcome.OVER:
+            chosen = nearest_candidate(self.dictionary, ask.candidates, self.tracked.position,
+                                       self.tracked.orientation)
+            self.events.emit("asking_answered", t, action=chosen, candidates=ask.texts, top=ask.top,
+                             waited_s=round(t - ask.t_start, 3), pushed_s=round(inter.pushed_s, 3))
+            self._answer(chosen, t)
+        elif outcome in (Outcome.BUMP, Outcome.IDLE):
+            if outcome is Outcome.IDLE:
+                self.watch.baseline.absorb(estimate)
+            self._hold_asking()   # nothing chosen: hold where the arm is and wait on
+        elif self.watch.interaction is None and t - ask.t_start >= cfg.ask.wait_s:
+            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
+                             waited_s=round(t - ask.t_start, 3))
+            self._answer(ask.top, t)
+
+    def _answer(self, chosen: SemanticAction, t: float) -> None:
+        """Start the chosen candidate; one other than the top is the person's correction of it."""
+        ask, self.asking = self.asking, None
+        self._start(chosen, ask.state, t)
+        if chosen != ask.top:
+            self.planner.record_correction(ask.state, ask.top, chosen)
+            self.running.corrected_from = ask.top
+            self.prefetch_next()  # the next prompt reports the correction
 
     # -- at the belief's rate --------------------------------------------------------------------------------
     def supervise(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
@@ -114,6 +182,8 @@ class ActionExecutor:
         co-carry first the payload's handover and the watch for the person letting go."""
         if self.carry.active and self.carry.let_go(t) and self.running is not None:
             self._finish(t, "failed", state, "the person let go")
+        if self.asking is not None:  # the force estimate's drift is not followed while a nudge may come
+            return self._supervise_asking(t, dt, c, tracking_error, state)
         if self.running is None or not self.watch.baseline.tared:
             self._between_actions(t, dt)
         if self.running is not None:

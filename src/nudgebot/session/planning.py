@@ -43,6 +43,7 @@ class PlannerLink:
         self._pending_since_wall = 0.0
         self._pending_since_sim = 0.0
         self._expected: tuple | None = None  # ((scene, action, corrected), the state it ends in), for prefetches
+        self.last_decision: Decision | None = None  # the decision poll last returned an action of (its scores)
 
     @property
     def thinking(self) -> bool:
@@ -109,6 +110,7 @@ class PlannerLink:
         self.events.emit("planner_reply", t, reply=decision.reply[:2000], action=decision.action,
                          source=decision.source, latency_s=round(decision.latency_s, 3), prompt=decision.prompt,
                          hinted=decision.hinted, scores=decision.scores)
+        self.last_decision = decision
         return decision.action, asked
 
     def close(self) -> None:

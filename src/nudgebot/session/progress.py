@@ -17,7 +17,10 @@ class ProgressLine:
             return
         c = session.monitor.confidence.value
         running = session.running_action
-        action = running.text if running else ("thinking…" if session.thinking else "idle")
+        asking = getattr(session, "asking", None)
+        action = (running.text if running else
+                  "asking: " + " | ".join(a.text for a in asking) if asking else
+                  ("thinking…" if session.thinking else "idle"))
         self.stream.write(f"\r  t {session.time_s:6.1f} s   c {c:4.2f}   {action:<34.34}   "
                           f"corrections {len(session.corrections)}  ")
         self.stream.flush()

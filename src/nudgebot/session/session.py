@@ -126,6 +126,12 @@ class Session:
         return running.planned if running is not None else None
 
     @property
+    def asking(self) -> tuple[SemanticAction, ...] | None:
+        """The candidates the robot asks the person to choose among (session.asking), or None."""
+        ask = self.executor.asking
+        return None if ask is None else ask.candidates
+
+    @property
     def thinking(self) -> bool:
         """A planner decision is pending."""
         return self.executor.planning.thinking
@@ -194,8 +200,8 @@ class Session:
 
     @property
     def idle(self) -> bool:
-        """No action running and the planner has given up (nothing left to do)."""
-        return self.executor.running is None and self.executor.planning.idle
+        """No action running, no question to the person, and the planner has given up (nothing left to do)."""
+        return self.executor.running is None and self.executor.asking is None and self.executor.planning.idle
 
     def attractor(self, action: SemanticAction) -> DSAction | None:
         """The DS of ``action`` in the current scene state, or None if it is not valid now."""

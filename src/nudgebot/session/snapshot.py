@@ -25,6 +25,7 @@ def session_snapshot(session: Session, max_particles: int = 200) -> dict:
         "action": session.running_action.text if session.running_action else None,
         "planned": session.planned_action.text if session.planned_action else None,
         "thinking": session.thinking,
+        "asking": None if session.asking is None else [a.text for a in session.asking],
         "correcting": session.watch.interaction is not None,
         "estimate": session.tracked.position.round(4).tolist(),
         "mass": {k: round(v, 3) for k, v in mass.items()},

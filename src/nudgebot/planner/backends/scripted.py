@@ -9,7 +9,7 @@ experiment's filler interactions). Every request it receives is kept in
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from nudgebot.errors import NudgebotError
 from nudgebot.planner.backends.base import Backend, BackendReply, PlannerRequest
@@ -21,6 +21,8 @@ class ScriptedBackend(Backend):
     Args:
         replies: the reply texts, used in order.
         repeat_last: when the list is used up, keep returning the last reply instead of raising.
+        scores: optional, one ranking per reply (valid reply -> score, higher is better), reported as the
+            reply's ``meta["scores"]`` as the embedded model reports its own (a recorded run's, a test's).
 
     When no reply is left (and not ``repeat_last``) the script has finished: :attr:`finished` says so,
     and ``complete`` raises NudgebotError.
@@ -29,7 +31,8 @@ class ScriptedBackend(Backend):
     name = "scripted"
     immediate = True  # the session asks it in the loop: a scripted run is the same every time
 
-    def __init__(self, replies: Sequence[str], repeat_last: bool = False) -> None:
+    def __init__(self, replies: Sequence[str], repeat_last: bool = False,
+                 scores: Sequence[Mapping[str, float]] | None = None) -> None:
         if isinstance(replies, (str, bytes)) or not hasattr(replies, "__iter__"):
             raise NudgebotError(f"scripted backend: replies expected a list of strings, got {type(replies).__name__}")
         replies = list(replies)
@@ -40,6 +43,13 @@ class ScriptedBackend(Backend):
             raise NudgebotError(f"scripted backend: repeat_last expected true or false, got {repeat_last!r}")
         if repeat_last and not replies:
             raise NudgebotError("scripted backend: repeat_last needs at least one reply to repeat")
+        if scores is not None:
+            scores = list(scores)
+            if len(scores) != len(replies) or not all(
+                    isinstance(s, Mapping) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                   for v in s.values()) for s in scores):
+                raise NudgebotError("scripted backend: scores expected one mapping of reply -> number per reply")
+        self.scores = None if scores is None else tuple({str(k): float(v) for k, v in s.items()} for s in scores)
         self.replies: tuple[str, ...] = tuple(replies)
         self.repeat_last = repeat_last
         self.requests: list[PlannerRequest] = []
@@ -70,7 +80,8 @@ class ScriptedBackend(Backend):
             index = len(self.replies) - 1
         else:
             raise NudgebotError(f"scripted backend: {self.finished}; give more replies or repeat_last=True")
-        return BackendReply(self.replies[index], time.perf_counter() - start, {"index": index})
+        meta = {"index": index} if self.scores is None else {"index": index, "scores": dict(self.scores[index])}
+        return BackendReply(self.replies[index], time.perf_counter() - start, meta)
 
     def __repr__(self) -> str:
         return f"ScriptedBackend({len(self.replies)} replies, next={self._next}, repeat_last={self.repeat_last})"

@@ -115,7 +115,8 @@ function renderHeader(snap, info) {
 }
 
 function renderAction(snap) {
-  $("action").textContent = snap.action || (snap.thinking ? "— waiting for the planner —" : "— holding —");
+  $("action").textContent = snap.action || (snap.asking ? `asking: ${snap.asking.join(" or ")}? nudge the arm to choose`
+    : (snap.thinking ? "— waiting for the planner —" : "— holding —"));
   const corrected = snap.action && snap.planned && snap.action !== snap.planned;
   $("planned").textContent = corrected ? `planned: ${snap.planned} → corrected by the person` : (snap.planned ? "as planned" : "");
   $("planned").className = corrected ? "sub corrected" : "sub";
@@ -234,6 +235,9 @@ function describe(e) {
     case "action_failed": return `failed ${e.action}`;
     case "correction_started": return `correction may be starting (c = ${Number(e.confidence).toFixed(2)})`;
     case "correction_detected": return `CORRECTED ${e.from} → ${e.to}`;
+    case "asking": return `ASKING: ${e.candidates.join(" or ")}? (${e.top} after ${e.wait_s} s)`;
+    case "asking_answered": return `the person chose ${e.action}`;
+    case "asking_timed_out": return `no nudge: ${e.action}`;
     case "correction_dismissed": return `push dismissed (${e.pushed_s} s)`;
     case "push_started": return `scripted push toward '${e.to}'${e.bump ? " (a bump)" : ""}`;
     case "push_ended": return `push ended (${e.peak_force_n} N peak)`;
