@@ -9,13 +9,13 @@ from nudgebot.errors import NudgebotError
 from nudgebot.experiments.task_gen import generate_task
 from nudgebot.planner.backends.scripted import ScriptedBackend
 from nudgebot.planner.conformal import AskConfig, shipped_calibration
+from nudgebot.robot.reach import reachable
 from nudgebot.scenario import PushRule
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.events import EventLog
 from nudgebot.sim.build import build_session
 from nudgebot.sim.task_person import task_scenario
 from nudgebot.task.actions import ActionDictionary, Verb
-from nudgebot.robot.reach import reachable
 
 ASK = AskConfig(epsilon=0.2, wait_s=3.0)
 
