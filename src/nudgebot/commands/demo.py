@@ -36,6 +36,10 @@ def _demo(args) -> int:
         options["max_tokens"] = args.max_tokens
     elif args.backend == "local" and args.model:
         options["model_path"] = args.model
+    if args.threads is not None:
+        if args.backend != "local" or args.threads < 1:
+            raise NudgebotError(f"--threads: expected an integer >= 1 with --backend local, got {args.threads}")
+        options["n_threads"] = args.threads
     common = dict(episodes=args.episodes, backend_name=args.backend, steps=args.steps, seed=args.seed,
                   episode_time_s=args.episode_time, backend_options=options, plots=not args.no_plots, task=task,
                   ask=ask)
@@ -107,6 +111,8 @@ def register(subparsers) -> None:
                         help="reply length bound (openai backend); a reasoning cut off here is followed by "
                              "a request for the action alone")
     add_ranking_flags(parser)
+    parser.add_argument("--threads", type=int, default=None,
+                        help="local backend: CPU threads of the model (default 2; 1 when several runs share the cores)")
     add_ask_flags(parser)
     parser.add_argument("--reply", action="append", default=[], help="scripted backend: a reply (repeatable)")
     parser.add_argument("--repeat-last", action="store_true", help="scripted backend: repeat the last reply")

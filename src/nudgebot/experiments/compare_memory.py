@@ -54,6 +54,8 @@ def comparison(task: Task, runs: dict[str, dict]) -> dict:
                      "unaided_share_per_episode": s["unaided_share_per_episode"],
                      "first_proposal_share_per_episode": s["first_proposal_share_per_episode"],
                      "ranks_per_episode": [e["ranks"] for e in s["episodes"]],
+                     "human_effort_per_episode": s.get("human_effort_per_episode", []),
+                     "asking_per_episode": s.get("asking_per_episode", []),
                      "interrupted": s["interrupted"], "wall_time_s": s["wall_time_s"]})
     first = next(iter(runs.values()), {})
     # the steps as run (``--steps`` may cut the task)

@@ -35,7 +35,15 @@ def task_row(task: Task, comparison: dict) -> dict:
         modes[row["memory"]] = {key: row[key] for key in (
             "corrections_per_episode", "steps_done_per_episode", "completed_per_episode",
             "unaided_share_per_episode", "first_proposal_share_per_episode", "wall_time_s", "interrupted")}
+        modes[row["memory"]]["effort_per_episode"] = [effort_text(e) for e in row.get("human_effort_per_episode", [])]
+        modes[row["memory"]]["asking_per_episode"] = row.get("asking_per_episode", [])
     return {"task": task.name, "steps": len(task.steps), "modes": modes}
+
+
+def effort_text(effort: dict) -> dict:
+    """An episode's effort of the person: pushes, impulse (N·s), time in contact (s)."""
+    return {"pushes": effort.get("pushes", 0), "impulse_ns": effort.get("impulse_ns", 0.0),
+            "contact_s": effort.get("contact_s", 0.0)}
 
 
 def clean_last_episode(rows: list[dict], mode: str) -> dict:
@@ -124,6 +132,18 @@ def report_lines(summary: dict) -> list[str]:
                       ", ".join(share(v) for v in m["unaided_share_per_episode"]),
                       ", ".join(share(v) for v in m["first_proposal_share_per_episode"])]
         lines.append(f"| [{row['task']}]({row['folder']}/report.md) | {row['steps']} | " + " | ".join(cells) + " |")
+    lines += ["", "The person's effort per episode (pushes, impulse N·s, time in contact s; with asking on, "
+              "questions asked / answered by a nudge / timed out):", ""]
+    for row in summary["rows"]:
+        for mode in COMPARED_MODES:
+            m = row["modes"].get(mode)
+            if m is None or not m.get("effort_per_episode"):
+                continue
+            effort = "; ".join(f"{e['pushes']}, {e['impulse_ns']:.2f}, {e['contact_s']:.2f}"
+                               for e in m["effort_per_episode"])
+            asks = "; ".join(f"{a['asks']}/{a['answered']}/{a['timed_out']}" for a in m.get("asking_per_episode", [])
+                             if a.get("asks"))
+            lines.append(f"- {row['task']}, memory {mode}: {effort}" + (f"; asks {asks}" if asks else ""))
     lines.append("")
     for mode, c in summary["clean_last_episode"].items():
         if c["tasks"]:

@@ -20,9 +20,9 @@ import numpy as np
 
 from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
+from nudgebot.planner.conformal import Asker
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
-from nudgebot.planner.conformal import Asker
 from nudgebot.robot.base import Robot
 from nudgebot.session.asking import Ask, ask_candidates, candidate_set, nearest_candidate
 from nudgebot.session.carry_mode import CarryMode
