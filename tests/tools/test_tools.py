@@ -141,3 +141,18 @@ def test_viewer_screenshot_of_a_running_view(tmp_path):
     finally:
         view.send_signal(signal.SIGINT)
         view.wait(timeout=30)
+
+
+def test_conformal_calibration_comes_back_from_the_stored_rows():
+    # docs/asking.md's q̂ at the default ε, recomputed from docs/conformal/calibration.jsonl
+    lines = tool("conformal_calibrate", "--from", "docs/conformal/calibration.jsonl", "--epsilon", "0.1")
+    rows = {tuple(line.split()[:2]): line.split()[2:] for line in lines if line.startswith("  0.1 ")}
+    assert rows[("0.1", "plain")][:2] == ["112", "0.9809"]
+    assert rows[("0.1", "hinted")][:2] == ["112", "0.2594"]
+    # the package ships exactly these rows' nonconformities, which --ask reads
+    from nudgebot.planner.conformal import AskConfig, nonconformity, shipped_calibration, softmax
+
+    stored = [json.loads(line) for line in (ROOT / "docs/conformal/calibration.jsonl").read_text().splitlines()]
+    plain = [round(nonconformity(softmax(r["scores"]), r["wanted"]), 6) for r in stored if not r["hinted"]]
+    assert list(shipped_calibration().scores["plain"]) == plain
+    assert shipped_calibration().q_hat(AskConfig().epsilon, hinted=False) == pytest.approx(0.9809, abs=1e-4)
