@@ -7,7 +7,9 @@ belief's rate the executor watches for a person (:class:`~nudgebot.session.corre
 a bump returns to the action, an interaction that is over maps the belief's estimate to the nearest valid
 action, and one that differs is a correction (recorded, executed, told to the planner). The action ends
 at its attractor (the world's effect applied: pick attaches, place releases), on timeout, or when it
-stalls; then the arm holds where it is and the planner is asked again.
+stalls; then the arm holds where it is and the planner is asked again. With asking on
+(``SessionConfig.ask``), a decision whose prediction set holds several actions is first a question to
+the person: the arm holds, and a nudge or the wait decides which starts (:mod:`nudgebot.session.asking`).
 """
 
 from __future__ import annotations
