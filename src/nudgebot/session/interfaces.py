@@ -29,6 +29,15 @@ class Physics(Protocol):
     def step(self) -> None:
         """Advance by one control period, holding the last command."""
 
+    def quiet_room(self) -> int:
+        """How many periods a compiled loop may run now (0: none)."""
+
+    def quiet_batch(self):
+        """What a compiled loop of periods needs (``nudgebot.robot.iiwa.arm.QuietArm``)."""
+
+    def quiet_done(self, periods: int) -> None:
+        """``periods`` ran in a compiled loop since :meth:`quiet_batch`."""
+
 
 @dataclass
 class PushRecord:
@@ -81,6 +90,22 @@ class Harness(Protocol):
 
     def step(self) -> None:
         """Advance the physics by one control period, holding the last command."""
+
+    def quiet_periods(self, step: int, n: int, dt: float, pending: bool = False) -> tuple[int, int]:
+        """How many of the periods ``step`` … ``step + n − 1`` (from the first) can run as one compiled call
+        (:meth:`run_quiet`) as far as others' forces go, and how many commands the physics can send in one;
+        ``pending``: the period before ``step`` is sent, not yet stepped."""
+
+    def run_quiet(self, step: int, n: int, control: tuple, first_step: bool = False, trailing: bool = False,
+                  trailing_send: bool = True, trailing_inertia: bool = False) -> tuple[int, bool, np.ndarray | None]:
+        """The pending step if ``first_step``, periods ``step`` … ``step + n − 1`` of command and physics, and
+        the next one's command if ``trailing`` (sent if ``trailing_send``), in one compiled call (``control``: the control kernel's
+        state, ``CompliantController.kernel_args``); returns the periods run whole (the next one, if fewer,
+        must run through :meth:`wrench` and :meth:`step`), whether the trailing command is out, and the arm's
+        task inertia Λ (6, 6) at its state if ``trailing_inertia`` (None if not computed)."""
+
+    def last_wrench(self) -> np.ndarray:
+        """The wrench (6,) others applied in the trailing period of :meth:`run_quiet`."""
 
     def action_started(self, action: SemanticAction, t: float,
                        aim_of: Callable[[PushRule], tuple[np.ndarray, np.ndarray | None]]) -> None:

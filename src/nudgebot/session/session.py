@@ -33,6 +33,7 @@ from nudgebot.session.controller import CompliantController
 from nudgebot.session.events import EventLog
 from nudgebot.session.executor import ActionExecutor
 from nudgebot.session.interfaces import ZERO_WRENCH, Harness, PushRecord
+from nudgebot.session.quiet_periods import quiet_periods
 from nudgebot.session.trace import Trace
 from nudgebot.task.actions import SemanticAction
 from nudgebot.task.route import RoutePlanner
@@ -106,6 +107,10 @@ class Session:
         self.stop_requested = False
         self.wall_time_s = 0.0
         self._belief_c = 1.0  # the confidence the belief was last given: its resample rate is 1 − it
+        # the quiet periods between the slower rates as one compiled call (Harness.run_quiet); False: every
+        # period through the Python tick, the reference the compiled periods are tested against
+        self.compiled_periods = True
+        self._sent = False  # the command of period _steps is out, its slower work done, its step not yet
 
     # -- public ------------------------------------------------------------------------------------------
     @property
@@ -190,11 +195,15 @@ class Session:
                              unreachable=[a.text for a in self.executor.dictionary.unreachable])
         try:
             while self._steps < end_step and not self.stop_requested:
-                self._tick()
+                self._advance(end_step, report_every if progress is not None else 0)
+                if self._sent:  # a period's command is out and its slower work done: its step comes first
+                    continue
                 if progress is not None and self._steps % report_every == 0:
                     progress(self)
                 if until_idle and self.idle:
                     break
+            if self._sent:
+                self._step_sent()
         finally:
             self.wall_time_s += time.perf_counter() - start_wall
 
@@ -214,41 +223,84 @@ class Session:
         self.belief.close()
         self.robot.disconnect()
 
+    # -- the periods ----------------------------------------------------------------------------------------
+    def _advance(self, end_step: int, report_every: int) -> None:
+        """One period through :meth:`_tick`, or the quiet periods up to the next slower work as one compiled
+        call (:meth:`Harness.run_quiet`; which: nudgebot.session.quiet_periods), the next period's command
+        with them when it can be; then that period's slower work, its step left to the next call (``_sent``)."""
+        sent, harness = self._sent, self.harness
+        step = self._steps + sent  # the first period not begun
+        executor = self.executor
+        n, trailing, trailing_send = (0, False, False) if harness is None or not self.compiled_periods else (
+            quiet_periods(step, end_step, report_every, self._periods, self.dt, harness, executor.running is None,
+                          executor.planning.thinking, executor.planning.next_query_s, sent))
+        if not (n or trailing):
+            if sent:
+                self._step_sent()
+            else:
+                self._tick()
+            return
+        belief_every = self._periods.belief
+        done, trailed, inertia = harness.run_quiet(step, n, self.controller.kernel_args(
+            executor.tracked, executor.watch.touching, executor.carry.gain), sent, trailing, trailing_send,
+            self.config.feedforward and (step + n) % belief_every == 0)
+        self._steps, self._sent = step + done, trailed
+        if trailed:
+            t = self._steps * self.dt
+            command, desired, confidence, g_trans, g_rot = self.controller.last_command()
+            if not trailing_send:  # the robot's slower terms fall due with this command: its own send
+                self.robot.send_wrench_unchecked(command)
+            self._slower(self._steps, t, self.robot.read_unchecked(), self._ramp_at(t), desired, confidence,
+                         g_trans, g_rot, harness.last_wrench(), inertia)
+        elif done < n or trailing:  # a push ends in the next period: Python's
+            self._tick()
+
+    def _step_sent(self) -> None:
+        self.harness.step()
+        self._steps += 1
+        self._sent = False
+
     # -- the 1 kHz tick ------------------------------------------------------------------------------------
     def _tick(self) -> None:
-        """One control period (one compiled kernel: nudgebot.session.controller); the belief, the hand, the
-        executor's supervision and the trace at their rates (:data:`RATES`)."""
-        step, robot, executor, harness, (hand_every, belief_every, record_every) = (
-            self._steps, self.robot, self.executor, self.harness, self._periods)
+        """One control period through Python (the compiled control kernel: nudgebot.session.controller); the
+        belief, the hand, the executor's supervision and the trace at their rates (:meth:`_slower`)."""
+        step, robot, executor, harness = self._steps, self.robot, self.executor, self.harness
         t = step * self.dt
         if executor.running is None:
             executor.plan(t)
         # the robot's buffers (a real arm waits here for its next state): read before the physics step
         state = robot.read_unchecked()
         ramp = self._ramp_at(t)
-        twist = state.ee_twist  # (6,) [m/s, rad/s] world
         command, desired, confidence, g_trans, g_rot = self._command(  # co-carry's compliance, else 1
-            executor.tracked, state.ee_position, state.ee_quat, twist, ramp, executor.watch.touching,
+            executor.tracked, state.ee_position, state.ee_quat, state.ee_twist, ramp, executor.watch.touching,
             executor.carry.gain)
         wrench = ZERO_WRENCH if harness is None else harness.wrench(t, self.dt, state, desired)
         # the command goes out first: a real arm's cycle ends there. The belief update and the checks act on
         # this tick's state and take effect from the next command on
         robot.send_wrench_unchecked(command)
+        self._slower(step, t, state, ramp, desired, confidence, g_trans, g_rot, wrench)
+        if harness is not None:
+            harness.step()
+        self._steps += 1
+
+    def _slower(self, step: int, t: float, state, ramp: float, desired, confidence, g_trans: float, g_rot: float,
+                wrench: np.ndarray, inertia: np.ndarray | None = None) -> None:
+        """Period ``step``'s work at the slower rates (:data:`RATES`), its command sent: ``state`` the robot's,
+        ``ramp`` the start ramp, the controller's desired twist (6,), confidence and gains, ``wrench`` (6,) what
+        others applied (the harness's); ``inertia``: Λ (6, 6) at this state if already computed."""
+        harness, executor, (hand_every, belief_every, record_every) = self.harness, self.executor, self._periods
         if harness is not None and step % hand_every == 0:
             self._update_hand(t)
         if step % belief_every == 0:
-            self._update_belief(state, ramp)
+            self._update_belief(state, ramp, inertia)
             for name, t_push, fields in (harness.push_events() if harness is not None else ()):
                 self.events.emit(name, t_push, **fields)  # a push began before the watch can see it: first
             executor.supervise(t, belief_every * self.dt, confidence.value, self.monitor.mean_error[0], state)
         if step % record_every == 0:
             force = wrench[:3] if harness is not None else self.external_force()
-            self._record(t, state, twist, desired, confidence, (g_trans, g_rot), force)
-        if harness is not None:
-            harness.step()
-        self._steps += 1
+            self._record(t, state, state.ee_twist, desired, confidence, (g_trans, g_rot), force)
 
-    def _update_belief(self, state, ramp: float) -> None:
+    def _update_belief(self, state, ramp: float, inertia: np.ndarray | None = None) -> None:
         """Only while the person's hand is on the arm does the belief replenish (r = 1 − c) with its noise
         raised; only during an interaction does the arm track its estimate, else the executing action's own
         DS (docs/design.md: the arm's own lag is not a person)."""
@@ -267,7 +319,7 @@ class Session:
             if person:
                 self.executor.tracked = estimate.action
         if self.config.feedforward:  # Λ(q) held over a belief period: it changes slowly with q
-            self.controller.inertia = self.robot.task_inertia()
+            self.controller.inertia = self.robot.task_inertia() if inertia is None else inertia
 
     # -- the person's hand, records --------------------------------------------------------------------------
     def _update_hand(self, t: float) -> None:

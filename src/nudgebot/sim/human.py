@@ -29,6 +29,7 @@ from nudgebot.geometry import bounded3, norm3, orientation_error_floats
 from nudgebot.robot.reach import why_unreachable
 from nudgebot.scenario import HandWaypoint, PushRule
 from nudgebot.session.interfaces import ZERO_WRENCH, PushRecord
+from nudgebot.sim import push_kernel
 from nudgebot.task.actions import SemanticAction, Verb, attractor_pose
 from nudgebot.task.scene import Scene
 
@@ -72,7 +73,9 @@ class HumanConfig:
     few cm off keeps being held); release_s: force ramp-down time; repushes: how many times a person
     who let go pushes again when the robot then does not come to their target (heading more than
     repush_angle_deg off it, or slower than repush_speed_share of the speed they would guide it at, for
-    repush_after_s, farther than arrived_m); 0: one push only; hand_*: the reaching hand."""
+    repush_after_s, farther than arrived_m); 0: one push only; repush_firmer: each push again guides
+    this many times as firmly as the one before (the guide gains scaled, the force still bounded by the
+    rule's and the torque by max_torque_nm): a person not understood pushes harder; hand_*: the reaching hand."""
 
     guide_speed_m_s: float = 0.25
     approach_rate_per_s: float = 0.5
@@ -92,6 +95,7 @@ class HumanConfig:
     repush_angle_deg: float = 35.0
     repush_speed_share: float = 0.5
     repush_after_s: float = 0.3
+    repush_firmer: float = 1.0
     hand_rest_m: tuple[float, float, float] = (1.0, 0.0, 0.35)
     hand_speed_m_s: float = 0.3
     hand_height_m: float = 0.12
@@ -106,6 +110,8 @@ class HumanConfig:
         if self.agree_m >= self.arrived_m:
             raise NudgebotError(f"HumanConfig.agree_m: expected less than arrived_m ({self.arrived_m} m), "
                                 f"got {self.agree_m} m")
+        if not self.repush_firmer >= 1.0:
+            raise NudgebotError(f"HumanConfig.repush_firmer: expected a factor >= 1, got {self.repush_firmer!r}")
         if isinstance(self.repushes, bool) or not isinstance(self.repushes, int) or self.repushes < 0:
             raise NudgebotError(f"HumanConfig.repushes: expected an integer >= 0, got {self.repushes!r}")
 
@@ -192,6 +198,37 @@ class SimulatedHuman:
                 self._reported[index] = 2
         return out
 
+    def quiet_until(self) -> float:
+        """The sim time (s) before which :meth:`force` is ZERO_WRENCH whatever the arm does, and changes
+        nothing: inf with no push armed or one over for good (a bump, or no push again left), the push's
+        start if it has not begun, else −inf (a push on, or one that may begin again)."""
+        push = self._active
+        if push is None:
+            return math.inf
+        if push.record is None:
+            return push.t_begin
+        if push.record.t_end is not None and (push.rule.duration_s is not None
+                                              or push.repushes >= self.config.repushes):
+            return math.inf
+        return -math.inf
+
+    def push_kernel_state(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """While a push is on (begun, not ended): its ``params`` and ``state`` for
+        :func:`nudgebot.sim.push_kernel.push_force` (fresh arrays; :meth:`absorb_push_state` takes the
+        state back), else None."""
+        push = self._active
+        if push is None or push.record is None or push.record.t_end is not None:
+            return None
+        return push_kernel.pack(push.rule, self.config, self._cos_satisfied, _TURN_DONE_RAD, push.record,
+                                push.direction, push.target_xyz, push.target_wxyz, push.satisfied_since,
+                                push.released_at)
+
+    def absorb_push_state(self, state: np.ndarray) -> None:
+        """The state (4,) :func:`~nudgebot.sim.push_kernel.push_force` left after periods it ran of the push on."""
+        push = self._active
+        push.satisfied_since, push.released_at, push.record.peak_force_n, push.record.impulse_ns = (
+            push_kernel.unpack_state(state))
+
     @property
     def pushing(self) -> bool:
         return self._active is not None and self._active.record is not None and self._active.record.t_end is None
@@ -236,7 +273,8 @@ class SimulatedHuman:
             turn = None if push.target_wxyz is None else orientation_error_floats(push.target_wxyz, ee_quat.tolist())
             inv, speed = max(distance, 1e-9), min(cfg.guide_speed_m_s, cfg.approach_rate_per_s * distance)
             wanted = (to_target[0] / inv * speed, to_target[1] / inv * speed, to_target[2] / inv * speed)  # m/s
-            gain = guide_gain(distance, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m)
+            firmer = cfg.repush_firmer ** push.repushes if push.repushes else 1.0
+            gain = firmer * guide_gain(distance, cfg.guide_gain_n_s_m, cfg.hold_gain_n_s_m, cfg.arrived_m)
             needed = (gain * (wanted[0] - vx), gain * (wanted[1] - vy), gain * (wanted[2] - vz))  # N
             effortless = norm3(*needed) < cfg.satisfied_force_n
             if push.released_at is None and self._satisfied(t, push, to_target, distance, turn,
@@ -250,7 +288,7 @@ class SimulatedHuman:
             if turn is not None:
                 angle = norm3(*turn)
                 inv, rate = max(angle, 1e-9), min(cfg.guide_speed_rad_s, 2.0 * angle)
-                gain = cfg.guide_gain_nm_s_rad
+                gain = firmer * cfg.guide_gain_nm_s_rad
                 torque = bounded3((gain * (turn[0] / inv * rate - wx), gain * (turn[1] / inv * rate - wy),
                                     gain * (turn[2] / inv * rate - wz)), cfg.max_torque_nm * fade)
         magnitude = norm3(*force)
