@@ -145,10 +145,13 @@ class ActionExecutor:
         none begun within the wait, the top one."""
         ask, estimate = self.asking, self.robot.external_wrench_estimate()
         contact = self.watch.in_contact(estimate, tracking_error)
-        cfg, target = self.config, self.tracked.position
-        settled = (math.dist(state.ee_position, target) < cfg.complete_position_m
+        cfg, target, target_q = self.config, self.tracked.position, self.tracked.orientation
+        distance_m, angle_rad = pose_error_norms(target, target_q, state.ee_position, state.ee_quat)
+        settled = (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
                    and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
-        outcome, inter = self.watch.update(t, dt, c, contact, state.ee_position, target, settled)
+        # the hand's and the estimate's orientations too: a twist (tilt for untilt) moves no position
+        outcome, inter = self.watch.update(t, dt, c, contact, state.ee_position, target, settled, state.ee_quat,
+                                           target_q)
         if outcome is Outcome.STARTED:
             ask.nudged = True
             self.events.emit("correction_started", t, action=ask.top, confidence=round(c, 3), contact=contact,
