@@ -101,3 +101,25 @@ def test_asking_off_acts_at_once():
 def test_bad_ask_config_in_the_session():
     with pytest.raises(NudgebotError, match="SessionConfig.ask"):
         SessionConfig(ask=0.1)
+
+
+@pytest.mark.slow
+def test_a_nudge_toward_none_of_the_candidates_ends_the_question_and_corrects_the_top_one():
+    for seed in range(3, 40):
+        task, dictionary, top, other = two_picks(seed)
+        picks = [a for a in dictionary.semantic if a.verb is Verb.PICK and a not in (top, other)]
+        far = [a for a in picks if min(np.linalg.norm(dictionary.to_ds(a).position - dictionary.to_ds(b).position)
+                                       for b in (top, other)) > 0.25]
+        if far:
+            break
+    else:
+        pytest.skip("no layout with a third pick 25 cm from both")
+    third = far[0]
+    session, top, other = session_for(seed, third.item)
+    session.run(25.0)
+    asked, ended = events(session, "asking"), events(session, "asking_timed_out")
+    assert asked and ended and ended[0]["action"] == top.text and "none of them" in ended[0]["reason"]
+    assert ended[0]["t"] - asked[0]["t"] <= 2 * ASK.wait_s + 0.02   # the question is bounded
+    assert not events(session, "asking_answered")
+    corrections = session.corrections
+    assert corrections and (corrections[0]["from"], corrections[0]["to"]) == (top.text, third.text)

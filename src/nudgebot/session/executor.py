@@ -162,10 +162,21 @@ class ActionExecutor:
             self.events.emit("asking_answered", t, action=chosen, candidates=ask.texts, top=ask.top,
                              waited_s=round(t - ask.t_start, 3), pushed_s=round(inter.pushed_s, 3))
             self._answer(chosen, t)
-        elif outcome in (Outcome.BUMP, Outcome.IDLE):
-            if outcome is Outcome.IDLE:
-                self.watch.baseline.absorb(estimate)
+        elif outcome is Outcome.BUMP:
             self._hold_asking()   # nothing chosen: hold where the arm is and wait on
+        elif outcome is Outcome.IDLE:
+            # a push that moves the arm toward none of the candidates: the person means another action.
+            # The force stays out of the bias (it is the person's); the top one starts, and the push goes on
+            # as a correction of it, among every action
+            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
+                             waited_s=round(t - ask.t_start, 3), reason="the nudge chose none of them")
+            self._answer(ask.top, t)
+        elif t - ask.t_start >= 2.0 * cfg.ask.wait_s:
+            # a nudge begun within the wait has had as long again to settle on a candidate: the push goes on
+            # as a correction of the top one
+            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
+                             waited_s=round(t - ask.t_start, 3), reason="the nudge chose none of them in time")
+            self._answer(ask.top, t)
         elif self.watch.interaction is None and t - ask.t_start >= cfg.ask.wait_s:
             self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
                              waited_s=round(t - ask.t_start, 3))
