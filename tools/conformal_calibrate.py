@@ -5,7 +5,7 @@ Calibration runs on a development set: generated tasks of another seed than the 
 teacher-forced (``nudgebot.experiments.teacher_forced``): episode 1 without a hint, episode 2 with the
 memory hint. Each row keeps every valid reply's score, so q̂ at any ε is recomputed from saved rows.
 
-    python tools/conformal_calibrate.py --tasks 20 --out runs/conformal-dev       # the model, ~20 min
+    python tools/conformal_calibrate.py --tasks 21 --out runs/conformal-dev       # the model, ~30 min
     python tools/conformal_calibrate.py --from docs/conformal/calibration.jsonl    # the tables, seconds
     python tools/conformal_calibrate.py --from docs/conformal/calibration.jsonl --write-package
     python tools/conformal_calibrate.py --reported --out runs/conformal-reported   # the reported trials
@@ -117,7 +117,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("runs/conformal-dev"))
     parser.add_argument("--seed", type=int, default=1000, help="development seed (the reported tasks use 0)")
-    parser.add_argument("--tasks", type=int, default=20, help="development tasks")
+    parser.add_argument("--tasks", type=int, default=21, help="development tasks (docs/asking.md: 21)")
     parser.add_argument("--first", type=int, default=0, help="first development task index")
     parser.add_argument("--threads", type=int, default=1, help="llama.cpp threads")
     parser.add_argument("--from", dest="source", type=Path, nargs="+", help="calibration rows (jsonl)")
