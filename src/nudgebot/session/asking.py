@@ -13,13 +13,15 @@ planner and its memory as the person's correction of the top.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from nudgebot.ds import DSActionSet
-from nudgebot.planner.conformal import Asker
+from nudgebot.ds import DSAction, DSActionSet
+from nudgebot.planner.conformal import AskConfig, Asker
 from nudgebot.planner.planner import Decision
 from nudgebot.planner.prompts import PlannerState
+from nudgebot.session.correction import Outcome
 from nudgebot.task.actions import ActionDictionary, SemanticAction
 
 
@@ -67,3 +69,69 @@ def nearest_candidate(dictionary: ActionDictionary, candidates: tuple[SemanticAc
     """The candidate whose attractor is nearest the pose ``position`` (3,) m, ``orientation`` (4,) wxyz."""
     distances = dictionary.distances(position, orientation)
     return min(candidates, key=lambda a: float(distances[dictionary.index(a)]))
+
+
+class AskingMode:
+    """The executor's questions: when one begins (:meth:`begin`), and how the watch's verdicts end it
+    (:meth:`step`). ``dictionary()`` gives the scene's actions now (they change as the world does);
+    ``hold(ds)`` holds the arm compliant at a DS; ``answer(chosen, ask, t)`` starts the chosen candidate
+    (the executor's)."""
+
+    def __init__(self, config: AskConfig, events, dictionary: Callable[[], ActionDictionary], robot, belief,
+                 watch, monitor, hold, answer) -> None:
+        self.config, self.asker = config, Asker(config)
+        self.events, self.dictionary, self.robot = events, dictionary, robot
+        self.belief, self.watch, self.monitor = belief, watch, monitor
+        self._hold, self._answer = hold, answer
+        self.ask: Ask | None = None   # the question in progress
+
+    def begin(self, top: SemanticAction, decision: Decision, state: PlannerState, t: float) -> bool:
+        """Ask if ``decision``'s prediction set holds several actions (True: asked, the arm holds)."""
+        candidates = ask_candidates(self.asker, decision, self.dictionary())
+        if len(candidates) < 2:
+            return False
+        self.ask = Ask(top, candidates, state, t)
+        self._hold_here()
+        self.events.emit("asking", t, candidates=self.ask.texts, top=top, wait_s=self.config.wait_s)
+        return True
+
+    def _hold_here(self) -> None:
+        """Hold compliant where the arm is, the belief's candidates the candidates' attractors alone."""
+        pose = self.robot.read()
+        self._hold(DSAction(pose.ee_position, pose.ee_quat))
+        self.belief.set_candidates(candidate_set(self.dictionary(), self.ask.candidates))
+        self.watch.reset()
+        self.monitor.reset(1.0, settle=True)
+
+    def step(self, t: float, c: float, outcome: Outcome, inter, tracked: DSAction) -> None:
+        """The watch's verdict at ``t``, confidence ``c`` (``tracked``: where the belief's estimate has the arm go): a nudge (an
+        interaction that ends) chooses the candidate nearest the estimate; with none begun within the wait,
+        the top one."""
+        ask, wait_s = self.ask, self.config.wait_s
+        if outcome is Outcome.STARTED:
+            ask.nudged = True
+            self.events.emit("correction_started", t, action=ask.top, confidence=round(c, 3),
+                             contact=True, force_n=round(self.watch.force_n, 2), asking=True)
+        elif outcome is Outcome.OVER:
+            chosen = nearest_candidate(self.dictionary(), ask.candidates, tracked.position, tracked.orientation)
+            self.events.emit("asking_answered", t, action=chosen, candidates=ask.texts, top=ask.top,
+                             waited_s=round(t - ask.t_start, 3), pushed_s=round(inter.pushed_s, 3))
+            self._end(chosen, t)
+        elif outcome is Outcome.BUMP:
+            self._hold_here()   # nothing chosen: hold where the arm is and wait on
+        elif outcome is Outcome.IDLE or t - ask.t_start >= 2.0 * wait_s:
+            # a push that moves the arm toward none of the candidates (or has not chosen one in twice the
+            # wait): the person means another action. Its force stays out of the bias (it is the person's);
+            # the top one starts, and the push goes on as a correction of it, among every action
+            reason = "the nudge chose none of them" + ("" if outcome is Outcome.IDLE else " in time")
+            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
+                             waited_s=round(t - ask.t_start, 3), reason=reason)
+            self._end(ask.top, t)
+        elif self.watch.interaction is None and t - ask.t_start >= wait_s:
+            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
+                             waited_s=round(t - ask.t_start, 3))
+            self._end(ask.top, t)
+
+    def _end(self, chosen: SemanticAction, t: float) -> None:
+        ask, self.ask = self.ask, None
+        self._answer(chosen, ask, t)

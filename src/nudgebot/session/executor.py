@@ -22,11 +22,10 @@ import numpy as np
 
 from nudgebot.ds import DSAction, DSActionSet
 from nudgebot.geometry import pose_error_norms
-from nudgebot.planner.conformal import Asker
 from nudgebot.planner.planner import Planner
 from nudgebot.planner.prompts import PlannerState
 from nudgebot.robot.base import Robot
-from nudgebot.session.asking import Ask, ask_candidates, candidate_set, nearest_candidate
+from nudgebot.session.asking import AskingMode
 from nudgebot.session.carry_mode import CarryMode
 from nudgebot.session.config import SessionConfig
 from nudgebot.session.controller import CompliantController
@@ -84,8 +83,8 @@ class ActionExecutor:
         self.planning = PlannerLink(planner, events, max(config.first_query_s, config.contact.tare_s),
                                     config.replan_after_hold_s, config.pace_planner)
         self._last: dict = {"action": None, "outcome": None, "correction": None, "executed": None}
-        self.asker = Asker(config.ask) if config.ask is not None else None  # asking by waiting (session.asking)
-        self.asking: Ask | None = None   # a question to the person in progress
+        self.asking = None if config.ask is None else AskingMode(  # asking by waiting (session.asking)
+            config.ask, events, lambda: self.dictionary, robot, belief, self.watch, self.monitor, self.hold, self._answer)
         self.carry = CarryMode(config.co_carry, robot, world, events, self.watch.baseline)  # heavy items
         if world.scene.co_carried is not None:  # a run that starts in co-carry: the person's share from the start
             self.carry.enter(world.scene.co_carried, 0.0)
@@ -110,81 +109,20 @@ class ActionExecutor:
     def plan(self, t: float) -> None:
         """Between actions: start the planner's choice once it has one, or ask which of several it means
         when asking is on and the prediction set holds more than one (session.asking)."""
-        if self.asking is not None:
+        if self.asking is not None and self.asking.ask is not None:
             return
         chosen = self.planning.poll(t, self.planner_state, lambda: self.world.scene)
         if chosen is None:
             return
-        if self.asker is not None:
-            candidates = ask_candidates(self.asker, self.planning.last_decision, self.dictionary)
-            if len(candidates) > 1:
-                return self._ask(chosen[0], candidates, chosen[1], t)
+        if self.asking is not None and self.asking.begin(chosen[0], self.planning.last_decision, chosen[1], t):
+            if self.harness is not None:
+                # the person sees the top option offered first: a simulated one answers as to its start
+                self.harness.action_started(chosen[0], t, self._aim)
+            return
         self._start(*chosen, t)
 
-    # -- asking by waiting (session.asking) --------------------------------------------------------------------
-    def _ask(self, top: SemanticAction, candidates: tuple[SemanticAction, ...], state: PlannerState,
-             t: float) -> None:
-        """Hold compliant where the arm is, the belief's candidates the candidates' attractors alone."""
-        self.asking = Ask(top, candidates, state, t)
-        self._hold_asking()
-        self.events.emit("asking", t, candidates=self.asking.texts, top=top,
-                         wait_s=self.config.ask.wait_s)
-        if self.harness is not None:
-            # the person sees the top option offered first: a simulated one answers as to its start
-            self.harness.action_started(top, t, self._aim)
-
-    def _hold_asking(self) -> None:
-        pose = self.robot.read()
-        self.hold(DSAction(pose.ee_position, pose.ee_quat))
-        self.belief.set_candidates(candidate_set(self.dictionary, self.asking.candidates))
-        self.watch.reset()
-        self.monitor.reset(1.0, settle=True)
-
-    def _supervise_asking(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
-        """A nudge (an interaction that ends) chooses the candidate nearest the belief's estimate; with
-        none begun within the wait, the top one."""
-        ask, estimate = self.asking, self.robot.external_wrench_estimate()
-        contact = self.watch.in_contact(estimate, tracking_error)
-        cfg, target, target_q = self.config, self.tracked.position, self.tracked.orientation
-        distance_m, angle_rad = pose_error_norms(target, target_q, state.ee_position, state.ee_quat)
-        settled = (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
-                   and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
-        # the hand's and the estimate's orientations too: a twist (tilt for untilt) moves no position
-        outcome, inter = self.watch.update(t, dt, c, contact, state.ee_position, target, settled, state.ee_quat,
-                                           target_q)
-        if outcome is Outcome.STARTED:
-            ask.nudged = True
-            self.events.emit("correction_started", t, action=ask.top, confidence=round(c, 3), contact=contact,
-                             force_n=round(self.watch.force_n, 2), asking=True)
-        elif outcome is Outcome.OVER:
-            chosen = nearest_candidate(self.dictionary, ask.candidates, self.tracked.position,
-                                       self.tracked.orientation)
-            self.events.emit("asking_answered", t, action=chosen, candidates=ask.texts, top=ask.top,
-                             waited_s=round(t - ask.t_start, 3), pushed_s=round(inter.pushed_s, 3))
-            self._answer(chosen, t)
-        elif outcome is Outcome.BUMP:
-            self._hold_asking()   # nothing chosen: hold where the arm is and wait on
-        elif outcome is Outcome.IDLE:
-            # a push that moves the arm toward none of the candidates: the person means another action.
-            # The force stays out of the bias (it is the person's); the top one starts, and the push goes on
-            # as a correction of it, among every action
-            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
-                             waited_s=round(t - ask.t_start, 3), reason="the nudge chose none of them")
-            self._answer(ask.top, t)
-        elif t - ask.t_start >= 2.0 * cfg.ask.wait_s:
-            # a nudge begun within the wait has had as long again to settle on a candidate: the push goes on
-            # as a correction of the top one
-            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
-                             waited_s=round(t - ask.t_start, 3), reason="the nudge chose none of them in time")
-            self._answer(ask.top, t)
-        elif self.watch.interaction is None and t - ask.t_start >= cfg.ask.wait_s:
-            self.events.emit("asking_timed_out", t, action=ask.top, candidates=ask.texts,
-                             waited_s=round(t - ask.t_start, 3))
-            self._answer(ask.top, t)
-
-    def _answer(self, chosen: SemanticAction, t: float) -> None:
-        """Start the chosen candidate; one other than the top is the person's correction of it."""
-        ask, self.asking = self.asking, None
+    def _answer(self, chosen: SemanticAction, ask, t: float) -> None:
+        """Start the question's chosen candidate; one other than the top is the person's correction of it."""
         self._start(chosen, ask.state, t)
         if chosen != ask.top:
             self.planner.record_correction(ask.state, ask.top, chosen)
@@ -198,8 +136,10 @@ class ActionExecutor:
         co-carry first the payload's handover and the watch for the person letting go."""
         if self.carry.active and self.carry.let_go(t) and self.running is not None:
             self._finish(t, "failed", state, "the person let go")
-        if self.asking is not None:  # the force estimate's drift is not followed while a nudge may come
-            return self._supervise_asking(t, dt, c, tracking_error, state)
+        if self.asking is not None and self.asking.ask is not None:
+            # the force estimate's drift is not followed while a nudge may come
+            outcome, inter, _ = self._watch_step(t, dt, c, tracking_error, state, None)
+            return self.asking.step(t, c, outcome, inter, self.tracked)
         if self.running is None or not self.watch.baseline.tared:
             self._between_actions(t, dt)
         if self.running is not None:
@@ -207,22 +147,31 @@ class ActionExecutor:
             self.world.follow_hand(state.ee_position)
             self._check_completion(t, state)
 
+    def _watch_step(self, t: float, dt: float, c: float, tracking_error: float, state, run) -> tuple:
+        """One step of the watch with the arm's state: contact (in co-carry, a lead along ``run``'s plan is
+        none), where the hand is and whether it has come to rest at the tracked attractor, position and
+        orientation (a twist, tilt for untilt, moves no position). Returns (outcome, interaction, estimate)."""
+        estimate = self.robot.external_wrench_estimate()
+        contact = self.watch.in_contact(estimate, tracking_error)
+        if (contact and run is not None and self.carry.active and estimate is not None
+                and self.watch.interaction is None):
+            contact = not self.carry.leads_along(t, estimate, state.ee_position, run)  # where the plan goes
+        cfg, target, target_q = self.config, self.tracked.position, self.tracked.orientation
+        distance_m, angle_rad = pose_error_norms(target, target_q, state.ee_position, state.ee_quat)
+        settled = (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
+                   and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
+        outcome, inter = self.watch.update(t, dt, c, contact, state.ee_position, target, settled, state.ee_quat,
+                                           target_q)
+        return outcome, inter, estimate
+
     def _watch_correction(self, t: float, dt: float, c: float, tracking_error: float, state) -> None:
         """Step the watch with the arm's state (where the hand is, whether it has come to rest at the
         estimate's attractor), and act on its verdict."""
-        run, estimate = self.running, self.robot.external_wrench_estimate()
-        contact = self.watch.in_contact(estimate, tracking_error)
-        if contact and self.carry.active and estimate is not None and self.watch.interaction is None:
-            contact = not self.carry.leads_along(t, estimate, state.ee_position, run)  # where the plan goes
-        cfg, target, target_q = self.config, self.tracked.position, self.tracked.orientation
-        hand_m = state.ee_position
-        distance_m, angle_rad = pose_error_norms(target, target_q, hand_m, state.ee_quat)
-        settled = (distance_m < cfg.complete_position_m and angle_rad < cfg.complete_angle_rad
-                   and math.hypot(*state.ee_twist[:3].tolist()) < cfg.complete_speed_m_s)
-        outcome, inter = self.watch.update(t, dt, c, contact, hand_m, target, settled, state.ee_quat, target_q)
+        run = self.running
+        outcome, inter, estimate = self._watch_step(t, dt, c, tracking_error, state, run)
         if outcome is Outcome.STARTED:
             self.events.emit("correction_started", t, action=run.executing, confidence=round(c, 3),
-                             contact=contact, force_n=round(self.watch.force_n, 2),
+                             contact=True, force_n=round(self.watch.force_n, 2),
                              moment_nm=round(self.watch.moment_nm, 2))
             return
         if outcome is Outcome.NONE:

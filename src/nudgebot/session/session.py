@@ -118,7 +118,7 @@ class Session:
                               doc="The action the arm executes now (the correction, once one is detected), or None.")
     planned_action = property(lambda self: None if (r := self.executor.running) is None else r.planned,
                               doc="The planner's choice for the action running now, or None.")
-    asking = property(lambda self: None if (a := self.executor.asking) is None else a.candidates,
+    asking = property(lambda self: None if (m := self.executor.asking) is None or m.ask is None else m.ask.candidates,
                       doc="The candidates the robot asks the person to choose among (session.asking), or None.")
     thinking = property(lambda self: self.executor.planning.thinking, doc="A planner decision is pending.")
     expected_next_state = property(
@@ -175,7 +175,7 @@ class Session:
     @property
     def idle(self) -> bool:
         """No action running, no question to the person, and the planner has given up (nothing left to do)."""
-        return self.executor.running is None and self.executor.asking is None and self.executor.planning.idle
+        return self.executor.running is None and self.asking is None and self.executor.planning.idle
 
     def attractor(self, action: SemanticAction) -> DSAction | None:
         """The DS of ``action`` in the current scene state, or None if it is not valid now."""
