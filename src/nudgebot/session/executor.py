@@ -75,6 +75,7 @@ class ActionExecutor:
         self._reachable = reachable  # actions the arm cannot reach: not offered
         self.dictionary = ActionDictionary(world.scene, reachable=reachable)
         self.running: RunningAction | None = None
+        self.turned_down: set[SemanticAction] = set()  # corrections' actions that failed in this step: not again
         self.legs = Legs(route)  # the running action's route: via legs, then its own DS
         self.watch = CorrectionWatch(config.correction, config.contact)
         self.stall = StallWatch(StallConfig(tolerance_m=config.complete_position_m,
@@ -188,7 +189,7 @@ class ActionExecutor:
             self.monitor.reset(1.0, settle=True)
             return
         target = run.executing if outcome is Outcome.BUMP else self.dictionary.correction_target(
-            self.tracked.position, self.tracked.orientation, run.executing)
+            self.tracked.position, self.tracked.orientation, run.executing, exclude=self.turned_down)
         if target == run.executing:
             # the reason says which rule dismissed it: contact shorter than min_push_s, or an estimate that
             # maps back to the running action
@@ -319,6 +320,10 @@ class ActionExecutor:
         # let run without a correction: remembered as accepted in the situation it was chosen in
         self.planner.record_outcome(run.state, run.executing, outcome,
                                     accepted=outcome == "succeeded" and run.corrected_from is None)
+        if outcome == "succeeded":
+            self.turned_down.clear()
+        elif run.corrected_from is not None:  # a correction's action that failed: the person pushed on elsewhere
+            self.turned_down.add(run.executing)
         self._last = {"action": run.executing, "outcome": outcome, "executed": run.executing,
                       "correction": run.executing if run.corrected_from is not None else None}
         self.running = None

@@ -190,7 +190,8 @@ class ActionDictionary:
         return self.semantic[int(np.argmin(dp))].item
 
     def correction_target(self, position: np.ndarray, orientation: np.ndarray,
-                          planned: SemanticAction | None, verb_margin_m: float = 0.03) -> SemanticAction:
+                          planned: SemanticAction | None, verb_margin_m: float = 0.03,
+                          exclude: frozenset[SemanticAction] | set[SemanticAction] = frozenset()) -> SemanticAction:
         """The action the person means, given an estimated attractor.
 
         The nearest entry decides. A push mostly says *where*, so the planner's verb is kept
@@ -199,8 +200,16 @@ class ActionDictionary:
         a person who pushes the hand clearly down to pick height gets that verb. A twist
         says *how*: entries at the same position (tilt and untilt) are told apart by
         orientation alone, so there the nearest decides.
+
+        ``exclude``: actions the person has already turned down in this step (a correction to one of them
+        failed under their push); never chosen, unless they are all there is.
         """
         distances = self.distances(position, orientation)
+        if exclude:
+            banned = sorted({self._index[a] for a in exclude if a in self._index})
+            if len(banned) < len(distances):
+                distances = distances.copy()
+                distances[banned] = np.inf
         best = int(np.argmin(distances))
         nearest = self.semantic[best]
         if planned is not None:
