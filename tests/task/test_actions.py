@@ -199,6 +199,14 @@ def test_a_correction_is_always_a_name_the_planner_is_offered(seed, offset):
         target = dictionary.correction_target(near.position + np.array(offset), near.orientation, planned,
                                               verb_margin_m=0.1)
         assert target in dictionary.semantic
+        # turned down in the step (its correction failed under the push): the next one, never it again;
+        # everything turned down: the nearest all the same
+        if len({dictionary.index(a) for a in dictionary.semantic}) > 1:
+            second = dictionary.correction_target(near.position + np.array(offset), near.orientation, planned,
+                                                  verb_margin_m=0.1, exclude={target})
+            assert second in dictionary.semantic and dictionary.index(second) != dictionary.index(target)
+        assert dictionary.correction_target(near.position + np.array(offset), near.orientation, planned,
+                                            verb_margin_m=0.1, exclude=set(dictionary.semantic)) == target
 
 
 def test_a_same_verb_correction_onto_an_alias_is_given_its_one_name():
@@ -214,26 +222,3 @@ def test_a_same_verb_correction_onto_an_alias_is_given_its_one_name():
     target = dictionary.correction_target(estimate, place.orientation, SemanticAction(Verb.MOVE, "beans"),
                                           verb_margin_m=0.1)
     assert target == dictionary.canonical(over_stove) == SemanticAction(Verb.MOVE, "cooking pot")
-
-
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), offset=st.tuples(*[st.floats(-0.06, 0.06)] * 3))
-def test_a_correction_turned_down_in_the_step_is_not_chosen_again(seed, offset):
-    # an estimate near any attractor, with the action it would map to turned down: the next one instead,
-    # never a turned-down one; and with nothing turned down the same as before
-    rng = np.random.default_rng(seed)
-    for scene in _states(seed, 6):
-        dictionary = ActionDictionary(scene)
-        options = valid_actions(scene)
-        planned = options[int(rng.integers(len(options)))]
-        near = dictionary.ds[int(rng.integers(len(dictionary)))]
-        estimate = near.position + np.array(offset)
-        first = dictionary.correction_target(estimate, near.orientation, planned)
-        assert dictionary.correction_target(estimate, near.orientation, planned, exclude=frozenset()) == first
-        if len({dictionary.index(a) for a in dictionary.semantic}) < 2:
-            continue
-        second = dictionary.correction_target(estimate, near.orientation, planned, exclude={first})
-        assert second != first and dictionary.index(second) != dictionary.index(first)
-        assert second in dictionary.semantic
-        everything = set(dictionary.semantic)  # all turned down: the nearest all the same
-        assert dictionary.correction_target(estimate, near.orientation, planned, exclude=everything) == first

@@ -104,7 +104,8 @@ def confidence_step(twist, desired, held, limits, monitor, errors):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bound(x, y, z, limit):
+def bounded3(x, y, z, limit):
+    """The vector (x, y, z) scaled down to norm ``limit`` if longer."""
     norm = math.sqrt(x * x + y * y + z * z)
     if norm <= limit:
         return x, y, z
@@ -164,8 +165,8 @@ def control_step(position, quat, twist, ds, ramp, ramp_rate_per_s, held, gain_sc
             for j in range(6):
                 f += inertia[i, j] * accel[j]
             wrench[i] += (gain_scale * c_trans if i < 3 else gain_scale * c_rot) * f
-    fx, fy, fz = _bound(wrench[0], wrench[1], wrench[2], impedance[6])
-    mx, my, mz = _bound(wrench[3], wrench[4], wrench[5], impedance[7])
+    fx, fy, fz = bounded3(wrench[0], wrench[1], wrench[2], impedance[6])
+    mx, my, mz = bounded3(wrench[3], wrench[4], wrench[5], impedance[7])
     out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
     out[OUT_C] = c_rot if c_rot < c_trans else c_trans
     out[OUT_C_TRANS], out[OUT_C_ROT] = c_trans, c_rot

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from nudgebot.control.kernel import bounded3
 from nudgebot.geometry import SMALL_ANGLE_RAD
 
 (P_BUMP, P_FORCE_N, P_RAMP_S, P_DURATION_S, P_T_START, P_DIR, P_TARGET, P_TURN, P_TARGET_Q, P_GUIDE_SPEED,
@@ -70,15 +71,6 @@ def _aligned(cx, cy, cz, wx, wy, wz, wanted_size, done, min_speed, cos_limit):
     speed = _norm3(cx, cy, cz)
     along = cx * wx + cy * wy + cz * wz
     return wanted_size < done or (speed > min_speed and along >= cos_limit * speed * wanted_size)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _bounded(x, y, z, limit):
-    norm = math.sqrt(x * x + y * y + z * z)
-    if norm <= limit:
-        return x, y, z
-    scale = limit / norm
-    return x * scale, y * scale, z * scale
 
 
 @njit(cache=True, error_model="numpy")
@@ -157,12 +149,12 @@ def push_force(t, dt, position, quat, twist, heading, params, state, out):
                 state[S_SATISFIED_SINCE] = np.nan
         if released == released:
             fade *= 1.0 - (t - released) / params[P_RELEASE_S]
-        fx, fy, fz = _bounded(nx, ny, nz, params[P_FORCE_N] * fade)
+        fx, fy, fz = bounded3(nx, ny, nz, params[P_FORCE_N] * fade)
         if turn:
             angle = _norm3(rx, ry, rz)
             inv, rate = max(angle, 1e-9), min(params[P_GUIDE_SPEED_ROT], 2.0 * angle)
             g = params[P_GUIDE_GAIN_ROT]
-            mx, my, mz = _bounded(g * (rx / inv * rate - wx), g * (ry / inv * rate - wy), g * (rz / inv * rate - wz),
+            mx, my, mz = bounded3(g * (rx / inv * rate - wx), g * (ry / inv * rate - wy), g * (rz / inv * rate - wz),
                                   params[P_MAX_TORQUE] * fade)
     magnitude = _norm3(fx, fy, fz)
     state[S_PEAK_N] = max(state[S_PEAK_N], magnitude)
