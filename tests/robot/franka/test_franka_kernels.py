@@ -155,8 +155,7 @@ def test_the_real_time_settings_are_checked(field, value) -> None:
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: math.hypot(*v) > 0.1),
        st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(-math.pi, math.pi), JOINTS)
 def test_the_state_kernels_pose_is_the_plain_quaternion_turned_by_the_tool(quat, position, yaw, q) -> None:
-    from nudgebot.geometry import quat_to_matrix
-    from nudgebot.robot.franka.lib import quat_from_column_major
+    from nudgebot.geometry import quat_from_matrix, quat_to_matrix
 
     rotation = quat_to_matrix(np.array(quat) / np.linalg.norm(quat))
     transform = np.eye(4)
@@ -167,9 +166,9 @@ def test_the_state_kernels_pose_is_the_plain_quaternion_turned_by_the_tool(quat,
     tool = np.array([0.01, -0.02, 0.1, c, s])
     ee, jac_t_out = np.full(13, np.nan), np.full((7, 6), np.nan)
     ee_state_into(np.concatenate([q, qd, pose]), tool, ee, jac_t_out)
-    w, x, y, z = quat_from_column_major(pose.tolist())
+    w, x, y, z = quat_from_matrix(rotation)  # the numpy reference
     np.testing.assert_allclose(ee[:3], position, atol=0.0)
-    np.testing.assert_allclose(ee[3:7], [w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s], atol=1e-15)
+    np.testing.assert_allclose(ee[3:7], [w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s], atol=1e-12)
     jac_t, twist = np.zeros((7, 6)), np.zeros(6)
     ee_jacobian_t(np.array(q), qd, tool[:3], jac_t, twist)
     np.testing.assert_array_equal(jac_t_out, jac_t)

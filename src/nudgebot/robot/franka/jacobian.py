@@ -62,18 +62,10 @@ def ee_jacobian_t(q, qd, tool_offset_m, jac_t, twist):
             twist[k] += jac_t[i, k] * w
 
 
-@njit(cache=True, error_model="numpy")
-def ee_state_into(read, tool, ee, jac_t):
-    """The robot state's EE buffers from one libfranka state ``read`` (30,): q (7,) rad, q̇ (7,) rad/s and
-    ``O_T_EE`` (16,) (column-major: R[r][c] = pose[4c + r]). ``tool`` (5,): the EE point (3,) m in the
-    flange frame, then (cos, sin) of half the tool frame's turn about its own z axis: q ⊗ (c, 0, 0, s).
-    Fills ``ee`` (13,): position (3,) m and quaternion (4,) wxyz, w >= 0, base frame, then the twist (6,)
-    [v m/s, ω rad/s]; and ``jac_t`` (7, 6) as :func:`ee_jacobian_t`. Shepperd's method, as
-    :func:`nudgebot.robot.franka.lib.quat_from_column_major`."""
-    pose = read[14:]
-    ee[0], ee[1], ee[2] = pose[12], pose[13], pose[14]
-    m00, m10, m20, m01, m11, m21, m02, m12, m22 = (pose[0], pose[1], pose[2], pose[4], pose[5], pose[6], pose[8],
-                                                   pose[9], pose[10])
+@njit(cache=True, error_model="numpy", inline="always")
+def quat_of_rotation(m00, m10, m20, m01, m11, m21, m02, m12, m22):
+    """The unit quaternion (w, x, y, z), w >= 0, of the rotation matrix R (R[r][c] = m{rc}): Shepperd's
+    method."""
     trace = m00 + m11 + m22
     if trace >= m00 and trace >= m11 and trace >= m22:
         s = 2.0 * math.sqrt(1.0 + trace)
@@ -90,7 +82,20 @@ def ee_state_into(read, tool, ee, jac_t):
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if w < 0.0:
         n = -n
-    w, x, y, z = w / n, x / n, y / n, z / n
+    return w / n, x / n, y / n, z / n
+
+
+@njit(cache=True, error_model="numpy")
+def ee_state_into(read, tool, ee, jac_t):
+    """The robot state's EE buffers from one libfranka state ``read`` (30,): q (7,) rad, q̇ (7,) rad/s and
+    ``O_T_EE`` (16,) (column-major: R[r][c] = pose[4c + r]). ``tool`` (5,): the EE point (3,) m in the
+    flange frame, then (cos, sin) of half the tool frame's turn about its own z axis: q ⊗ (c, 0, 0, s).
+    Fills ``ee`` (13,): position (3,) m and quaternion (4,) wxyz, w >= 0, base frame, then the twist (6,)
+    [v m/s, ω rad/s]; and ``jac_t`` (7, 6) as :func:`ee_jacobian_t`. The quaternion by
+    :func:`quat_of_rotation`."""
+    pose = read[14:]
+    ee[0], ee[1], ee[2] = pose[12], pose[13], pose[14]
+    w, x, y, z = quat_of_rotation(pose[0], pose[1], pose[2], pose[4], pose[5], pose[6], pose[8], pose[9], pose[10])
     c, s = tool[3], tool[4]
     ee[3], ee[4], ee[5], ee[6] = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s
     ee_jacobian_t(read[:7], read[7:14], tool[:3], jac_t, ee[7:13])
