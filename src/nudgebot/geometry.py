@@ -190,8 +190,14 @@ def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tup
     For the 1 kHz control path, where numpy's per-call overhead dominates; exactly zero
     at ``q = ±q*``. Returns the rotation vector (rad, world) as a tuple.
     """
-    w, x, y, z = q
-    sw, sx, sy, sz = q_star
+    return rotation_vector_wxyz(*q, *q_star)
+
+
+def rotation_vector_wxyz(w: float, x: float, y: float, z: float, sw: float, sx: float, sy: float,
+                         sz: float) -> tuple[float, float, float]:
+    """The rotation vector (rad, world) of q ⊗ q*⁻¹, the short way, from q = (w, x, y, z) and
+    q* = (sw, sx, sy, sz), unit quaternions as 8 floats: :func:`orientation_error_floats`'s arithmetic,
+    which the compiled kernels inline (scalars in, scalars out)."""
     rw = w * sw + x * sx + y * sy + z * sz
     if rw < 0.0:  # hemisphere of q
         sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
@@ -200,7 +206,7 @@ def orientation_error_floats(q: Sequence[float], q_star: Sequence[float]) -> tup
     ry = (sw * y - w * sy) - (z * sx - x * sz)
     rz = (sw * z - w * sz) - (x * sy - y * sx)
     n = math.sqrt(rx * rx + ry * ry + rz * rz)
-    scale = 2.0 * math.atan2(n, rw) / n if n > _SMALL_ANGLE else 2.0 / rw
+    scale = 2.0 * math.atan2(n, rw) / n if n > SMALL_ANGLE_RAD else 2.0 / rw
     return scale * rx, scale * ry, scale * rz
 
 
@@ -276,7 +282,11 @@ def norm3(x: float, y: float, z: float) -> float:
 
 def bounded3(vector: Sequence[float], limit: float) -> tuple[float, float, float]:
     """``vector`` (3 floats) scaled down to norm ``limit`` if longer, as a tuple."""
-    x, y, z = vector
+    return bounded_xyz(*vector, limit)
+
+
+def bounded_xyz(x: float, y: float, z: float, limit: float) -> tuple[float, float, float]:
+    """:func:`bounded3` on three floats (the compiled kernels inline it)."""
     norm = math.sqrt(x * x + y * y + z * z)
     if norm <= limit:
         return x, y, z

@@ -25,7 +25,11 @@ import math
 import numpy as np
 from numba import njit
 
-from nudgebot.geometry import SMALL_ANGLE_RAD
+from nudgebot import geometry
+
+# the plain scalar maths of nudgebot.geometry, compiled into the kernels that call them (one source)
+bounded3 = njit(error_model="numpy", inline="always")(geometry.bounded_xyz)
+rotation_vector = njit(error_model="numpy", inline="always")(geometry.rotation_vector_wxyz)
 
 # monitor state indices
 MONITOR_TRANS_SUM, MONITOR_ROT_SUM, MONITOR_HEAD, MONITOR_C_TRANS, MONITOR_C_ROT = 0, 1, 2, 3, 4
@@ -103,16 +107,6 @@ def confidence_step(twist, desired, held, limits, monitor, errors):
     return OK, c_trans, c_rot
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def bounded3(x, y, z, limit):
-    """The vector (x, y, z) scaled down to norm ``limit`` if longer."""
-    norm = math.sqrt(x * x + y * y + z * z)
-    if norm <= limit:
-        return x, y, z
-    scale = limit / norm
-    return x * scale, y * scale, z * scale
-
-
 @njit(cache=True, error_model="numpy")
 def control_step(position, quat, twist, ds, ramp, ramp_rate_per_s, held, gain_scale, inertia, feedforward,
                  impedance, limits, monitor, errors, out):
@@ -123,23 +117,14 @@ def control_step(position, quat, twist, ds, ramp, ramp_rate_per_s, held, gain_sc
     multiplies D; inertia: Λ (6, 6) world, used when ``feedforward``.
     """
     # the DS's velocity A d(x, x*): position error, then the rotation vector of q ⊗ q*⁻¹ (short way)
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    sw, sx, sy, sz = ds[3], ds[4], ds[5], ds[6]
-    rw = w * sw + x * sx + y * sy + z * sz
-    if rw < 0.0:
-        sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
-    rx = (sw * x - w * sx) - (y * sz - z * sy)
-    ry = (sw * y - w * sy) - (z * sx - x * sz)
-    rz = (sw * z - w * sz) - (x * sy - y * sx)
-    n = math.sqrt(rx * rx + ry * ry + rz * rz)
-    scale = 2.0 * math.atan2(n, rw) / n if n > SMALL_ANGLE_RAD else 2.0 / rw
+    ox, oy, oz = rotation_vector(quat[0], quat[1], quat[2], quat[3], ds[3], ds[4], ds[5], ds[6])
     unramped = np.empty(6)
     unramped[0] = ds[7] * (position[0] - ds[0])
     unramped[1] = ds[8] * (position[1] - ds[1])
     unramped[2] = ds[9] * (position[2] - ds[2])
-    unramped[3] = ds[10] * (scale * rx)
-    unramped[4] = ds[11] * (scale * ry)
-    unramped[5] = ds[12] * (scale * rz)
+    unramped[3] = ds[10] * ox
+    unramped[4] = ds[11] * oy
+    unramped[5] = ds[12] * oz
     desired = out[OUT_DESIRED:OUT_DESIRED + 6]
     for i in range(6):
         desired[i] = unramped[i] * ramp if ramp < 1.0 else unramped[i]

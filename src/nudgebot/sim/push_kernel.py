@@ -18,8 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from nudgebot.control.kernel import bounded3
-from nudgebot.geometry import SMALL_ANGLE_RAD
+from nudgebot.control.kernel import bounded3, rotation_vector
 
 (P_BUMP, P_FORCE_N, P_RAMP_S, P_DURATION_S, P_T_START, P_DIR, P_TARGET, P_TURN, P_TARGET_Q, P_GUIDE_SPEED,
  P_APPROACH_RATE, P_GUIDE_GAIN, P_HOLD_GAIN, P_ARRIVED, P_SATISFIED_FORCE, P_SATISFIED_SPEED, P_SATISFIED_HOLD,
@@ -108,18 +107,9 @@ def push_force(t, dt, position, quat, twist, heading, params, state, out):
         fade = min(1.0, elapsed / params[P_RAMP_S])
         turn = params[P_TURN] != 0.0
         rx = ry = rz = 0.0
-        if turn:  # orientation_error_floats(target, ee quat): the rotation vector from the EE to the aim
-            w, x, y, z = params[P_TARGET_Q], params[P_TARGET_Q + 1], params[P_TARGET_Q + 2], params[P_TARGET_Q + 3]
-            sw, sx, sy, sz = quat[0], quat[1], quat[2], quat[3]
-            rw = w * sw + x * sx + y * sy + z * sz
-            if rw < 0.0:
-                sw, sx, sy, sz, rw = -sw, -sx, -sy, -sz, -rw
-            qx = (sw * x - w * sx) - (y * sz - z * sy)
-            qy = (sw * y - w * sy) - (z * sx - x * sz)
-            qz = (sw * z - w * sz) - (x * sy - y * sx)
-            n = math.sqrt(qx * qx + qy * qy + qz * qz)
-            s = 2.0 * math.atan2(n, rw) / n if n > SMALL_ANGLE_RAD else 2.0 / rw
-            rx, ry, rz = s * qx, s * qy, s * qz
+        if turn:  # geometry.orientation_error_floats(target, ee quat): the rotation vector from the EE to the aim
+            rx, ry, rz = rotation_vector(params[P_TARGET_Q], params[P_TARGET_Q + 1], params[P_TARGET_Q + 2],
+                                         params[P_TARGET_Q + 3], quat[0], quat[1], quat[2], quat[3])
         inv = max(distance, 1e-9)
         speed = min(params[P_GUIDE_SPEED], params[P_APPROACH_RATE] * distance)
         wanted_x, wanted_y, wanted_z = tox / inv * speed, toy / inv * speed, toz / inv * speed
