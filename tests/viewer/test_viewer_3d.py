@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -62,6 +64,21 @@ def test_reads_of_the_runs_data_from_other_sites_are_refused(viewer):
     assert page_headers(server)   # and its token is in it
 
 
+@contextmanager
+def running_page(runner: SimRunner) -> Iterator:
+    """``runner`` served and started, its page open in headless Chromium (the driver); all stopped after."""
+    server = ViewerServer(runner, port=0)
+    server.start()
+    runner.start()
+    try:
+        with chromium() as driver:
+            driver.get(server.url)
+            yield driver
+    finally:
+        server.close()
+        runner.stop()
+
+
 def pixel(driver, point) -> np.ndarray:
     return np.array(driver.execute_script("return window.nudgebot.pixelAt(arguments[0]);", point)[:3])
 
@@ -72,32 +89,24 @@ def test_the_default_scene_renders_the_arm_and_the_objects_in_webgl():
     scripted = replace(cooking_scenario(), planner=PlannerSettings(backend="scripted",
                                                                   replies=("# Pick ; cooking pot &",)))
     runner = SimRunner(scripted, build=cooking_session)
-    server = ViewerServer(runner, port=0)
-    server.start()
-    runner.start()
-    try:
-        with chromium() as driver:
-            driver.get(server.url)
-            info = wait_for(lambda: driver.execute_script(
-                "const n = window.nudgebot; return n && n.model() && n.state() && n.scene().objects ? n.scene() : null;"),
-                what="the page to draw the model and the objects", explain=lambda: event_log(runner))
-            assert info["webgl2"] is True
-            assert info["armMeshes"] == len(iiwa_model().geoms) and info["bodies"] == len(iiwa_model().bodies)
-            assert info["objects"] == len(scripted.scene.objects)
-            wait_for(lambda: driver.execute_script("return window.nudgebot.scene().frames;") > 1, what="frames drawn")
-            info = driver.execute_script("return window.nudgebot.scene();")
-            assert info["calls"] > info["armMeshes"] and info["triangles"] > 1000
-            snapshot = driver.execute_script("return window.nudgebot.state().snapshot;")
-            elbow = snapshot["bodies"][4][:3]          # iiwa_link3, in the middle of the arm
-            assert np.abs(pixel(driver, elbow) - BACKGROUND).sum() > 60, "nothing drawn where the arm is"
-            places = [o["position"] for o in snapshot["objects"].values() if o["category"] == "B"]
-            r, g, b = pixel(driver, places[0])
-            assert b > r + 30 and b > g + 15, (r, g, b)  # a place's blue slab
-            ee = pixel(driver, snapshot["ee_position"])
-            assert ee[0] > 180 and ee[0] > ee[2] + 80, ee   # the orange handle, drawn over the flange
-    finally:
-        server.close()
-        runner.stop()
+    with running_page(runner) as driver:
+        info = wait_for(lambda: driver.execute_script(
+            "const n = window.nudgebot; return n && n.model() && n.state() && n.scene().objects ? n.scene() : null;"),
+            what="the page to draw the model and the objects", explain=lambda: event_log(runner))
+        assert info["webgl2"] is True
+        assert info["armMeshes"] == len(iiwa_model().geoms) and info["bodies"] == len(iiwa_model().bodies)
+        assert info["objects"] == len(scripted.scene.objects)
+        wait_for(lambda: driver.execute_script("return window.nudgebot.scene().frames;") > 1, what="frames drawn")
+        info = driver.execute_script("return window.nudgebot.scene();")
+        assert info["calls"] > info["armMeshes"] and info["triangles"] > 1000
+        snapshot = driver.execute_script("return window.nudgebot.state().snapshot;")
+        elbow = snapshot["bodies"][4][:3]          # iiwa_link3, in the middle of the arm
+        assert np.abs(pixel(driver, elbow) - BACKGROUND).sum() > 60, "nothing drawn where the arm is"
+        places = [o["position"] for o in snapshot["objects"].values() if o["category"] == "B"]
+        r, g, b = pixel(driver, places[0])
+        assert b > r + 30 and b > g + 15, (r, g, b)  # a place's blue slab
+        ee = pixel(driver, snapshot["ee_position"])
+        assert ee[0] > 180 and ee[0] > ee[2] + 80, ee   # the orange handle, drawn over the flange
 
 
 SAME_ORIGIN_STREAM = """
@@ -140,25 +149,17 @@ def test_dragging_the_handle_in_3d_moves_the_arm(carry_pot):
     # a script without replies: the arm holds where it is until the mouse pulls it
     holding = replace(carry_pot, planner=replace(carry_pot.planner, replies=()))
     runner = SimRunner(holding)
-    server = ViewerServer(runner, port=0)
-    server.start()
-    runner.start()
-    try:
-        with chromium() as driver:
-            driver.get(server.url)
-            wait_for(lambda: driver.execute_script("const n = window.nudgebot; return n && n.model() && n.state();"),
-                     what="the page to draw the arm")
-            ee = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
-            aim = ee + [0.0, 0.15, 0.0]          # 15 cm to the left, at the hand's height
-            with targets_seen(runner) as targets:
-                drag_handle_toward(driver, runner, aim.tolist(), targets)
-            release_mouse(driver)
-            closest = min(targets, key=lambda t: np.linalg.norm(t - aim))
-            assert np.linalg.norm(closest - aim) < 0.03, (closest, aim)   # the ray-cast put the target there
-            events = runner.events_since(0)
-            assert any(e["type"] == "drag_started" for e in events)
-            after = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
-            assert after[1] - ee[1] > 0.02, (ee, after)   # pulled left: the arm went that way
-    finally:
-        server.close()
-        runner.stop()
+    with running_page(runner) as driver:
+        wait_for(lambda: driver.execute_script("const n = window.nudgebot; return n && n.model() && n.state();"),
+                 what="the page to draw the arm")
+        ee = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
+        aim = ee + [0.0, 0.15, 0.0]          # 15 cm to the left, at the hand's height
+        with targets_seen(runner) as targets:
+            drag_handle_toward(driver, runner, aim.tolist(), targets)
+        release_mouse(driver)
+        closest = min(targets, key=lambda t: np.linalg.norm(t - aim))
+        assert np.linalg.norm(closest - aim) < 0.03, (closest, aim)   # the ray-cast put the target there
+        events = runner.events_since(0)
+        assert any(e["type"] == "drag_started" for e in events)
+        after = np.array(runner.wait_state(0, 5.0)[1]["snapshot"]["ee_position"])
+        assert after[1] - ee[1] > 0.02, (ee, after)   # pulled left: the arm went that way
