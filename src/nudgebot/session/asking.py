@@ -33,7 +33,6 @@ class Ask:
     candidates: tuple[SemanticAction, ...]
     state: PlannerState
     t_start: float
-    nudged: bool = False       # an interaction has begun since the question was asked
 
     @property
     def texts(self) -> list[str]:
@@ -109,7 +108,6 @@ class AskingMode:
         the top one."""
         ask, wait_s = self.ask, self.config.wait_s
         if outcome is Outcome.STARTED:
-            ask.nudged = True
             self.events.emit("correction_started", t, action=ask.top, confidence=round(c, 3),
                              contact=True, force_n=round(self.watch.force_n, 2), asking=True)
         elif outcome is Outcome.OVER:
